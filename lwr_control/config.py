@@ -1,0 +1,61 @@
+"""Typed configuration of an episode, validated in one place; loadable from a TOML file."""
+from __future__ import annotations
+
+import math
+import tomllib
+from dataclasses import dataclass, fields, replace
+from pathlib import Path
+
+
+@dataclass(frozen=True)
+class EpisodeConfig:
+    duration: float = 10.0       # s of simulated time
+    control_dt: float = 0.002    # s, 500 Hz control
+    physics_dt: float = 0.002    # s, MuJoCo step
+    camera_fps: float = 30.0     # camera frames per second (must divide the control rate)
+    dmp_K: float = 300.0         # DMP stiffness; D is critical
+    dmp_tau: float = 6.0         # s, DMP temporal scale
+    dmp_alpha: float = 5.0       # canonical decay: s = exp(-alpha t / tau)
+    video: bool = True           # write episode.mp4
+
+    def __post_init__(self):
+        for f in fields(self):
+            value = getattr(self, f.name)
+            if f.type == "float" and not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
+                raise ValueError(f"config field {f.name!r} must be a positive number, got {value!r}")
+        rate = 1.0 / self.control_dt
+        if abs(rate - round(rate)) > 1e-6:
+            raise ValueError(f"config field 'control_dt' ({self.control_dt}) must give a whole rate in Hz")
+        if self.camera_fps > rate:
+            raise ValueError(f"config field 'camera_fps' ({self.camera_fps}) exceeds the control rate ({rate:g} Hz)")
+
+    @property
+    def control_rate(self) -> int:
+        return int(round(1.0 / self.control_dt))
+
+    def camera_frame(self, tick: int) -> int:
+        """Index of the camera frame current at a control tick: frame n is taken at the first tick at
+        or after n / camera_fps, so 30 Hz frames on a 500 Hz clock keep the exact mean rate."""
+        return int(tick * self.camera_fps // self.control_rate)
+
+    def is_camera_tick(self, tick: int) -> bool:
+        return tick == 0 or self.camera_frame(tick) != self.camera_frame(tick - 1)
+
+    @property
+    def n_ticks(self) -> int:
+        return int(round(self.duration / self.control_dt))
+
+    @classmethod
+    def from_toml(cls, path: str | Path, **overrides) -> "EpisodeConfig":
+        """Read the [episode] table of a TOML file; keyword overrides win (e.g. from the command line)."""
+        path = Path(path)
+        try:
+            table = tomllib.loads(path.read_text()).get("episode", {})
+        except (OSError, tomllib.TOMLDecodeError) as exc:
+            raise ValueError(f"config file {path}: {exc}") from None
+        known = {f.name for f in fields(cls)}
+        unknown = set(table) - known
+        if unknown:
+            raise ValueError(f"config file {path}: unknown field(s) {sorted(unknown)} in [episode]; "
+                             f"known: {sorted(known)}")
+        return replace(cls(**table), **{k: v for k, v in overrides.items() if v is not None})

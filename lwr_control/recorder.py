@@ -1,0 +1,70 @@
+"""Writing an episode to disk as it runs: log.csv (flushed), episode.mp4, summary.json.
+
+Partial outputs carry a temporary name and are renamed once complete, so a crash or a stop never
+leaves a file that looks finished but is not; the log is flushed at every camera frame.
+"""
+from __future__ import annotations
+
+import csv
+import json
+import os
+from pathlib import Path
+
+import numpy as np
+
+# the thesis' data.txt columns (Table 2.1), then ours
+THESIS_COLUMNS = (["s"] + [f"q{i}" for i in range(1, 8)] + ["tool_x", "tool_y", "trash_x", "trash_y"]
+                  + ["F1", "F2", "F3"])
+
+
+def write_json_atomic(path: Path, obj) -> None:
+    tmp = path.with_name(path.name + ".partial")
+    tmp.write_text(json.dumps(obj, indent=2, default=_json_default) + "\n")
+    os.replace(tmp, path)
+
+
+def _json_default(o):
+    if isinstance(o, np.ndarray):
+        return o.tolist()
+    if isinstance(o, np.generic):
+        return o.item()
+    raise TypeError(f"not JSON serialisable: {type(o).__name__}")
+
+
+class EpisodeRecorder:
+    """Log rows at the control rate and camera frames at the camera rate into `out_dir`."""
+
+    def __init__(self, out_dir: str | Path, extra_columns: list[str], fps: float, video: bool = True):
+        self.out_dir = Path(out_dir)
+        self.out_dir.mkdir(parents=True, exist_ok=True)
+        self.columns = THESIS_COLUMNS + list(extra_columns)
+        self._log_tmp = self.out_dir / "log.csv.partial"
+        self._log_file = open(self._log_tmp, "w", newline="")
+        self._csv = csv.writer(self._log_file)
+        self._csv.writerow(self.columns)
+        self._video_tmp = self.out_dir / "episode.partial.mp4"
+        self._video = None
+        if video:
+            import imageio.v2 as imageio
+
+            self._video = imageio.get_writer(self._video_tmp, fps=fps, codec="libx264", quality=7,
+                                             macro_block_size=8, ffmpeg_log_level="error")
+
+    def row(self, values) -> None:
+        if len(values) != len(self.columns):
+            raise ValueError(f"log row has {len(values)} values for {len(self.columns)} columns")
+        self._csv.writerow([f"{v:.6g}" if isinstance(v, (float, np.floating)) else v for v in values])
+
+    def frame(self, image: np.ndarray) -> None:
+        self._log_file.flush()
+        if self._video is not None:
+            self._video.append_data(image)
+
+    def close(self, summary: dict) -> None:
+        """Finish the files, rename them to their final names, write summary.json."""
+        self._log_file.close()
+        os.replace(self._log_tmp, self.out_dir / "log.csv")
+        if self._video is not None:
+            self._video.close()
+            os.replace(self._video_tmp, self.out_dir / "episode.mp4")
+        write_json_atomic(self.out_dir / "summary.json", summary)

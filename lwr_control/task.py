@@ -1,0 +1,33 @@
+"""The sweeping task on the LWR: the home configuration and the start positions of the trash."""
+from __future__ import annotations
+
+import numpy as np
+
+from .ik import IK, tool_pose
+from .world.layout import Layout
+
+# elbow up, flange down, blade across -y: the branch every episode starts on
+NOMINAL_SEED = np.array([0.0, -0.6, 0.0, 1.4, 0.0, -1.1, -np.pi / 2])
+
+
+def home_configuration(ik: IK, layout: Layout) -> np.ndarray:
+    """Joint angles that put the tool at H, found from the nominal elbow-up seed."""
+    q, info = ik.solve(tool_pose(*layout.home, layout.tool_height), NOMINAL_SEED)
+    if not info.converged:
+        raise ValueError(f"home pose H={layout.home} is not reachable (residual {info.position_error:.4f} m)")
+    return q
+
+
+def trash_start(layout: Layout, rng: np.random.Generator, trash_xy=None, trash_rel=None) -> np.ndarray:
+    """Start position of the trash: given in metres, relative to the region, or drawn uniformly in it."""
+    if trash_xy is not None and trash_rel is not None:
+        raise ValueError("give the trash position either in metres (trash_xy) or relative (trash_rel), not both")
+    if trash_xy is not None:
+        xy = np.asarray(trash_xy, dtype=float)
+    elif trash_rel is not None:
+        xy = layout.region_point(*trash_rel)
+    else:
+        xy = layout.region_point(*rng.uniform(0.0, 1.0, size=2))
+    if xy.shape != (2,) or not np.all(np.isfinite(xy)):
+        raise ValueError(f"trash position must be two finite numbers, got {xy!r}")
+    return xy

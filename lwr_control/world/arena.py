@@ -1,0 +1,55 @@
+"""The room: floor, the table (its top is the plane z = 0 of the robot's base frame), lights, camera.
+
+Lights cast no shadows and the shadow map is off: with Mesa's software renderer shadows cost
+~8x the frame time (shared/facts.md), and the camera model does not need them.
+"""
+from __future__ import annotations
+
+from dm_control import mjcf
+
+from .camera import Camera
+from .layout import Layout
+
+TABLE_THICKNESS = 0.04
+TABLE_TOP_TO_FLOOR = 0.75
+
+
+def build_arena(layout: Layout, camera: Camera, timestep: float) -> mjcf.RootElement:
+    root = mjcf.RootElement(model="sweeping")
+    root.option.timestep = timestep
+    root.option.integrator = "implicitfast"  # the PD actuators' damping is integrated implicitly
+    root.compiler.angle = "radian"
+    root.visual.quality.shadowsize = 0
+    root.visual.quality.offsamples = 0  # multisample resolve dominates software readPixels
+    getattr(root.visual, "global").offwidth = max(camera.width, 640)
+    getattr(root.visual, "global").offheight = max(camera.height, 480)
+    root.visual.headlight.ambient = [0.35, 0.35, 0.35]
+    root.visual.headlight.diffuse = [0.4, 0.4, 0.4]
+
+    assets = root.asset
+    assets.add("texture", name="floor", type="2d", builtin="checker", rgb1=[0.32, 0.33, 0.36],
+               rgb2=[0.27, 0.28, 0.3], width=256, height=256)
+    assets.add("material", name="floor", texture="floor", texrepeat=[6, 6])
+    assets.add("texture", name="tabletop", type="2d", builtin="flat", rgb1=[0.78, 0.74, 0.66],
+               rgb2=[0.78, 0.74, 0.66], mark="random", markrgb=[0.62, 0.58, 0.5], random=0.04,
+               width=512, height=512)
+    assets.add("material", name="tabletop", texture="tabletop", texrepeat=[2, 2], specular=0.05)
+
+    world = root.worldbody
+    world.add("light", name="key", pos=[0.5, 0.3, 2.2], dir=[0.0, -0.1, -1.0], diffuse=[0.6, 0.6, 0.6],
+              castshadow=False)
+    world.add("light", name="fill", pos=[1.6, -0.6, 1.6], dir=[-0.6, 0.3, -0.7], diffuse=[0.3, 0.3, 0.3],
+              castshadow=False)
+    world.add("geom", name="floor", type="plane", size=[3, 3, 0.1], pos=[0.4, 0, -TABLE_TOP_TO_FLOOR],
+              material="floor", contype=0, conaffinity=0)
+    (x0, y0), (x1, y1) = layout.table_min, layout.table_max
+    world.add("geom", name="table", type="box", material="tabletop",
+              pos=[(x0 + x1) / 2, (y0 + y1) / 2, -TABLE_THICKNESS / 2],
+              size=[(x1 - x0) / 2, (y1 - y0) / 2, TABLE_THICKNESS / 2], friction=[0.5, 0.005, 0.0001])
+    leg_h = TABLE_TOP_TO_FLOOR - TABLE_THICKNESS
+    for i, (lx, ly) in enumerate([(x0 + 0.05, y0 + 0.05), (x0 + 0.05, y1 - 0.05), (x1 - 0.05, y0 + 0.05),
+                                  (x1 - 0.05, y1 - 0.05)]):
+        world.add("geom", name=f"leg{i}", type="box", pos=[lx, ly, -TABLE_THICKNESS - leg_h / 2],
+                  size=[0.03, 0.03, leg_h / 2], rgba=[0.35, 0.3, 0.25, 1], contype=0, conaffinity=0)
+    world.add("camera", **camera.mjcf_attributes())
+    return root

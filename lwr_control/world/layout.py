@@ -1,0 +1,54 @@
+"""Geometry of the sweeping task, in the robot's base frame (metres, radians).
+
+The base stands on the table top (z = 0) near the table's edge, x points away from the edge,
+y to the robot's left. The tool starts at H on the +y side, the dustpan lies at G on the -y side,
+and the trash starts in a region further out than the straight line H-G, so zero forcing misses it.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+
+@dataclass(frozen=True)
+class Layout:
+    table_min: tuple[float, float] = (-0.12, -0.75)   # table top corners (x, y)
+    table_max: tuple[float, float] = (1.05, 0.75)
+    tool_height: float = 0.006                         # blade bottom above the table top
+    home: tuple[float, float, float] = (0.45, 0.40, -np.pi / 2)    # H: x, y, yaw
+    goal: tuple[float, float, float] = (0.47, -0.44, -np.pi / 2)   # G: where the blade ends
+    region_min: tuple[float, float] = (0.58, -0.10)   # start region of the trash, corner to corner
+    region_max: tuple[float, float] = (0.72, 0.14)
+    dustpan_center: tuple[float, float] = (0.47, -0.45)
+    dustpan_inner: tuple[float, float] = (0.26, 0.16)  # inner width along x, depth along y
+    dustpan_wall: tuple[float, float] = (0.01, 0.04)   # thickness, height
+
+    def __post_init__(self):
+        for name in ("tool_height",):
+            if not getattr(self, name) > 0:
+                raise ValueError(f"Layout.{name} must be positive")
+        for lo, hi, what in ((self.table_min, self.table_max, "table"), (self.region_min, self.region_max, "region")):
+            if not (lo[0] < hi[0] and lo[1] < hi[1]):
+                raise ValueError(f"Layout.{what}_min must lie below {what}_max in x and y, got {lo} and {hi}")
+        if not all(self.on_table(x, y) for x, y in (self.region_min, self.region_max, self.home[:2], self.goal[:2])):
+            raise ValueError("Layout: home, goal and the start region must lie on the table")
+
+    def region_point(self, a: float, b: float) -> np.ndarray:
+        """Point of the table given relative to the start region: (0, 0) and (1, 1) are its corners;
+        values outside [0, 1] lie outside it."""
+        lo, hi = np.array(self.region_min), np.array(self.region_max)
+        return lo + np.array([a, b], dtype=float) * (hi - lo)
+
+    def in_region(self, x: float, y: float) -> bool:
+        return self.region_min[0] <= x <= self.region_max[0] and self.region_min[1] <= y <= self.region_max[1]
+
+    def on_table(self, x: float, y: float, margin: float = 0.0) -> bool:
+        return (self.table_min[0] + margin <= x <= self.table_max[0] - margin
+                and self.table_min[1] + margin <= y <= self.table_max[1] - margin)
+
+    def in_dustpan(self, x: float, y: float) -> bool:
+        """Whether (x, y) lies inside the dustpan's inner footprint."""
+        cx, cy = self.dustpan_center
+        w, d = self.dustpan_inner
+        return abs(x - cx) <= w / 2 and abs(y - cy) <= d / 2

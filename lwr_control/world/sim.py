@@ -1,0 +1,148 @@
+"""The simulated sweeping world: build it once, reset it per episode, step it per control tick."""
+from __future__ import annotations
+
+from pathlib import Path
+
+import mujoco
+import numpy as np
+from dm_control import mjcf
+
+from ..robot import LWR_URDF
+from .arena import build_arena
+from .arm import Arm, ArmGains
+from .camera import Camera
+from .dustpan import Dustpan
+from .layout import Layout
+from .trash import Trash, trash_spec
+
+
+class SweepWorld:
+    """Table, LWR 4+ with sweeper, dustpan, one trash object and the fixed camera.
+
+    Joint position control: `step(q, v)` sets the PD targets (with velocity feed-forward) and
+    advances the physics by one control tick of `control_dt` (an integer number of physics steps).
+    """
+
+    def __init__(self, object_name: str = "marker", layout: Layout = Layout(), camera: Camera = Camera(),
+                 timestep: float = 0.002, control_dt: float = 0.002, urdf: str | Path = LWR_URDF,
+                 gains: ArmGains = ArmGains()):
+        if not (timestep > 0 and control_dt > 0):
+            raise ValueError(f"timestep and control_dt must be positive, got {timestep} and {control_dt}")
+        n_sub = control_dt / timestep
+        if abs(n_sub - round(n_sub)) > 1e-9 or round(n_sub) < 1:
+            raise ValueError(f"control_dt ({control_dt}) must be a whole multiple of timestep ({timestep})")
+        self.n_substeps = int(round(n_sub))
+        self.control_dt = control_dt
+        self.layout, self.camera = layout, camera
+        self.spec = trash_spec(object_name)
+
+        root = build_arena(layout, camera, timestep)
+        self.arm = Arm(urdf, gains)
+        root.attach(self.arm.mjcf_model)
+        root.attach(Dustpan(layout).mjcf_model)
+        self.trash = Trash(self.spec)
+        frame = root.attach(self.trash.mjcf_model)
+        trash_joint = frame.add("freejoint", name="trash")
+        self.mjcf_model = root
+        self.physics = mjcf.Physics.from_mjcf_model(root)
+        self._model, self._data = self.physics.model.ptr, self.physics.data.ptr
+
+        bind = self.physics.bind
+        self._arm_qpos = np.array(bind(self.arm.joints).qposadr)
+        self._arm_dof = np.array(bind(self.arm.joints).dofadr)
+        self._trash_qpos = int(bind(trash_joint).qposadr)
+        self._trash_dof = int(bind(trash_joint).dofadr)
+        self._tool_body = int(bind(self.arm.tool).element_id)
+        self._trash_body = int(bind(self.trash.body).element_id)
+        self._camera_id = int(bind(root.find("camera", camera.name)).element_id)
+        self._trash_geoms = np.array(bind(self.trash.body.find_all("geom")).element_id)
+        self._trash_rgba = self.physics.model.geom_rgba[self._trash_geoms].copy()
+        self._renderer = None
+
+    # --- episode -----------------------------------------------------------------------------
+    def reset(self, q0, trash_xy, trash_yaw: float = 0.0) -> None:
+        """Arm at rest at q0, trash at rest at (x, y) on the table, time 0."""
+        q0 = np.asarray(q0, dtype=float)
+        if q0.shape != (len(self._arm_qpos),) or not np.all(np.isfinite(q0)):
+            raise ValueError(f"q0 must be {len(self._arm_qpos)} finite joint angles, got {q0!r}")
+        self.physics.reset()
+        self._data.qpos[self._arm_qpos] = q0
+        self._data.ctrl[:] = Arm.command(q0, np.zeros_like(q0))
+        self.place_trash(trash_xy, trash_yaw)
+
+    def place_trash(self, xy, yaw: float = 0.0) -> None:
+        """Put the trash at rest at (x, y) with heading yaw (a person placing or moving it)."""
+        x, y = (float(c) for c in np.asarray(xy, dtype=float).reshape(2))
+        r = self.spec.footprint_radius()
+        if not (np.isfinite(x) and np.isfinite(y)) or not self.layout.on_table(x, y, margin=r):
+            lo, hi = self.layout.table_min, self.layout.table_max
+            raise ValueError(f"trash position ({x:.3f}, {y:.3f}) m is off the table "
+                             f"(x in [{lo[0] + r:.3f}, {hi[0] - r:.3f}], y in [{lo[1] + r:.3f}, {hi[1] - r:.3f}])")
+        a = self._trash_qpos
+        self._data.qpos[a:a + 3] = (x, y, self.spec.half_height + 1e-4)
+        self._data.qpos[a + 3:a + 7] = (np.cos(yaw / 2), 0.0, 0.0, np.sin(yaw / 2))
+        self._data.qvel[self._trash_dof:self._trash_dof + 6] = 0.0
+        mujoco.mj_forward(self._model, self._data)
+
+    def move_trash(self, dx: float, dy: float) -> None:
+        """Displace the trash by (dx, dy), as a person's hand would, keeping its heading."""
+        x, y = self.trash_position()[:2]
+        q = self._data.qpos[self._trash_qpos + 3:self._trash_qpos + 7]
+        self.place_trash((x + dx, y + dy), 2 * np.arctan2(q[3], q[0]))
+
+    def step(self, q_cmd, v_cmd=None) -> None:
+        q_cmd = np.asarray(q_cmd, dtype=float)
+        v_cmd = np.zeros_like(q_cmd) if v_cmd is None else np.asarray(v_cmd, dtype=float)
+        self._data.ctrl[:] = Arm.command(q_cmd, v_cmd)
+        mujoco.mj_step(self._model, self._data, nstep=self.n_substeps)
+
+    # --- state -------------------------------------------------------------------------------
+    @property
+    def time(self) -> float:
+        return float(self._data.time)
+
+    @property
+    def q(self) -> np.ndarray:
+        return self._data.qpos[self._arm_qpos].copy()
+
+    @property
+    def v(self) -> np.ndarray:
+        return self._data.qvel[self._arm_dof].copy()
+
+    def tool_pose(self) -> np.ndarray:
+        """4x4 pose of the tool frame as simulated."""
+        T = np.eye(4)
+        T[:3, :3] = self._data.xmat[self._tool_body].reshape(3, 3)
+        T[:3, 3] = self._data.xpos[self._tool_body]
+        return T
+
+    def trash_position(self) -> np.ndarray:
+        return self._data.xpos[self._trash_body].copy()
+
+    def trash_in_dustpan(self) -> bool:
+        """Success as the physics judges it: the trash's centre inside the dustpan's footprint."""
+        x, y, _ = self.trash_position()
+        return self.layout.in_dustpan(x, y)
+
+    # --- camera ------------------------------------------------------------------------------
+    def render(self, with_trash: bool = True) -> np.ndarray:
+        """The camera frame, HxWx3 uint8; `with_trash=False` renders the scene without the trash."""
+        if self._renderer is None:
+            self._renderer = mujoco.Renderer(self._model, self.camera.height, self.camera.width)
+        rgba = self.physics.model.geom_rgba
+        if not with_trash:
+            rgba[self._trash_geoms, 3] = 0.0
+        try:
+            self._renderer.update_scene(self._data, camera=self._camera_id)
+            return self._renderer.render().copy()
+        finally:
+            rgba[self._trash_geoms] = self._trash_rgba
+
+    def project(self, point_world) -> np.ndarray:
+        """Exact (u, v) pixel position of world point(s) in the camera frame (see camera.py)."""
+        return self.camera.project(point_world)
+
+    def close(self) -> None:
+        if self._renderer is not None:
+            self._renderer.close()
+            self._renderer = None

@@ -1,0 +1,134 @@
+"""The gate's own jerk-limited brake: per joint, time-optimal, to rest.
+
+Each joint brings its acceleration to the braking side at full jerk, holds
+full deceleration if it needs it, and releases it at full jerk so that velocity
+and acceleration reach zero together. The profile never fails and is its own
+continuation (Bellman): braking for one tick and braking again from the new
+state follows the same curve, which is what makes "the state is safe if its
+brake stays inside the limits" an invariant the gate can keep.
+
+The profile assumes the state came from a jerk-limited motion within the same
+limits (|a| <= a_max, and v + a|a|/(2 j_max) within the velocity limit), as
+Ruckig's and this brake's states are.
+
+Per-joint float arithmetic, not numpy: for 7 joints it is several times
+faster than numpy's per-call overhead, and this runs on every tick.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from functools import cached_property
+
+import numpy as np
+
+from safety.limits import JointLimits
+
+
+def _phases(v: float, a: float, a_max: float, j_max: float) -> tuple[float, float, float, float]:
+    """(sign, t1, t2, t3): jerk -sign*j_max for t1, 0 for t2, +sign*j_max for t3."""
+    # In the frame where the velocity left after zeroing the acceleration is
+    # non-negative, braking means negative jerk first.
+    coast = v + a * abs(a) / (2.0 * j_max)
+    sign = math.copysign(1.0, coast) if coast != 0.0 else (math.copysign(1.0, a) if a != 0.0 else 0.0)
+    vs, as_ = sign * v, sign * a
+    peak = -math.sqrt(max(0.5 * as_ * as_ + vs * j_max, 0.0))
+    saturated = peak < -a_max
+    # A state a rounding error beyond a_max holds that acceleration rather
+    # than reaching it with a negative-length phase.
+    peak = min(max(peak, -a_max), as_, 0.0)
+    t2 = max(vs + (as_ * as_ - 2.0 * peak * peak) / (2.0 * j_max), 0.0) / -peak if saturated else 0.0
+    return sign, (as_ - peak) / j_max, t2, -peak / j_max
+
+
+def _advance(q: float, v: float, a: float, sign: float, j_max: float, t1: float, t2: float, t3: float, t: float):
+    for jerk, h in ((-sign * j_max, t1), (0.0, t2), (sign * j_max, t3)):
+        h = min(h, t)
+        q += h * (v + h * (a / 2.0 + h * jerk / 6.0))
+        v += h * (a + h * jerk / 2.0)
+        a += h * jerk
+        t -= h
+    if t > 0.0:
+        return q, 0.0, 0.0
+    return q, v, a
+
+
+def _turn(q: float, v: float, a: float, sign: float, j_max: float) -> float:
+    # The only place the brake can reverse before its end: moving against the
+    # braking side while the acceleration still pushes towards it (first
+    # phase). Elsewhere a braked joint moves one way only.
+    vs, as_ = sign * v, sign * a
+    if vs >= 0.0:
+        return q
+    tau = (as_ - math.sqrt(max(as_ * as_ + 2.0 * j_max * vs, 0.0))) / j_max
+    return q + sign * tau * (vs + tau * (as_ / 2.0 - tau * j_max / 6.0))
+
+
+def stop_interval(q: float, v: float, a: float, a_max: float, j_max: float) -> tuple[float, float]:
+    """Lowest and highest position of one joint along its brake from (q, v, a)."""
+    sign, t1, t2, t3 = _phases(v, a, a_max, j_max)
+    q_stop = _advance(q, v, a, sign, j_max, t1, t2, t3, math.inf)[0]
+    q_turn = _turn(q, v, a, sign, j_max)
+    return min(q, q_turn, q_stop), max(q, q_turn, q_stop)
+
+
+@dataclass(frozen=True)
+class BrakeProfile:
+    """The brake of every joint from the state (q, v, a); positions as lists of floats."""
+
+    q: list[float]
+    v: list[float]
+    a: list[float]
+    j_max: list[float]
+    phases: list[tuple[float, float, float, float]]
+    """(sign, t1, t2, t3) per joint, see :func:`_phases`."""
+
+    @classmethod
+    def from_state(cls, q, v, a, limits: JointLimits) -> BrakeProfile:
+        q, v, a = (np.asarray(x, dtype=float).tolist() for x in (q, v, a))
+        j_max = limits.j_max.tolist()
+        phases = [_phases(*args) for args in zip(v, a, limits.a_max.tolist(), j_max)]
+        return cls(q, v, a, j_max, phases)
+
+    def at(self, t: float) -> tuple[list[float], list[float], list[float]]:
+        """(q, v, a) after t seconds of braking; exactly at rest once a joint's profile is over."""
+        states = [_advance(*args, *p, t) for *args, p in zip(self.q, self.v, self.a, self.j_max, self.phases)]
+        q, v, a = zip(*states)
+        return list(q), list(v), list(a)
+
+    @cached_property
+    def q_stop(self) -> list[float]:
+        """Where each joint comes to rest."""
+        return [_advance(*args, *p, math.inf)[0] for *args, p in zip(self.q, self.v, self.a, self.j_max, self.phases)]
+
+    @cached_property
+    def _q_turn(self) -> list[float]:
+        return [_turn(q, v, a, p[0], j) for q, v, a, j, p in zip(self.q, self.v, self.a, self.j_max, self.phases)]
+
+    def extent(self) -> tuple[list[float], list[float]]:
+        """(lowest, highest) position of each joint along the whole brake."""
+        points = list(zip(self.q, self._q_turn, self.q_stop))
+        return [min(p) for p in points], [max(p) for p in points]
+
+    @property
+    def time(self) -> np.ndarray:
+        """Time to standstill per joint (s)."""
+        return np.array([t1 + t2 + t3 for _, t1, t2, t3 in self.phases])
+
+    @property
+    def distance(self) -> np.ndarray:
+        """Path length travelled by each joint until standstill (rad)."""
+        return np.array([abs(t - q) + abs(s - t) for q, t, s in zip(self.q, self._q_turn, self.q_stop)])
+
+
+def braking_time_and_distance(v, a, limits: JointLimits) -> tuple[np.ndarray, np.ndarray]:
+    """Predicted controlled-stop time (s) and travelled distance (rad) per joint.
+
+    This is the brake the gate applies on a stop, so it predicts what a stop
+    from the state (v, a) costs, to the tick: the gate reaches standstill at
+    the first tick at or after this time.
+    """
+    v = np.asarray(v, dtype=float)
+    profile = BrakeProfile.from_state(np.zeros_like(v), v, a, limits)
+    return profile.time, profile.distance

@@ -1,0 +1,31 @@
+"""Brake in time before a joint limit.
+
+The free Ruckig has no position limits. A candidate is admitted only if the
+gate's brake from it stays inside the limits; otherwise the gate brakes from
+the current state, whose brake was admitted the tick before. The current
+state is therefore always one from which a stop inside the limits exists.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from safety.braking import BrakeProfile
+from safety.checks.base import CommandCheck
+from safety.records import JointState
+
+SLACK = 1e-9
+"""rad kept free of the bounds, so that rounding on the brake never crosses them."""
+
+
+class PositionLimitCheck(CommandCheck):
+    name = "position_limit"
+    latches = False
+
+    def __init__(self, lower: np.ndarray, upper: np.ndarray):
+        self.lower = (np.asarray(lower, dtype=float) + SLACK).tolist()
+        self.upper = (np.asarray(upper, dtype=float) - SLACK).tolist()
+
+    def admits(self, candidate: JointState, brake: BrakeProfile) -> bool:
+        lowest, highest = brake.extent()
+        return all(lo <= x for lo, x in zip(self.lower, lowest)) and all(x <= hi for x, hi in zip(highest, self.upper))

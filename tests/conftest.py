@@ -1,0 +1,23 @@
+import sys
+from pathlib import Path
+
+import pytest
+
+from lwr_control.ik import IK
+from lwr_control.robot import LWR_URDF
+
+PANDA_URDF = (Path(sys.prefix) / "lib" / f"python{sys.version_info.major}.{sys.version_info.minor}" / "site-packages"
+              / "cmeel.prefix" / "share" / "example-robot-data" / "robots" / "panda_description" / "urdf"
+              / "panda.urdf")
+
+
+@pytest.fixture(scope="session")
+def lwr_ik() -> IK:
+    return IK.from_urdf(LWR_URDF, "tool")
+
+
+@pytest.fixture(scope="session")
+def panda_ik() -> IK:
+    if not PANDA_URDF.is_file():
+        pytest.fail(f"example-robot-data's Panda is missing at {PANDA_URDF}")
+    return IK.from_urdf(PANDA_URDF, "panda_hand_tcp")

@@ -9,7 +9,8 @@ from safety import SafetyGate, lwr4plus_limits
 
 from .config import EpisodeConfig
 from .ik import IK
-from .loop import EXTRA_COLUMNS, ZeroForcing, run_episode
+from .loop import EXTRA_COLUMNS, run_episode
+from .policies import ZeroForcing
 from .recorder import EpisodeRecorder
 from .robot import LWR_URDF
 from .task import home_configuration, trash_start

@@ -12,7 +12,6 @@ Every arrow is a plain call with plain data; the loop owns no global state. Per 
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass
 
 import numpy as np
 
@@ -20,30 +19,12 @@ from dmp import DMP
 
 from .config import EpisodeConfig
 from .ik import IK, tool_pose
+from .policies import Observation
 from .recorder import EpisodeRecorder
 from .world import SweepWorld
 
 EXTRA_COLUMNS = (["t", "x_ref", "y_ref", "yaw_ref", "tool_yaw"] + [f"q{i}_cmd" for i in range(1, 8)]
                  + ["status"])
-
-
-@dataclass
-class Observation:
-    """What a policy may look at this tick: the clock, the latest camera frame, the true trash."""
-
-    t: float
-    s: float
-    image: np.ndarray | None
-    trash_xy: np.ndarray
-
-
-class ZeroForcing:
-    """The `straight` policy: F = 0, so the DMP moves on the straight line from H to G."""
-
-    name = "straight"
-
-    def forcing(self, obs: Observation) -> np.ndarray:
-        return np.zeros(3)
 
 
 def make_dmp(config: EpisodeConfig) -> DMP:

@@ -209,7 +209,7 @@ class SafetyGate:
                 raise PlannerError(f"implausible output q={candidate.q} v={candidate.v} a={candidate.a}")
         except Exception as error:  # Ruckig raises on some valid inputs; brake instead
             if "ruckig" not in self._reasons:
-                logger.warning("safety gate: Ruckig failed, braking: %s", str(error).splitlines()[0])
+                logger.warning("safety gate: Ruckig failed, braking: %.200s", str(error).strip() or repr(error))
                 logger.debug("safety gate: Ruckig failure in full: %s", error)
             return self._brake_tick(LIMITED, reasons + ("ruckig",))
 
@@ -304,8 +304,14 @@ def _as_target(q_target, v_target, ages) -> Target:
         except (TypeError, ValueError):
             return np.array([np.nan])
 
+    def age(value) -> float:
+        try:
+            return float(value)
+        except (TypeError, ValueError):
+            return math.nan  # the watchdog treats an unreadable age as stale
+
     return Target(
         vector(q_target),
         None if v_target is None else vector(v_target),
-        {} if ages is None else {str(k): float(v) for k, v in ages.items()},
+        {} if ages is None else {str(k): age(v) for k, v in ages.items()},
     )

@@ -18,6 +18,10 @@ def build_arena(layout: Layout, camera: Camera, timestep: float) -> mjcf.RootEle
     root = mjcf.RootElement(model="sweeping")
     root.option.timestep = timestep
     root.option.integrator = "implicitfast"  # the PD actuators' damping is integrated implicitly
+    # elliptic friction cones with a high impratio: with the default pyramidal cones, soft contacts
+    # let pushed trash creep sideways along the blade (~8 cm over a 0.6 m push)
+    root.option.cone = "elliptic"
+    root.option.impratio = 10
     root.compiler.angle = "radian"
     root.visual.quality.shadowsize = 0
     root.visual.quality.offsamples = 0  # multisample resolve dominates software readPixels

@@ -17,12 +17,15 @@ class Layout:
     table_max: tuple[float, float] = (1.05, 0.75)
     tool_height: float = 0.006                         # blade bottom above the table top
     home: tuple[float, float, float] = (0.45, 0.40, -np.pi / 2)    # H: x, y, yaw
-    goal: tuple[float, float, float] = (0.47, -0.44, -np.pi / 2)   # G: where the blade ends
     region_min: tuple[float, float] = (0.58, -0.10)   # start region of the trash, corner to corner
-    region_max: tuple[float, float] = (0.72, 0.14)
-    dustpan_center: tuple[float, float] = (0.47, -0.45)
-    dustpan_inner: tuple[float, float] = (0.26, 0.16)  # inner width along x, depth along y
+    region_max: tuple[float, float] = (0.70, 0.12)
+    dustpan_center: tuple[float, float] = (0.45, -0.45)
+    # heading of the way into the pan: the opening faces the region, so trash pushed from anywhere
+    # in it arrives within ~12 degrees of the pan's axis
+    dustpan_heading: float = -np.pi / 2 - 0.38
+    dustpan_inner: tuple[float, float] = (0.26, 0.16)  # inner width (across the axis), depth (along it)
     dustpan_wall: tuple[float, float] = (0.01, 0.04)   # thickness, height
+    goal_setback: float = 0.02                         # G lies this far before the pan's centre
 
     def __post_init__(self):
         for name in ("tool_height",):
@@ -33,6 +36,12 @@ class Layout:
                 raise ValueError(f"Layout.{what}_min must lie below {what}_max in x and y, got {lo} and {hi}")
         if not all(self.on_table(x, y) for x, y in (self.region_min, self.region_max, self.home[:2], self.goal[:2])):
             raise ValueError("Layout: home, goal and the start region must lie on the table")
+
+    @property
+    def goal(self) -> tuple[float, float, float]:
+        """G: where the blade ends, facing into the pan, with the pushed trash just ahead of it."""
+        c, h = self.dustpan_center, self.dustpan_heading
+        return (c[0] - self.goal_setback * np.cos(h), c[1] - self.goal_setback * np.sin(h), h)
 
     def region_point(self, a: float, b: float) -> np.ndarray:
         """Point of the table given relative to the start region: (0, 0) and (1, 1) are its corners;
@@ -49,6 +58,8 @@ class Layout:
 
     def in_dustpan(self, x: float, y: float) -> bool:
         """Whether (x, y) lies inside the dustpan's inner footprint."""
-        cx, cy = self.dustpan_center
+        dx, dy = x - self.dustpan_center[0], y - self.dustpan_center[1]
+        c, s = np.cos(self.dustpan_heading), np.sin(self.dustpan_heading)
+        along, across = c * dx + s * dy, -s * dx + c * dy
         w, d = self.dustpan_inner
-        return abs(x - cx) <= w / 2 and abs(y - cy) <= d / 2
+        return abs(across) <= w / 2 and abs(along) <= d / 2

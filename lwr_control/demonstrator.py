@@ -1,0 +1,79 @@
+"""The scripted demonstrator: for a trash position T, a sweeping motion (x, y, yaw) over time.
+
+It stands in for the human demonstrations of the thesis' teacher (Pervez & Lee 2017). From the
+home pose H the blade goes round behind the trash to a via point V on the line from the dustpan
+G through T, turned across that line; it then pushes straight through T to G, turns the blade back
+to G's heading, and rests:
+
+    H --approach--> V = T + d_via * (T - G)/|T - G| --push--> G --turn--> rest
+
+Each segment is a minimum-jerk rest-to-rest motion, so position, velocity and acceleration are
+continuous everywhere (the acceleration is zero at every via point).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from dmp import wrap
+
+from .world.layout import Layout
+
+
+@dataclass(frozen=True)
+class DemoTiming:
+    approach: float = 3.0   # s, H to V
+    push: float = 3.8       # s, V to G
+    turn: float = 0.8       # s, blade back to G's heading
+    via_distance: float = 0.09  # m behind the trash's centre
+
+    def __post_init__(self):
+        for name in ("approach", "push", "turn", "via_distance"):
+            if not getattr(self, name) > 0:
+                raise ValueError(f"DemoTiming.{name} must be positive")
+
+    @property
+    def motion(self) -> float:
+        return self.approach + self.push + self.turn
+
+
+def _min_jerk(p: np.ndarray) -> np.ndarray:
+    p = np.clip(p, 0.0, 1.0)
+    return p ** 3 * (10.0 - 15.0 * p + 6.0 * p * p)
+
+
+def via_point(layout: Layout, trash_xy, via_distance: float) -> tuple[np.ndarray, float]:
+    """V and the pushing heading for trash at T: behind T on the line from G, facing G."""
+    T = np.asarray(trash_xy, dtype=float)
+    G = np.asarray(layout.goal[:2])
+    away = T - G
+    norm = np.linalg.norm(away)
+    if norm < 1e-6:
+        raise ValueError(f"trash position {T} lies on the goal")
+    away /= norm
+    return T + via_distance * away, float(np.arctan2(-away[1], -away[0]))
+
+
+def sweep_demonstration(layout: Layout, trash_xy, duration: float, dt: float,
+                        timing: DemoTiming = DemoTiming()) -> tuple[np.ndarray, np.ndarray]:
+    """Times t (N,) on the control grid and the path X (N, 3) of (x, y, yaw), yaw continuous."""
+    n = int(round(duration / dt)) + 1
+    if timing.motion > duration:
+        raise ValueError(f"the demonstration needs {timing.motion:.2f} s, more than the duration {duration} s")
+    t = np.arange(n) * dt
+    H, G = np.array(layout.home, dtype=float), np.array(layout.goal, dtype=float)
+    V_xy, push_yaw = via_point(layout, trash_xy, timing.via_distance)
+    # continuous yaw: every heading is taken the short way from the previous one
+    yaw_v = H[2] + wrap(push_yaw - H[2])
+    yaw_g = yaw_v + wrap(G[2] - yaw_v)
+    V = np.array([V_xy[0], V_xy[1], yaw_v])
+    G_push = np.array([G[0], G[1], yaw_v])
+    G_end = np.array([G[0], G[1], yaw_g])
+
+    t1, t2 = timing.approach, timing.approach + timing.push
+    a = _min_jerk(t / timing.approach)[:, None]
+    b = _min_jerk((t - t1) / timing.push)[:, None]
+    c = _min_jerk((t - t2) / timing.turn)[:, None]
+    X = H + a * (V - H) + b * (G_push - V) + c * (G_end - G_push)
+    return t, X

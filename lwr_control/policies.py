@@ -1,0 +1,56 @@
+"""Policies: what gives the DMPs their forcing terms F (x, y, yaw) each tick.
+
+Each has one verb, `forcing(obs) -> (3,)`, where obs carries the phase s, the latest camera frame
+and the trash's true position (for the oracle policies).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from dmp import DMP, TaskParameterizedGMR, interpolate_forcing
+
+
+@dataclass
+class Observation:
+    """What a policy may look at this tick: the clock, the latest camera frame, the true trash."""
+
+    t: float
+    s: float
+    image: np.ndarray | None
+    trash_xy: np.ndarray
+
+
+class ZeroForcing:
+    """`straight`: F = 0, so the DMP moves on the straight line from H to G."""
+
+    name = "straight"
+
+    def forcing(self, obs: Observation) -> np.ndarray:
+        return np.zeros(3)
+
+
+class DemoForcing:
+    """`demo`: the forcing terms fitted to one scripted demonstration, replayed open loop over s."""
+
+    name = "demo"
+
+    def __init__(self, dmp: DMP, t: np.ndarray, X: np.ndarray):
+        s, F = dmp.fit_demo(t, X)
+        self._F_of_s = interpolate_forcing(s, F)
+
+    def forcing(self, obs: Observation) -> np.ndarray:
+        return self._F_of_s(obs.s)
+
+
+class TeacherForcing:
+    """`teacher`: the task-parameterized GMR fed with the trash's true current position (an oracle)."""
+
+    name = "teacher"
+
+    def __init__(self, teacher: TaskParameterizedGMR):
+        self.teacher = teacher
+
+    def forcing(self, obs: Observation) -> np.ndarray:
+        return self.teacher.predict(obs.s, obs.trash_xy)

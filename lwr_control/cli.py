@@ -4,12 +4,14 @@ from __future__ import annotations
 import argparse
 import json
 import sys
+from dataclasses import replace
 from datetime import datetime
 from pathlib import Path
 
 import numpy as np
 
 EPILOG = "Run 'lwr COMMAND --help' for the options of a command."
+POLICY_CHOICES = ["straight", "demo", "teacher"]
 
 
 def _add_trash_options(p: argparse.ArgumentParser) -> None:
@@ -30,8 +32,11 @@ def build_parser() -> argparse.ArgumentParser:
     run = sub.add_parser("run", help="run one simulated sweeping episode (video, log, summary)",
                          description="Run one episode in the simulator and write episode.mp4, log.csv and "
                                      "summary.json into --out.")
-    run.add_argument("--policy", default="straight", choices=["straight"],
-                     help="what shapes the motion: straight = zero forcing, the straight line H -> G")
+    run.add_argument("--policy", default="straight", choices=POLICY_CHOICES,
+                     help="what shapes the motion: straight = zero forcing (the straight line H -> G); "
+                          "demo = the scripted demonstration for the true start; teacher = the GMR teacher "
+                          "fed with the true trash position")
+    run.add_argument("--teacher", type=Path, help="teacher file (default: the one shipped in the package)")
     run.add_argument("--object", default="marker", help="trash object: marker, sponge, paper_ball, bottle_cap, cardboard")
     _add_trash_options(run)
     run.add_argument("--seed", type=int, default=0, help="seed of every random choice (default 0)")
@@ -51,37 +56,111 @@ def build_parser() -> argparse.ArgumentParser:
                                                              "elbow-up seed, or mid-range for other robots)")
     ik.add_argument("--json", action="store_true", help="print one JSON object")
 
+    teach = sub.add_parser("teach", help="record scripted demonstrations and fit the GMR teacher",
+                           description="Run demonstrations on a grid of trash starts over the region (both cores) "
+                                       "and fit the task-parameterized GMR F(s, T); writes an .npz file.")
+    teach.add_argument("--out", type=Path, help="teacher file to write (default: the package's teacher.npz)")
+    teach.add_argument("--grid", type=int, default=5, help="demonstrations per side of the grid (default 5: 25 demos)")
+    teach.add_argument("--components", type=int, default=20, help="Gaussian components (default 20)")
+    teach.add_argument("--seed", type=int, default=0, help="seed of the EM initialisation")
+    teach.add_argument("--workers", type=int, default=2, help="processes (default 2)")
+    teach.add_argument("--json", action="store_true", help="print one JSON object")
+
+    ev = sub.add_parser("eval", help="evaluate a policy over many seeded episodes",
+                        description="Run N episodes drawn from --seed (start positions, objects) on both cores "
+                                    "and print the success rate, per-episode results, safety counts and timing.")
+    ev.add_argument("--policy", default="teacher", choices=POLICY_CHOICES)
+    ev.add_argument("--episodes", type=int, default=20)
+    ev.add_argument("--seed", type=int, default=0)
+    ev.add_argument("--objects", default="marker", help="comma-separated object names (drawn per episode)")
+    ev.add_argument("--region", default="inside", choices=["inside", "outside", "all"],
+                    help="where the starts are drawn: inside the region, in a ring around it, or both")
+    ev.add_argument("--teacher", type=Path, help="teacher file (default: the one shipped in the package)")
+    ev.add_argument("--workers", type=int, default=2, help="processes (default 2)")
+    ev.add_argument("--json", action="store_true", help="print one JSON object")
+
     bench = sub.add_parser("bench", help="measure the latency of the control tick's parts")
     bench.add_argument("--json", action="store_true", help="print one JSON object")
     return parser
 
 
-def cmd_run(args) -> int:
+def _progress_bar(total: int, desc: str, unit: str, quiet: bool, every: int = 1):
     from tqdm import tqdm
 
+    bar = tqdm(total=total, unit=unit, desc=desc, disable=quiet, leave=False, mininterval=0.5, file=sys.stderr)
+
+    def progress(k, n):
+        if k % every == 0 or k == n:
+            bar.update(k - bar.n)
+
+    return bar, progress
+
+
+def cmd_run(args) -> int:
     from .config import EpisodeConfig
-    from .episode import run_default_episode
+    from .episode import DEFAULT_TEACHER, Stack
+    from .task import trash_start
+    from .world import Layout
 
     config = (EpisodeConfig.from_toml(args.config, duration=args.duration) if args.config
               else EpisodeConfig(**({"duration": args.duration} if args.duration else {})))
     if args.no_video:
-        config = EpisodeConfig(**{**config.__dict__, "video": False})
+        config = replace(config, video=False)
+    start = trash_start(Layout(), np.random.default_rng(args.seed), trash_xy=args.trash_xy, trash_rel=args.trash_rel)
     out = args.out or Path("runs") / datetime.now().strftime("%Y%m%d-%H%M%S")
-    bar = tqdm(total=config.n_ticks, unit="tick", desc="episode", disable=args.json, leave=False,
-               mininterval=0.5, file=sys.stderr)
-
-    def progress(k, n):
-        if k % 250 == 0 or k == n:
-            bar.update(k - bar.n)
-
-    summary = run_default_episode(config, policy=args.policy, object_name=args.object, seed=args.seed,
-                                  trash_xy=args.trash_xy, trash_rel=args.trash_rel, out_dir=out, progress=progress)
-    bar.close()
+    stack = Stack(config, teacher_path=args.teacher or DEFAULT_TEACHER)
+    stack.policy(args.policy, start)  # fail on a missing teacher before anything is written
+    bar, progress = _progress_bar(config.n_ticks, "episode", "tick", args.json, every=250)
+    try:
+        summary = stack.run(args.policy, args.object, start, out_dir=out, progress=progress,
+                            meta={"seed": args.seed})
+    finally:
+        bar.close()
+        stack.close()
     if args.json:
         print(json.dumps(summary))
     else:
         verdict = "trash in the dustpan" if summary["success"] else "trash NOT in the dustpan"
         print(f"{summary['policy']} policy, {summary['object']}: {verdict}; outputs in {out}/")
+    return 0
+
+
+def cmd_teach(args) -> int:
+    from .episode import DEFAULT_TEACHER
+    from .teaching import teach
+
+    bar, progress = _progress_bar(args.grid ** 2, "demonstrations", "demo", args.json)
+    try:
+        report = teach(args.out or DEFAULT_TEACHER, per_side=args.grid, n_components=args.components,
+                       seed=args.seed, workers=args.workers, progress=progress)
+    finally:
+        bar.close()
+    print(json.dumps(report) if args.json else
+          f"teacher fitted on {report['successful']}/{report['demonstrations']} demonstrations: {report['teacher']}")
+    return 0
+
+
+def cmd_eval(args) -> int:
+    from .episode import DEFAULT_TEACHER
+    from .evaluation import evaluate
+    from .world.trash import trash_spec
+
+    objects = [o.strip() for o in args.objects.split(",") if o.strip()]
+    for name in objects:
+        trash_spec(name)
+    bar, progress = _progress_bar(args.episodes, f"eval {args.policy}", "episode", args.json)
+    try:
+        result = evaluate(args.policy, args.episodes, args.seed, objects, region=args.region,
+                          workers=args.workers, teacher_path=args.teacher or DEFAULT_TEACHER, progress=progress)
+    finally:
+        bar.close()
+    if args.json:
+        print(json.dumps(result))
+    else:
+        s = result["safety"]
+        print(f"{args.policy}: {result['successes']}/{len(result['episodes'])} episodes succeeded "
+              f"({100 * result['success_rate']:.1f} %), region {args.region}; safety violations {s['violations']}, "
+              f"stops {s['stops']}; {result['timing']['wall_time_s']:.0f} s")
     return 0
 
 
@@ -127,7 +206,7 @@ def cmd_bench(args) -> int:
     return 0
 
 
-COMMANDS = {"run": cmd_run, "ik": cmd_ik, "bench": cmd_bench}
+COMMANDS = {"run": cmd_run, "ik": cmd_ik, "teach": cmd_teach, "eval": cmd_eval, "bench": cmd_bench}
 
 
 def main(argv=None) -> int:

@@ -1,51 +1,84 @@
-"""One episode end to end with the default world: what `lwr run` does."""
+"""The robot-side pieces of an episode, built once and reused: what `lwr run` and `lwr eval` drive."""
 from __future__ import annotations
 
 from pathlib import Path
 
 import numpy as np
 
+from dmp import TaskParameterizedGMR
 from safety import SafetyGate, lwr4plus_limits
 
 from .config import EpisodeConfig
+from .demonstrator import sweep_demonstration
 from .ik import IK
-from .loop import EXTRA_COLUMNS, run_episode
-from .policies import ZeroForcing
+from .loop import EXTRA_COLUMNS, make_dmp, run_episode
+from .policies import DemoForcing, TeacherForcing, ZeroForcing
 from .recorder import EpisodeRecorder
 from .robot import LWR_URDF
-from .task import home_configuration, trash_start
+from .task import home_configuration
 from .world import Layout, SweepWorld
 
-POLICIES = {"straight": ZeroForcing}
+DATA_DIR = Path(__file__).resolve().parent / "data"
+DEFAULT_TEACHER = DATA_DIR / "teacher.npz"
+POLICIES = ("straight", "demo", "teacher")
 
 
-def make_policy(name: str):
-    try:
-        return POLICIES[name]()
-    except KeyError:
-        raise ValueError(f"unknown policy {name!r}; known: {', '.join(POLICIES)}") from None
+class Stack:
+    """IK, home pose, a world per object and the teacher, for any number of episodes."""
 
+    def __init__(self, config: EpisodeConfig = EpisodeConfig(), layout: Layout = Layout(),
+                 teacher_path: str | Path = DEFAULT_TEACHER):
+        self.config, self.layout = config, layout
+        self.ik = IK.from_urdf(LWR_URDF, "tool")
+        self.q_home = home_configuration(self.ik, layout)
+        self.ik.posture = self.q_home
+        self.teacher_path = Path(teacher_path)
+        self._teacher = None
+        self._worlds: dict[str, SweepWorld] = {}
 
-def run_default_episode(config: EpisodeConfig, policy: str = "straight", object_name: str = "marker",
-                        seed: int = 0, trash_xy=None, trash_rel=None, out_dir: str | Path | None = None,
-                        layout: Layout = Layout(), progress=None) -> dict:
-    """Build the world, place the trash (given, or drawn from the region with `seed`), run, record."""
-    rng = np.random.default_rng(seed)
-    start = trash_start(layout, rng, trash_xy=trash_xy, trash_rel=trash_rel)
-    pol = make_policy(policy)
-    world = SweepWorld(object_name, layout=layout, timestep=config.physics_dt, control_dt=config.control_dt)
-    world.place_trash(start)  # validates the start before any output is written
-    ik = IK.from_urdf(LWR_URDF, "tool")
-    q_home = home_configuration(ik, layout)
-    ik.posture = q_home
-    gate = SafetyGate(lwr4plus_limits(), config.control_dt, q_home)
-    recorder = (EpisodeRecorder(out_dir, EXTRA_COLUMNS, fps=config.camera_fps, video=config.video)
-                if out_dir is not None else None)
-    try:
-        summary = run_episode(world, ik, gate, pol, config, q_home, start, recorder=recorder, progress=progress)
-        summary["seed"] = seed
-    finally:
-        world.close()
-    if recorder is not None:
-        recorder.close(summary)
-    return summary
+    def world(self, object_name: str) -> SweepWorld:
+        if object_name not in self._worlds:
+            self._worlds[object_name] = SweepWorld(object_name, layout=self.layout, timestep=self.config.physics_dt,
+                                                   control_dt=self.config.control_dt)
+        return self._worlds[object_name]
+
+    def teacher(self) -> TaskParameterizedGMR:
+        if self._teacher is None:
+            if not self.teacher_path.is_file():
+                raise ValueError(f"teacher file not found: {self.teacher_path} (create it with 'lwr teach')")
+            self._teacher = TaskParameterizedGMR.load(self.teacher_path)
+        return self._teacher
+
+    def policy(self, name: str, trash_start):
+        if name == "straight":
+            return ZeroForcing()
+        if name == "demo":  # the scripted demonstration for this start, through the DMP (an oracle)
+            t, X = sweep_demonstration(self.layout, trash_start, self.config.duration, self.config.control_dt)
+            return DemoForcing(make_dmp(self.config), t, X)
+        if name == "teacher":
+            return TeacherForcing(self.teacher())
+        raise ValueError(f"unknown policy {name!r}; known: {', '.join(POLICIES)}")
+
+    def gate(self) -> SafetyGate:
+        return SafetyGate(lwr4plus_limits(), self.config.control_dt, self.q_home)
+
+    def run(self, policy: str, object_name: str, trash_start, out_dir: str | Path | None = None,
+            progress=None, on_tick=None, meta: dict | None = None) -> dict:
+        """One episode; with `out_dir`, also its video, log and summary files (`meta` joins the summary)."""
+        world = self.world(object_name)
+        start = np.asarray(trash_start, dtype=float)
+        world.place_trash(start)  # validates the start before any output is written
+        pol = self.policy(policy, start)
+        recorder = (EpisodeRecorder(out_dir, EXTRA_COLUMNS, fps=self.config.camera_fps, video=self.config.video)
+                    if out_dir is not None else None)
+        summary = run_episode(world, self.ik, self.gate(), pol, self.config, self.q_home, start,
+                              recorder=recorder, progress=progress, on_tick=on_tick)
+        summary.update(meta or {})
+        if recorder is not None:
+            recorder.close(summary)
+        return summary
+
+    def close(self) -> None:
+        for world in self._worlds.values():
+            world.close()
+        self._worlds.clear()

@@ -18,6 +18,23 @@ def home_configuration(ik: IK, layout: Layout) -> np.ndarray:
     return q
 
 
+REGIONS = ("inside", "outside", "all")
+OUTSIDE_SPAN = 0.5  # "outside" starts lie within this share of the region's size around it
+
+
+def sample_relative(rng: np.random.Generator, region: str = "inside") -> np.ndarray:
+    """A start relative to the region, uniform over `region`: inside [0,1]^2, outside it in the ring
+    [-0.5, 1.5]^2 minus [0,1]^2, or all of [-0.5, 1.5]^2."""
+    if region not in REGIONS:
+        raise ValueError(f"unknown region {region!r}; known: {', '.join(REGIONS)}")
+    if region == "inside":
+        return rng.uniform(0.0, 1.0, size=2)
+    while True:
+        ab = rng.uniform(-OUTSIDE_SPAN, 1.0 + OUTSIDE_SPAN, size=2)
+        if region == "all" or not np.all((ab >= 0.0) & (ab <= 1.0)):
+            return ab
+
+
 def trash_start(layout: Layout, rng: np.random.Generator, trash_xy=None, trash_rel=None) -> np.ndarray:
     """Start position of the trash: given in metres, relative to the region, or drawn uniformly in it."""
     if trash_xy is not None and trash_rel is not None:
@@ -27,7 +44,7 @@ def trash_start(layout: Layout, rng: np.random.Generator, trash_xy=None, trash_r
     elif trash_rel is not None:
         xy = layout.region_point(*trash_rel)
     else:
-        xy = layout.region_point(*rng.uniform(0.0, 1.0, size=2))
+        xy = layout.region_point(*sample_relative(rng))
     if xy.shape != (2,) or not np.all(np.isfinite(xy)):
         raise ValueError(f"trash position must be two finite numbers, got {xy!r}")
     return xy

@@ -31,6 +31,12 @@ class Audit:
     """Largest |difference| / limit of each order."""
 
     @property
+    def violations(self) -> int:
+        """How many of the five requirements (finite, position, velocity, acceleration, jerk) fail."""
+        return (int(not self.finite) + int(self.position_excess > 0.0)
+                + sum(int(r > 1.0 + RTOL) for r in (self.velocity_ratio, self.acceleration_ratio, self.jerk_ratio)))
+
+    @property
     def ok(self) -> bool:
         return (
             self.finite

@@ -6,7 +6,7 @@ where the OS reports them). One connection per press: the client sends
 ``STOP <reason>\\n`` (UTF-8), the server calls ``on_stop(reason)`` and answers
 ``ACK\\n``, or ``ERR\\n`` if on_stop raised. From a shell::
 
-    python -m safety.stop_hook "reason"      # exit status 0 if acknowledged
+    python -m safety "reason"      # exit status 0 if acknowledged
 """
 
 from __future__ import annotations
@@ -18,7 +18,6 @@ import socket
 import socketserver
 import stat
 import struct
-import sys
 import tempfile
 import threading
 from collections.abc import Callable
@@ -157,7 +156,3 @@ def main(argv: list[str] | None = None) -> int:
     received = press_stop(args.reason, args.path, args.timeout)
     print("stop acknowledged" if received else "no controller acknowledged the stop")
     return 0 if received else 1
-
-
-if __name__ == "__main__":
-    sys.exit(main())

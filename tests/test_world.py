@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from lwr_control.config import EpisodeConfig
-from lwr_control.episode import run_default_episode
+from lwr_control.episode import Stack
 from lwr_control.ik import IK
 from lwr_control.task import home_configuration, trash_start
 from lwr_control.world import Layout, SweepWorld
@@ -130,23 +130,28 @@ SHORT = EpisodeConfig(duration=10.0, video=False)
 
 
 def test_the_blade_pushes_trash_on_its_path_into_the_dustpan():
-    summary = run_default_episode(SHORT, trash_xy=(0.46, 0.05))
+    summary = Stack(SHORT).run("straight", "marker", (0.46, 0.05))
     assert summary["success"], summary
     assert summary["goal_error_m"] < 0.005
 
 
 def test_trash_off_the_straight_path_stays_where_it_was():
-    summary = run_default_episode(SHORT, trash_rel=(0.5, 0.5))
+    summary = Stack(SHORT).run("straight", "marker", Layout().region_point(0.5, 0.5))
     assert not summary["success"]
     assert np.allclose(summary["trash_start"], summary["trash_final"], atol=1e-3)
 
 
-def test_the_same_seed_gives_the_same_episode_bit_for_bit(tmp_path):
-    config = EpisodeConfig(duration=2.0, video=False)
-    a = run_default_episode(config, seed=5, trash_xy=(0.46, 0.25), out_dir=tmp_path / "a")
-    b = run_default_episode(config, seed=5, trash_xy=(0.46, 0.25), out_dir=tmp_path / "b")
+def test_the_same_episode_twice_is_identical_bit_for_bit(tmp_path):
+    stack = Stack(EpisodeConfig(duration=2.0, video=False))
+    a = stack.run("teacher", "sponge", (0.62, 0.05), out_dir=tmp_path / "a")
+    b = stack.run("teacher", "sponge", (0.62, 0.05), out_dir=tmp_path / "b")
     assert (tmp_path / "a" / "log.csv").read_bytes() == (tmp_path / "b" / "log.csv").read_bytes()
     assert a["trash_final"] == b["trash_final"]
-    c = run_default_episode(config, seed=5, out_dir=tmp_path / "c")
-    d = run_default_episode(config, seed=6, out_dir=tmp_path / "d")
-    assert c["trash_start"] != d["trash_start"]  # the seed draws the start position
+
+
+def test_the_seed_draws_the_start_position():
+    layout = Layout()
+    a = trash_start(layout, np.random.default_rng(5))
+    assert np.array_equal(a, trash_start(layout, np.random.default_rng(5)))
+    assert not np.array_equal(a, trash_start(layout, np.random.default_rng(6)))
+    assert layout.in_region(*a)

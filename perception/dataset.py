@@ -1,0 +1,165 @@
+"""Recorded motions in the thesis' layout (its Figure 2.1 and Table 2.1), written and read here.
+
+    DIR/<motion>/imgs/<index>.png   640x480 RGB camera frames, index 0, 1, 2, ...
+    DIR/<motion>/data.txt           one comma-separated row per frame, 15 values:
+                                    clock s, 7 joint angles, 2 tool position, 2 trash position, 3 forcing terms
+    DIR/<motion>/motion.json        (ours, optional) camera intrinsics and pose, the trash's true pixel
+                                    position per frame, object name, seed, ...
+
+A motion is written under a temporary name (`.<motion>.partial`) and renamed when complete, so
+an interrupted generation leaves no folder that looks finished. The reader accepts folders
+without the sidecar (a real recording made like the thesis') and names the file and line of
+any malformed row or missing image.
+"""
+from __future__ import annotations
+
+import json
+import os
+import shutil
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+COLUMNS = (["s"] + [f"q{i}" for i in range(1, 8)] + ["tool_x", "tool_y", "trash_x", "trash_y"]
+           + ["F1", "F2", "F3"])
+N_COLUMNS = len(COLUMNS)
+SIDECAR = "motion.json"
+
+
+class DatasetError(ValueError):
+    """A dataset file or folder that does not follow the layout; the message names it."""
+
+
+@dataclass
+class Motion:
+    path: Path
+    data: np.ndarray                 # (N, 15) rows of data.txt
+    sidecar: dict | None = None      # motion.json, where present
+
+    @property
+    def name(self) -> str:
+        return self.path.name
+
+    def __len__(self) -> int:
+        return self.data.shape[0]
+
+    def image_path(self, index: int) -> Path:
+        return self.path / "imgs" / f"{index}.png"
+
+    def image(self, index: int) -> np.ndarray:
+        """Frame `index` as HxWx3 RGB uint8."""
+        import cv2
+
+        path = self.image_path(index)
+        bgr = cv2.imread(str(path), cv2.IMREAD_COLOR)
+        if bgr is None:
+            raise DatasetError(f"{path}: missing or unreadable image")
+        return bgr[..., ::-1].copy()
+
+    def column(self, name: str) -> np.ndarray:
+        return self.data[:, COLUMNS.index(name)]
+
+    @property
+    def s(self) -> np.ndarray:
+        return self.column("s")
+
+    @property
+    def forcing(self) -> np.ndarray:
+        return self.data[:, 12:15]
+
+    @property
+    def trash_pixels(self) -> np.ndarray | None:
+        """True (u, v) of the trash per frame from the sidecar (simulation), else None."""
+        if self.sidecar is None or "trash_pixels" not in self.sidecar:
+            return None
+        return np.asarray(self.sidecar["trash_pixels"], dtype=float)
+
+
+class MotionWriter:
+    """Write one motion frame by frame; `close()` renames it into place, `abort()` removes it."""
+
+    def __init__(self, root: str | Path, name: str, png_compression: int = 1):
+        self.root = Path(root)
+        self.name = name
+        self.final = self.root / name
+        if self.final.exists():
+            raise DatasetError(f"{self.final} already exists; choose another output folder or remove it")
+        self.tmp = self.root / f".{name}.partial"
+        if self.tmp.exists():  # left by an interrupted run: it never became a motion
+            shutil.rmtree(self.tmp)
+        (self.tmp / "imgs").mkdir(parents=True)
+        self._data = open(self.tmp / "data.txt", "w")
+        self._png = png_compression
+        self.count = 0
+
+    def add(self, image: np.ndarray, row) -> None:
+        import cv2
+
+        row = np.asarray(row, dtype=float)
+        if row.shape != (N_COLUMNS,):
+            raise DatasetError(f"a data.txt row has {N_COLUMNS} values, got {row.shape}")
+        cv2.imwrite(str(self.tmp / "imgs" / f"{self.count}.png"), np.ascontiguousarray(image[..., ::-1]),
+                    [cv2.IMWRITE_PNG_COMPRESSION, self._png])
+        self._data.write(",".join(f"{v:.9g}" for v in row) + "\n")
+        self.count += 1
+
+    def close(self, sidecar: dict | None = None) -> Path:
+        self._data.close()
+        if sidecar is not None:
+            (self.tmp / SIDECAR).write_text(json.dumps(sidecar, indent=1) + "\n")
+        os.replace(self.tmp, self.final)
+        return self.final
+
+    def abort(self) -> None:
+        self._data.close()
+        shutil.rmtree(self.tmp, ignore_errors=True)
+
+
+def read_motion(path: str | Path, check_images: bool = True) -> Motion:
+    """Load one motion folder; DatasetError names the file and line of what is wrong."""
+    path = Path(path)
+    data_file = path / "data.txt"
+    if not data_file.is_file():
+        raise DatasetError(f"{data_file}: missing (every motion folder holds a data.txt)")
+    rows = []
+    for line_no, line in enumerate(data_file.read_text().splitlines(), start=1):
+        if not line.strip():
+            continue
+        fields = line.split(",")
+        if len(fields) != N_COLUMNS:
+            raise DatasetError(f"{data_file}, line {line_no}: {len(fields)} values, expected {N_COLUMNS} "
+                               f"({', '.join(COLUMNS)})")
+        try:
+            values = [float(f) for f in fields]
+        except ValueError:
+            raise DatasetError(f"{data_file}, line {line_no}: not a number in {line.strip()!r}") from None
+        if not all(np.isfinite(values)):
+            raise DatasetError(f"{data_file}, line {line_no}: non-finite value in {line.strip()!r}")
+        rows.append(values)
+    if not rows:
+        raise DatasetError(f"{data_file}: no rows")
+    data = np.array(rows)
+    if check_images:
+        for i in range(len(rows)):
+            if not (path / "imgs" / f"{i}.png").is_file():
+                raise DatasetError(f"{path / 'imgs' / f'{i}.png'}: missing image for line {i + 1} of {data_file}")
+    sidecar = None
+    if (path / SIDECAR).is_file():
+        try:
+            sidecar = json.loads((path / SIDECAR).read_text())
+        except json.JSONDecodeError as exc:
+            raise DatasetError(f"{path / SIDECAR}: not valid JSON ({exc})") from None
+    return Motion(path, data, sidecar)
+
+
+def read_dataset(root: str | Path, check_images: bool = True) -> list[Motion]:
+    """All motion folders of a dataset, in name order (temporary `.partial` folders are skipped)."""
+    root = Path(root)
+    if not root.is_dir():
+        raise DatasetError(f"{root}: not a folder")
+    motions = [read_motion(p, check_images) for p in sorted(root.iterdir())
+               if p.is_dir() and not p.name.startswith(".")]
+    if not motions:
+        raise DatasetError(f"{root}: no motion folders")
+    return motions

@@ -15,6 +15,8 @@ keeps scale 1, and reg_covar (in standardised units) keeps its covariance
 invertible, so task parameters spanning a line or all of 2-D both work.
 """
 
+import math
+
 import numpy as np
 
 from .gmr import GaussianMixtureRegression
@@ -126,7 +128,12 @@ class TaskParameterizedGMR:
         """E[F | s, T]: s scalar or (N,), T (2,) or (N, 2) -> (m,) or (N, m)."""
         if self._gmr is None:
             raise RuntimeError("fit or load the teacher before predict")
-        x = self._inputs(s, T)
+        if np.ndim(s) == 0 and np.shape(T) == (2,):  # one query per control tick: skip the array checks
+            x = np.array([[float(s), float(T[0]), float(T[1])]])
+            if not math.isfinite(x[0] @ x[0]):
+                raise ValueError("s and T must be finite")
+        else:
+            x = self._inputs(s, T)
         z = (x - self._mean[:3]) / self._scale[:3]
         F = self._gmr.predict(z) * self._scale[3:] + self._mean[3:]
         return F[0] if np.ndim(s) == 0 else F

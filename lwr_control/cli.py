@@ -3,6 +3,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import signal
 import sys
 from dataclasses import replace
 from datetime import datetime
@@ -43,8 +44,20 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--out", type=Path, help="output folder (default runs/<timestamp>/)")
     run.add_argument("--config", type=Path, help="TOML file with an [episode] table (see lwr_control/config.py)")
     run.add_argument("--duration", type=float, help="simulated seconds (default 10)")
+    run.add_argument("--disturb", action="append", default=[], metavar="T:DX:DY",
+                     help="move the trash by DX, DY metres at T seconds, like a person's hand (repeatable)")
+    run.add_argument("--fault", action="append", default=[], metavar="KIND@T",
+                     help="inject a fault at T seconds: camera-freeze, perception-nan, perception-crash, "
+                          "target-jump or stop-button (repeatable); each ends in a controlled stop")
+    run.add_argument("--realtime", action="store_true",
+                     help="pace the episode to the wall clock, so a person can press 'lwr stop' in time")
     run.add_argument("--no-video", action="store_true", help="skip episode.mp4 (faster)")
     run.add_argument("--json", action="store_true", help="print the summary as one JSON object")
+
+    stop = sub.add_parser("stop", help="press the stop button of a running 'lwr run' on this machine",
+                          description="Ask a running 'lwr run' (same user, this machine, over a local socket) "
+                                      "for a controlled stop. Exit 0 if a controller acknowledged, 1 if none runs.")
+    stop.add_argument("--reason", default="stop button (lwr stop)", help="why; it appears in the run's log")
 
     ik = sub.add_parser("ik", help="solve inverse kinematics for one pose",
                         description="Solve IK for a pose given as position and roll/pitch/yaw "
@@ -97,8 +110,11 @@ def _progress_bar(total: int, desc: str, unit: str, quiet: bool, every: int = 1)
 
 
 def cmd_run(args) -> int:
+    from safety import StopServer
+
     from .config import EpisodeConfig
     from .episode import DEFAULT_TEACHER, Stack
+    from .events import Disturbance, Fault
     from .task import trash_start
     from .world import Layout
 
@@ -108,21 +124,43 @@ def cmd_run(args) -> int:
         config = replace(config, video=False)
     start = trash_start(Layout(), np.random.default_rng(args.seed), trash_xy=args.trash_xy, trash_rel=args.trash_rel)
     out = args.out or Path("runs") / datetime.now().strftime("%Y%m%d-%H%M%S")
+    disturbances = [Disturbance.parse(d) for d in args.disturb]
+    faults = [Fault.parse(f) for f in args.fault]
     stack = Stack(config, teacher_path=args.teacher or DEFAULT_TEACHER)
     stack.policy(args.policy, start)  # fail on a missing teacher before anything is written
     bar, progress = _progress_bar(config.n_ticks, "episode", "tick", args.json, every=250)
+
+    def on_signal(signum, frame):  # a controlled stop, a complete log, then exit
+        stack.stop(f"signal {signal.Signals(signum).name}")
+
+    handlers = {sig: signal.signal(sig, on_signal) for sig in (signal.SIGINT, signal.SIGTERM)}
     try:
-        summary = stack.run(args.policy, args.object, start, out_dir=out, progress=progress,
-                            meta={"seed": args.seed})
+        with StopServer(on_stop=stack.stop):
+            summary = stack.run(args.policy, args.object, start, out_dir=out, progress=progress,
+                                meta={"seed": args.seed}, disturbances=disturbances, faults=faults,
+                                realtime=args.realtime)
     finally:
+        for sig, handler in handlers.items():
+            signal.signal(sig, handler)
         bar.close()
         stack.close()
     if args.json:
         print(json.dumps(summary))
     else:
         verdict = "trash in the dustpan" if summary["success"] else "trash NOT in the dustpan"
-        print(f"{summary['policy']} policy, {summary['object']}: {verdict}; outputs in {out}/")
+        stopped = f"; controlled stop: {summary['stop_reason']}" if summary["stop_reason"] else ""
+        print(f"{summary['policy']} policy, {summary['object']}: {verdict}{stopped}; outputs in {out}/")
     return 0
+
+
+def cmd_stop(args) -> int:
+    from safety import press_stop
+
+    if press_stop(args.reason):
+        print("stop button pressed: the running controller acknowledged")
+        return 0
+    print("no running controller answered (is 'lwr run' running on this machine?)", file=sys.stderr)
+    return 1
 
 
 def cmd_teach(args) -> int:
@@ -206,7 +244,7 @@ def cmd_bench(args) -> int:
     return 0
 
 
-COMMANDS = {"run": cmd_run, "ik": cmd_ik, "teach": cmd_teach, "eval": cmd_eval, "bench": cmd_bench}
+COMMANDS = {"run": cmd_run, "stop": cmd_stop, "ik": cmd_ik, "teach": cmd_teach, "eval": cmd_eval, "bench": cmd_bench}
 
 
 def main(argv=None) -> int:

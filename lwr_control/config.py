@@ -16,6 +16,7 @@ class EpisodeConfig:
     dmp_K: float = 300.0         # DMP stiffness; D is critical
     dmp_tau: float = 6.0         # s, DMP temporal scale
     dmp_alpha: float = 5.0       # canonical decay: s = exp(-alpha t / tau)
+    perception_timeout: float = 0.2  # s: an older perception result stops the arm (6 camera frames)
     video: bool = True           # write episode.mp4
 
     def __post_init__(self):

@@ -6,7 +6,7 @@ from pathlib import Path
 import numpy as np
 
 from dmp import TaskParameterizedGMR
-from safety import SafetyGate, lwr4plus_limits
+from safety import SafetyGate, WorkspaceBox, WorkspaceCheck, lwr4plus_limits
 
 from .config import EpisodeConfig
 from .demonstrator import sweep_demonstration
@@ -21,6 +21,10 @@ from .world import Layout, SweepWorld
 DATA_DIR = Path(__file__).resolve().parent / "data"
 DEFAULT_TEACHER = DATA_DIR / "teacher.npz"
 POLICIES = ("straight", "demo", "teacher")
+WORKSPACE_HEIGHT = 0.15  # m above the table the tool may go; the sweep keeps it at tool_height
+# m below the table top the tool may be commanded: a joint-space brake leaves the sweeping plane,
+# and from sweeping speed its rest pose was seen 12 mm below it (6 mm under the table top)
+CONTACT_ALLOWANCE = 0.02
 
 
 class Stack:
@@ -35,6 +39,7 @@ class Stack:
         self.teacher_path = Path(teacher_path)
         self._teacher = None
         self._worlds: dict[str, SweepWorld] = {}
+        self._gate: SafetyGate | None = None
 
     def world(self, object_name: str) -> SweepWorld:
         if object_name not in self._worlds:
@@ -60,21 +65,46 @@ class Stack:
         raise ValueError(f"unknown policy {name!r}; known: {', '.join(POLICIES)}")
 
     def gate(self) -> SafetyGate:
-        return SafetyGate(lwr4plus_limits(), self.config.control_dt, self.q_home)
+        return self.gate_at(self.q_home)
+
+    def gate_at(self, q0) -> SafetyGate:
+        """A fresh gate with the arm at rest at q0: watchdog on perception, workspace box above the table."""
+        lo, hi = self.layout.table_min, self.layout.table_max
+        box = WorkspaceBox.above_table((lo[0], hi[0]), (lo[1], hi[1]), table_z=0.0, height=WORKSPACE_HEIGHT,
+                                        contact_allowance=CONTACT_ALLOWANCE)
+        return SafetyGate(lwr4plus_limits(), self.config.control_dt, np.asarray(q0, dtype=float),
+                          max_age={"perception": self.config.perception_timeout},
+                          workspace=WorkspaceCheck(self.ik.position, box))
+
+    def stop(self, reason: str) -> None:
+        """The stop button of the running episode (any thread); ignored between episodes."""
+        gate = self._gate
+        if gate is not None:
+            gate.stop(reason)
 
     def run(self, policy: str, object_name: str, trash_start, out_dir: str | Path | None = None,
-            progress=None, on_tick=None, meta: dict | None = None) -> dict:
-        """One episode; with `out_dir`, also its video, log and summary files (`meta` joins the summary)."""
+            progress=None, on_tick=None, meta: dict | None = None, disturbances=(), faults=(),
+            realtime: bool = False, recorder=None) -> dict:
+        """One episode; with `out_dir`, also its video, log and summary files (`meta` joins the summary).
+
+        A `recorder` of the caller's (frame(image), row(values)) is used instead, and not closed here.
+        """
         world = self.world(object_name)
         start = np.asarray(trash_start, dtype=float)
         world.place_trash(start)  # validates the start before any output is written
         pol = self.policy(policy, start)
-        recorder = (EpisodeRecorder(out_dir, EXTRA_COLUMNS, fps=self.config.camera_fps, video=self.config.video)
-                    if out_dir is not None else None)
-        summary = run_episode(world, self.ik, self.gate(), pol, self.config, self.q_home, start,
-                              recorder=recorder, progress=progress, on_tick=on_tick)
+        own = recorder is None and out_dir is not None
+        if own:
+            recorder = EpisodeRecorder(out_dir, EXTRA_COLUMNS, fps=self.config.camera_fps, video=self.config.video)
+        self._gate = self.gate()
+        try:
+            summary = run_episode(world, self.ik, self._gate, pol, self.config, self.q_home, start,
+                                  recorder=recorder, progress=progress, on_tick=on_tick,
+                                  disturbances=tuple(disturbances), faults=tuple(faults), realtime=realtime)
+        finally:
+            self._gate = None
         summary.update(meta or {})
-        if recorder is not None:
+        if own:
             recorder.close(summary)
         return summary
 

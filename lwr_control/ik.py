@@ -131,6 +131,11 @@ class IK:
         pin.framesForwardKinematics(self.model, self.data, q)
         return self.data.oMf[self.frame_id].homogeneous.copy()
 
+    def position(self, q) -> np.ndarray:
+        """Position of the frame at q (fast path for checks that run every tick)."""
+        pin.forwardKinematics(self.model, self.data, np.asarray(q, dtype=float))
+        return pin.updateFramePlacement(self.model, self.data, self.frame_id).translation.copy()
+
     def _error_and_jacobian(self, q: np.ndarray, target: pin.SE3):
         pin.computeJointJacobians(self.model, self.data, q)  # also runs forward kinematics
         pin.updateFramePlacement(self.model, self.data, self.frame_id)

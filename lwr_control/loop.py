@@ -2,11 +2,12 @@
 
 Every arrow is a plain call with plain data; the loop owns no global state. Per tick (500 Hz):
 
+    (30 Hz) frame = world.render(); perception -> the trash position and the frame's time
     s      = the DMP's phase
-    F      = policy.forcing(s, observation)          (3,) forcing terms of x, y, yaw
+    F      = policy.forcing(observation)             (3,) forcing terms of x, y, yaw
     x      = dmp.step(F, dt)                         Cartesian target (x, y, yaw)
     q_ik   = ik.step(tool_pose(x), q_ik, dt)         differential IK on the commanded state
-    cmd    = gate.step(q_ik)                         the only way a command reaches the arm
+    cmd    = gate.step(q_ik, dq_ik, ages)            the only way a command reaches the arm
     world.step(cmd.q, cmd.v)
 """
 from __future__ import annotations
@@ -19,6 +20,7 @@ from dmp import DMP
 from safety import audit_commands
 
 from .config import EpisodeConfig
+from .events import TARGET_JUMP, Disturbance, Fault, PerceptionCrash
 from .ik import IK, tool_pose
 from .policies import Observation
 from .recorder import EpisodeRecorder
@@ -33,10 +35,20 @@ def make_dmp(config: EpisodeConfig) -> DMP:
                angular=[False, False, True])
 
 
-def run_episode(world: SweepWorld, ik: IK, gate, policy, config: EpisodeConfig, q_home: np.ndarray,
-                trash_xy, recorder: EpisodeRecorder | None = None, progress=None, on_tick=None) -> dict:
+def _tick(t: float, dt: float) -> int:
+    """The control tick at or after time t."""
+    return int(np.ceil(t / dt - 1e-9))
+
+
+def run_episode(world: SweepWorld, ik: IK, gate, policy, config: EpisodeConfig, q_home: np.ndarray, trash_xy, *,
+                recorder: EpisodeRecorder | None = None, progress=None, on_tick=None,
+                disturbances: tuple[Disturbance, ...] = (), faults: tuple[Fault, ...] = (),
+                realtime: bool = False) -> dict:
     """Run one episode from the home configuration; returns its summary (success judged by physics).
 
+    Perception runs at the camera rate (here an oracle: the trash's true position in the frame's
+    instant); its age feeds the gate's watchdog, and a non-finite or failing result, like a failing
+    policy, presses the stop button. After a controlled stop the episode ends at standstill.
     `progress(k, n)` is called after every tick; `on_tick(obs, F)` sees what the policy saw and said.
     """
     layout = world.layout
@@ -45,44 +57,82 @@ def run_episode(world: SweepWorld, ik: IK, gate, policy, config: EpisodeConfig, 
     dmp.reset(np.array(layout.home), np.array(layout.goal))
     q_ik = q_home.copy()
     dt, h = config.control_dt, layout.tool_height
-    need_images = recorder is not None or getattr(policy, "needs_images", False)
-    image = None
+    need_images = getattr(recorder, "wants_frames", False) or getattr(policy, "needs_images", False)
+    moves = {}
+    for d in disturbances:
+        moves.setdefault(_tick(d.t, dt), []).append(d)
+    fault_at = {}
+    for f in faults:
+        fault_at.setdefault(_tick(f.t, dt), []).append(f.kind)
+    active: set[str] = set()
+    image, frame_t, seen_xy = None, 0.0, np.asarray(trash_xy, dtype=float)
     wall0 = time.perf_counter()
     max_track = 0.0
-    commands = np.empty((config.n_ticks, len(q_home)))
+    commands = []
     statuses: dict[str, int] = {}
+    F = np.zeros(3)
     for k in range(config.n_ticks):
         t = k * dt
-        if need_images and config.is_camera_tick(k):
-            image = world.render()
-            if recorder is not None:
-                recorder.frame(image)
+        for kind in fault_at.get(k, ()):
+            active.add(kind)
+            if kind == "stop-button":
+                gate.stop("stop button (injected fault)")
+        for d in moves.get(k, ()):
+            world.move_trash(d.dx, d.dy)
         trash = world.trash_position()
+        if config.is_camera_tick(k) and "camera-freeze" not in active:
+            if realtime:
+                time.sleep(max(0.0, t - (time.perf_counter() - wall0)))
+            if need_images:
+                image = world.render()
+                if recorder is not None:
+                    recorder.frame(image)
+            try:
+                if "perception-crash" in active:
+                    raise PerceptionCrash("perception crashed (injected fault)")
+                seen_xy = np.full(2, np.nan) if "perception-nan" in active else trash[:2].copy()
+                if not np.all(np.isfinite(seen_xy)):
+                    raise ValueError(f"non-finite result {seen_xy}")
+                frame_t = t
+            except Exception as exc:  # whatever perception does, the arm stops under control
+                gate.stop(f"perception failed: {exc}")
         s = float(dmp.s)
         if recorder is not None:  # the state the frame shows, before this tick's command
             q_meas, T_meas = world.q, world.tool_pose()
-        # the forcing is held over the tick, so it is sampled at the tick's middle phase (exact for
-        # the DMP's discretisation; start-of-tick sampling would lag by half a tick)
-        obs = Observation(t, dmp.mid_tick_phase(dt), image, trash[:2])
-        F = np.asarray(policy.forcing(obs), dtype=float)
-        if on_tick is not None:
-            on_tick(obs, F)
-        ref = dmp.step(F, dt)
         q_prev = q_ik
-        q_ik = ik.step(tool_pose(ref[0], ref[1], ref[2], h), q_ik, dt)
-        cmd = gate.step(q_ik, (q_ik - q_prev) / dt)
+        if not gate.latched:
+            # the forcing is held over the tick, so it is sampled at the tick's middle phase (exact
+            # for the DMP's discretisation; start-of-tick sampling would lag by half a tick)
+            obs = Observation(t, dmp.mid_tick_phase(dt), image, seen_xy)
+            try:
+                F = np.asarray(policy.forcing(obs), dtype=float)
+                if F.shape != (3,) or not np.all(np.isfinite(F)):
+                    raise ValueError(f"non-finite or malformed forcing {F}")
+            except Exception as exc:
+                gate.stop(f"{policy.name} policy failed: {exc}")
+                F = np.zeros(3)
+            if on_tick is not None:
+                on_tick(obs, F)
+            ref = dmp.step(F, dt)
+            q_ik = ik.step(tool_pose(ref[0], ref[1], ref[2], h), q_ik, dt)
+        q_target = q_ik
+        if "target-jump" in fault_at.get(k, ()):
+            q_target = q_ik + np.eye(len(q_ik))[0] * TARGET_JUMP
+        cmd = gate.step(q_target, (q_ik - q_prev) / dt, ages={"perception": t - frame_t})
         world.step(cmd.q, cmd.v)
-        commands[k] = cmd.q
+        commands.append(cmd.q)
         statuses[cmd.status] = statuses.get(cmd.status, 0) + 1
         if recorder is not None:
             recorder.row([s, *q_meas, T_meas[0, 3], T_meas[1, 3], trash[0], trash[1], *F,
-                          t, *ref, np.arctan2(T_meas[1, 0], T_meas[0, 0]), *cmd.q, cmd.status])
+                          t, *dmp.x, np.arctan2(T_meas[1, 0], T_meas[0, 0]), *cmd.q, cmd.status])
         max_track = max(max_track, float(np.max(np.abs(world.q - cmd.q))))
         if progress is not None:
             progress(k + 1, config.n_ticks)
+        if gate.standstill:
+            break
     final = world.trash_position()
     tool = world.tool_pose()[:3, 3]
-    audit = audit_commands(np.vstack([q_home, commands]), dt, gate.limits)  # the arm rested at q_home
+    audit = audit_commands(np.vstack([q_home, *commands]), dt, gate.limits)  # the arm rested at q_home
     stop = gate.last_stop
     summary = {
         "success": bool(world.trash_in_dustpan()),
@@ -93,10 +143,14 @@ def run_episode(world: SweepWorld, ik: IK, gate, policy, config: EpisodeConfig, 
         "tool_final": [float(v) for v in tool],
         "goal_error_m": float(np.hypot(tool[0] - layout.goal[0], tool[1] - layout.goal[1])),
         "max_tracking_error_rad": max_track,
-        "stop_reason": (stop.reason if stop is not None else ("stopping" if gate.latched else None)),
+        "stop_reason": stop.reason if stop is not None else None,
+        "stop": None if stop is None else {"check": stop.check, "t_request_s": stop.t_request,
+                                           "duration_s": stop.duration, "max_distance_rad": stop.max_distance},
         "statuses": statuses,
         "violations": audit.violations,
-        "sim_time_s": config.n_ticks * dt,
+        "disturbances": [[d.t, d.dx, d.dy] for d in disturbances],
+        "faults": [f"{f.kind}@{f.t:g}" for f in faults],
+        "sim_time_s": len(commands) * dt,
         "wall_time_s": time.perf_counter() - wall0,
     }
     return summary

@@ -50,6 +50,10 @@ class EpisodeRecorder:
             self._video = imageio.get_writer(self._video_tmp, fps=fps, codec="libx264", quality=7,
                                              macro_block_size=8, ffmpeg_log_level="error")
 
+    @property
+    def wants_frames(self) -> bool:
+        return self._video is not None
+
     def row(self, values) -> None:
         if len(values) != len(self.columns):
             raise ValueError(f"log row has {len(values)} values for {len(self.columns)} columns")

@@ -26,6 +26,9 @@ from safety.records import LIMITED, OK, STOPPED, STOPPING, Command, JointState, 
 
 logger = logging.getLogger(__name__)
 
+GOAL_INSET = 1e-6
+"""rad by which clipped goals stay inside [lower, upper]."""
+
 PLAUSIBLE_RTOL = 1e-9
 """Relative slack on Ruckig's velocity and acceleration before its output counts as a failure."""
 
@@ -223,7 +226,9 @@ class SafetyGate:
         return self._commit(candidate, LIMITED if reasons else OK, reasons)
 
     def _goal(self, target: Target) -> tuple[list[float], list[float], bool]:
-        q_goal = np.minimum(np.maximum(target.q, self.lower), self.upper).tolist()
+        # goals stop GOAL_INSET inside the bounds: a time-optimal approach to a goal exactly on a bound
+        # carries rounding that the brake check sees as crossing it, and the joint would never arrive
+        q_goal = np.minimum(np.maximum(target.q, self.lower + GOAL_INSET), self.upper - GOAL_INSET).tolist()
         clipped = q_goal != target.q.tolist()
         if target.v is None:
             return q_goal, self._zeros, clipped

@@ -9,6 +9,10 @@ from safety.limits import JointLimits
 from safety.records import JointState
 
 
+REST_EPS = 1e-12
+"""rad/s and rad/s^2 below which Ruckig's velocity and acceleration are rounding, set to zero."""
+
+
 class PlannerError(RuntimeError):
     """Ruckig gave no usable next state (it raised, or returned an error result)."""
 
@@ -16,8 +20,19 @@ class PlannerError(RuntimeError):
 class RuckigPlanner:
     """Position interface; the state passed in each tick is the gate's last command.
 
-    Ruckig recomputes only when its input changes, so feeding back its own
-    output while the target stands still costs a table lookup.
+    Ruckig recomputes only when its input changes, and otherwise continues
+    the trajectory it planned last. The state fed in may be the gate's own
+    brake, not Ruckig's output; then Ruckig is reset, since an input equal to
+    an earlier one must not advance a stale plan (it carried a joint resting
+    at its bound past it).
+
+    Tracking a moving target: each joint plans on its own (no time
+    synchronisation) towards the target's position, velocity and an
+    acceleration estimated from the last two target velocities (capped at
+    half the limit). With Ruckig's default time synchronisation and zero
+    target acceleration the fast joints wait for the slowest one, stall and
+    even reverse: 0.1-0.19 rad behind a smooth IK sweep well inside the
+    limits, against 0.005-0.05 rad this way (measured on teacher sweeps).
     """
 
     def __init__(self, limits: JointLimits, dt: float):
@@ -29,6 +44,11 @@ class RuckigPlanner:
         self._inp.max_acceleration = limits.a_max
         self._inp.max_jerk = limits.j_max
         self._inp.target_acceleration = np.zeros(n)
+        self._inp.synchronization = ruckig.Synchronization.No
+        self._dt = dt
+        self._a_cap = 0.5 * np.asarray(limits.a_max, dtype=float)
+        self._v_last = np.zeros(n)
+        self._last: JointState | None = None
 
     def step(self, state: JointState, q_target: np.ndarray, v_target: np.ndarray) -> JointState:
         inp, out = self._inp, self._out
@@ -37,10 +57,22 @@ class RuckigPlanner:
         inp.current_acceleration = state.a
         inp.target_position = q_target
         inp.target_velocity = v_target
+        v_target = np.asarray(v_target, dtype=float)
+        a_target = np.clip((v_target - self._v_last) / self._dt, -self._a_cap, self._a_cap)
+        a_target[v_target == 0.0] = 0.0  # a goal at rest (or held back at a limit) is not accelerating
+        inp.target_acceleration = a_target
+        self._v_last = v_target
+        if self._last is not state:
+            self._otg.reset()
         try:
             result = self._otg.update(inp, out)
         except Exception as error:  # RuckigError, and whatever else the binding raises
             raise PlannerError(str(error).strip()) from error
         if result not in (ruckig.Result.Working, ruckig.Result.Finished):
             raise PlannerError(f"Ruckig returned {result}")
-        return JointState(np.array(out.new_position), np.array(out.new_velocity), np.array(out.new_acceleration))
+        v, a = np.array(out.new_velocity), np.array(out.new_acceleration)
+        # unsynchronised profiles end with residues like 1e-37 rad/s: a joint that has arrived is at rest
+        v[np.abs(v) < REST_EPS] = 0.0
+        a[np.abs(a) < REST_EPS] = 0.0
+        self._last = JointState(np.array(out.new_position), v, a)
+        return self._last

@@ -283,13 +283,25 @@ def test_a_failing_ruckig_ends_in_a_safe_brake(monkeypatch, mode):
     assert_safe(gate, commands, Q0)
 
 
-def test_survives_the_real_ruckig_sync_error():
-    """An input on which Ruckig 0.19.4 raises (facts.md: pantor/ruckig#24, #160)."""
+def test_follows_the_input_on_which_time_synchronised_ruckig_raises():
+    """Ruckig 0.19.4 raises on this moving target with its default time synchronisation (facts.md:
+    pantor/ruckig#24, #160); the gate plans each joint on its own and follows it safely."""
     limits = safety.JointLimits(-np.full(2, 5.0), np.full(2, 5.0), [2.0] * 2, [5.0] * 2, [50.0] * 2)
+    otg, inp, out = ruckig.Ruckig(2, DT), ruckig.InputParameter(2), ruckig.OutputParameter(2)
+    inp.max_velocity, inp.max_acceleration, inp.max_jerk = limits.v_max, limits.a_max, limits.j_max
+    raised = False
+    for i in range(1000):
+        inp.target_position = np.full(2, 1.0 + 0.001 * i)
+        try:
+            otg.update(inp, out)
+        except ruckig.RuckigError:
+            raised = True
+            break
+        out.pass_to_input(inp)
+    assert raised, "the upstream error still happens with time synchronisation"
     gate = SafetyGate(limits, DT, np.zeros(2), max_target_step=None, margin=0.0)
     commands = [gate.step(np.full(2, 1.0 + 0.001 * i)) for i in range(1000)]
-    assert any("ruckig" in c.reasons for c in commands), "the known error happened and was caught"
-    assert commands[-1].status == OK
+    assert all(c.status == OK for c in commands)
     report = audit_commands(np.array([np.zeros(2)] + [c.q for c in commands]), DT, limits, gate.lower, gate.upper)
     assert report.ok, report
 

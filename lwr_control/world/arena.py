@@ -31,13 +31,10 @@ def build_arena(layout: Layout, camera: Camera, timestep: float) -> mjcf.RootEle
     root.visual.headlight.diffuse = [0.4, 0.4, 0.4]
 
     assets = root.asset
-    assets.add("texture", name="floor", type="2d", builtin="checker", rgb1=[0.32, 0.33, 0.36],
-               rgb2=[0.27, 0.28, 0.3], width=256, height=256)
-    assets.add("material", name="floor", texture="floor", texrepeat=[6, 6])
     assets.add("texture", name="tabletop", type="2d", builtin="flat", rgb1=[0.78, 0.74, 0.66],
                rgb2=[0.78, 0.74, 0.66], mark="random", markrgb=[0.62, 0.58, 0.5], random=0.04,
-               width=512, height=512)
-    assets.add("material", name="tabletop", texture="tabletop", texrepeat=[2, 2], specular=0.05)
+               width=128, height=128)
+    assets.add("material", name="tabletop", texture="tabletop", texrepeat=[8, 8], specular=0.05)
 
     world = root.worldbody
     world.add("light", name="key", pos=[0.5, 0.3, 2.2], dir=[0.0, -0.1, -1.0], diffuse=[0.6, 0.6, 0.6],
@@ -45,7 +42,7 @@ def build_arena(layout: Layout, camera: Camera, timestep: float) -> mjcf.RootEle
     world.add("light", name="fill", pos=[1.6, -0.6, 1.6], dir=[-0.6, 0.3, -0.7], diffuse=[0.3, 0.3, 0.3],
               castshadow=False)
     world.add("geom", name="floor", type="plane", size=[3, 3, 0.1], pos=[0.4, 0, -TABLE_TOP_TO_FLOOR],
-              material="floor", contype=0, conaffinity=0)
+              rgba=[0.3, 0.31, 0.33, 1], contype=0, conaffinity=0)  # untextured: ~1 ms a frame less
     (x0, y0), (x1, y1) = layout.table_min, layout.table_max
     world.add("geom", name="table", type="box", material="tabletop",
               pos=[(x0 + x1) / 2, (y0 + y1) / 2, -TABLE_THICKNESS / 2],

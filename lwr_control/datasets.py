@@ -1,0 +1,91 @@
+"""`lwr dataset generate`: the teacher sweeping in the simulator, recorded in the thesis' layout.
+
+Each motion is one teacher episode (the GMR teacher fed the trash's true position, as the thesis'
+data came from the TP-DMP of Pervez & Lee), recorded at the camera rate: the 640x480 frame and one
+data.txt row per frame, plus the sidecar with the camera and the trash's true pixel positions, so
+labels need no marker detection. Motions already complete in the output folder are kept, so an
+interrupted generation continues where it stopped.
+"""
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from perception.dataset import N_COLUMNS, MotionWriter
+
+from .config import EpisodeConfig
+from .episode import Stack
+from .parallel import map_on_stacks
+from .task import sample_relative
+from .world import Layout
+from .world.trash import trash_spec
+
+DATASET_POLICY = "teacher"
+
+
+class MotionRecorder:
+    """The loop's recorder protocol (frame, then row, per camera tick) onto a MotionWriter."""
+
+    wants_frames = True
+
+    def __init__(self, writer: MotionWriter, world):
+        self.writer, self.world = writer, world
+        self.trash_pixels: list[list[float]] = []
+        self._image = None
+
+    def frame(self, image: np.ndarray) -> None:
+        self._image = image
+        self.trash_pixels.append(self.world.project(self.world.trash_position()).tolist())
+
+    def row(self, values) -> None:
+        if self._image is not None:
+            self.writer.add(self._image, values[:N_COLUMNS])
+            self._image = None
+
+
+def motion_name(index: int) -> str:
+    return f"motion_{index:03d}"
+
+
+def _record_motion(stack: Stack, job) -> dict:
+    out, index, start, object_name, seed = job
+    name = motion_name(index)
+    if (Path(out) / name).is_dir():
+        return {"motion": name, "skipped": True}
+    world = stack.world(object_name)
+    writer = MotionWriter(out, name)
+    recorder = MotionRecorder(writer, world)
+    try:
+        summary = stack.run(DATASET_POLICY, object_name, start, recorder=recorder)
+    except BaseException:
+        writer.abort()
+        raise
+    config = stack.config
+    writer.close({
+        "object": object_name, "seed": seed, "index": index, "policy": DATASET_POLICY,
+        "trash_start": [float(v) for v in start], "success": summary["success"],
+        "camera": world.camera.as_dict(), "camera_fps": config.camera_fps, "control_dt": config.control_dt,
+        "dmp": {"K": config.dmp_K, "tau": config.dmp_tau, "alpha": config.dmp_alpha},
+        "home": list(stack.layout.home), "goal": list(stack.layout.goal),
+        "trash_pixels": recorder.trash_pixels,
+    })
+    return {"motion": name, "skipped": False, "success": summary["success"], "frames": writer.count}
+
+
+def generate(out: str | Path, motions: int, object_name: str, seed: int, region: str = "inside",
+             config: EpisodeConfig = EpisodeConfig(video=False), workers: int = 2, progress=None) -> dict:
+    """Record `motions` teacher episodes with starts drawn from `seed` into `out`."""
+    if motions < 1:
+        raise ValueError(f"--motions must be at least 1, got {motions}")
+    trash_spec(object_name)
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    rng = np.random.default_rng(seed)
+    layout = Layout()
+    starts = [layout.region_point(*sample_relative(rng, region)) for _ in range(motions)]
+    jobs = [(str(out), i, start, object_name, seed) for i, start in enumerate(starts)]
+    results = map_on_stacks(_record_motion, jobs, config, workers=workers, progress=progress)
+    made = [r for r in results if not r["skipped"]]
+    return {"out": str(out), "motions": motions, "recorded": len(made), "kept": motions - len(made),
+            "successful": sum(r["success"] for r in made), "frames": sum(r["frames"] for r in made)}

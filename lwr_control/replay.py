@@ -1,0 +1,91 @@
+"""`lwr replay`: a recorded joint path played back through the safety gate into the simulator.
+
+Accepts a recorded motion folder (data.txt at the camera rate, as in the thesis' layout) or the
+log.csv of a run (every control tick). The recorded joint angles are interpolated to the control
+rate (cubic, so the target has a velocity to hand to the gate), the trash is placed where the
+recording had it at the start, and the report gives how closely the simulated arm followed.
+"""
+from __future__ import annotations
+
+import csv
+from pathlib import Path
+
+import numpy as np
+
+from perception.dataset import DatasetError, read_motion
+
+from .episode import Stack
+
+
+def load_joint_path(path: str | Path) -> tuple[np.ndarray, np.ndarray, np.ndarray, float]:
+    """(times (N,), joint angles (N, 7), trash start (2,), camera or log rate) of a recording."""
+    path = Path(path)
+    if path.is_dir():
+        motion = read_motion(path, check_images=False)
+        fps = float((motion.sidecar or {}).get("camera_fps", 30.0))
+        q = motion.data[:, 1:8]
+        return np.arange(len(q)) / fps, q, motion.data[0, 10:12], fps
+    if not path.is_file():
+        raise ValueError(f"{path}: neither a recorded motion folder nor a log file")
+    with open(path, newline="") as f:
+        reader = csv.DictReader(f)
+        needed = ["t"] + [f"q{i}" for i in range(1, 8)] + ["trash_x", "trash_y"]
+        missing = [c for c in needed if c not in (reader.fieldnames or [])]
+        if missing:
+            raise ValueError(f"{path}: not a run log (missing columns {', '.join(missing)})")
+        rows = []
+        for line, row in enumerate(reader, start=2):
+            try:
+                rows.append([float(row[c]) for c in needed])
+            except (TypeError, ValueError):
+                raise ValueError(f"{path}, line {line}: malformed row") from None
+    if len(rows) < 2:
+        raise ValueError(f"{path}: fewer than two rows")
+    a = np.array(rows)
+    return a[:, 0], a[:, 1:8], a[0, 8:10], 1.0 / float(np.median(np.diff(a[:, 0])))
+
+
+def _cubic(t_rec: np.ndarray, q_rec: np.ndarray, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Catmull-Rom interpolation of q at times t, and its time derivative."""
+    i = np.clip(np.searchsorted(t_rec, t, side="right") - 1, 0, len(t_rec) - 2)
+    h = t_rec[i + 1] - t_rec[i]
+    u = ((t - t_rec[i]) / h)[:, None]
+    m = np.gradient(q_rec, t_rec, axis=0)
+    p0, p1, m0, m1 = q_rec[i], q_rec[i + 1], m[i] * h[:, None], m[i + 1] * h[:, None]
+    q = ((2 * u**3 - 3 * u**2 + 1) * p0 + (u**3 - 2 * u**2 + u) * m0 + (-2 * u**3 + 3 * u**2) * p1
+         + (u**3 - u**2) * m1)
+    dq = ((6 * u**2 - 6 * u) * p0 + (3 * u**2 - 4 * u + 1) * m0 + (-6 * u**2 + 6 * u) * p1
+          + (3 * u**2 - 2 * u) * m1) / h[:, None]
+    return q, dq
+
+
+def replay(stack: Stack, path: str | Path, object_name: str = "marker", progress=None) -> dict:
+    """Play the recording through the gate into the simulator; tracking errors of joints and tool."""
+    try:
+        t_rec, q_rec, trash_start, rate = load_joint_path(path)
+    except DatasetError as exc:
+        raise ValueError(str(exc)) from None
+    dt = stack.config.control_dt
+    t = np.arange(int(round(t_rec[-1] / dt)) + 1) * dt
+    q_ref, v_ref = _cubic(t_rec, q_rec, t)
+    world = stack.world(object_name)
+    world.reset(q_rec[0], trash_start)
+    gate = stack.gate_at(q_rec[0])
+    errors, tool_errors, statuses = [], [], {}
+    for k in range(len(t)):
+        cmd = gate.step(q_ref[k], v_ref[k], ages={"perception": 0.0})
+        world.step(cmd.q, cmd.v)
+        statuses[cmd.status] = statuses.get(cmd.status, 0) + 1
+        if k + 1 < len(t):  # the state reached at t[k+1] against the reference there
+            errors.append(np.abs(world.q - q_ref[k + 1]))
+            tool_errors.append(np.linalg.norm(world.tool_pose()[:3, 3] - stack.ik.position(q_ref[k + 1])))
+        if progress:
+            progress(k + 1, len(t))
+    errors = np.array(errors)
+    return {
+        "recording": str(path), "samples": len(t_rec), "recording_rate_hz": rate, "duration_s": float(t[-1]),
+        "joint_error_rad": {"max": float(errors.max()), "rms": float(np.sqrt(np.mean(errors ** 2)))},
+        "tool_error_m": {"max": float(np.max(tool_errors)), "rms": float(np.sqrt(np.mean(np.square(tool_errors))))},
+        "statuses": statuses, "stop_reason": gate.last_stop.reason if gate.last_stop else None,
+        "trash_in_dustpan": world.trash_in_dustpan(),
+    }

@@ -92,6 +92,30 @@ def build_parser() -> argparse.ArgumentParser:
     ev.add_argument("--workers", type=int, default=2, help="processes (default 2)")
     ev.add_argument("--json", action="store_true", help="print one JSON object")
 
+    ds = sub.add_parser("dataset", help="record datasets in the thesis' layout",
+                        description="Datasets of recorded motions: DIR/<motion>/imgs/<i>.png, data.txt, motion.json.")
+    ds_sub = ds.add_subparsers(dest="dataset_command", metavar="ACTION", required=True)
+    gen = ds_sub.add_parser("generate", help="run the teacher in the simulator and record its motions",
+                            description="Run the GMR teacher (true trash position) for --motions episodes with starts "
+                                        "drawn from --seed, and record every camera frame with its data.txt row. "
+                                        "Motions already complete in --out are kept (an interrupted run continues).")
+    gen.add_argument("--motions", type=int, default=50, help="number of motions (default 50)")
+    gen.add_argument("--object", default="marker", help="trash object (default marker)")
+    gen.add_argument("--out", type=Path, required=True, help="dataset folder")
+    gen.add_argument("--seed", type=int, default=0, help="seed of the start positions (default 0)")
+    gen.add_argument("--region", default="inside", choices=["inside", "outside", "all"])
+    gen.add_argument("--teacher", type=Path, help="teacher file (default: the one shipped in the package)")
+    gen.add_argument("--workers", type=int, default=2, help="processes (default 2)")
+    gen.add_argument("--json", action="store_true", help="print one JSON object")
+
+    rp = sub.add_parser("replay", help="replay a recorded joint path through the safety gate into the simulator",
+                        description="Replay DIR/<motion> (data.txt) or a run's log.csv: the joint path is "
+                                    "interpolated to 500 Hz, passed through the safety gate into the simulated arm, "
+                                    "and the tracking error is reported.")
+    rp.add_argument("recording", type=Path, help="a motion folder or a log.csv")
+    rp.add_argument("--object", default="marker", help="trash object placed where the recording had it")
+    rp.add_argument("--json", action="store_true", help="print one JSON object")
+
     bench = sub.add_parser("bench", help="measure the latency of the control tick's parts")
     bench.add_argument("--json", action="store_true", help="print one JSON object")
     return parser
@@ -232,6 +256,50 @@ def cmd_ik(args) -> int:
     return 0 if info.converged else 1
 
 
+def cmd_dataset(args) -> int:
+    import time
+
+    from .config import EpisodeConfig
+    from .datasets import generate
+    from .episode import DEFAULT_TEACHER
+
+    teacher = args.teacher or DEFAULT_TEACHER
+    if not Path(teacher).is_file():
+        raise ValueError(f"teacher file not found: {teacher} (create it with 'lwr teach')")
+    bar, progress = _progress_bar(args.motions, "motions", "motion", args.json)
+    t0 = time.perf_counter()
+    try:
+        report = generate(args.out, args.motions, args.object, args.seed, region=args.region,
+                          config=EpisodeConfig(video=False), workers=args.workers, teacher_path=teacher,
+                          progress=progress)
+    finally:
+        bar.close()
+    report["wall_time_s"] = time.perf_counter() - t0
+    print(json.dumps(report) if args.json else
+          f"{report['recorded']} motions recorded ({report['successful']} swept in), {report['kept']} kept, "
+          f"{report['frames']} frames, in {report['wall_time_s']:.0f} s: {args.out}/")
+    return 0
+
+
+def cmd_replay(args) -> int:
+    from .episode import Stack
+    from .replay import replay
+
+    stack = Stack()
+    try:
+        report = replay(stack, args.recording, object_name=args.object)
+    finally:
+        stack.close()
+    if args.json:
+        print(json.dumps(report))
+    else:
+        j, c = report["joint_error_rad"], report["tool_error_m"]
+        print(f"replayed {report['duration_s']:.2f} s: joint error max {j['max']:.4f} rad (rms {j['rms']:.4f}), "
+              f"tool error max {1000 * c['max']:.1f} mm (rms {1000 * c['rms']:.1f}); "
+              f"stop: {report['stop_reason'] or 'none'}")
+    return 0
+
+
 def cmd_bench(args) -> int:
     from .bench import run_benchmarks
 
@@ -244,7 +312,8 @@ def cmd_bench(args) -> int:
     return 0
 
 
-COMMANDS = {"run": cmd_run, "stop": cmd_stop, "ik": cmd_ik, "teach": cmd_teach, "eval": cmd_eval, "bench": cmd_bench}
+COMMANDS = {"run": cmd_run, "stop": cmd_stop, "ik": cmd_ik, "teach": cmd_teach, "eval": cmd_eval,
+            "dataset": cmd_dataset, "replay": cmd_replay, "bench": cmd_bench}
 
 
 def main(argv=None) -> int:

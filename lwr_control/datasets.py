@@ -15,7 +15,7 @@ import numpy as np
 from perception.dataset import N_COLUMNS, MotionWriter
 
 from .config import EpisodeConfig
-from .episode import Stack
+from .episode import DEFAULT_TEACHER, Stack
 from .parallel import map_on_stacks
 from .task import sample_relative
 from .world import Layout
@@ -74,7 +74,8 @@ def _record_motion(stack: Stack, job) -> dict:
 
 
 def generate(out: str | Path, motions: int, object_name: str, seed: int, region: str = "inside",
-             config: EpisodeConfig = EpisodeConfig(video=False), workers: int = 2, progress=None) -> dict:
+             config: EpisodeConfig = EpisodeConfig(video=False), workers: int = 2, teacher_path=DEFAULT_TEACHER,
+             progress=None) -> dict:
     """Record `motions` teacher episodes with starts drawn from `seed` into `out`."""
     if motions < 1:
         raise ValueError(f"--motions must be at least 1, got {motions}")
@@ -85,7 +86,8 @@ def generate(out: str | Path, motions: int, object_name: str, seed: int, region:
     layout = Layout()
     starts = [layout.region_point(*sample_relative(rng, region)) for _ in range(motions)]
     jobs = [(str(out), i, start, object_name, seed) for i, start in enumerate(starts)]
-    results = map_on_stacks(_record_motion, jobs, config, workers=workers, progress=progress)
+    results = map_on_stacks(_record_motion, jobs, config, workers=workers, teacher_path=teacher_path,
+                            progress=progress)
     made = [r for r in results if not r["skipped"]]
     return {"out": str(out), "motions": motions, "recorded": len(made), "kept": motions - len(made),
             "successful": sum(r["success"] for r in made), "frames": sum(r["frames"] for r in made)}

@@ -57,7 +57,8 @@ class EpisodeRecorder:
     def row(self, values) -> None:
         if len(values) != len(self.columns):
             raise ValueError(f"log row has {len(values)} values for {len(self.columns)} columns")
-        self._csv.writerow([f"{v:.6g}" if isinstance(v, (float, np.floating)) else v for v in values])
+        # 10 significant digits: replaying a log differentiates it, and 6 digits made 600 rad/s^3 of jerk
+        self._csv.writerow([f"{v:.10g}" if isinstance(v, (float, np.floating)) else v for v in values])
 
     def frame(self, image: np.ndarray) -> None:
         self._log_file.flush()

@@ -1,7 +1,8 @@
 """`lwr replay`: a recorded joint path played back through the safety gate into the simulator.
 
 Accepts a recorded motion folder (data.txt at the camera rate, as in the thesis' layout) or the
-log.csv of a run (every control tick). The recorded joint angles are interpolated to the control
+log.csv of a run (every control tick; its commanded joint angles, which the gate made feasible,
+rather than the measured ones, which carry the physics' jitter). The recorded joint angles are interpolated to the control
 rate (cubic, so the target has a velocity to hand to the gate), the trash is placed where the
 recording had it at the start, and the report gives how closely the simulated arm followed.
 """
@@ -29,7 +30,7 @@ def load_joint_path(path: str | Path) -> tuple[np.ndarray, np.ndarray, np.ndarra
         raise ValueError(f"{path}: neither a recorded motion folder nor a log file")
     with open(path, newline="") as f:
         reader = csv.DictReader(f)
-        needed = ["t"] + [f"q{i}" for i in range(1, 8)] + ["trash_x", "trash_y"]
+        needed = ["t"] + [f"q{i}_cmd" for i in range(1, 8)] + ["trash_x", "trash_y"]
         missing = [c for c in needed if c not in (reader.fieldnames or [])]
         if missing:
             raise ValueError(f"{path}: not a run log (missing columns {', '.join(missing)})")
@@ -87,5 +88,5 @@ def replay(stack: Stack, path: str | Path, object_name: str = "marker", progress
         "joint_error_rad": {"max": float(errors.max()), "rms": float(np.sqrt(np.mean(errors ** 2)))},
         "tool_error_m": {"max": float(np.max(tool_errors)), "rms": float(np.sqrt(np.mean(np.square(tool_errors))))},
         "statuses": statuses, "stop_reason": gate.last_stop.reason if gate.last_stop else None,
-        "trash_in_dustpan": world.trash_in_dustpan(),
+        "trash_in_dustpan": bool(world.trash_in_dustpan()),
     }

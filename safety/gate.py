@@ -22,6 +22,7 @@ from safety.checks import (
 )
 from safety.limits import JointLimits
 from safety.planner import PlannerError, RuckigPlanner
+from safety.tracker import JerkTracker
 from safety.records import LIMITED, OK, STOPPED, STOPPING, Command, JointState, StopRecord, Target, fault
 
 logger = logging.getLogger(__name__)
@@ -112,6 +113,9 @@ class SafetyGate:
         if workspace is not None:
             self.command_checks.append(workspace)
         self._planner = RuckigPlanner(limits, dt)
+        self._tracker = JerkTracker(limits, dt)
+        self._v_goal_last = np.zeros(limits.dof)
+        self._a_goal_cap = 0.9 * np.asarray(limits.a_max, dtype=float)
         self._lower, self._upper = self.lower.tolist(), self.upper.tolist()
         self._limit_lists = (limits.v_max.tolist(), limits.a_max.tolist(), limits.j_max.tolist())
         self._zeros = np.zeros(n)
@@ -206,8 +210,13 @@ class SafetyGate:
 
         q_goal, v_goal, clipped = self._goal(target)
         reasons = ("target_clipped",) if clipped else ()
+        q_goal, v_goal = np.array(q_goal), np.array(v_goal)
+        a_goal = self._goal_acceleration(v_goal)
         try:
-            candidate = self._planner.step(self._state, q_goal, v_goal)
+            if self._tracker.captures(self._state, q_goal, v_goal):
+                candidate = self._tracker.step(self._state, q_goal, v_goal, a_goal)
+            else:
+                candidate = self._planner.step(self._state, q_goal, v_goal, a_goal)
             if not self._plausible(candidate):
                 raise PlannerError(f"implausible output q={candidate.q} v={candidate.v} a={candidate.a}")
         except Exception as error:  # Ruckig raises on some valid inputs; brake instead
@@ -244,6 +253,14 @@ class SafetyGate:
                     v = 0.0
             v_goal.append(v)
         return q_goal, v_goal, clipped or v_goal != target.v.tolist()
+
+    def _goal_acceleration(self, v_goal: np.ndarray) -> np.ndarray:
+        """The target's acceleration, estimated from its last two velocities and capped at 90 % of the
+        limit; a goal at rest (or held back at a bound) is not accelerating."""
+        a = np.clip((v_goal - self._v_goal_last) / self.dt, -self._a_goal_cap, self._a_goal_cap)
+        a[v_goal == 0.0] = 0.0
+        self._v_goal_last = v_goal
+        return a
 
     def _plausible(self, s: JointState) -> bool:
         slack = 1.0 + PLAUSIBLE_RTOL

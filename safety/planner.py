@@ -26,13 +26,13 @@ class RuckigPlanner:
     an earlier one must not advance a stale plan (it carried a joint resting
     at its bound past it).
 
-    Tracking a moving target: each joint plans on its own (no time
-    synchronisation) towards the target's position, velocity and an
-    acceleration estimated from the last two target velocities (capped at
-    half the limit). With Ruckig's default time synchronisation and zero
-    target acceleration the fast joints wait for the slowest one, stall and
-    even reverse: 0.1-0.19 rad behind a smooth IK sweep well inside the
-    limits, against 0.005-0.05 rad this way (measured on teacher sweeps).
+    Each joint plans on its own (no time synchronisation) towards the
+    target's position, velocity and acceleration. With Ruckig's default time
+    synchronisation and zero target acceleration the fast joints wait for the
+    slowest one, stall and even reverse: 0.1-0.19 rad behind a smooth IK
+    sweep well inside the limits, against 0.005-0.05 rad this way (measured
+    on teacher sweeps). Closer than that, the gate hands over to
+    :class:`safety.tracker.JerkTracker`.
     """
 
     def __init__(self, limits: JointLimits, dt: float):
@@ -45,23 +45,17 @@ class RuckigPlanner:
         self._inp.max_jerk = limits.j_max
         self._inp.target_acceleration = np.zeros(n)
         self._inp.synchronization = ruckig.Synchronization.No
-        self._dt = dt
-        self._a_cap = 0.5 * np.asarray(limits.a_max, dtype=float)
-        self._v_last = np.zeros(n)
         self._last: JointState | None = None
 
-    def step(self, state: JointState, q_target: np.ndarray, v_target: np.ndarray) -> JointState:
+    def step(self, state: JointState, q_target: np.ndarray, v_target: np.ndarray,
+             a_target: np.ndarray) -> JointState:
         inp, out = self._inp, self._out
         inp.current_position = state.q
         inp.current_velocity = state.v
         inp.current_acceleration = state.a
         inp.target_position = q_target
         inp.target_velocity = v_target
-        v_target = np.asarray(v_target, dtype=float)
-        a_target = np.clip((v_target - self._v_last) / self._dt, -self._a_cap, self._a_cap)
-        a_target[v_target == 0.0] = 0.0  # a goal at rest (or held back at a limit) is not accelerating
         inp.target_acceleration = a_target
-        self._v_last = v_target
         if self._last is not state:
             self._otg.reset()
         try:

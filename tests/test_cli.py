@@ -68,3 +68,77 @@ def test_help_explains_every_command():
     r = lwr("--help")
     assert r.returncode == 0 and all(c in r.stdout for c in ("run", "ik", "bench"))
     assert "--trash-rel" in lwr("run", "--help").stdout
+
+
+def start_run(tmp_path, *extra):
+    out = tmp_path / "run"
+    proc = subprocess.Popen([sys.executable, "-m", "lwr_control.cli", "run", "--policy", "teacher", "--realtime",
+                             "--no-video", "--duration", "8", "--out", str(out), "--json", *extra],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    return proc, out
+
+
+def wait_for_log(out, timeout=60.0):
+    import time
+
+    t0 = time.time()
+    while not (out / "log.csv.partial").exists():
+        assert time.time() - t0 < timeout, "the run did not start"
+        time.sleep(0.1)
+    time.sleep(1.0)
+
+
+def test_lwr_stop_presses_the_button_of_a_running_controller(tmp_path):
+    proc, out = start_run(tmp_path)
+    wait_for_log(out)
+    r = lwr("stop", "--reason", "operator")
+    stdout, stderr = proc.communicate(timeout=60)
+    assert r.returncode == 0 and "acknowledged" in r.stdout
+    summary = json.loads(stdout)
+    assert summary["stop_reason"] == "operator" and summary["violations"] == 0
+    assert (out / "log.csv").exists() and not list(out.glob("*.partial*"))
+    assert summary["sim_time_s"] < 6.0
+
+
+def test_sigterm_stops_under_control_and_completes_the_log(tmp_path):
+    import signal
+
+    proc, out = start_run(tmp_path)
+    wait_for_log(out)
+    proc.send_signal(signal.SIGTERM)
+    stdout, _ = proc.communicate(timeout=60)
+    summary = json.loads(stdout)
+    assert proc.returncode == 0 and summary["stop_reason"] == "signal SIGTERM"
+    rows = (out / "log.csv").read_text().splitlines()
+    assert rows[-1].endswith("stopped")
+
+
+def test_lwr_stop_without_a_controller_says_so():
+    r = lwr("stop")
+    assert r.returncode == 1 and "no running controller" in r.stderr
+
+
+def test_a_fault_from_the_command_line_ends_in_a_controlled_stop(tmp_path):
+    r = lwr("run", "--policy", "teacher", "--no-video", "--fault", "perception-crash@1.0", "--out",
+            str(tmp_path / "f"), "--json")
+    summary = json.loads(r.stdout)
+    assert r.returncode == 0 and summary["stop_reason"].startswith("perception failed")
+    assert summary["faults"] == ["perception-crash@1"] and summary["violations"] == 0
+
+
+def test_eval_prints_one_json_object_with_the_contract_keys():
+    r = lwr("eval", "--policy", "teacher", "--episodes", "2", "--seed", "3", "--json")
+    assert r.returncode == 0, r.stderr
+    result = json.loads(r.stdout)
+    assert {"success_rate", "episodes", "safety"} <= set(result) and isinstance(result["safety"]["violations"], int)
+    assert len(result["episodes"]) == 2
+
+
+def test_dataset_generate_and_replay_from_the_command_line(tmp_path):
+    r = lwr("dataset", "generate", "--motions", "1", "--object", "marker", "--out", str(tmp_path / "ds"),
+            "--seed", "2", "--json")
+    assert r.returncode == 0, r.stderr
+    assert json.loads(r.stdout)["frames"] == 300
+    r = lwr("replay", str(tmp_path / "ds" / "motion_000"), "--json")
+    assert r.returncode == 0, r.stderr
+    assert json.loads(r.stdout)["tool_error_m"]["max"] < 0.02

@@ -1,0 +1,50 @@
+"""`lwr eval` and `lwr replay` as functions: seeded episodes, the JSON shape, tracking of a replay."""
+import numpy as np
+import pytest
+
+from lwr_control.config import EpisodeConfig
+from lwr_control.episode import Stack
+from lwr_control.evaluation import draw_episodes, evaluate
+from lwr_control.replay import replay
+from lwr_control.world import Layout
+
+
+def test_the_seed_alone_fixes_the_episodes():
+    a = draw_episodes(10, 3, ["marker", "sponge"], "outside", Layout())
+    assert a == draw_episodes(10, 3, ["marker", "sponge"], "outside", Layout())
+    assert a != draw_episodes(10, 4, ["marker", "sponge"], "outside", Layout())
+    assert all(not Layout().in_region(*e.trash_xy) for e in a)
+    assert {e.object_name for e in a} <= {"marker", "sponge"}
+
+
+def test_evaluation_reports_success_safety_and_timing():
+    result = evaluate("teacher", 2, seed=1, objects=["marker"], config=EpisodeConfig(video=False), workers=1)
+    assert result["success_rate"] == 1.0 and len(result["episodes"]) == 2
+    assert result["safety"] == {"violations": 0, "stops": 0, "limit_interventions": 0}
+    episode = result["episodes"][0]
+    assert episode["inside_region"] and episode["final_distance_m"] < 0.08 and episode["stop_reason"] is None
+    assert result["timing"]["wall_time_s"] > 0
+
+
+def test_straight_fails_where_the_teacher_succeeds():
+    result = evaluate("straight", 2, seed=1, objects=["marker"], config=EpisodeConfig(video=False), workers=1)
+    assert result["success_rate"] == 0.0
+
+
+def test_unknown_policy_and_missing_teacher_are_reported(tmp_path):
+    with pytest.raises(ValueError, match="unknown policy"):
+        evaluate("oracle", 1, 0, ["marker"])
+    with pytest.raises(ValueError, match="teacher file not found"):
+        evaluate("teacher", 1, 0, ["marker"], teacher_path=tmp_path / "none.npz")
+
+
+def test_a_run_log_replays_through_the_gate_within_millimetres(tmp_path):
+    stack = Stack(EpisodeConfig(duration=4.0, video=False))
+    stack.run("teacher", "marker", (0.62, 0.02), out_dir=tmp_path / "run")
+    report = replay(stack, tmp_path / "run" / "log.csv")
+    assert report["tool_error_m"]["max"] < 0.005 and report["stop_reason"] is None
+    with pytest.raises(ValueError, match="neither a recorded motion folder nor a log"):
+        replay(stack, tmp_path / "nothing.csv")
+    (tmp_path / "bad.csv").write_text("a,b\n1,2\n")
+    with pytest.raises(ValueError, match="not a run log"):
+        replay(stack, tmp_path / "bad.csv")

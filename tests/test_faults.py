@@ -1,0 +1,58 @@
+"""Injected faults and disturbances in the closed loop: each fault ends in a controlled stop."""
+import numpy as np
+import pytest
+
+from lwr_control.config import EpisodeConfig
+from lwr_control.episode import Stack
+from lwr_control.events import Disturbance, Fault
+
+
+@pytest.fixture(scope="module")
+def stack():
+    s = Stack(EpisodeConfig(video=False))
+    yield s
+    s.close()
+
+
+@pytest.mark.parametrize("kind, reason", [
+    ("camera-freeze", "watchdog: perception is"),
+    ("perception-nan", "perception failed: non-finite"),
+    ("perception-crash", "perception failed: perception crashed"),
+    ("target-jump", "rate: target jumped"),
+    ("stop-button", "stop button"),
+])
+def test_every_fault_ends_in_a_controlled_stop_without_violations(stack, kind, reason):
+    summary = stack.run("teacher", "marker", (0.62, 0.02), faults=[Fault(kind, 2.0)])
+    assert summary["stop_reason"].startswith(reason), summary["stop_reason"]
+    assert summary["violations"] == 0
+    assert 2.0 <= summary["stop"]["t_request_s"] <= 2.0 + stack.config.perception_timeout + 0.04
+    assert summary["stop"]["duration_s"] <= 0.5 + 1e-9  # the braking time from full speed bounds it
+    assert summary["sim_time_s"] < 3.0                  # the episode ends at standstill
+
+
+def test_a_disturbance_moves_the_trash_and_the_teacher_follows_it(stack):
+    start = stack.layout.region_point(0.2, 0.2)
+    summary = stack.run("teacher", "marker", start, disturbances=[Disturbance(1.5, 0.06, 0.08)])
+    assert summary["success"] and summary["violations"] == 0, summary
+
+
+def test_the_stop_method_of_the_stack_presses_the_running_gate(stack):
+    def press(k, n):
+        if k == 1000:
+            stack.stop("test button")
+    summary = stack.run("teacher", "marker", (0.62, 0.02), progress=press)
+    assert summary["stop_reason"] == "test button" and summary["violations"] == 0
+
+
+@pytest.mark.parametrize("spec, message", [("3:0.1", "T:DX:DY"), ("x:0:0", "not a number"), ("-1:0:0", ">= 0")])
+def test_bad_disturbances_are_named(spec, message):
+    with pytest.raises(ValueError, match=message):
+        Disturbance.parse(spec)
+
+
+@pytest.mark.parametrize("spec, message", [("camera-freeze", "KIND@T"), ("laser@1", "unknown fault kind"),
+                                           ("stop-button@soon", "not a number")])
+def test_bad_faults_are_named(spec, message):
+    with pytest.raises(ValueError, match=message):
+        Fault.parse(spec)
+    assert Fault.parse("target-jump@2.5") == Fault("target-jump", 2.5)

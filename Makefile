@@ -22,7 +22,7 @@ test: $(STAMP)   ## the default test run (fast checks)
 	$(BIN)/python -m pytest -q
 
 test-slow: $(STAMP)  ## the long checks kept out of the default run
-	$(BIN)/python -m pytest -q -m slow
+	$(BIN)/python -m pytest -q -s -m slow
 
 bench: $(STAMP)  ## latency benchmarks (measure and print)
 	$(BIN)/lwr bench

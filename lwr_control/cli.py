@@ -33,7 +33,7 @@ def build_parser() -> argparse.ArgumentParser:
     run = sub.add_parser("run", help="run one simulated sweeping episode (video, log, summary)",
                          description="Run one episode in the simulator and write episode.mp4, log.csv and "
                                      "summary.json into --out.")
-    run.add_argument("--policy", default="straight", choices=POLICY_CHOICES,
+    run.add_argument("--policy", default="teacher", choices=POLICY_CHOICES,
                      help="what shapes the motion: straight = zero forcing (the straight line H -> G); "
                           "demo = the scripted demonstration for the true start; teacher = the GMR teacher "
                           "fed with the true trash position")
@@ -116,7 +116,10 @@ def build_parser() -> argparse.ArgumentParser:
     rp.add_argument("--object", default="marker", help="trash object placed where the recording had it")
     rp.add_argument("--json", action="store_true", help="print one JSON object")
 
-    bench = sub.add_parser("bench", help="measure the latency of the control tick's parts")
+    bench = sub.add_parser("bench", help="measure the latency of the control tick's parts",
+                           description="Median and p99 of the IK step, the control tick (policy, DMP, IK, gate), "
+                                       "the physics step and the render, a bare Ruckig + Pinocchio baseline measured "
+                                       "in the same run, and the real-time factor of one episode.")
     bench.add_argument("--json", action="store_true", help="print one JSON object")
     return parser
 
@@ -306,9 +309,12 @@ def cmd_bench(args) -> int:
     result = run_benchmarks()
     if args.json:
         print(json.dumps(result))
-    else:
-        for name, r in result.items():
-            print(f"{name:12s} median {r['median_us']:7.1f} us   p99 {r['p99_us']:7.1f} us   (n={r['n']})")
+        return 0
+    for name, r in result.items():
+        if isinstance(r, dict) and "median" in r:
+            unit = name.rsplit("_", 1)[-1]
+            print(f"{name[: -len(unit) - 1]:34s} median {r['median']:8.2f} {unit:2s}  p99 {r['p99']:8.2f} {unit}  (n={r['n']})")
+    print(f"{'real-time factor (teacher, 30 Hz camera)':34s} {result['realtime_factor']:.2f}")
     return 0
 
 

@@ -84,7 +84,7 @@ class Stack:
 
     def run(self, policy: str, object_name: str, trash_start, out_dir: str | Path | None = None,
             progress=None, on_tick=None, meta: dict | None = None, disturbances=(), faults=(),
-            realtime: bool = False, recorder=None) -> dict:
+            realtime: bool = False, recorder=None, timing: dict | None = None) -> dict:
         """One episode; with `out_dir`, also its video, log and summary files (`meta` joins the summary).
 
         A `recorder` of the caller's (frame(image), row(values)) is used instead, and not closed here.
@@ -100,7 +100,8 @@ class Stack:
         try:
             summary = run_episode(world, self.ik, self._gate, pol, self.config, self.q_home, start,
                                   recorder=recorder, progress=progress, on_tick=on_tick,
-                                  disturbances=tuple(disturbances), faults=tuple(faults), realtime=realtime)
+                                  disturbances=tuple(disturbances), faults=tuple(faults), realtime=realtime,
+                                  timing=timing)
         finally:
             self._gate = None
         summary.update(meta or {})

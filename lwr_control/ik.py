@@ -15,8 +15,7 @@ restarts: a result always continues from the seed, so consecutive ticks stay on 
 from __future__ import annotations
 
 import math
-
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np

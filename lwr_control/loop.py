@@ -43,13 +43,15 @@ def _tick(t: float, dt: float) -> int:
 def run_episode(world: SweepWorld, ik: IK, gate, policy, config: EpisodeConfig, q_home: np.ndarray, trash_xy, *,
                 recorder: EpisodeRecorder | None = None, progress=None, on_tick=None,
                 disturbances: tuple[Disturbance, ...] = (), faults: tuple[Fault, ...] = (),
-                realtime: bool = False) -> dict:
+                realtime: bool = False, timing: dict | None = None) -> dict:
     """Run one episode from the home configuration; returns its summary (success judged by physics).
 
     Perception runs at the camera rate (here an oracle: the trash's true position in the frame's
     instant); its age feeds the gate's watchdog, and a non-finite or failing result, like a failing
     policy, presses the stop button. After a controlled stop the episode ends at standstill.
-    `progress(k, n)` is called after every tick; `on_tick(obs, F)` sees what the policy saw and said.
+    `progress(k, n)` is called after every tick; `on_tick(obs, F)` sees what the policy saw and said;
+    `timing`, a dict, receives per-tick durations (ns) of the control tick (policy, DMP, IK, gate),
+    the physics step and the renders.
     """
     layout = world.layout
     world.reset(q_home, trash_xy)
@@ -84,7 +86,10 @@ def run_episode(world: SweepWorld, ik: IK, gate, policy, config: EpisodeConfig, 
             if realtime:
                 time.sleep(max(0.0, t - (time.perf_counter() - wall0)))
             if need_images:
+                t_render = time.perf_counter_ns()
                 image = world.render()
+                if timing is not None:
+                    timing.setdefault("render", []).append(time.perf_counter_ns() - t_render)
                 if recorder is not None:
                     recorder.frame(image)
             try:
@@ -100,6 +105,7 @@ def run_episode(world: SweepWorld, ik: IK, gate, policy, config: EpisodeConfig, 
         if recorder is not None:  # the state the frame shows, before this tick's command
             q_meas, T_meas = world.q, world.tool_pose()
         q_prev = q_ik
+        t_tick = time.perf_counter_ns()
         if not gate.latched:
             # the forcing is held over the tick, so it is sampled at the tick's middle phase (exact
             # for the DMP's discretisation; start-of-tick sampling would lag by half a tick)
@@ -119,7 +125,11 @@ def run_episode(world: SweepWorld, ik: IK, gate, policy, config: EpisodeConfig, 
         if "target-jump" in fault_at.get(k, ()):
             q_target = q_ik + np.eye(len(q_ik))[0] * TARGET_JUMP
         cmd = gate.step(q_target, (q_ik - q_prev) / dt, ages={"perception": t - frame_t})
+        t_physics = time.perf_counter_ns()
         world.step(cmd.q, cmd.v)
+        if timing is not None:
+            timing.setdefault("tick", []).append(t_physics - t_tick)
+            timing.setdefault("physics", []).append(time.perf_counter_ns() - t_physics)
         commands.append(cmd.q)
         statuses[cmd.status] = statuses.get(cmd.status, 0) + 1
         if recorder is not None:

@@ -65,6 +65,17 @@ def _turn(q: float, v: float, a: float, sign: float, j_max: float) -> float:
     return q + sign * tau * (vs + tau * (as_ / 2.0 - tau * j_max / 6.0))
 
 
+def reach_bound(v: float, a: float, a_max: float, j_max: float) -> float:
+    """An upper bound on how far a joint moves, either way, along its brake from (v, a).
+
+    The speed never exceeds |v| + a^2 / (2 j_max) (reached where a crosses zero) and the brake
+    lasts at most (|a| + a_max) / j_max + (|v| + a^2 / (2 j_max)) / a_max + a_max / j_max; their
+    product bounds the travel. Cheap, so the exact profile is only needed near a bound.
+    """
+    speed = abs(v) + a * a / (2.0 * j_max)
+    return speed * ((abs(a) + 2.0 * a_max) / j_max + speed / a_max)
+
+
 def stop_interval(q: float, v: float, a: float, a_max: float, j_max: float) -> tuple[float, float]:
     """Lowest and highest position of one joint along its brake from (q, v, a)."""
     sign, t1, t2, t3 = _phases(v, a, a_max, j_max)
@@ -80,16 +91,18 @@ class BrakeProfile:
     q: list[float]
     v: list[float]
     a: list[float]
+    a_max: list[float]
     j_max: list[float]
-    phases: list[tuple[float, float, float, float]]
-    """(sign, t1, t2, t3) per joint, see :func:`_phases`."""
 
     @classmethod
     def from_state(cls, q, v, a, limits: JointLimits) -> BrakeProfile:
         q, v, a = (np.asarray(x, dtype=float).tolist() for x in (q, v, a))
-        j_max = limits.j_max.tolist()
-        phases = [_phases(*args) for args in zip(v, a, limits.a_max.tolist(), j_max)]
-        return cls(q, v, a, j_max, phases)
+        return cls(q, v, a, limits.a_max.tolist(), limits.j_max.tolist())
+
+    @cached_property
+    def phases(self) -> list[tuple[float, float, float, float]]:
+        """(sign, t1, t2, t3) per joint, see :func:`_phases`; computed when first needed."""
+        return [_phases(*args) for args in zip(self.v, self.a, self.a_max, self.j_max)]
 
     def at(self, t: float) -> tuple[list[float], list[float], list[float]]:
         """(q, v, a) after t seconds of braking; exactly at rest once a joint's profile is over."""

@@ -10,7 +10,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from safety.braking import BrakeProfile, stop_interval
+from safety.braking import BrakeProfile, reach_bound, stop_interval
 from safety.checks import (
     CommandCheck,
     FiniteCheck,
@@ -109,13 +109,13 @@ class SafetyGate:
             self.target_checks.append(RateCheck(max_target_step, q0))
         if max_age:
             self.target_checks.append(Watchdog(max_age))
-        self.command_checks: list[CommandCheck] = [PositionLimitCheck(self.lower, self.upper)]
+        self.command_checks: list[CommandCheck] = [PositionLimitCheck(self.lower, self.upper, limits)]
         if workspace is not None:
             self.command_checks.append(workspace)
         self._planner = RuckigPlanner(limits, dt)
         self._tracker = JerkTracker(limits, dt)
-        self._v_goal_last = np.zeros(limits.dof)
-        self._a_goal_cap = 0.9 * np.asarray(limits.a_max, dtype=float)
+        self._v_goal_last = [0.0] * limits.dof
+        self._a_goal_cap = (0.9 * np.asarray(limits.a_max, dtype=float)).tolist()
         self._lower, self._upper = self.lower.tolist(), self.upper.tolist()
         self._limit_lists = (limits.v_max.tolist(), limits.a_max.tolist(), limits.j_max.tolist())
         self._zeros = np.zeros(n)
@@ -210,13 +210,12 @@ class SafetyGate:
 
         q_goal, v_goal, clipped = self._goal(target)
         reasons = ("target_clipped",) if clipped else ()
-        q_goal, v_goal = np.array(q_goal), np.array(v_goal)
         a_goal = self._goal_acceleration(v_goal)
         try:
             if self._tracker.captures(self._state, q_goal, v_goal):
                 candidate = self._tracker.step(self._state, q_goal, v_goal, a_goal)
             else:
-                candidate = self._planner.step(self._state, q_goal, v_goal, a_goal)
+                candidate = self._planner.step(self._state, np.array(q_goal), np.array(v_goal), np.array(a_goal))
             if not self._plausible(candidate):
                 raise PlannerError(f"implausible output q={candidate.q} v={candidate.v} a={candidate.a}")
         except Exception as error:  # Ruckig raises on some valid inputs; brake instead
@@ -248,17 +247,19 @@ class SafetyGate:
             v = min(max(v, -v_max), v_max) if q == q_asked else 0.0
             # A goal velocity whose own brake leaves the bounds cannot be met there.
             if v != 0.0:
-                lowest, highest = stop_interval(q, v, 0.0, a_max, j_max)
-                if lowest < lower or highest > upper:
-                    v = 0.0
+                reach = reach_bound(v, 0.0, a_max, j_max)
+                if not (lower <= q - reach and q + reach <= upper):
+                    lowest, highest = stop_interval(q, v, 0.0, a_max, j_max)
+                    if lowest < lower or highest > upper:
+                        v = 0.0
             v_goal.append(v)
         return q_goal, v_goal, clipped or v_goal != target.v.tolist()
 
-    def _goal_acceleration(self, v_goal: np.ndarray) -> np.ndarray:
+    def _goal_acceleration(self, v_goal: list[float]) -> list[float]:
         """The target's acceleration, estimated from its last two velocities and capped at 90 % of the
         limit; a goal at rest (or held back at a bound) is not accelerating."""
-        a = np.clip((v_goal - self._v_goal_last) / self.dt, -self._a_goal_cap, self._a_goal_cap)
-        a[v_goal == 0.0] = 0.0
+        a = [0.0 if v == 0.0 else min(max((v - v0) / self.dt, -cap), cap)
+             for v, v0, cap in zip(v_goal, self._v_goal_last, self._a_goal_cap)]
         self._v_goal_last = v_goal
         return a
 

@@ -24,26 +24,33 @@ CAPTURE_VELOCITY = 0.05   # rad/s
 
 
 class JerkTracker:
+    """The law above, per joint on floats (7 joints: faster than numpy's per-call overhead)."""
+
     def __init__(self, limits: JointLimits, dt: float, bandwidth: float = 25.0):
         if not bandwidth > 0.0:
             raise ValueError(f"bandwidth must be positive, got {bandwidth}")
         self.dt = dt
-        self._j_max = np.asarray(limits.j_max, dtype=float)
-        self._a_max = np.asarray(limits.a_max, dtype=float)
+        self._limits = list(zip(limits.a_max.tolist(), limits.j_max.tolist()))
         wc = float(bandwidth)
         self._kp, self._kv, self._ka = wc**3, 3.0 * wc**2, 3.0 * wc
 
     @staticmethod
-    def captures(state: JointState, q_target: np.ndarray, v_target: np.ndarray) -> bool:
+    def captures(state: JointState, q_target, v_target) -> bool:
         """A moving target close enough in position and velocity for the linear law."""
-        return (bool(np.any(v_target))
-                and float(np.max(np.abs(q_target - state.q))) < CAPTURE_POSITION
-                and float(np.max(np.abs(v_target - state.v))) < CAPTURE_VELOCITY)
+        return (any(v_target)
+                and all(abs(g - q) < CAPTURE_POSITION for g, q in zip(q_target, state.q.tolist()))
+                and all(abs(g - v) < CAPTURE_VELOCITY for g, v in zip(v_target, state.v.tolist())))
 
-    def step(self, state: JointState, q_target: np.ndarray, v_target: np.ndarray,
-             a_target: np.ndarray) -> JointState:
-        q, v, a, dt = state.q, state.v, state.a, self.dt
-        j = self._kp * (q_target - q) + self._kv * (v_target - v) + self._ka * (a_target - a)
-        j = np.clip(j, -self._j_max, self._j_max)
-        j = np.clip(j, (-self._a_max - a) / dt, (self._a_max - a) / dt)
-        return JointState(q + v * dt + a * (dt * dt / 2) + j * (dt**3 / 6), v + a * dt + j * (dt * dt / 2), a + j * dt)
+    def step(self, state: JointState, q_target, v_target, a_target) -> JointState:
+        dt = self.dt
+        h2, h3 = dt * dt / 2.0, dt**3 / 6.0
+        kp, kv, ka = self._kp, self._kv, self._ka
+        qs, vs, as_ = [], [], []
+        for q, v, a, qt, vt, at, (a_max, j_max) in zip(state.q.tolist(), state.v.tolist(), state.a.tolist(),
+                                                      q_target, v_target, a_target, self._limits):
+            j = kp * (qt - q) + kv * (vt - v) + ka * (at - a)
+            j = min(max(j, -j_max, (-a_max - a) / dt), j_max, (a_max - a) / dt)
+            qs.append(q + v * dt + a * h2 + j * h3)
+            vs.append(v + a * dt + j * h2)
+            as_.append(a + j * dt)
+        return JointState(np.array(qs), np.array(vs), np.array(as_))

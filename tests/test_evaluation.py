@@ -1,5 +1,4 @@
 """`lwr eval` and `lwr replay` as functions: seeded episodes, the JSON shape, tracking of a replay."""
-import numpy as np
 import pytest
 
 from lwr_control.config import EpisodeConfig

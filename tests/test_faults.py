@@ -1,5 +1,4 @@
 """Injected faults and disturbances in the closed loop: each fault ends in a controlled stop."""
-import numpy as np
 import pytest
 
 from lwr_control.config import EpisodeConfig

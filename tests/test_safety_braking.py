@@ -107,3 +107,17 @@ def test_turn_point_bounds_a_reversing_brake():
     profile = BrakeProfile.from_state([0.0] * 7, [v] * 7, [a] * 7, LIM)
     lowest, highest = profile.extent()
     assert lowest[0] < 0.0 < highest[0] == profile.q_stop[0]
+
+
+def test_the_cheap_reach_bound_covers_the_exact_brake():
+    from safety.braking import reach_bound, stop_interval
+
+    rng = np.random.default_rng(5)
+    for _ in range(20000):
+        a_max, j_max = rng.uniform(1.0, 10.0), rng.uniform(10.0, 100.0)
+        a = rng.uniform(-a_max, a_max)
+        # states a jerk-limited motion can be in: v + a|a|/(2 j) within the velocity limit
+        v_max = rng.uniform(0.5, 3.0)
+        v = rng.uniform(-v_max, v_max) - a * abs(a) / (2 * j_max)
+        lo, hi = stop_interval(0.0, v, a, a_max, j_max)
+        assert max(-lo, hi) <= reach_bound(v, a, a_max, j_max) + 1e-12

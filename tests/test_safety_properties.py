@@ -9,7 +9,8 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from safety import FAULT_PREFIX, LIMITED, OK, STOPPED, STOPPING, SafetyGate, audit_commands, lwr4plus_limits
+from safety import (FAULT_PREFIX, LIMITED, OK, STOPPED, STOPPING, SafetyGate, WorkspaceBox, WorkspaceCheck,
+                    audit_commands, lwr4plus_limits)
 
 LIM = lwr4plus_limits()
 DT = 0.002
@@ -65,12 +66,20 @@ class Adversary:
         return q, v
 
 
-def drive(seed, plan, rate_check, reset_chance=0.5):
+def toy_fk(q):
+    """A planar two-link arm on joints 0 and 1 (1 m links), lifted 0.5 m; z follows joint 1."""
+    return np.array([np.cos(q[0]) + np.cos(q[0] + q[1]), np.sin(q[0]) + np.sin(q[0] + q[1]), 0.5 - 0.5 * q[1]])
+
+
+def drive(seed, plan, rate_check, reset_chance=0.5, counts=None):
+    """Run the plan through a gate (with a workspace box on odd seeds); the audit of its commands."""
     rng = np.random.default_rng(seed)
     margin = rng.uniform(0.0, 0.1)
     lower, upper = LIM.q_min + margin, LIM.q_max - margin
     q0 = rng.uniform(lower, upper)
-    gate = SafetyGate(LIM, DT, q0, margin=margin, max_target_step=0.3 if rate_check else None)
+    box = WorkspaceBox(np.array([-3.0, -3.0, toy_fk(q0)[2] - 0.3]), np.array([3.0, 3.0, toy_fk(q0)[2] + 0.3]))
+    workspace = WorkspaceCheck(toy_fk, box) if seed % 2 else None
+    gate = SafetyGate(LIM, DT, q0, margin=margin, max_target_step=0.3 if rate_check else None, workspace=workspace)
     adversary = Adversary(rng, q0)
     q = [q0]
     for kind, ticks in plan:
@@ -79,8 +88,18 @@ def drive(seed, plan, rate_check, reset_chance=0.5):
             cmd = gate.step(*adversary.target(kind, gate))
             assert cmd.status in STATUSES or cmd.status.startswith(FAULT_PREFIX)
             q.append(cmd.q)
+            if counts is not None:
+                counts["ticks"] += 1
+                counts[kind] = counts.get(kind, 0) + 1
+                status = cmd.status.split(":")[0]
+                counts[status] = counts.get(status, 0) + 1
+                if workspace is not None:
+                    counts["workspace_ticks"] += 1
+                    counts["workspace_violations"] += int(not box.contains(toy_fk(cmd.q)))
             if gate.standstill and rng.random() < reset_chance:
                 assert gate.reset()
+    if workspace is not None:
+        assert all(box.contains(toy_fk(x)) for x in q), "a command left the workspace box"
     return gate, audit_commands(np.array(q), DT, LIM, gate.lower, gate.upper)
 
 
@@ -121,12 +140,16 @@ def random_plan(rng, ticks):
 
 
 def sweep(seeds, ticks):
+    """The worst v/a/j ratio over seeded random plans; prints the counts it checked."""
     worst = 0.0
+    counts = {"ticks": 0, "workspace_ticks": 0, "workspace_violations": 0}
     for seed in seeds:
         rng = np.random.default_rng(seed)
-        _, report = drive(seed, random_plan(rng, ticks), rate_check=bool(seed % 2))
+        _, report = drive(seed, random_plan(rng, ticks), rate_check=bool(seed % 3 == 0), counts=counts)
         assert report.ok, (seed, report)
         worst = max(worst, report.velocity_ratio, report.acceleration_ratio, report.jerk_ratio)
+    print(f"\nsafety sweep: {counts}, position/velocity/acceleration/jerk violations 0, exceptions 0, "
+          f"worst v/a/j ratio {worst:.9f}")
     return worst
 
 

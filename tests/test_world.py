@@ -5,7 +5,6 @@ import pytest
 
 from lwr_control.config import EpisodeConfig
 from lwr_control.episode import Stack
-from lwr_control.ik import IK
 from lwr_control.task import home_configuration, trash_start
 from lwr_control.world import Layout, SweepWorld
 from lwr_control.world.trash import OBJECTS

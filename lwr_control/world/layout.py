@@ -28,9 +28,8 @@ class Layout:
     goal_setback: float = 0.02                         # G lies this far before the pan's centre
 
     def __post_init__(self):
-        for name in ("tool_height",):
-            if not getattr(self, name) > 0:
-                raise ValueError(f"Layout.{name} must be positive")
+        if not self.tool_height > 0:
+            raise ValueError(f"Layout.tool_height must be positive, got {self.tool_height}")
         for lo, hi, what in ((self.table_min, self.table_max, "table"), (self.region_min, self.region_max, "region")):
             if not (lo[0] < hi[0] and lo[1] < hi[1]):
                 raise ValueError(f"Layout.{what}_min must lie below {what}_max in x and y, got {lo} and {hi}")

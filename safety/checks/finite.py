@@ -2,7 +2,8 @@
 
 from __future__ import annotations
 
-import numpy as np
+import math
+
 
 from safety.checks.base import TargetCheck
 from safety.records import Target
@@ -20,6 +21,6 @@ class FiniteCheck(TargetCheck):
                 continue
             if value.shape != (self.dof,):
                 return f"{label} has shape {value.shape}, expected ({self.dof},)"
-            if not np.all(np.isfinite(value)):
+            if not all(map(math.isfinite, value.tolist())):
                 return f"{label} is not finite: {value}"
         return None

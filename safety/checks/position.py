@@ -10,8 +10,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from safety.braking import BrakeProfile
+from safety.braking import BrakeProfile, reach_bound
 from safety.checks.base import CommandCheck
+from safety.limits import JointLimits
 from safety.records import JointState
 
 SLACK = 1e-9
@@ -22,10 +23,19 @@ class PositionLimitCheck(CommandCheck):
     name = "position_limit"
     latches = False
 
-    def __init__(self, lower: np.ndarray, upper: np.ndarray):
+    def __init__(self, lower: np.ndarray, upper: np.ndarray, limits: JointLimits):
         self.lower = (np.asarray(lower, dtype=float) + SLACK).tolist()
         self.upper = (np.asarray(upper, dtype=float) - SLACK).tolist()
+        self._a_max, self._j_max = limits.a_max.tolist(), limits.j_max.tolist()
 
     def admits(self, candidate: JointState, brake: BrakeProfile) -> bool:
+        # far from the bounds a cheap bound on the brake's travel decides; the exact extent only near them
+        for q, v, a, lo, hi, a_max, j_max in zip(brake.q, brake.v, brake.a, self.lower, self.upper,
+                                                 self._a_max, self._j_max):
+            reach = reach_bound(v, a, a_max, j_max)
+            if not (lo <= q - reach and q + reach <= hi):
+                break
+        else:
+            return True
         lowest, highest = brake.extent()
         return all(lo <= x for lo, x in zip(self.lower, lowest)) and all(x <= hi for x, hi in zip(highest, self.upper))

@@ -10,7 +10,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from safety.braking import BrakeProfile, reach_bound, stop_interval
+from safety.braking import BrakeProfile, braking_time_and_distance, reach_bound, stop_interval
 from safety.checks import (
     CommandCheck,
     FiniteCheck,
@@ -41,6 +41,7 @@ class _Stop:
     t_request: float
     distance: np.ndarray
     first_status: str | None
+    predicted: tuple[float, float]
     record: StopRecord | None = None
 
 
@@ -283,7 +284,9 @@ class SafetyGate:
 
     def _latch(self, check: str, message: str, first_status: str | None) -> None:
         reason = message if check == "stop" else f"{check}: {message}"
-        self._stop = _Stop(check, reason, self.time, np.zeros(self.limits.dof), first_status)
+        t_pred, d_pred = braking_time_and_distance(self._state.v, self._state.a, self.limits)
+        self._stop = _Stop(check, reason, self.time, np.zeros(self.limits.dof), first_status,
+                           (float(np.max(t_pred)), float(np.max(d_pred))))
         logger.warning("safety gate: controlled stop at t=%.3f s (%s)", self.time, reason)
 
     def _stop_tick(self) -> Command:
@@ -294,7 +297,8 @@ class SafetyGate:
         if stop.record is None:
             stop.distance += np.abs(new.q - self._state.q)
             if new.at_rest:
-                stop.record = StopRecord(stop.reason, stop.check, stop.t_request, self.time + self.dt, stop.distance.copy())
+                stop.record = StopRecord(stop.reason, stop.check, stop.t_request, self.time + self.dt,
+                                         stop.distance.copy(), *stop.predicted)
                 self.last_stop = stop.record
                 logger.warning(
                     "safety gate: standstill after %.3f s, %.4f rad at most (%s)",

@@ -69,6 +69,10 @@ class StopRecord:
     t_standstill: float
     distance: np.ndarray
     """Path length travelled by each joint (rad)."""
+    predicted_duration: float = float("nan")
+    """The braking time predicted from the limits and the state the stop was taken in (s)."""
+    predicted_max_distance: float = float("nan")
+    """The largest joint travel predicted likewise (rad)."""
 
     @property
     def duration(self) -> float:

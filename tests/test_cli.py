@@ -96,6 +96,8 @@ def test_lwr_stop_presses_the_button_of_a_running_controller(tmp_path):
     assert r.returncode == 0 and "acknowledged" in r.stdout
     summary = json.loads(stdout)
     assert summary["stop_reason"] == "operator" and summary["violations"] == 0
+    stop = summary["stop"]
+    assert stop["predicted_duration_s"] <= stop["duration_s"] <= stop["predicted_duration_s"] + 0.002 + 1e-9
     assert (out / "log.csv").exists() and not list(out.glob("*.partial*"))
     assert summary["sim_time_s"] < 6.0
 
@@ -109,6 +111,7 @@ def test_sigterm_stops_under_control_and_completes_the_log(tmp_path):
     stdout, _ = proc.communicate(timeout=60)
     summary = json.loads(stdout)
     assert proc.returncode == 0 and summary["stop_reason"] == "signal SIGTERM"
+    assert summary["stop"]["duration_s"] <= summary["stop"]["predicted_duration_s"] + 0.002 + 1e-9
     rows = (out / "log.csv").read_text().splitlines()
     assert rows[-1].endswith("stopped")
 

@@ -25,7 +25,10 @@ def test_every_fault_ends_in_a_controlled_stop_without_violations(stack, kind, r
     assert summary["stop_reason"].startswith(reason), summary["stop_reason"]
     assert summary["violations"] == 0
     assert 2.0 <= summary["stop"]["t_request_s"] <= 2.0 + stack.config.perception_timeout + 0.04
-    assert summary["stop"]["duration_s"] <= 0.5 + 1e-9  # the braking time from full speed bounds it
+    stop = summary["stop"]
+    # as predicted from the limits and the state the stop was taken in (the first tick at or after it)
+    assert stop["predicted_duration_s"] <= stop["duration_s"] <= stop["predicted_duration_s"] + 0.002 + 1e-9
+    assert abs(stop["max_distance_rad"] - stop["predicted_max_distance_rad"]) < 1e-9
     assert summary["sim_time_s"] < 3.0                  # the episode ends at standstill
 
 

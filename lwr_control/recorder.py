@@ -1,7 +1,8 @@
 """Writing an episode to disk as it runs: log.csv (flushed), episode.mp4, summary.json.
 
 Partial outputs carry a temporary name and are renamed once complete, so a crash or a stop never
-leaves a file that looks finished but is not; the log is flushed at every camera frame.
+leaves a file that looks finished but is not; the log is flushed every FLUSH_ROWS rows (0.1 s of a
+500 Hz episode), so a crash leaves a readable log.
 """
 from __future__ import annotations
 
@@ -13,6 +14,7 @@ from pathlib import Path
 import numpy as np
 
 # the thesis' data.txt columns (Table 2.1), then ours
+FLUSH_ROWS = 50
 THESIS_COLUMNS = (["s"] + [f"q{i}" for i in range(1, 8)] + ["tool_x", "tool_y", "trash_x", "trash_y"]
                   + ["F1", "F2", "F3"])
 
@@ -42,6 +44,7 @@ class EpisodeRecorder:
         self._log_file = open(self._log_tmp, "w", newline="")
         self._csv = csv.writer(self._log_file)
         self._csv.writerow(self.columns)
+        self._rows = 0
         self._video_tmp = self.out_dir / "episode.partial.mp4"
         self._video = None
         if video:
@@ -59,9 +62,11 @@ class EpisodeRecorder:
             raise ValueError(f"log row has {len(values)} values for {len(self.columns)} columns")
         # 10 significant digits: replaying a log differentiates it, and 6 digits made 600 rad/s^3 of jerk
         self._csv.writerow([f"{v:.10g}" if isinstance(v, (float, np.floating)) else v for v in values])
+        self._rows += 1
+        if self._rows % FLUSH_ROWS == 0:
+            self._log_file.flush()
 
     def frame(self, image: np.ndarray) -> None:
-        self._log_file.flush()
         if self._video is not None:
             self._video.append_data(image)
 

@@ -12,6 +12,7 @@ Every arrow is a plain call with plain data; the loop owns no global state. Per 
 """
 from __future__ import annotations
 
+import math
 import time
 
 import numpy as np
@@ -112,7 +113,7 @@ def run_episode(world: SweepWorld, ik: IK, gate, policy, config: EpisodeConfig, 
             obs = Observation(t, dmp.mid_tick_phase(dt), image, seen_xy)
             try:
                 F = np.asarray(policy.forcing(obs), dtype=float)
-                if F.shape != (3,) or not np.all(np.isfinite(F)):
+                if F.shape != (3,) or not math.isfinite(F @ F):
                     raise ValueError(f"non-finite or malformed forcing {F}")
             except Exception as exc:
                 gate.stop(f"{policy.name} policy failed: {exc}")

@@ -46,7 +46,9 @@ class WorkspaceBox:
         )
 
     def contains(self, p: np.ndarray) -> bool:
-        return bool(np.all(p >= self.lower) and np.all(p <= self.upper))
+        # plain comparisons: numpy's all() costs microseconds per call on this every-tick path
+        (x, y, z), (x0, y0, z0), (x1, y1, z1) = p.tolist(), self.lower.tolist(), self.upper.tolist()
+        return x0 <= x <= x1 and y0 <= y <= y1 and z0 <= z <= z1
 
 
 class WorkspaceCheck(CommandCheck):

@@ -104,6 +104,8 @@ def build_parser() -> argparse.ArgumentParser:
     gen.add_argument("--out", type=Path, required=True, help="dataset folder")
     gen.add_argument("--seed", type=int, default=0, help="seed of the start positions (default 0)")
     gen.add_argument("--region", default="inside", choices=["inside", "outside", "all"])
+    gen.add_argument("--backgrounds", action="store_true",
+                     help="also render every frame without the trash (DIR/<motion>/backgrounds/), for augmentation")
     gen.add_argument("--teacher", type=Path, help="teacher file (default: the one shipped in the package)")
     gen.add_argument("--workers", type=int, default=2, help="processes (default 2)")
     gen.add_argument("--json", action="store_true", help="print one JSON object")
@@ -273,6 +275,7 @@ def cmd_dataset(args) -> int:
     t0 = time.perf_counter()
     try:
         report = generate(args.out, args.motions, args.object, args.seed, region=args.region,
+                          backgrounds=args.backgrounds,
                           config=EpisodeConfig(video=False), workers=args.workers, teacher_path=teacher,
                           progress=progress)
     finally:

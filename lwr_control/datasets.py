@@ -1,5 +1,8 @@
 """`lwr dataset generate`: the teacher sweeping in the simulator, recorded in the thesis' layout.
 
+With `backgrounds`, every frame is also rendered without the trash (for the thesis' augmentation:
+a real object pasted onto the marker-less scene); it doubles the rendering and the disk.
+
 Each motion is one teacher episode (the GMR teacher fed the trash's true position, as the thesis'
 data came from the TP-DMP of Pervez & Lee), recorded at the camera rate: the 640x480 frame and one
 data.txt row per frame, plus the sidecar with the camera and the trash's true pixel positions, so
@@ -29,18 +32,19 @@ class MotionRecorder:
 
     wants_frames = True
 
-    def __init__(self, writer: MotionWriter, world):
-        self.writer, self.world = writer, world
+    def __init__(self, writer: MotionWriter, world, backgrounds: bool = False):
+        self.writer, self.world, self.backgrounds = writer, world, backgrounds
         self.trash_pixels: list[list[float]] = []
-        self._image = None
+        self._image = self._background = None
 
     def frame(self, image: np.ndarray) -> None:
         self._image = image
+        self._background = self.world.render(with_trash=False) if self.backgrounds else None
         self.trash_pixels.append(self.world.project(self.world.trash_position()).tolist())
 
     def row(self, values) -> None:
         if self._image is not None:
-            self.writer.add(self._image, values[:N_COLUMNS])
+            self.writer.add(self._image, values[:N_COLUMNS], background=self._background)
             self._image = None
 
 
@@ -49,13 +53,13 @@ def motion_name(index: int) -> str:
 
 
 def _record_motion(stack: Stack, job) -> dict:
-    out, index, start, object_name, seed = job
+    out, index, start, object_name, seed, backgrounds = job
     name = motion_name(index)
     if (Path(out) / name).is_dir():
         return {"motion": name, "skipped": True}
     world = stack.world(object_name)
     writer = MotionWriter(out, name)
-    recorder = MotionRecorder(writer, world)
+    recorder = MotionRecorder(writer, world, backgrounds)
     try:
         summary = stack.run(DATASET_POLICY, object_name, start, recorder=recorder)
     except BaseException:
@@ -68,13 +72,13 @@ def _record_motion(stack: Stack, job) -> dict:
         "camera": world.camera.as_dict(), "camera_fps": config.camera_fps, "control_dt": config.control_dt,
         "dmp": {"K": config.dmp_K, "tau": config.dmp_tau, "alpha": config.dmp_alpha},
         "home": list(stack.layout.home), "goal": list(stack.layout.goal),
-        "trash_pixels": recorder.trash_pixels,
+        "trash_pixels": recorder.trash_pixels, "backgrounds": backgrounds,
     })
     return {"motion": name, "skipped": False, "success": summary["success"], "frames": writer.count}
 
 
 def generate(out: str | Path, motions: int, object_name: str, seed: int, region: str = "inside",
-             config: EpisodeConfig = EpisodeConfig(video=False), workers: int = 2, teacher_path=DEFAULT_TEACHER,
+             backgrounds: bool = False, config: EpisodeConfig = EpisodeConfig(video=False), workers: int = 2, teacher_path=DEFAULT_TEACHER,
              progress=None) -> dict:
     """Record `motions` teacher episodes with starts drawn from `seed` into `out`."""
     if motions < 1:
@@ -85,7 +89,7 @@ def generate(out: str | Path, motions: int, object_name: str, seed: int, region:
     rng = np.random.default_rng(seed)
     layout = Layout()
     starts = [layout.region_point(*sample_relative(rng, region)) for _ in range(motions)]
-    jobs = [(str(out), i, start, object_name, seed) for i, start in enumerate(starts)]
+    jobs = [(str(out), i, start, object_name, seed, backgrounds) for i, start in enumerate(starts)]
     results = map_on_stacks(_record_motion, jobs, config, workers=workers, teacher_path=teacher_path,
                             progress=progress)
     made = [r for r in results if not r["skipped"]]

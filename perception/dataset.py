@@ -5,6 +5,8 @@
                                     clock s, 7 joint angles, 2 tool position, 2 trash position, 3 forcing terms
     DIR/<motion>/motion.json        (ours, optional) camera intrinsics and pose, the trash's true pixel
                                     position per frame, object name, seed, ...
+    DIR/<motion>/backgrounds/<index>.png   (ours, optional) the same frame rendered without the trash,
+                                    for the thesis' augmentation (a real object pasted onto it)
 
 A motion is written under a temporary name (`.<motion>.partial`) and renamed when complete, so
 an interrupted generation leaves no folder that looks finished. The reader accepts folders
@@ -25,6 +27,7 @@ COLUMNS = (["s"] + [f"q{i}" for i in range(1, 8)] + ["tool_x", "tool_y", "trash_
            + ["F1", "F2", "F3"])
 N_COLUMNS = len(COLUMNS)
 SIDECAR = "motion.json"
+BACKGROUNDS = "backgrounds"
 
 
 class DatasetError(ValueError):
@@ -49,13 +52,15 @@ class Motion:
 
     def image(self, index: int) -> np.ndarray:
         """Frame `index` as HxWx3 RGB uint8."""
-        import cv2
+        return _read_png(self.image_path(index))
 
-        path = self.image_path(index)
-        bgr = cv2.imread(str(path), cv2.IMREAD_COLOR)
-        if bgr is None:
-            raise DatasetError(f"{path}: missing or unreadable image")
-        return bgr[..., ::-1].copy()
+    @property
+    def has_backgrounds(self) -> bool:
+        return (self.path / BACKGROUNDS / "0.png").is_file()
+
+    def background(self, index: int) -> np.ndarray:
+        """Frame `index` rendered without the trash (simulation only), HxWx3 RGB uint8."""
+        return _read_png(self.path / BACKGROUNDS / f"{index}.png")
 
     def column(self, name: str) -> np.ndarray:
         return self.data[:, COLUMNS.index(name)]
@@ -76,6 +81,15 @@ class Motion:
         return np.asarray(self.sidecar["trash_pixels"], dtype=float)
 
 
+def _read_png(path: Path) -> np.ndarray:
+    import cv2
+
+    bgr = cv2.imread(str(path), cv2.IMREAD_COLOR)
+    if bgr is None:
+        raise DatasetError(f"{path}: missing or unreadable image")
+    return bgr[..., ::-1].copy()
+
+
 class MotionWriter:
     """Write one motion frame by frame; `close()` renames it into place, `abort()` removes it."""
 
@@ -93,16 +107,22 @@ class MotionWriter:
         self._png = png_compression
         self.count = 0
 
-    def add(self, image: np.ndarray, row) -> None:
-        import cv2
-
+    def add(self, image: np.ndarray, row, background: np.ndarray | None = None) -> None:
         row = np.asarray(row, dtype=float)
         if row.shape != (N_COLUMNS,):
             raise DatasetError(f"a data.txt row has {N_COLUMNS} values, got {row.shape}")
-        cv2.imwrite(str(self.tmp / "imgs" / f"{self.count}.png"), np.ascontiguousarray(image[..., ::-1]),
-                    [cv2.IMWRITE_PNG_COMPRESSION, self._png])
+        self._write_png("imgs", image)
+        if background is not None:
+            self._write_png(BACKGROUNDS, background)
         self._data.write(",".join(f"{v:.9g}" for v in row) + "\n")
         self.count += 1
+
+    def _write_png(self, folder: str, image: np.ndarray) -> None:
+        import cv2
+
+        (self.tmp / folder).mkdir(exist_ok=True)
+        cv2.imwrite(str(self.tmp / folder / f"{self.count}.png"), np.ascontiguousarray(image[..., ::-1]),
+                    [cv2.IMWRITE_PNG_COMPRESSION, self._png])
 
     def close(self, sidecar: dict | None = None) -> Path:
         self._data.close()

@@ -78,3 +78,14 @@ def test_generation_records_the_teacher_with_true_pixel_labels(tmp_path):
     # rerunning keeps the complete motions and records nothing twice
     assert generate(tmp_path, 2, "sponge", seed=4, config=config, workers=1)["kept"] == 2
     assert json.loads((tmp_path / "motion_000" / "motion.json").read_text())["seed"] == 4
+
+
+def test_backgrounds_show_the_scene_without_the_trash(tmp_path):
+    generate(tmp_path, 1, "marker", seed=1, config=EpisodeConfig(duration=0.2, video=False), workers=1,
+             backgrounds=True)
+    motion = read_dataset(tmp_path)[0]
+    assert motion.has_backgrounds and motion.sidecar["backgrounds"] is True
+    u, v = np.rint(motion.trash_pixels[0]).astype(int)
+    frame, background = motion.image(0).astype(int), motion.background(0).astype(int)
+    assert np.abs(frame[v - 3:v + 4, u - 3:u + 4] - background[v - 3:v + 4, u - 3:u + 4]).max() > 60  # the marker
+    assert np.abs(frame[:, :100] - background[:, :100]).max() == 0   # everything else identical

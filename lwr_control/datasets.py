@@ -78,8 +78,8 @@ def _record_motion(stack: Stack, job) -> dict:
 
 
 def generate(out: str | Path, motions: int, object_name: str, seed: int, region: str = "inside",
-             backgrounds: bool = False, config: EpisodeConfig = EpisodeConfig(video=False), workers: int = 2, teacher_path=DEFAULT_TEACHER,
-             progress=None) -> dict:
+             backgrounds: bool = False, config: EpisodeConfig = EpisodeConfig(video=False), workers: int = 2,
+             teacher_path=DEFAULT_TEACHER, progress=None) -> dict:
     """Record `motions` teacher episodes with starts drawn from `seed` into `out`."""
     if motions < 1:
         raise ValueError(f"--motions must be at least 1, got {motions}")

@@ -1,0 +1,68 @@
+"""Camera frame -> network input, after thesis section 2.3.3 "Data preprocessing".
+
+A 640x480 RGB frame is (optionally) covered with a filled rectangle where the base marker is
+(the thesis pasted a desk-coloured patch over it so the network cannot mistake it for the trash
+marker), cropped to its right 480x480 square (columns 160..639), resized to S x S with
+cv2.INTER_AREA, normalized with eq. (2.16)
+
+    I = (x - 128) / 128
+
+and put channels first. Map pixel i of the result sits at normalized coordinate
+n = (2 i + 1) / S - 1 - 1/480 (see perception.grid), the physical point coords.py assigns to it.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import cv2
+import numpy as np
+import torch
+
+from .coords import CROP_LEFT, CROP_SIZE
+
+FRAME_SHAPE = (480, 640, 3)
+
+
+@dataclass(frozen=True)
+class Cover:
+    """A rectangle of the full frame, columns left..left+width-1, rows top..top+height-1, and its fill colour (RGB)."""
+    left: int
+    top: int
+    width: int
+    height: int
+    colour: tuple[int, int, int]
+
+    def __post_init__(self):
+        if self.width <= 0 or self.height <= 0:
+            raise ValueError(f"Cover: width and height must be positive, got {self.width}x{self.height}")
+        if len(self.colour) != 3 or not all(0 <= c <= 255 for c in self.colour):
+            raise ValueError(f"Cover: colour must be three values in 0..255, got {self.colour}")
+
+
+def apply_cover(frame_rgb: np.ndarray, cover: Cover) -> np.ndarray:
+    """A copy of the frame with the rectangle filled (clipped to the frame)."""
+    out = frame_rgb.copy()
+    # clipping both ends: a negative slice end would count from the far side of the frame
+    top, bottom = max(cover.top, 0), max(cover.top + cover.height, 0)
+    left, right = max(cover.left, 0), max(cover.left + cover.width, 0)
+    out[top:bottom, left:right] = np.asarray(cover.colour, dtype=out.dtype)
+    return out
+
+
+def preprocess(frame_rgb: np.ndarray, size: int = 200, cover: Cover | None = None) -> np.ndarray:
+    """640x480 RGB uint8 frame (480, 640, 3) -> float32 array (3, size, size) in [-1, 1)."""
+    frame_rgb = np.asarray(frame_rgb)
+    if frame_rgb.shape != FRAME_SHAPE or frame_rgb.dtype != np.uint8:
+        raise ValueError(f"preprocess: expected a uint8 frame of shape {FRAME_SHAPE}, "
+                         f"got {frame_rgb.dtype} {frame_rgb.shape}")
+    if cover is not None:
+        frame_rgb = apply_cover(frame_rgb, cover)
+    crop = frame_rgb[:, CROP_LEFT:CROP_LEFT + CROP_SIZE]
+    if size != CROP_SIZE:
+        crop = cv2.resize(crop, (size, size), interpolation=cv2.INTER_AREA)
+    return ((crop.astype(np.float32) - 128.0) / 128.0).transpose(2, 0, 1).copy()
+
+
+def preprocess_batch(frames_rgb, size: int = 200, cover: Cover | None = None) -> torch.Tensor:
+    """A sequence of frames (or a (B, 480, 640, 3) array) -> float32 tensor (B, 3, size, size)."""
+    return torch.from_numpy(np.stack([preprocess(f, size, cover) for f in frames_rgb]))

@@ -75,19 +75,22 @@ def run_benchmarks() -> dict:
         "render_ms": _stats(timing["render"], 1e6),
         "realtime_factor": summary["sim_time_s"] / wall,
         "episode": {"policy": "teacher", "sim_time_s": summary["sim_time_s"], "wall_time_s": wall,
-                    "camera_fps": stack.config.camera_fps, "success": summary["success"]},
+                    "camera_fps": stack.config.camera_fps, "frames": recorder.frames, "success": summary["success"]},
     })
     stack.close()
     return result
 
 
 class _FrameSink:
-    """A recorder that asks for the camera frames and keeps nothing."""
+    """A recorder that asks for the camera frames, as a camera-driven policy would, and only counts them."""
 
     wants_frames = True
 
+    def __init__(self):
+        self.frames = self.rows = 0
+
     def frame(self, image) -> None:
-        pass
+        self.frames += 1
 
     def row(self, values) -> None:
-        pass
+        self.rows += 1

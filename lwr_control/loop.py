@@ -94,12 +94,7 @@ def run_episode(world: SweepWorld, ik: IK, gate, policy, config: EpisodeConfig, 
                 if recorder is not None:
                     recorder.frame(image)
             try:
-                if "perception-crash" in active:
-                    raise PerceptionCrash("perception crashed (injected fault)")
-                seen_xy = np.full(2, np.nan) if "perception-nan" in active else trash[:2].copy()
-                if not np.all(np.isfinite(seen_xy)):
-                    raise ValueError(f"non-finite result {seen_xy}")
-                frame_t = t
+                seen_xy, frame_t = oracle_perception(trash, active), t
             except Exception as exc:  # whatever perception does, the arm stops under control
                 gate.stop(f"perception failed: {exc}")
         s = float(dmp.s)
@@ -141,11 +136,30 @@ def run_episode(world: SweepWorld, ik: IK, gate, policy, config: EpisodeConfig, 
             progress(k + 1, config.n_ticks)
         if gate.standstill:
             break
+    return _summary(world, gate, policy, q_home, trash_xy, commands, statuses, max_track, disturbances, faults,
+                    dt, time.perf_counter() - wall0)
+
+
+def oracle_perception(trash_position: np.ndarray, faults: set[str]) -> np.ndarray:
+    """The perception stage for the oracle policies: the trash's true (x, y) in the frame's instant,
+    as a perfect tracker would give it; injected faults make it fail the ways a real one can."""
+    if "perception-crash" in faults:
+        raise PerceptionCrash("perception crashed (injected fault)")
+    xy = np.full(2, np.nan) if "perception-nan" in faults else trash_position[:2].copy()
+    if not math.isfinite(xy @ xy):
+        raise ValueError(f"non-finite result {xy}")
+    return xy
+
+
+def _summary(world, gate, policy, q_home, trash_xy, commands, statuses, max_track, disturbances, faults, dt,
+             wall_time) -> dict:
+    """The episode's account: success by physics, the stop, the audit of every command sent."""
+    layout = world.layout
     final = world.trash_position()
     tool = world.tool_pose()[:3, 3]
     audit = audit_commands(np.vstack([q_home, *commands]), dt, gate.limits)  # the arm rested at q_home
     stop = gate.last_stop
-    summary = {
+    return {
         "success": bool(world.trash_in_dustpan()),
         "policy": policy.name,
         "object": world.spec.name,
@@ -164,6 +178,5 @@ def run_episode(world: SweepWorld, ik: IK, gate, policy, config: EpisodeConfig, 
         "disturbances": [[d.t, d.dx, d.dy] for d in disturbances],
         "faults": [f"{f.kind}@{f.t:g}" for f in faults],
         "sim_time_s": len(commands) * dt,
-        "wall_time_s": time.perf_counter() - wall0,
+        "wall_time_s": wall_time,
     }
-    return summary

@@ -102,15 +102,16 @@ def test_lwr_stop_presses_the_button_of_a_running_controller(tmp_path):
     assert summary["sim_time_s"] < 6.0
 
 
-def test_sigterm_stops_under_control_and_completes_the_log(tmp_path):
+@pytest.mark.parametrize("signame", ["SIGINT", "SIGTERM"])
+def test_a_signal_stops_under_control_and_completes_the_log(tmp_path, signame):
     import signal
 
     proc, out = start_run(tmp_path)
     wait_for_log(out)
-    proc.send_signal(signal.SIGTERM)
+    proc.send_signal(getattr(signal, signame))
     stdout, _ = proc.communicate(timeout=60)
     summary = json.loads(stdout)
-    assert proc.returncode == 0 and summary["stop_reason"] == "signal SIGTERM"
+    assert proc.returncode == 0 and summary["stop_reason"] == f"signal {signame}"
     assert summary["stop"]["duration_s"] <= summary["stop"]["predicted_duration_s"] + 0.002 + 1e-9
     rows = (out / "log.csv").read_text().splitlines()
     assert rows[-1].endswith("stopped")

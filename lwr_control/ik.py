@@ -239,14 +239,11 @@ def tool_pose(x: float, y: float, yaw: float, height: float) -> np.ndarray:
     The tool's z axis points down into the table and its x axis (the blade's face normal, the
     pushing direction) points along yaw in the table plane: R = Rz(yaw) Rx(pi).
     """
-    values = np.array([x, y, yaw, height], dtype=float)
-    if not np.all(np.isfinite(values)):
+    x, y, yaw, height = float(x), float(y), float(yaw), float(height)
+    if not math.isfinite(x + y + yaw + height):
         raise ValueError(f"tool_pose got non-finite values: x={x}, y={y}, yaw={yaw}, height={height}")
-    c, s = np.cos(yaw), np.sin(yaw)
-    T = np.eye(4)
-    T[:3, :3] = [[c, s, 0.0], [s, -c, 0.0], [0.0, 0.0, -1.0]]
-    T[:3, 3] = (x, y, height)
-    return T
+    c, s = math.cos(yaw), math.sin(yaw)
+    return np.array([[c, s, 0.0, x], [s, -c, 0.0, y], [0.0, 0.0, -1.0, height], [0.0, 0.0, 0.0, 1.0]])
 
 
 def planar_pose(T: np.ndarray) -> tuple[float, float, float]:

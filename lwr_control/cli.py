@@ -118,6 +118,23 @@ def build_parser() -> argparse.ArgumentParser:
     rp.add_argument("--object", default="marker", help="trash object placed where the recording had it")
     rp.add_argument("--json", action="store_true", help="print one JSON object")
 
+    tr = sub.add_parser("train", help="train the thesis' CNN on a recorded dataset (staged, resumable)",
+                        description="The thesis' stages: FC layers on (true image position, s) -> F, conv layers on "
+                                    "image -> position, then end to end. A checkpoint is written every epoch; rerunning "
+                                    "the same command continues where it stopped. Writes weights.npz, curves.png, "
+                                    "history.json and report.json into --out.")
+    tr.add_argument("--data", type=Path, required=True, help="dataset folder (lwr dataset generate)")
+    tr.add_argument("--out", type=Path, required=True, help="training folder (checkpoints, weights, curves)")
+    tr.add_argument("--config", choices=["cpu", "thesis"], default="cpu",
+                    help="cpu: 96x96, batch 32, every 2nd frame, few epochs (minutes here); thesis: 200x200, "
+                         "batch 100, every frame, Table 2.3 (for a GPU)")
+    tr.add_argument("--stages", default="fc,conv,end_to_end", help="comma-separated stages to run")
+    for flag, kind in (("--input-size", int), ("--batch-size", int), ("--fc-epochs", int), ("--conv-epochs", int),
+                       ("--end-to-end-epochs", int), ("--frame-stride", int), ("--n-validation", int),
+                       ("--seed", int), ("--threads", int), ("--device", str)):
+        tr.add_argument(flag, type=kind, help="override the configuration's value")
+    tr.add_argument("--json", action="store_true", help="print the report as one JSON object")
+
     bench = sub.add_parser("bench", help="measure the latency of the control tick's parts",
                            description="Median and p99 of the IK step, the control tick (policy, DMP, IK, gate), "
                                        "the physics step and the render, a bare Ruckig + Pinocchio baseline measured "
@@ -306,6 +323,31 @@ def cmd_replay(args) -> int:
     return 0
 
 
+def cmd_train(args) -> int:
+    from perception.dataset import DatasetError
+    from perception.training import STAGES, TrainConfig, train
+
+    names = ("input_size", "batch_size", "fc_epochs", "conv_epochs", "end_to_end_epochs", "frame_stride",
+             "n_validation", "seed", "threads", "device")
+    overrides = {n: getattr(args, n) for n in names if getattr(args, n) is not None}
+    config = TrainConfig.thesis(**overrides) if args.config == "thesis" else TrainConfig(**overrides)
+    stages = [x.strip() for x in args.stages.split(",") if x.strip()]
+    unknown = [x for x in stages if x not in STAGES]
+    if unknown:
+        raise ValueError(f"unknown stage(s) {unknown}; known: {', '.join(STAGES)}")
+    try:
+        report = train(args.data, args.out, config, stages=stages, progress=not args.json)
+    except DatasetError as exc:
+        raise ValueError(str(exc)) from None
+    if args.json:
+        print(json.dumps(report, default=str))
+    else:
+        m = report["metrics"]
+        times = ", ".join(f"{k} {v['seconds']:.0f} s" for k, v in report["stages"].items())
+        print(f"trained ({times}); validation: {json.dumps(m)}; weights {report['paths']['weights']}")
+    return 0
+
+
 def cmd_bench(args) -> int:
     from .bench import run_benchmarks
 
@@ -322,7 +364,7 @@ def cmd_bench(args) -> int:
 
 
 COMMANDS = {"run": cmd_run, "stop": cmd_stop, "ik": cmd_ik, "teach": cmd_teach, "eval": cmd_eval,
-            "dataset": cmd_dataset, "replay": cmd_replay, "bench": cmd_bench}
+            "dataset": cmd_dataset, "replay": cmd_replay, "train": cmd_train, "bench": cmd_bench}
 
 
 def main(argv=None) -> int:

@@ -146,3 +146,21 @@ def test_dataset_generate_and_replay_from_the_command_line(tmp_path):
     r = lwr("replay", str(tmp_path / "ds" / "motion_000"), "--json")
     assert r.returncode == 0, r.stderr
     assert json.loads(r.stdout)["tool_error_m"]["max"] < 0.02
+
+
+def test_train_runs_the_stages_from_the_command_line_and_resumes(tmp_path):
+    from lwr_control.config import EpisodeConfig
+    from lwr_control.datasets import generate
+
+    generate(tmp_path / "ds", 3, "marker", seed=1, config=EpisodeConfig(duration=0.3, video=False), workers=1)
+    args = ["train", "--data", str(tmp_path / "ds"), "--out", str(tmp_path / "tr"), "--input-size", "16",
+            "--fc-epochs", "1", "--conv-epochs", "1", "--end-to-end-epochs", "1", "--n-validation", "1", "--json"]
+    r = lwr(*args)
+    assert r.returncode == 0, r.stderr
+    report = json.loads(r.stdout)
+    assert (tmp_path / "tr" / "weights.npz").is_file() and (tmp_path / "tr" / "curves.png").is_file()
+    assert {"position_px_u", "position_px_v"} <= set(report["metrics"])
+    again = json.loads(lwr(*args).stdout)  # everything is done: nothing runs twice
+    assert all(stage["epochs_run"] == 0 for stage in again["stages"].values()), again["stages"]
+    bad = lwr("train", "--data", str(tmp_path / "ds"), "--out", str(tmp_path / "x"), "--stages", "warmup")
+    assert bad.returncode == 2 and "unknown stage" in bad.stderr

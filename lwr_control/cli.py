@@ -12,7 +12,7 @@ from pathlib import Path
 import numpy as np
 
 EPILOG = "Run 'lwr COMMAND --help' for the options of a command."
-POLICY_CHOICES = ["straight", "demo", "teacher"]
+POLICY_CHOICES = ["cnn", "teacher", "demo", "straight"]
 
 
 def _add_trash_options(p: argparse.ArgumentParser) -> None:
@@ -33,10 +33,11 @@ def build_parser() -> argparse.ArgumentParser:
     run = sub.add_parser("run", help="run one simulated sweeping episode (video, log, summary)",
                          description="Run one episode in the simulator and write episode.mp4, log.csv and "
                                      "summary.json into --out.")
-    run.add_argument("--policy", default="teacher", choices=POLICY_CHOICES,
-                     help="what shapes the motion: straight = zero forcing (the straight line H -> G); "
-                          "demo = the scripted demonstration for the true start; teacher = the GMR teacher "
-                          "fed with the true trash position")
+    run.add_argument("--policy", default="cnn", choices=POLICY_CHOICES,
+                     help="what shapes the motion: cnn = the thesis' CNN on the camera image (default); "
+                          "teacher = the GMR teacher fed with the true trash position; demo = the scripted "
+                          "demonstration for the true start; straight = zero forcing (the straight line H -> G)")
+    run.add_argument("--weights", type=Path, help="CNN weights (default: the marker model shipped in the package)")
     run.add_argument("--teacher", type=Path, help="teacher file (default: the one shipped in the package)")
     run.add_argument("--object", default="marker", help="trash object: marker, sponge, paper_ball, bottle_cap, cardboard")
     _add_trash_options(run)
@@ -89,6 +90,7 @@ def build_parser() -> argparse.ArgumentParser:
     ev.add_argument("--region", default="inside", choices=["inside", "outside", "all"],
                     help="where the starts are drawn: inside the region, in a ring around it, or both")
     ev.add_argument("--teacher", type=Path, help="teacher file (default: the one shipped in the package)")
+    ev.add_argument("--weights", type=Path, help="CNN weights (default: the marker model shipped in the package)")
     ev.add_argument("--workers", type=int, default=2, help="processes (default 2)")
     ev.add_argument("--json", action="store_true", help="print one JSON object")
 
@@ -159,7 +161,7 @@ def cmd_run(args) -> int:
     from safety import StopServer
 
     from .config import EpisodeConfig
-    from .episode import DEFAULT_TEACHER, Stack
+    from .episode import DEFAULT_TEACHER, DEFAULT_WEIGHTS, Stack
     from .events import Disturbance, Fault
     from .task import trash_start
     from .world import Layout
@@ -172,8 +174,8 @@ def cmd_run(args) -> int:
     out = args.out or Path("runs") / datetime.now().strftime("%Y%m%d-%H%M%S")
     disturbances = [Disturbance.parse(d) for d in args.disturb]
     faults = [Fault.parse(f) for f in args.fault]
-    stack = Stack(config, teacher_path=args.teacher or DEFAULT_TEACHER)
-    stack.policy(args.policy, start)  # fail on a missing teacher before anything is written
+    stack = Stack(config, teacher_path=args.teacher or DEFAULT_TEACHER, weights_path=args.weights or DEFAULT_WEIGHTS)
+    stack.policy(args.policy, start)  # fail on a missing teacher or weights file before anything is written
     bar, progress = _progress_bar(config.n_ticks, "episode", "tick", args.json, every=250)
 
     def on_signal(signum, frame):  # a controlled stop, a complete log, then exit
@@ -225,7 +227,7 @@ def cmd_teach(args) -> int:
 
 
 def cmd_eval(args) -> int:
-    from .episode import DEFAULT_TEACHER
+    from .episode import DEFAULT_TEACHER, DEFAULT_WEIGHTS
     from .evaluation import evaluate
     from .world.trash import trash_spec
 
@@ -235,7 +237,8 @@ def cmd_eval(args) -> int:
     bar, progress = _progress_bar(args.episodes, f"eval {args.policy}", "episode", args.json)
     try:
         result = evaluate(args.policy, args.episodes, args.seed, objects, region=args.region,
-                          workers=args.workers, teacher_path=args.teacher or DEFAULT_TEACHER, progress=progress)
+                          workers=args.workers, teacher_path=args.teacher or DEFAULT_TEACHER, progress=progress,
+                          weights_path=args.weights or DEFAULT_WEIGHTS)
     finally:
         bar.close()
     if args.json:

@@ -20,7 +20,8 @@ from .world import Layout, SweepWorld
 
 DATA_DIR = Path(__file__).resolve().parent / "data"
 DEFAULT_TEACHER = DATA_DIR / "teacher.npz"
-POLICIES = ("straight", "demo", "teacher")
+DEFAULT_WEIGHTS = DATA_DIR / "cnn_marker.npz"
+POLICIES = ("straight", "demo", "teacher", "cnn")
 WORKSPACE_HEIGHT = 0.15  # m above the table the tool may go; the sweep keeps it at tool_height
 # m below the table top the tool may be commanded: a joint-space brake leaves the sweeping plane,
 # and from sweeping speed its rest pose was seen 12 mm below it (6 mm under the table top)
@@ -31,12 +32,13 @@ class Stack:
     """IK, home pose, a world per object and the teacher, for any number of episodes."""
 
     def __init__(self, config: EpisodeConfig = EpisodeConfig(), layout: Layout = Layout(),
-                 teacher_path: str | Path = DEFAULT_TEACHER):
+                 teacher_path: str | Path = DEFAULT_TEACHER, weights_path: str | Path = DEFAULT_WEIGHTS):
         self.config, self.layout = config, layout
         self.ik = IK.from_urdf(LWR_URDF, "tool")
         self.q_home = home_configuration(self.ik, layout)
         self.ik.posture = self.q_home
         self.teacher_path = Path(teacher_path)
+        self.weights_path = Path(weights_path)
         self._teacher = None
         self._worlds: dict[str, SweepWorld] = {}
         self._gate: SafetyGate | None = None
@@ -62,6 +64,10 @@ class Stack:
             return DemoForcing(make_dmp(self.config), t, X)
         if name == "teacher":
             return TeacherForcing(self.teacher())
+        if name == "cnn":  # guided by the camera alone; torch is imported only for it
+            from .vision_policy import CNNForcing
+
+            return CNNForcing(self.weights_path)
         raise ValueError(f"unknown policy {name!r}; known: {', '.join(POLICIES)}")
 
     def gate(self) -> SafetyGate:

@@ -12,7 +12,7 @@ from pathlib import Path
 import numpy as np
 
 from .config import EpisodeConfig
-from .episode import DEFAULT_TEACHER, POLICIES, Stack
+from .episode import DEFAULT_TEACHER, DEFAULT_WEIGHTS, POLICIES, Stack
 from .parallel import map_on_stacks
 from .task import sample_relative
 from .world import Layout
@@ -55,7 +55,7 @@ def _run_one(stack: Stack, job) -> dict:
 
 def evaluate(policy: str, episodes: int, seed: int, objects: list[str], region: str = "inside",
              config: EpisodeConfig = EpisodeConfig(video=False), workers: int = 2, teacher_path=DEFAULT_TEACHER,
-             progress=None) -> dict:
+             progress=None, weights_path=DEFAULT_WEIGHTS) -> dict:
     """Run the episodes (in `workers` processes) and summarise them."""
     if episodes < 1:
         raise ValueError(f"--episodes must be at least 1, got {episodes}")
@@ -63,10 +63,12 @@ def evaluate(policy: str, episodes: int, seed: int, objects: list[str], region: 
         raise ValueError(f"unknown policy {policy!r}; known: {', '.join(POLICIES)}")
     if policy == "teacher" and not Path(teacher_path).is_file():
         raise ValueError(f"teacher file not found: {teacher_path} (create it with 'lwr teach')")
+    if policy == "cnn" and not Path(weights_path).is_file():
+        raise ValueError(f"weights file not found: {weights_path} (train one with 'lwr train')")
     specs = draw_episodes(episodes, seed, objects, region, Layout())
     t0 = time.perf_counter()
     results = map_on_stacks(_run_one, [(policy, spec) for spec in specs], config, workers=workers,
-                            teacher_path=teacher_path, progress=progress)
+                            teacher_path=teacher_path, progress=progress, weights_path=weights_path)
     wall = time.perf_counter() - t0
     n_ok = sum(r["success"] for r in results)
     return {

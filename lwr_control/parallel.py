@@ -2,17 +2,21 @@
 from __future__ import annotations
 
 import multiprocessing as mp
+import os
 
 from .config import EpisodeConfig
-from .episode import DEFAULT_TEACHER, Stack
+from .episode import DEFAULT_TEACHER, DEFAULT_WEIGHTS, Stack
 
 _STACK: Stack | None = None
 _FUNC = None
 
 
-def _init(config: EpisodeConfig, teacher_path, func) -> None:
+def _init(config: EpisodeConfig, paths: dict, func) -> None:
     global _STACK, _FUNC
-    _STACK, _FUNC = Stack(config, teacher_path=teacher_path), func
+    # one core per worker: OpenMP threads (torch's) spinning beside the other worker and the
+    # software renderer made some episodes 7x slower
+    os.environ["OMP_NUM_THREADS"] = "1"
+    _STACK, _FUNC = Stack(config, **paths), func
 
 
 def _call(job):
@@ -20,22 +24,23 @@ def _call(job):
 
 
 def map_on_stacks(func, jobs: list, config: EpisodeConfig, workers: int = 2, teacher_path=DEFAULT_TEACHER,
-                  progress=None) -> list:
+                  progress=None, weights_path=DEFAULT_WEIGHTS) -> list:
     """[func(stack, job) for job in jobs], in job order; func must be a module-level function.
 
     Every job runs on a fresh episode of a stack built from the same config, so results do not
     depend on which worker ran them.
     """
     results = []
+    paths = {"teacher_path": teacher_path, "weights_path": weights_path}
     if workers <= 1 or len(jobs) <= 1:
-        _init(config, teacher_path, func)
+        _init(config, paths, func)
         for job in jobs:
             results.append(_call(job))
             if progress:
                 progress(len(results), len(jobs))
         return results
     ctx = mp.get_context("spawn")  # a fresh interpreter: no renderer or EGL context inherited
-    with ctx.Pool(workers, initializer=_init, initargs=(config, teacher_path, func)) as pool:
+    with ctx.Pool(workers, initializer=_init, initargs=(config, paths, func)) as pool:
         for r in pool.imap(_call, jobs):
             results.append(r)
             if progress:

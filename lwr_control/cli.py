@@ -285,12 +285,11 @@ def cmd_dataset(args) -> int:
     import time
 
     from .config import EpisodeConfig
-    from .datasets import generate
-    from .episode import DEFAULT_TEACHER
+    from .datasets import DATASET_POLICY, generate
+    from .episode import DEFAULT_TEACHER, require_policy_files
 
     teacher = args.teacher or DEFAULT_TEACHER
-    if not Path(teacher).is_file():
-        raise ValueError(f"teacher file not found: {teacher} (create it with 'lwr teach')")
+    require_policy_files(DATASET_POLICY, teacher, None)
     bar, progress = _progress_bar(args.motions, "motions", "motion", args.json)
     t0 = time.perf_counter()
     try:

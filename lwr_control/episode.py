@@ -28,6 +28,14 @@ WORKSPACE_HEIGHT = 0.15  # m above the table the tool may go; the sweep keeps it
 CONTACT_ALLOWANCE = 0.02
 
 
+def require_policy_files(policy: str, teacher_path, weights_path) -> None:
+    """Fail early, with the command that makes it, when a policy's file is missing."""
+    if policy == "teacher" and not Path(teacher_path).is_file():
+        raise ValueError(f"teacher file not found: {teacher_path} (create it with 'lwr teach')")
+    if policy == "cnn" and not Path(weights_path).is_file():
+        raise ValueError(f"weights file not found: {weights_path} (train one with 'lwr train')")
+
+
 class Stack:
     """IK, home pose, a world per object and the teacher, for any number of episodes."""
 
@@ -51,8 +59,7 @@ class Stack:
 
     def teacher(self) -> TaskParameterizedGMR:
         if self._teacher is None:
-            if not self.teacher_path.is_file():
-                raise ValueError(f"teacher file not found: {self.teacher_path} (create it with 'lwr teach')")
+            require_policy_files("teacher", self.teacher_path, self.weights_path)
             self._teacher = TaskParameterizedGMR.load(self.teacher_path)
         return self._teacher
 

@@ -7,12 +7,11 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass
-from pathlib import Path
 
 import numpy as np
 
 from .config import EpisodeConfig
-from .episode import DEFAULT_TEACHER, DEFAULT_WEIGHTS, POLICIES, Stack
+from .episode import DEFAULT_TEACHER, DEFAULT_WEIGHTS, POLICIES, Stack, require_policy_files
 from .parallel import map_on_stacks
 from .task import sample_relative
 from .world import Layout
@@ -61,10 +60,7 @@ def evaluate(policy: str, episodes: int, seed: int, objects: list[str], region: 
         raise ValueError(f"--episodes must be at least 1, got {episodes}")
     if policy not in POLICIES:
         raise ValueError(f"unknown policy {policy!r}; known: {', '.join(POLICIES)}")
-    if policy == "teacher" and not Path(teacher_path).is_file():
-        raise ValueError(f"teacher file not found: {teacher_path} (create it with 'lwr teach')")
-    if policy == "cnn" and not Path(weights_path).is_file():
-        raise ValueError(f"weights file not found: {weights_path} (train one with 'lwr train')")
+    require_policy_files(policy, teacher_path, weights_path)
     specs = draw_episodes(episodes, seed, objects, region, Layout())
     t0 = time.perf_counter()
     results = map_on_stacks(_run_one, [(policy, spec) for spec in specs], config, workers=workers,

@@ -22,7 +22,7 @@ from safety import audit_commands
 
 from .config import EpisodeConfig
 from .events import TARGET_JUMP, Disturbance, Fault, PerceptionCrash
-from .ik import IK, tool_pose
+from .ik import IK, planar_pose, tool_pose
 from .policies import Observation
 from .recorder import EpisodeRecorder
 from .world import SweepWorld
@@ -130,7 +130,7 @@ def run_episode(world: SweepWorld, ik: IK, gate, policy, config: EpisodeConfig, 
         statuses[cmd.status] = statuses.get(cmd.status, 0) + 1
         if recorder is not None:
             recorder.row([s, *q_meas, T_meas[0, 3], T_meas[1, 3], trash[0], trash[1], *F,
-                          t, *dmp.x, np.arctan2(T_meas[1, 0], T_meas[0, 0]), *cmd.q, cmd.status])
+                          t, *dmp.x, planar_pose(T_meas)[2], *cmd.q, cmd.status])
         max_track = max(max_track, float(np.max(np.abs(world.q - cmd.q))))
         if progress is not None:
             progress(k + 1, config.n_ticks)

@@ -1,15 +1,12 @@
 """Where the robot description lives and what it says: one URDF for Pinocchio and MuJoCo."""
 from __future__ import annotations
 
-from dataclasses import dataclass
 from pathlib import Path
 
-import numpy as np
 
 URDF_DIR = Path(__file__).resolve().parent.parent / "urdf"
 LWR_URDF = URDF_DIR / "lwr4plus_sweeper.urdf"
 JOINT_NAMES = ("a1", "a2", "e1", "a3", "a4", "a5", "a6")
-TOOL_FRAME = "tool"
 
 
 def check_urdf(path: str | Path) -> Path:
@@ -37,20 +34,3 @@ def load_pinocchio(path: str | Path = LWR_URDF):
         return pin.buildModelFromUrdf(str(path))
     except (RuntimeError, ValueError) as exc:
         raise ValueError(f"URDF {path} could not be loaded by Pinocchio: {exc}") from None
-
-
-@dataclass(frozen=True)
-class JointLimitsSpec:
-    """Position and velocity limits as the URDF states them (rad, rad/s)."""
-
-    q_min: np.ndarray
-    q_max: np.ndarray
-    v_max: np.ndarray
-
-    @classmethod
-    def from_model(cls, model) -> "JointLimitsSpec":
-        return cls(
-            q_min=np.array(model.lowerPositionLimit, dtype=float),
-            q_max=np.array(model.upperPositionLimit, dtype=float),
-            v_max=np.array(model.velocityLimit, dtype=float),
-        )

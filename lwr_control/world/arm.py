@@ -61,9 +61,6 @@ class Arm:
             self.mjcf_model.actuator.add("velocity", name=f"{joint.name}_v", joint=joint, kv=kv,
                                          forcerange=joint.actuatorfrcrange, forcelimited=True)
         self.tool = self.mjcf_model.find("body", "tool")
-        self.tool_site = self.tool.add("site", name="tool_site", size=[0.005], rgba=[1, 0, 0, 0.0])
-        self.blade_geoms = [g for g in self.mjcf_model.find("body", "sweeper").find_all("geom")
-                            if g.contype is not None and g.contype != 0]
 
     @staticmethod
     def command(q: np.ndarray, v: np.ndarray) -> np.ndarray:

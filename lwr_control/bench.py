@@ -89,7 +89,7 @@ class _FrameSink:
     def __init__(self):
         self.frames = self.rows = 0
 
-    def frame(self, image) -> None:
+    def frame(self, image, marks=()) -> None:
         self.frames += 1
 
     def row(self, values) -> None:

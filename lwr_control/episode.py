@@ -6,6 +6,7 @@ from pathlib import Path
 import numpy as np
 
 from dmp import TaskParameterizedGMR
+from perception.shipped import shipped_weights
 from safety import SafetyGate, WorkspaceBox, WorkspaceCheck, lwr4plus_limits
 
 from .config import EpisodeConfig
@@ -20,33 +21,45 @@ from .world import Layout, SweepWorld
 
 DATA_DIR = Path(__file__).resolve().parent / "data"
 DEFAULT_TEACHER = DATA_DIR / "teacher.npz"
-DEFAULT_WEIGHTS = DATA_DIR / "cnn_marker.npz"
-POLICIES = ("straight", "demo", "teacher", "cnn")
+DEFAULT_WEIGHTS = shipped_weights("marker")
+DEFAULT_CONVRNN_WEIGHTS = DATA_DIR / "convrnn_marker.npz"
+POLICIES = ("straight", "demo", "teacher", "cnn", "convrnn")
 WORKSPACE_HEIGHT = 0.15  # m above the table the tool may go; the sweep keeps it at tool_height
 # m below the table top the tool may be commanded: a joint-space brake leaves the sweeping plane,
 # and from sweeping speed its rest pose was seen 12 mm below it (6 mm under the table top)
 CONTACT_ALLOWANCE = 0.02
 
 
+def default_weights(policy: str) -> Path | None:
+    """The shipped marker weights of a camera-driven policy (None for the others)."""
+    return {"cnn": DEFAULT_WEIGHTS, "convrnn": DEFAULT_CONVRNN_WEIGHTS}.get(policy)
+
+
 def require_policy_files(policy: str, teacher_path, weights_path) -> None:
     """Fail early, with the command that makes it, when a policy's file is missing."""
     if policy == "teacher" and not Path(teacher_path).is_file():
         raise ValueError(f"teacher file not found: {teacher_path} (create it with 'lwr teach')")
-    if policy == "cnn" and not Path(weights_path).is_file():
-        raise ValueError(f"weights file not found: {weights_path} (train one with 'lwr train')")
+    if policy in ("cnn", "convrnn") and not Path(weights_path).is_file():
+        model = " --model convrnn" if policy == "convrnn" else ""
+        raise ValueError(f"weights file not found: {weights_path} (train one with 'lwr train{model}')")
 
 
 class Stack:
     """IK, home pose, a world per object and the teacher, for any number of episodes."""
 
     def __init__(self, config: EpisodeConfig = EpisodeConfig(), layout: Layout = Layout(),
-                 teacher_path: str | Path = DEFAULT_TEACHER, weights_path: str | Path = DEFAULT_WEIGHTS):
+                 teacher_path: str | Path = DEFAULT_TEACHER, weights_path: str | Path | None = None,
+                 remote: str | None = None):
+        """`remote`: the endpoint of a perception server (`lwr perception-server`) that hosts the
+        camera-driven policy; None runs it in this process. `weights_path` None: each camera-driven
+        policy's shipped weights (default_weights)."""
         self.config, self.layout = config, layout
+        self.remote = remote
         self.ik = IK.from_urdf(LWR_URDF, "tool")
         self.q_home = home_configuration(self.ik, layout)
         self.ik.posture = self.q_home
         self.teacher_path = Path(teacher_path)
-        self.weights_path = Path(weights_path)
+        self.weights_path = None if weights_path is None else Path(weights_path)
         self._teacher = None
         self._worlds: dict[str, SweepWorld] = {}
         self._gate: SafetyGate | None = None
@@ -63,7 +76,19 @@ class Stack:
             self._teacher = TaskParameterizedGMR.load(self.teacher_path)
         return self._teacher
 
+    def weights_for(self, policy: str) -> Path:
+        """The weights a camera-driven policy loads: the ones given, else its shipped ones."""
+        return self.weights_path or default_weights(policy)
+
+    def reference(self) -> TeacherForcing | None:
+        """The teacher at the true state, to compare a policy's forcing with (None without a teacher file)."""
+        return TeacherForcing(self.teacher()) if self.teacher_path.is_file() else None
+
     def policy(self, name: str, trash_start):
+        if self.remote is not None:  # the policy runs in the perception server; this checks it answers
+            from .remote_perception import RemoteForcing
+
+            return RemoteForcing(self.remote, name, max_hold=self.config.perception_timeout)
         if name == "straight":
             return ZeroForcing()
         if name == "demo":  # the scripted demonstration for this start, through the DMP (an oracle)
@@ -74,7 +99,11 @@ class Stack:
         if name == "cnn":  # guided by the camera alone; torch is imported only for it
             from .vision_policy import CNNForcing
 
-            return CNNForcing(self.weights_path)
+            return CNNForcing(self.weights_for("cnn"))
+        if name == "convrnn":  # the thesis' first network (Fig. 2.6), camera alone
+            from .convrnn_policy import ConvRNNForcing
+
+            return ConvRNNForcing(self.weights_for("convrnn"))
         raise ValueError(f"unknown policy {name!r}; known: {', '.join(POLICIES)}")
 
     def gate(self) -> SafetyGate:
@@ -114,9 +143,11 @@ class Stack:
             summary = run_episode(world, self.ik, self._gate, pol, self.config, self.q_home, start,
                                   recorder=recorder, progress=progress, on_tick=on_tick,
                                   disturbances=tuple(disturbances), faults=tuple(faults), realtime=realtime,
-                                  timing=timing)
+                                  timing=timing, reference=self.reference())
         finally:
             self._gate = None
+            if hasattr(pol, "close"):  # a remote policy's socket
+                pol.close()
         summary.update(meta or {})
         if own:
             recorder.close(summary)

@@ -20,6 +20,9 @@ import numpy as np
 from dmp import DMP
 from safety import audit_commands
 
+from perception import from_normalized, to_normalized
+from perception.coords import PIXELS_200_PER_UNIT
+
 from .config import EpisodeConfig
 from .events import TARGET_JUMP, Disturbance, Fault, PerceptionCrash
 from .ik import IK, planar_pose, tool_pose
@@ -28,7 +31,7 @@ from .recorder import EpisodeRecorder
 from .world import SweepWorld
 
 EXTRA_COLUMNS = (["t", "x_ref", "y_ref", "yaw_ref", "tool_yaw"] + [f"q{i}_cmd" for i in range(1, 8)]
-                 + ["status"])
+                 + ["status", "F1_teacher", "F2_teacher", "F3_teacher"])
 
 
 def make_dmp(config: EpisodeConfig) -> DMP:
@@ -44,15 +47,18 @@ def _tick(t: float, dt: float) -> int:
 def run_episode(world: SweepWorld, ik: IK, gate, policy, config: EpisodeConfig, q_home: np.ndarray, trash_xy, *,
                 recorder: EpisodeRecorder | None = None, progress=None, on_tick=None,
                 disturbances: tuple[Disturbance, ...] = (), faults: tuple[Fault, ...] = (),
-                realtime: bool = False, timing: dict | None = None) -> dict:
+                realtime: bool = False, timing: dict | None = None, reference=None) -> dict:
     """Run one episode from the home configuration; returns its summary (success judged by physics).
 
-    Perception runs at the camera rate (here an oracle: the trash's true position in the frame's
-    instant); its age feeds the gate's watchdog, and a non-finite or failing result, like a failing
-    policy, presses the stop button. After a controlled stop the episode ends at standstill.
+    Perception runs at the camera rate: the oracle policies see the trash's true position in the
+    frame's instant, a camera-driven policy's `perceive` sees the rendered frame (its error against
+    the true image position is summarised in pixels of a 200x200 frame). The perception's age feeds
+    the gate's watchdog, and a non-finite or failing result, like a failing policy, presses the stop
+    button. With a `reference` policy (the teacher) its forcing at the true state is logged beside
+    the policy's and the mean absolute difference summarised. After a controlled stop the episode ends at standstill.
     `progress(k, n)` is called after every tick; `on_tick(obs, F)` sees what the policy saw and said;
     `timing`, a dict, receives per-tick durations (ns) of the control tick (policy, DMP, IK, gate),
-    the physics step and the renders.
+    the physics step, and per frame the render and the perception.
     """
     layout = world.layout
     world.reset(q_home, trash_xy)
@@ -60,7 +66,8 @@ def run_episode(world: SweepWorld, ik: IK, gate, policy, config: EpisodeConfig, 
     dmp.reset(np.array(layout.home), np.array(layout.goal))
     q_ik = q_home.copy()
     dt, h = config.control_dt, layout.tool_height
-    need_images = getattr(recorder, "wants_frames", False) or getattr(policy, "needs_images", False)
+    perceives = hasattr(policy, "perceive")
+    need_images = getattr(recorder, "wants_frames", False) or perceives
     moves = {}
     for d in disturbances:
         moves.setdefault(_tick(d.t, dt), []).append(d)
@@ -74,6 +81,7 @@ def run_episode(world: SweepWorld, ik: IK, gate, policy, config: EpisodeConfig, 
     commands = []
     statuses: dict[str, int] = {}
     F = np.zeros(3)
+    pixel_errors, forcing_errors = [], []
     for k in range(config.n_ticks):
         t = k * dt
         for kind in fault_at.get(k, ()):
@@ -86,17 +94,26 @@ def run_episode(world: SweepWorld, ik: IK, gate, policy, config: EpisodeConfig, 
         if config.is_camera_tick(k) and "camera-freeze" not in active:
             if realtime:
                 time.sleep(max(0.0, t - (time.perf_counter() - wall0)))
-            if need_images:
-                t_render = time.perf_counter_ns()
-                image = world.render()
-                if timing is not None:
-                    timing.setdefault("render", []).append(time.perf_counter_ns() - t_render)
-                if recorder is not None:
-                    recorder.frame(image)
             try:
-                seen_xy, frame_t = oracle_perception(trash, active), t
+                seen_xy = oracle_perception(trash, active)
+                if need_images:
+                    t_render = time.perf_counter_ns()
+                    image = world.render()
+                    _append(timing, "render", t_render)
+                percept = None
+                if perceives and not gate.latched:
+                    t_perceive = time.perf_counter_ns()
+                    percept = policy.perceive(image)
+                    _append(timing, "perception", t_perceive)
+                if percept is not None:
+                    pixel_errors.append(np.abs(percept.position - to_normalized(world.project(trash))))
+                if percept is not None or not perceives:  # no answer this frame: the perception ages
+                    frame_t = t
             except Exception as exc:  # whatever perception does, the arm stops under control
                 gate.stop(f"perception failed: {exc}")
+                percept = None
+            if recorder is not None and image is not None:
+                recorder.frame(image, [] if percept is None else [from_normalized(percept.position)])
         s = float(dmp.s)
         if recorder is not None:  # the state the frame shows, before this tick's command
             q_meas, T_meas = world.q, world.tool_pose()
@@ -115,6 +132,10 @@ def run_episode(world: SweepWorld, ik: IK, gate, policy, config: EpisodeConfig, 
                 F = np.zeros(3)
             if on_tick is not None:
                 on_tick(obs, F)
+            F_ref = np.full(3, np.nan)
+            if reference is not None:  # outside the timed tick: the teacher at the true current state
+                F_ref = reference.forcing(Observation(t, obs.s, None, trash[:2]))
+                forcing_errors.append(np.abs(F - F_ref))
             ref = dmp.step(F, dt)
             q_ik = ik.step(tool_pose(ref[0], ref[1], ref[2], h), q_ik, dt)
         q_target = q_ik
@@ -125,19 +146,35 @@ def run_episode(world: SweepWorld, ik: IK, gate, policy, config: EpisodeConfig, 
         world.step(cmd.q, cmd.v)
         if timing is not None:
             timing.setdefault("tick", []).append(t_physics - t_tick)
-            timing.setdefault("physics", []).append(time.perf_counter_ns() - t_physics)
+            _append(timing, "physics", t_physics)
         commands.append(cmd.q)
         statuses[cmd.status] = statuses.get(cmd.status, 0) + 1
         if recorder is not None:
             recorder.row([s, *q_meas, T_meas[0, 3], T_meas[1, 3], trash[0], trash[1], *F,
-                          t, *dmp.x, planar_pose(T_meas)[2], *cmd.q, cmd.status])
+                          t, *dmp.x, planar_pose(T_meas)[2], *cmd.q, cmd.status, *F_ref])
         max_track = max(max_track, float(np.max(np.abs(world.q - cmd.q))))
         if progress is not None:
             progress(k + 1, config.n_ticks)
         if gate.standstill:
             break
-    return _summary(world, gate, policy, q_home, trash_xy, commands, statuses, max_track, disturbances, faults,
-                    dt, time.perf_counter() - wall0)
+    summary = _summary(world, gate, policy, q_home, trash_xy, commands, statuses, max_track, disturbances, faults,
+                       dt, time.perf_counter() - wall0)
+    summary["pixel_error"] = _mean_error(pixel_errors, PIXELS_200_PER_UNIT, ("horizontal", "vertical"))
+    summary["forcing_error"] = _mean_error(forcing_errors, 1.0, None)
+    return summary
+
+
+def _append(timing: dict | None, name: str, t0_ns: int) -> None:
+    if timing is not None:
+        timing.setdefault(name, []).append(time.perf_counter_ns() - t0_ns)
+
+
+def _mean_error(errors: list, scale: float, names):
+    """Mean absolute errors per component (None without samples), as a dict by name or a list."""
+    if not errors:
+        return None
+    mean = (np.mean(errors, axis=0) * scale).tolist()
+    return dict(zip(names, mean)) if names else mean
 
 
 def oracle_perception(trash_position: np.ndarray, faults: set[str]) -> np.ndarray:

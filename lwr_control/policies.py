@@ -1,7 +1,10 @@
 """Policies: what gives the DMPs their forcing terms F (x, y, yaw) each tick.
 
 Each has one verb, `forcing(obs) -> (3,)`, where obs carries the phase s, the latest camera frame
-and the trash's true position (for the oracle policies).
+and the trash's true position (for the oracle policies). A policy that looks at the camera also
+has `perceive(image) -> Percept | None`, which the control loop calls once per new frame (timed
+apart from the tick); None means no answer this frame (a timeout), which ages the perception for
+the watchdog, and an exception stops the arm.
 """
 from __future__ import annotations
 
@@ -20,6 +23,14 @@ class Observation:
     s: float
     image: np.ndarray | None
     trash_xy: np.ndarray
+
+
+@dataclass(frozen=True)
+class Percept:
+    """What perception made of one frame: the filtered image position (normalized) and its confidence."""
+
+    position: np.ndarray
+    confidence: float
 
 
 class ZeroForcing:

@@ -33,6 +33,21 @@ def _json_default(o):
     raise TypeError(f"not JSON serialisable: {type(o).__name__}")
 
 
+MARK_COLOUR = (255, 40, 40)
+
+
+def draw_marks(image: np.ndarray, marks) -> np.ndarray:
+    """A copy of the frame with a circle and a cross hair at each (u, v)."""
+    import cv2
+
+    out = image.copy()
+    for u, v in marks:
+        centre = (int(round(u)), int(round(v)))
+        cv2.circle(out, centre, 9, MARK_COLOUR, 2, lineType=cv2.LINE_AA)
+        cv2.drawMarker(out, centre, MARK_COLOUR, cv2.MARKER_CROSS, 6, 1)
+    return out
+
+
 class EpisodeRecorder:
     """Log rows at the control rate and camera frames at the camera rate into `out_dir`."""
 
@@ -66,9 +81,11 @@ class EpisodeRecorder:
         if self._rows % FLUSH_ROWS == 0:
             self._log_file.flush()
 
-    def frame(self, image: np.ndarray) -> None:
+    def frame(self, image: np.ndarray, marks=()) -> None:
+        """A camera frame for the video; `marks` are full-frame (u, v) pixel positions to circle
+        (the predicted trash position, as the thesis' Fig. 3.18 shows it)."""
         if self._video is not None:
-            self._video.append_data(image)
+            self._video.append_data(draw_marks(image, marks) if len(marks) else image)
 
     def close(self, summary: dict) -> None:
         """Finish the files, rename them to their final names, write summary.json."""

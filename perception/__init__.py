@@ -8,6 +8,7 @@ here: its name is also its submodule's, which Python binds on the package once i
 from importlib import import_module
 
 from .coords import CROP_LEFT, CROP_SIZE, from_normalized, to_normalized
+from .shipped import shipped_weights
 
 _LAZY = {
     "FilterConfig": "filters", "FilterResult": "filters", "OnlineFilter": "filters",
@@ -16,9 +17,10 @@ _LAZY = {
     "Cover": "preprocess", "apply_cover": "preprocess", "preprocess_batch": "preprocess",
     "SpatialSoftArgmax": "softargmax", "soft_argmax": "softargmax", "windowed_soft_argmax": "softargmax",
     "load_npz": "weights", "save_npz": "weights",
+    "Prediction": "inference", "Predictor": "inference", "load_model": "inference",
 }
 
-__all__ = ["CROP_LEFT", "CROP_SIZE", "from_normalized", "to_normalized"] + list(_LAZY)
+__all__ = ["CROP_LEFT", "CROP_SIZE", "from_normalized", "shipped_weights", "to_normalized"] + list(_LAZY)
 
 
 def __getattr__(name):

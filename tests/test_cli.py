@@ -113,8 +113,8 @@ def test_a_signal_stops_under_control_and_completes_the_log(tmp_path, signame):
     summary = json.loads(stdout)
     assert proc.returncode == 0 and summary["stop_reason"] == f"signal {signame}"
     assert summary["stop"]["duration_s"] <= summary["stop"]["predicted_duration_s"] + 0.002 + 1e-9
-    rows = (out / "log.csv").read_text().splitlines()
-    assert rows[-1].endswith("stopped")
+    header, *_, last = (out / "log.csv").read_text().splitlines()
+    assert last.split(",")[header.split(",").index("status")] == "stopped"
 
 
 def test_lwr_stop_without_a_controller_says_so():

@@ -15,24 +15,23 @@ def test_the_shipped_cnn_sweeps_the_marker_into_the_dustpan():
     assert summary["success"] and summary["violations"] == 0 and summary["stop_reason"] is None, summary
 
 
-def test_the_numpy_head_equals_the_network_and_sees_the_frame_once():
+def test_the_policy_perceives_a_frame_then_forces_with_the_network_head_every_tick():
     stack = Stack(EpisodeConfig(video=False))
     world = stack.world("marker")
     world.reset(stack.q_home, stack.layout.region_point(0.5, 0.5))
-    image = world.render()
     policy = CNNForcing(DEFAULT_WEIGHTS)
-    F = policy.forcing(Observation(0.0, 0.7, image, np.zeros(2)))
-    with torch.no_grad():
-        expected = policy.model.head(torch.tensor(policy.position[None], dtype=torch.float32), torch.tensor([0.7]))
-    assert np.allclose(F, expected.numpy()[0], atol=1e-5)
-    position = policy.position.copy()
-    policy.forcing(Observation(0.002, 0.69, image, np.zeros(2)))  # the same frame is not perceived again
-    assert np.array_equal(policy.position, position)
+    percept = policy.perceive(world.render())
     # the position it found is where the camera sees the trash (within 2 pixels of a 200x200 frame)
     from perception import to_normalized
 
     truth = to_normalized(world.project(world.trash_position()))
-    assert np.abs(position - truth).max() < 0.02, (position, truth)
+    assert np.abs(percept.position - truth).max() < 0.02, (percept.position, truth)
+    for s in (0.9, 0.5, 0.1):  # between frames, only the clock changes the forcing
+        F = policy.forcing(Observation(0.0, s, None, np.zeros(2)))
+        with torch.no_grad():
+            expected = policy.model.head(torch.tensor(percept.position[None], dtype=torch.float32),
+                                         torch.tensor([s]))
+        assert np.allclose(F, expected.numpy()[0], atol=1e-5)
 
 
 def test_missing_weights_are_named(tmp_path):

@@ -1,0 +1,106 @@
+"""Inference with a trained ThesisCNN: a camera frame and the clock in, the task parameter and the
+forcing terms out.
+
+    model = load_model()               # the shipped marker weights; load_model(path) for others
+    out = model.predict(frame, s)      # frame: 480x640x3 uint8 RGB, s: the DMP's clock
+
+Per frame: preprocessing (crop, resize, normalise), the conv layers, the soft-argmax restricted to
+a window around the strongest activation (41x41 pixels of a 200x200 map, scaled to the model's
+input size) with its confidence, then the on-line filters (perception.filters). The FC head
+F = W3 relu(W2 relu(W1 [nu, nv, s] + b1) + b2) + b3 runs in numpy: in a 500 Hz control loop it is
+called every tick with the latest position (`head`), and a torch call costs more than its layers.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from .coords import PIXELS_200_PER_UNIT
+from .filters import FilterConfig, OnlineFilter
+from .models import ThesisCNN
+from .preprocess import Cover, preprocess
+from .shipped import MARKER, shipped_weights
+from .softargmax import DEFAULT_WINDOW
+from .weights import load_npz
+
+
+
+def to_px200(uv) -> np.ndarray:
+    """Normalized [-1, 1) coordinates -> pixels of a 200x200 frame, [0, 200)."""
+    return (np.asarray(uv, dtype=float) + 1.0) * PIXELS_200_PER_UNIT
+
+
+def window_for(input_size: int) -> int:
+    """The odd window (map pixels) that covers what 41 pixels cover on a 200x200 map."""
+    return max(3, int(round(DEFAULT_WINDOW * input_size / 200.0)) | 1)
+
+
+@dataclass(frozen=True)
+class Prediction:
+    uv: np.ndarray          # (2,) filtered (nu, nv), normalized to [-1, 1), u horizontal
+    uv_px: np.ndarray       # (2,) the same in pixels of a 200x200 frame
+    forcing: np.ndarray     # (3,) forcing terms of x, y, yaw at the clock s
+    confidence: float       # window mass of the soft-argmax distribution, in [0, 1]
+    lost: bool              # the confidence gate rejected this frame (the position is the previous one)
+
+
+class Predictor:
+    """A ThesisCNN with its on-line filters; stateful (the filters remember the last position)."""
+
+    def __init__(self, model: ThesisCNN, filters: FilterConfig = FilterConfig(), cover: Cover | None = None,
+                 threads: int | None = 1):
+        if not isinstance(model, ThesisCNN):
+            raise ValueError(f"Predictor needs a ThesisCNN, got {type(model).__name__}")
+        if threads is not None:  # one thread: a small frame is too small to share between cores
+            torch.set_num_threads(threads)
+        self.model = model.eval()
+        self.input_size = int(model.input_size)
+        self.window = window_for(self.input_size)
+        self.cover = cover
+        self.filter = OnlineFilter(filters)
+        layers = (model.fc1, model.fc2, model.out)
+        self._head = [(layer.weight.detach().double().numpy(), layer.bias.detach().double().numpy())
+                      for layer in layers]
+
+    def reset(self) -> None:
+        """Forget the filtered position (a new episode)."""
+        self.filter.reset()
+
+    def raw(self, frame: np.ndarray) -> tuple[np.ndarray, float]:
+        """The unfiltered windowed soft-argmax position (2,) and its confidence for one frame."""
+        x = torch.from_numpy(preprocess(frame, self.input_size, self.cover))[None]
+        with torch.no_grad():
+            position, confidence = self.model.position_windowed(x, self.window)
+        return position[0].numpy().astype(float), float(confidence[0])
+
+    def locate(self, frame: np.ndarray) -> tuple[np.ndarray, float, bool]:
+        """Filtered position (2,), confidence and whether the object is lost, for one new frame."""
+        result = self.filter.update(*self.raw(frame))
+        return result.position, result.confidence, self.filter.lost
+
+    def head(self, uv, s: float) -> np.ndarray:
+        """The FC layers: forcing terms (3,) at position uv (normalized) and clock s."""
+        (w1, b1), (w2, b2), (w3, b3) = self._head
+        x = np.array([uv[0], uv[1], s], dtype=float)
+        x = np.maximum(w1 @ x + b1, 0.0)
+        x = np.maximum(w2 @ x + b2, 0.0)
+        return w3 @ x + b3
+
+    def predict(self, frame: np.ndarray, s: float) -> Prediction:
+        uv, confidence, lost = self.locate(frame)
+        return Prediction(uv, to_px200(uv), self.head(uv, float(s)), confidence, lost)
+
+
+def load_model(path: str | Path | None = None, filters: FilterConfig = FilterConfig(),
+               object_name: str = MARKER, cover: Cover | None = None) -> Predictor:
+    """A Predictor from a weights file written by `lwr train` (default: the shipped model for the object)."""
+    path = shipped_weights(object_name) if path is None else Path(path)
+    if not path.is_file():
+        raise ValueError(f"weights file not found: {path} (train one with 'lwr train')")
+    model = load_npz(path)
+    if not isinstance(model, ThesisCNN):
+        raise ValueError(f"{path}: holds a {type(model).__name__}, not the ThesisCNN this predictor runs")
+    return Predictor(model, filters, cover)

@@ -65,26 +65,26 @@ class IKInfo:
 
 
 def _as_se3(T_target) -> pin.SE3:
-    """The target as pin.SE3, checked. Written for the 500 Hz path: numpy's reductions (isfinite().all(),
-    abs().max()) cost microseconds each here, so the checks use dot products, which propagate NaN/inf."""
+    """The target as pin.SE3, checked: 16 finite values, a rotation block R with R R^T = I (to 1e-6)
+    and det R > 0. Written for the 500 Hz path: on Python floats, since numpy's per-call overhead on
+    a 4x4 matrix costs more than the arithmetic (11 -> 4 us a call)."""
     if isinstance(T_target, pin.SE3):
         T_target = T_target.homogeneous
     T = np.asarray(T_target, dtype=float)
     if T.shape != (4, 4):
         raise ValueError(f"T_target must be a 4x4 homogeneous matrix, got shape {T.shape}")
-    flat = T.ravel()
-    if not math.isfinite(flat @ flat):
+    (a, b, c, x), (d, e, f, y), (g, h, i, z), (l0, l1, l2, l3) = T.tolist()
+    # a sum of squares is finite only if every term is (NaN and inf propagate)
+    if not math.isfinite(a * a + b * b + c * c + d * d + e * e + f * f + g * g + h * h + i * i
+                         + x * x + y * y + z * z + l0 * l0 + l1 * l1 + l2 * l2 + l3 * l3):
         raise ValueError("T_target contains non-finite values (NaN or inf)")
-    R = T[:3, :3]
-    d = (R @ R.T - _EYE3).ravel()
-    det = (R[0, 0] * (R[1, 1] * R[2, 2] - R[1, 2] * R[2, 1]) - R[0, 1] * (R[1, 0] * R[2, 2] - R[1, 2] * R[2, 0])
-           + R[0, 2] * (R[1, 0] * R[2, 1] - R[1, 1] * R[2, 0]))
-    if not (d @ d < 1e-12 and det > 0):
+    # |R R^T - I|^2 over all nine entries: the three diagonal terms and twice the three off-diagonal ones
+    rr = ((a * a + b * b + c * c - 1.0) ** 2 + (d * d + e * e + f * f - 1.0) ** 2 + (g * g + h * h + i * i - 1.0) ** 2
+          + 2.0 * ((a * d + b * e + c * f) ** 2 + (a * g + b * h + c * i) ** 2 + (d * g + e * h + f * i) ** 2))
+    det = a * (e * i - f * h) - b * (d * i - f * g) + c * (d * h - e * g)
+    if not (rr < 1e-12 and det > 0):
         raise ValueError("T_target's rotation block is not a rotation matrix")
-    return pin.SE3(R, T[:3, 3])
-
-
-_EYE3 = np.eye(3)
+    return pin.SE3(T)
 
 
 class IK:
@@ -107,6 +107,7 @@ class IK:
         self.posture = (0.5 * (self.q_min + self.q_max) if posture is None
                         else self._check_q(posture, "posture"))
         self._eye = np.eye(6)
+        self._damped_eye = config.damping ** 2 * self._eye
 
     @classmethod
     def from_urdf(cls, path: str | Path, frame: str = "tool", config: IKConfig = IKConfig(), posture=None) -> "IK":
@@ -152,9 +153,9 @@ class IK:
         """
         c = self.config
         z = posture_gain * (self.posture - q)
-        rhs = np.column_stack([e, J @ z])
+        rhs = np.array([e, J @ z]).T  # (6, 2), Fortran-ordered as LAPACK wants it: no copy in dposv
         JJt = J @ J.T
-        L, x, info = dposv(JJt + c.damping ** 2 * self._eye, rhs, lower=1)
+        L, x, info = dposv(JJt + self._damped_eye, rhs, lower=1)
         w = L[0, 0] * L[1, 1] * L[2, 2] * L[3, 3] * L[4, 4] * L[5, 5] if info == 0 else 0.0
         if w < c.manipulability_threshold:
             lam2 = c.damping ** 2 + c.singular_damping ** 2 * (1.0 - w / c.manipulability_threshold) ** 2
@@ -223,11 +224,11 @@ class IK:
         scaled so no joint exceeds its velocity limit over dt, clipped into the position limits."""
         target = _as_se3(T_target)
         q = self._check_q(q_current, "q_current")
-        if not (np.isfinite(dt) and dt > 0):
+        if not (math.isfinite(dt) and dt > 0):
             raise ValueError(f"dt must be a positive number, got {dt!r}")
         e, J = self._error_and_jacobian(q, target)
         dq = self._dls_step(q, e, J, self.config.posture_gain)
-        ratio = float(np.max(np.abs(dq) / (self.v_max * dt)))
+        ratio = float((np.abs(dq) / (self.v_max * dt)).max())  # the method skips np.max's Python wrapper
         if ratio > 1.0:
             dq /= ratio
         return np.minimum(np.maximum(q + dq, self.q_min), self.q_max)

@@ -30,15 +30,30 @@ def _phases(v: float, a: float, a_max: float, j_max: float) -> tuple[float, floa
     """(sign, t1, t2, t3): jerk -sign*j_max for t1, 0 for t2, +sign*j_max for t3."""
     # In the frame where the velocity left after zeroing the acceleration is
     # non-negative, braking means negative jerk first.
+    # Conditional expressions stand in for copysign, min and max (the same results, zeros' signs
+    # included): builtin calls dominate this function's cost, and it runs for 7 joints every tick.
     coast = v + a * abs(a) / (2.0 * j_max)
-    sign = math.copysign(1.0, coast) if coast != 0.0 else (math.copysign(1.0, a) if a != 0.0 else 0.0)
+    if coast != 0.0:
+        sign = 1.0 if coast > 0.0 else -1.0
+    else:
+        sign = 1.0 if a > 0.0 else (-1.0 if a < 0.0 else 0.0)
     vs, as_ = sign * v, sign * a
-    peak = -math.sqrt(max(0.5 * as_ * as_ + vs * j_max, 0.0))
+    root = 0.5 * as_ * as_ + vs * j_max
+    peak = -math.sqrt(0.0 if root < 0.0 else root)
     saturated = peak < -a_max
     # A state a rounding error beyond a_max holds that acceleration rather
-    # than reaching it with a negative-length phase.
-    peak = min(max(peak, -a_max), as_, 0.0)
-    t2 = max(vs + (as_ * as_ - 2.0 * peak * peak) / (2.0 * j_max), 0.0) / -peak if saturated else 0.0
+    # than reaching it with a negative-length phase: peak = min(max(peak, -a_max), as_, 0).
+    if -a_max > peak:
+        peak = -a_max
+    if as_ < peak:
+        peak = as_
+    if 0.0 < peak:
+        peak = 0.0
+    if saturated:
+        rest = vs + (as_ * as_ - 2.0 * peak * peak) / (2.0 * j_max)
+        t2 = (0.0 if rest < 0.0 else rest) / -peak
+    else:
+        t2 = 0.0
     return sign, (as_ - peak) / j_max, t2, -peak / j_max
 
 
@@ -52,6 +67,20 @@ def _advance(q: float, v: float, a: float, sign: float, j_max: float, t1: float,
     if t > 0.0:
         return q, 0.0, 0.0
     return q, v, a
+
+
+def _rest(q: float, v: float, a: float, sign: float, j_max: float, t1: float, t2: float, t3: float) -> float:
+    """Where the brake comes to rest: `_advance` to the end of all three phases, unrolled (the same
+    arithmetic, so the same floats), because the workspace check asks for it on every tick."""
+    jerk = -sign * j_max
+    q += t1 * (v + t1 * (a / 2.0 + t1 * jerk / 6.0))
+    v += t1 * (a + t1 * jerk / 2.0)
+    a += t1 * jerk
+    q += t2 * (v + t2 * (a / 2.0 + t2 * 0.0 / 6.0))
+    v += t2 * (a + t2 * 0.0 / 2.0)
+    a += t2 * 0.0
+    jerk = sign * j_max
+    return q + t3 * (v + t3 * (a / 2.0 + t3 * jerk / 6.0))
 
 
 def _turn(q: float, v: float, a: float, sign: float, j_max: float) -> float:
@@ -113,7 +142,8 @@ class BrakeProfile:
     @cached_property
     def q_stop(self) -> list[float]:
         """Where each joint comes to rest."""
-        return [_advance(*args, *p, math.inf)[0] for *args, p in zip(self.q, self.v, self.a, self.j_max, self.phases)]
+        return [_rest(q, v, a, p[0], j, p[1], p[2], p[3])
+                for q, v, a, j, p in zip(self.q, self.v, self.a, self.j_max, self.phases)]
 
     @cached_property
     def _q_turn(self) -> list[float]:

@@ -10,7 +10,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from safety.braking import BrakeProfile, braking_time_and_distance, reach_bound, stop_interval
+from safety.braking import BrakeProfile, braking_time_and_distance, stop_interval
 from safety.checks import (
     CommandCheck,
     FiniteCheck,
@@ -118,7 +118,14 @@ class SafetyGate:
         self._v_goal_last = [0.0] * limits.dof
         self._a_goal_cap = (0.9 * np.asarray(limits.a_max, dtype=float)).tolist()
         self._lower, self._upper = self.lower.tolist(), self.upper.tolist()
+        self._goal_lower, self._goal_upper = self.lower + GOAL_INSET, self.upper - GOAL_INSET
         self._limit_lists = (limits.v_max.tolist(), limits.a_max.tolist(), limits.j_max.tolist())
+        # reach_bound's (|a| + 2 a_max) / j_max at a = 0, per joint
+        self._reach_terms = [(0.0 + 2.0 * a_max) / j_max for a_max, j_max in zip(*self._limit_lists[1:])]
+        slack = 1.0 + PLAUSIBLE_RTOL
+        # the plausibility bounds, multiplied out once (the same floats as multiplying every tick)
+        self._plausible_limits = [(v_max * slack, a_max * slack, 2.0 * j_max)
+                                  for v_max, a_max, j_max in zip(*self._limit_lists)]
         self._zeros = np.zeros(n)
         self._state = JointState(q0, self._zeros, self._zeros)
         self._ticks = 0
@@ -225,7 +232,7 @@ class SafetyGate:
                 logger.debug("safety gate: Ruckig failure in full: %s", error)
             return self._brake_tick(LIMITED, reasons + ("ruckig",))
 
-        brake = BrakeProfile.from_state(candidate.q, candidate.v, candidate.a, self.limits)
+        brake = self._brake_from(candidate)
         for check in self.command_checks:
             if not check.admits(candidate, brake):
                 if check.latches:
@@ -237,18 +244,26 @@ class SafetyGate:
     def _goal(self, target: Target) -> tuple[list[float], list[float], bool]:
         # goals stop GOAL_INSET inside the bounds: a time-optimal approach to a goal exactly on a bound
         # carries rounding that the brake check sees as crossing it, and the joint would never arrive
-        q_goal = np.minimum(np.maximum(target.q, self.lower + GOAL_INSET), self.upper - GOAL_INSET).tolist()
+        q_goal = np.minimum(np.maximum(target.q, self._goal_lower), self._goal_upper).tolist()
         clipped = q_goal != target.q.tolist()
         if target.v is None:
             return q_goal, self._zeros, clipped
         v_goal = []
-        for q, q_asked, v, lower, upper, v_max, a_max, j_max in zip(
-            q_goal, target.q.tolist(), target.v.tolist(), self._lower, self._upper, *self._limit_lists
+        for q, q_asked, v, lower, upper, v_max, a_max, j_max, rest_term in zip(
+            q_goal, target.q.tolist(), target.v.tolist(), self._lower, self._upper, *self._limit_lists,
+            self._reach_terms
         ):
-            v = min(max(v, -v_max), v_max) if q == q_asked else 0.0
+            if q != q_asked:
+                v = 0.0
+            elif -v_max > v:  # min(max(v, -v_max), v_max) as comparisons: cheaper, the same floats
+                v = -v_max
+            elif v_max < v:
+                v = v_max
             # A goal velocity whose own brake leaves the bounds cannot be met there.
             if v != 0.0:
-                reach = reach_bound(v, 0.0, a_max, j_max)
+                # reach_bound(v, 0.0, a_max, j_max) with its constant term precomputed (the same floats)
+                speed = abs(v)
+                reach = speed * (rest_term + speed / a_max)
                 if not (lower <= q - reach and q + reach <= upper):
                     lowest, highest = stop_interval(q, v, 0.0, a_max, j_max)
                     if lowest < lower or highest > upper:
@@ -265,18 +280,21 @@ class SafetyGate:
         return a
 
     def _plausible(self, s: JointState) -> bool:
-        slack = 1.0 + PLAUSIBLE_RTOL
-        for q, v, a, v_max, a_max, j_max in zip(s.q.tolist(), s.v.tolist(), s.a.tolist(), *self._limit_lists):
+        for q, v, a, (v_bound, a_bound, two_j_max) in zip(s.q.tolist(), s.v.tolist(), s.a.tolist(),
+                                                          self._plausible_limits):
             # the last term is the brake's precondition: zeroing a stays within v_max
-            if not (math.isfinite(q) and abs(v) <= v_max * slack and abs(a) <= a_max * slack):
+            if not (math.isfinite(q) and abs(v) <= v_bound and abs(a) <= a_bound):
                 return False
-            if abs(v + a * abs(a) / (2.0 * j_max)) > v_max * slack:
+            if abs(v + a * abs(a) / two_j_max) > v_bound:
                 return False
         return True
 
+    def _brake_from(self, s: JointState) -> BrakeProfile:
+        # BrakeProfile.from_state on the limits' lists made once, not converted every tick
+        return BrakeProfile(s.q.tolist(), s.v.tolist(), s.a.tolist(), self._limit_lists[1], self._limit_lists[2])
+
     def _brake(self) -> JointState:
-        s = self._state
-        q, v, a = BrakeProfile.from_state(s.q, s.v, s.a, self.limits).at(self.dt)
+        q, v, a = self._brake_from(self._state).at(self.dt)
         return JointState(np.array(q), np.array(v), np.array(a))
 
     def _brake_tick(self, status: str, reasons: tuple[str, ...]) -> Command:

@@ -37,9 +37,16 @@ class JerkTracker:
     @staticmethod
     def captures(state: JointState, q_target, v_target) -> bool:
         """A moving target close enough in position and velocity for the linear law."""
-        return (any(v_target)
-                and all(abs(g - q) < CAPTURE_POSITION for g, q in zip(q_target, state.q.tolist()))
-                and all(abs(g - v) < CAPTURE_VELOCITY for g, v in zip(v_target, state.v.tolist())))
+        # plain loops: all() over generators costs a few microseconds more on this every-tick path
+        if not any(v_target):
+            return False
+        for g, q in zip(q_target, state.q.tolist()):
+            if not abs(g - q) < CAPTURE_POSITION:
+                return False
+        for g, v in zip(v_target, state.v.tolist()):
+            if not abs(g - v) < CAPTURE_VELOCITY:
+                return False
+        return True
 
     def step(self, state: JointState, q_target, v_target, a_target) -> JointState:
         dt = self.dt
@@ -49,7 +56,18 @@ class JerkTracker:
         for q, v, a, qt, vt, at, (a_max, j_max) in zip(state.q.tolist(), state.v.tolist(), state.a.tolist(),
                                                       q_target, v_target, a_target, self._limits):
             j = kp * (qt - q) + kv * (vt - v) + ka * (at - a)
-            j = min(max(j, -j_max, (-a_max - a) / dt), j_max, (a_max - a) / dt)
+            # j = min(max(j, -j_max, (-a_max - a) / dt), j_max, (a_max - a) / dt), spelled out as
+            # comparisons (the same result): the builtins' call overhead dominated this loop
+            lowest = (-a_max - a) / dt
+            if -j_max > j:
+                j = -j_max
+            if lowest > j:
+                j = lowest
+            if j_max < j:
+                j = j_max
+            highest = (a_max - a) / dt
+            if highest < j:
+                j = highest
             qs.append(q + v * dt + a * h2 + j * h3)
             vs.append(v + a * dt + j * h2)
             as_.append(a + j * dt)

@@ -35,6 +35,7 @@ class WorkspaceBox:
             raise ValueError(f"WorkspaceBox: need lower < upper, 3 values each, got {lower} and {upper}")
         object.__setattr__(self, "lower", lower)
         object.__setattr__(self, "upper", upper)
+        object.__setattr__(self, "_bounds", tuple(zip(lower.tolist(), upper.tolist())))
 
     @classmethod
     def above_table(cls, x, y, table_z: float, height: float, contact_allowance: float = 0.005) -> WorkspaceBox:
@@ -47,7 +48,7 @@ class WorkspaceBox:
 
     def contains(self, p: np.ndarray) -> bool:
         # plain comparisons: numpy's all() costs microseconds per call on this every-tick path
-        (x, y, z), (x0, y0, z0), (x1, y1, z1) = p.tolist(), self.lower.tolist(), self.upper.tolist()
+        (x, y, z), ((x0, x1), (y0, y1), (z0, z1)) = p.tolist(), self._bounds
         return x0 <= x <= x1 and y0 <= y <= y1 and z0 <= z <= z1
 
 

@@ -8,9 +8,14 @@ data came from the TP-DMP of Pervez & Lee), recorded at the camera rate: the 640
 data.txt row per frame, plus the sidecar with the camera and the trash's true pixel positions, so
 labels need no marker detection. Motions already complete in the output folder are kept, so an
 interrupted generation continues where it stopped.
+
+With several objects, each motion records one of them: the list repeated to the number of motions
+(so every object gets the same count, give or take one) and shuffled with the seed, drawn after
+the start positions, so a one-object dataset has the same starts as before.
 """
 from __future__ import annotations
 
+from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
@@ -37,7 +42,7 @@ class MotionRecorder:
         self.trash_pixels: list[list[float]] = []
         self._image = self._background = None
 
-    def frame(self, image: np.ndarray) -> None:
+    def frame(self, image: np.ndarray, marks=()) -> None:
         self._image = image
         self._background = self.world.render(with_trash=False) if self.backgrounds else None
         self.trash_pixels.append(self.world.project(self.world.trash_position()).tolist())
@@ -77,21 +82,33 @@ def _record_motion(stack: Stack, job) -> dict:
     return {"motion": name, "skipped": False, "success": summary["success"], "frames": writer.count}
 
 
-def generate(out: str | Path, motions: int, object_name: str, seed: int, region: str = "inside",
+def motion_objects(objects: Sequence[str], motions: int, rng: np.random.Generator) -> list[str]:
+    """The object of each motion: `objects` cycled to `motions` entries, then shuffled by `rng`."""
+    cycled = [objects[i % len(objects)] for i in range(motions)]
+    return [cycled[i] for i in rng.permutation(motions)]
+
+
+def generate(out: str | Path, motions: int, objects: str | Sequence[str], seed: int, region: str = "inside",
              backgrounds: bool = False, config: EpisodeConfig = EpisodeConfig(video=False), workers: int = 2,
              teacher_path=DEFAULT_TEACHER, progress=None) -> dict:
-    """Record `motions` teacher episodes with starts drawn from `seed` into `out`."""
+    """Record `motions` teacher episodes with starts (and, for several objects, objects) drawn from `seed`."""
     if motions < 1:
         raise ValueError(f"--motions must be at least 1, got {motions}")
-    trash_spec(object_name)
+    objects = [objects] if isinstance(objects, str) else list(objects)
+    if not objects or len(set(objects)) != len(objects):
+        raise ValueError(f"--objects: give one or more distinct object names, got {objects}")
+    for name in objects:
+        trash_spec(name)
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     rng = np.random.default_rng(seed)
     layout = Layout()
     starts = [layout.region_point(*sample_relative(rng, region)) for _ in range(motions)]
-    jobs = [(str(out), i, start, object_name, seed, backgrounds) for i, start in enumerate(starts)]
+    chosen = motion_objects(objects, motions, rng)
+    jobs = [(str(out), i, start, chosen[i], seed, backgrounds) for i, start in enumerate(starts)]
     results = map_on_stacks(_record_motion, jobs, config, workers=workers, teacher_path=teacher_path,
                             progress=progress)
     made = [r for r in results if not r["skipped"]]
     return {"out": str(out), "motions": motions, "recorded": len(made), "kept": motions - len(made),
-            "successful": sum(r["success"] for r in made), "frames": sum(r["frames"] for r in made)}
+            "successful": sum(r["success"] for r in made), "frames": sum(r["frames"] for r in made),
+            "objects": {name: chosen.count(name) for name in objects}}

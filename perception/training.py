@@ -25,6 +25,15 @@ later stages, whose starting weights have changed).
 
 Validation metrics: position error in pixels of a 200x200 frame (normalized error * 100),
 horizontal and vertical mean absolute; forcing-term MAE per dimension.
+
+Augmentation (`augment`, thesis 2.3.3 "Data augmentation", perception.augment): "none" trains on the
+recorded frames as they are (for several real objects: frames rendered with them in place);
+"paste" trains the image stages on the motions' background frames (rendered without the trash)
+with an object crop pasted on, a fresh composite per sample and epoch: at a random position in
+the central square for "conv" (labels: the pasted position), at the frame's own trash position
+for "end_to_end" (labels: its forcing terms). The crops are cut from the training motions' frames
+by difference against their backgrounds. Validation always uses the recorded frames, so its
+scores are those of real objects in place.
 """
 from __future__ import annotations
 
@@ -43,6 +52,7 @@ from torch import nn
 
 from .coords import PIXELS_200_PER_UNIT, to_normalized
 from .dataset import Motion, read_dataset
+from .augment import AUGMENTATIONS, Paster, collect_crops
 from .models import ThesisCNN
 from .preprocess import Cover, preprocess
 from .weights import save_npz
@@ -78,6 +88,10 @@ class TrainConfig:
     inverse_temperature: float = 1.0     # ThesisCNN's start (pairs with conv3_init="thesis")
     conv3_init: str = "thesis"
     cover: Cover | None = None           # base-marker cover (thesis Fig. 2.4), if any
+    augment: str = "none"                # "none" or "paste" (see the module docstring)
+    paste_margin: float = 0.25           # random pastes in [margin, 1 - margin] of the map (thesis [50, 150]/200)
+    crop_radius_px: float = 24.0         # half window that must hold a whole object, pixels of a 200x200 frame
+    crop_threshold: int = 12             # grey levels that count as "differs from the background"
 
     def __post_init__(self):
         def need(ok: bool, name: str, what: str):
@@ -112,6 +126,11 @@ class TrainConfig:
         need(is_int("seed") and self.seed >= 0, "seed", "a non-negative integer")
         need(self.conv3_init in ThesisCNN.CONV3_INITS, "conv3_init", f"one of {ThesisCNN.CONV3_INITS}")
         need(self.cover is None or isinstance(self.cover, Cover), "cover", "None or a perception.preprocess.Cover")
+        need(self.augment in AUGMENTATIONS, "augment", f"one of {AUGMENTATIONS}")
+        need(isinstance(self.paste_margin, (int, float)) and not isinstance(self.paste_margin, bool)
+             and 0.0 <= self.paste_margin < 0.5, "paste_margin", "a number in [0, 0.5)")
+        need(is_pos("crop_radius_px"), "crop_radius_px", "a positive finite number")
+        need(is_int("crop_threshold") and 0 <= self.crop_threshold < 255, "crop_threshold", "an integer in 0..254")
         try:
             torch.device(self.device)
         except (RuntimeError, TypeError):
@@ -155,6 +174,9 @@ class TrainConfig:
         d = self.to_dict()
         for name in ("fc_epochs", "conv_epochs", "end_to_end_epochs", "threads", "device"):
             d.pop(name)
+        if self.augment == "none":   # the paste settings do not matter then: older checkpoints stay resumable
+            for name in ("augment", "paste_margin", "crop_radius_px", "crop_threshold"):
+                d.pop(name)
         return d
 
 
@@ -207,11 +229,18 @@ class FrameDataset:
     s        (N,) clock; position (N, 2) normalized trash position; forcing (N, 3); motion (N,) index
     Labels come from the sidecar's "trash_pixels" (simulation); for recordings without one pass
     `labels`, a function motion -> (N, 2) full-frame trash pixels (e.g. a marker detector).
+    With `backgrounds`, also `backgrounds` (N, 3, S, S) uint8: the same frames without the trash.
     """
 
     def __init__(self, motions: Sequence[Motion], input_size: int, frame_stride: int = 1,
-                 cover: Cover | None = None, labels: LabelFn | None = None, progress: bool = False):
-        images, s, position, forcing, owner = [], [], [], [], []
+                 cover: Cover | None = None, labels: LabelFn | None = None, progress: bool = False,
+                 backgrounds: bool = False):
+        if backgrounds:
+            missing = [m.name for m in motions if not m.has_backgrounds]
+            if missing:
+                raise ValueError(f"{motions[0].path.parent}: motions without background frames ({', '.join(missing)}); "
+                                 "record them with 'lwr dataset generate --backgrounds'")
+        images, backs, s, position, forcing, owner = [], [], [], [], [], []
         frames = [(k, i) for k, m in enumerate(motions) for i in range(0, len(m), frame_stride)]
         pixels = {}
         for k, m in enumerate(motions):
@@ -229,16 +258,18 @@ class FrameDataset:
             iterator = tqdm(frames, desc="loading frames", unit="frame", leave=False)
         for k, i in iterator:
             m = motions[k]
-            x = preprocess(m.image(i), input_size, cover)
-            images.append(np.rint(x * 128.0 + 128.0).astype(np.uint8))
+            images.append(_as_stored(preprocess(m.image(i), input_size, cover)))
+            if backgrounds:
+                backs.append(_as_stored(preprocess(m.background(i), input_size, cover)))
             s.append(m.s[i])
             position.append(pixels[k][i])
             forcing.append(m.forcing[i])
             owner.append(k)
         self.names = [m.name for m in motions]
         self.input_size = input_size
-        self.images = torch.from_numpy(np.stack(images)) if images else torch.zeros((0, 3, input_size, input_size),
-                                                                                    dtype=torch.uint8)
+        empty = torch.zeros((0, 3, input_size, input_size), dtype=torch.uint8)
+        self.images = torch.from_numpy(np.stack(images)) if images else empty
+        self.backgrounds = (torch.from_numpy(np.stack(backs)) if backs else empty) if backgrounds else None
         self.s = torch.tensor(np.asarray(s, dtype=np.float32))
         self.position = torch.tensor(np.asarray(position, dtype=np.float32).reshape(-1, 2))
         self.forcing = torch.tensor(np.asarray(forcing, dtype=np.float32).reshape(-1, 3))
@@ -252,8 +283,46 @@ class FrameDataset:
         out = {"s": self.s[index].to(device), "position": self.position[index].to(device),
                "forcing": self.forcing[index].to(device)}
         if images:
-            out["images"] = (self.images[index].to(device).float() - 128.0) / 128.0
+            out["images"] = _normalise(self.images[index].to(device))
         return out
+
+
+def _as_stored(x: np.ndarray) -> np.ndarray:
+    """preprocess()'s floats -> the uint8 they came from (exact: they are (k - 128) / 128)."""
+    return np.rint(x * 128.0 + 128.0).astype(np.uint8)
+
+
+def _normalise(images: torch.Tensor) -> torch.Tensor:
+    """Stored uint8 maps -> network input, eq. (2.16): (x - 128) / 128."""
+    return (images.float() - 128.0) / 128.0
+
+
+class PasteAugmentation:
+    """The "paste" augmentation of a training set: crops cut from it, pasted on its backgrounds."""
+
+    def __init__(self, data: FrameDataset, config: TrainConfig):
+        if data.backgrounds is None:
+            raise ValueError("PasteAugmentation: the training set was loaded without background frames")
+        crops = collect_crops(data.images.numpy(), data.backgrounds.numpy(), data.position.numpy(),
+                              config.crop_radius_px, config.crop_threshold,
+                              [f"{data.names[int(k)]}:{i}" for i, k in enumerate(data.motion.tolist())])
+        self.data, self.seed = data, config.seed
+        self.paster = Paster(crops, data.input_size, config.paste_margin)
+
+    def __len__(self) -> int:
+        return len(self.paster.crops)
+
+    def rng(self, stage: str, epoch: int) -> np.random.Generator:
+        """One stream per stage and epoch, so a resumed run pastes what an uninterrupted one would."""
+        return np.random.default_rng([self.seed, STAGES.index(stage), epoch])
+
+    def apply(self, b: dict, index: torch.Tensor, stage: str, rng: np.random.Generator, device) -> dict:
+        """Replace the batch's images (and, for "conv", positions) by composites."""
+        at = None if stage == "conv" else b["position"].cpu().numpy()
+        images, labels = self.paster.batch(self.data.backgrounds[index].numpy(), rng, at)
+        b["images"] = _normalise(torch.from_numpy(images).to(device))
+        b["position"] = torch.as_tensor(labels, dtype=torch.float32, device=device)
+        return b
 
 
 # ----------------------------------------------------------------------------------------------
@@ -372,7 +441,8 @@ def _save_checkpoint(path: Path, state: dict) -> None:
 
 def _run_stage(stage: str, model: ThesisCNN, config: TrainConfig, train_set: FrameDataset,
                val_set: FrameDataset, ckpt_path: Path, parent: dict, history_all: dict,
-               out_dir: Path, progress: bool, log: Callable[[str], None]) -> dict:
+               out_dir: Path, progress: bool, log: Callable[[str], None],
+               augmentation: PasteAugmentation | None = None) -> dict:
     """Train (or resume) one stage; returns {"epochs_run", "seconds_this_run"}; `model` ends trained."""
     device = torch.device(config.device)
     target = config.epochs(stage)
@@ -406,6 +476,8 @@ def _run_stage(stage: str, model: ThesisCNN, config: TrainConfig, train_set: Fra
     for p in params:
         p.requires_grad_(True)
     use_images = stage != "fc"
+    if not use_images:
+        augmentation = None
     n = len(train_set)
     t_stage = time.perf_counter()
     epochs_run = 0
@@ -417,6 +489,7 @@ def _run_stage(stage: str, model: ThesisCNN, config: TrainConfig, train_set: Fra
                 group["lr"] = lr
             model.train()
             order = torch.randperm(n, generator=generator)
+            paste_rng = augmentation.rng(stage, epoch) if augmentation is not None else None
             starts = range(0, n, config.batch_size)
             bar = None
             if progress:
@@ -425,7 +498,9 @@ def _run_stage(stage: str, model: ThesisCNN, config: TrainConfig, train_set: Fra
             loss_sum = 0.0
             for start in starts:
                 index = order[start:start + config.batch_size]
-                b = train_set.batch(index, device, images=use_images)
+                b = train_set.batch(index, device, images=use_images and augmentation is None)
+                if augmentation is not None:
+                    b = augmentation.apply(b, index, stage, paste_rng, device)
                 optimizer.zero_grad(set_to_none=True)
                 loss = _stage_loss(model, stage, b)
                 loss.backward()
@@ -487,11 +562,15 @@ def train(data_dir, out_dir, config: TrainConfig | None = None, stages: Sequence
         train_motions = [m for i, m in enumerate(motions) if i not in val_index]
         val_motions = [motions[i] for i in val_index]
         t_load = time.perf_counter()
-        train_set = FrameDataset(train_motions, config.input_size, config.frame_stride, config.cover, labels, progress)
+        paste = config.augment == "paste" and any(s != "fc" for s in stages)
+        train_set = FrameDataset(train_motions, config.input_size, config.frame_stride, config.cover, labels, progress,
+                                 backgrounds=paste)
         val_set = FrameDataset(val_motions, config.input_size, config.frame_stride, config.cover, labels, progress)
+        augmentation = PasteAugmentation(train_set, config) if paste else None
         load_seconds = time.perf_counter() - t_load
         log(f"{len(train_set)} training frames from {len(train_motions)} motions, {len(val_set)} validation "
-            f"frames from {len(val_motions)} ({', '.join(m.name for m in val_motions)}); loaded in {load_seconds:.1f} s")
+            f"frames from {len(val_motions)} ({', '.join(m.name for m in val_motions)}); loaded in {load_seconds:.1f} s"
+            + (f"; {len(augmentation)} object crops to paste" if augmentation else ""))
 
         model = ThesisCNN(config.input_size, config.inverse_temperature, True, config.conv3_init, config.seed)
         history_all: dict = {}
@@ -501,7 +580,7 @@ def train(data_dir, out_dir, config: TrainConfig | None = None, stages: Sequence
             ckpt_path = out_dir / CHECKPOINTS / f"{stage}.pt"
             if stage in stages:
                 run = _run_stage(stage, model, config, train_set, val_set, ckpt_path, parent, history_all,
-                                 out_dir, progress, log)
+                                 out_dir, progress, log, augmentation)
                 if run["epochs_run"]:
                     save_npz(model, out_dir / f".{stage}.npz.tmp")
                     os.replace(out_dir / f".{stage}.npz.tmp", out_dir / f"{stage}.npz")
@@ -530,7 +609,8 @@ def train(data_dir, out_dir, config: TrainConfig | None = None, stages: Sequence
             "stages": report_stages,
             "metrics": metrics,
             "split": {"train": [m.name for m in train_motions], "validation": [m.name for m in val_motions]},
-            "samples": {"train": len(train_set), "validation": len(val_set), "load_seconds": load_seconds},
+            "samples": {"train": len(train_set), "validation": len(val_set), "load_seconds": load_seconds,
+                        "crops": len(augmentation) if augmentation else 0},
             "paths": {"out_dir": str(out_dir), "weights": str(weights), "history": str(out_dir / "history.json"),
                       "curves": str(out_dir / "curves.png"),
                       "checkpoints": {s: str(out_dir / CHECKPOINTS / f"{s}.pt") for s in report_stages},

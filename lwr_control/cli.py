@@ -25,6 +25,8 @@ def _add_trash_options(p: argparse.ArgumentParser) -> None:
 
 
 def build_parser() -> argparse.ArgumentParser:
+    from .remote_perception import DEFAULT_ENDPOINT
+
     parser = argparse.ArgumentParser(
         prog="lwr", epilog=EPILOG,
         description="Vision-guided DMP sweeping with a simulated KUKA LWR 4+: run episodes, solve IK, benchmark.")
@@ -54,6 +56,22 @@ def build_parser() -> argparse.ArgumentParser:
                      help="pace the episode to the wall clock, so a person can press 'lwr stop' in time")
     run.add_argument("--no-video", action="store_true", help="skip episode.mp4 (faster)")
     run.add_argument("--json", action="store_true", help="print the summary as one JSON object")
+    run.add_argument("--remote-perception", nargs="?", const=DEFAULT_ENDPOINT, metavar="ENDPOINT",
+                     help="run the camera-driven policy in a perception server ('lwr perception-server') "
+                          f"at ENDPOINT (default {DEFAULT_ENDPOINT}; loopback tcp or ipc://PATH)")
+
+    ps = sub.add_parser("perception-server", help="serve a camera-driven policy to 'lwr run --remote-perception'",
+                        description="Host the perception (and forcing head) of a camera-driven policy in its own "
+                                    "process, as in the thesis' server-client set-up: answers camera frames with "
+                                    "the percept and the clock with the forcing terms over ZeroMQ on this machine. "
+                                    "Runs until Ctrl-C or SIGTERM.")
+    ps.add_argument("--endpoint", default=DEFAULT_ENDPOINT,
+                    help=f"where to listen: tcp://127.0.0.1:PORT or ipc://PATH (default {DEFAULT_ENDPOINT})")
+    ps.add_argument("--policy", default="cnn", choices=POLICY_CHOICES, help="the camera-driven policy (default cnn)")
+    ps.add_argument("--weights", type=Path, help="network weights (default: the model shipped for --object)")
+    ps.add_argument("--object", default="marker", help="trash object whose shipped weights to use (default marker)")
+    ps.add_argument("--report-every", type=int, default=300, metavar="N",
+                    help="print a progress line every N frames (default 300: 10 s of 30 Hz camera)")
 
     stop = sub.add_parser("stop", help="press the stop button of a running 'lwr run' on this machine",
                           description="Ask a running 'lwr run' (same user, this machine, over a local socket) "
@@ -174,8 +192,12 @@ def cmd_run(args) -> int:
     out = args.out or Path("runs") / datetime.now().strftime("%Y%m%d-%H%M%S")
     disturbances = [Disturbance.parse(d) for d in args.disturb]
     faults = [Fault.parse(f) for f in args.fault]
-    stack = Stack(config, teacher_path=args.teacher or DEFAULT_TEACHER, weights_path=args.weights or DEFAULT_WEIGHTS)
-    stack.policy(args.policy, start)  # fail on a missing teacher or weights file before anything is written
+    stack = Stack(config, teacher_path=args.teacher or DEFAULT_TEACHER, weights_path=args.weights or DEFAULT_WEIGHTS,
+                  remote=args.remote_perception)
+    # fail on a missing teacher or weights file, or on no perception server, before anything is written
+    checked = stack.policy(args.policy, start)
+    if hasattr(checked, "close"):
+        checked.close()
     bar, progress = _progress_bar(config.n_ticks, "episode", "tick", args.json, every=250)
 
     def on_signal(signum, frame):  # a controlled stop, a complete log, then exit
@@ -365,8 +387,42 @@ def cmd_bench(args) -> int:
     return 0
 
 
+def cmd_perception_server(args) -> int:
+    from perception.shipped import shipped_weights
+
+    from .episode import Stack
+    from .remote_perception import PerceptionServer
+
+    if args.report_every < 1:
+        raise ValueError(f"--report-every must be at least 1, got {args.report_every}")
+    weights = args.weights or shipped_weights(args.object)
+    stack = Stack(weights_path=weights)
+    server = PerceptionServer(args.endpoint, lambda: stack.policy(args.policy, None))
+    signals = []
+
+    def on_signal(signum, frame):  # finish the request in hand, then close the socket
+        signals.append(signal.Signals(signum).name)
+
+    handlers = {sig: signal.signal(sig, on_signal) for sig in (signal.SIGINT, signal.SIGTERM)}
+    print(f"perception server: {args.policy} policy ({weights}) listening on {server.endpoint}; "
+          "Ctrl-C to stop", flush=True)
+    try:
+        server.serve(lambda: bool(signals), log=lambda line: print(f"perception server: {line}", flush=True),
+                     every=args.report_every)
+    finally:
+        for sig, handler in handlers.items():
+            signal.signal(sig, handler)
+        server.close()
+        stack.close()
+    c = server.counts
+    print(f"perception server stopped ({', '.join(signals)}): {c['episodes']} episodes, {c['frames']} frames, "
+          f"{c['forcing']} forcing requests, {c['errors']} errors", flush=True)
+    return 0
+
+
 COMMANDS = {"run": cmd_run, "stop": cmd_stop, "ik": cmd_ik, "teach": cmd_teach, "eval": cmd_eval,
-            "dataset": cmd_dataset, "replay": cmd_replay, "train": cmd_train, "bench": cmd_bench}
+            "dataset": cmd_dataset, "replay": cmd_replay, "train": cmd_train, "bench": cmd_bench,
+            "perception-server": cmd_perception_server}
 
 
 def main(argv=None) -> int:

@@ -1,0 +1,267 @@
+"""Perception in its own process, as in the thesis' server-client set-up (section 3.1, Fig. 3.1).
+
+The server (`lwr perception-server`) hosts a camera-driven policy (the `cnn` by default); the
+control loop holds a `RemoteForcing`, which has the policy interface and forwards each call over a
+ZeroMQ REQ/REP socket on this machine (loopback tcp or ipc). The simulator renders in the control
+process, so the frame travels with the request; on the real robot the server would grab it itself.
+
+Requests and replies are multipart messages of plain bytes (no pickle):
+
+    [b"hello", policy]                 -> [b"ok", {"policy": name} as JSON]   a fresh policy (new episode)
+    [b"frame", {"shape", "dtype"} as JSON, raw uint8 pixels]
+                                       -> [b"percept", <3d u, v, confidence] or [b"none"]
+    [b"forcing", <2d t, s]             -> [b"forcing", <3d F]
+    anything that fails on the server  -> [b"error", message]              the client raises
+
+Every request has a timeout (zmq poll). A timed-out REQ socket cannot be used again, so it is closed
+and a new one opened ("lazy pirate"). A timeout makes `perceive` return None (no answer this frame:
+the perception ages and the gate's watchdog stops the arm once it is older than its limit), and
+after one the client holds the last forcing terms without asking again until the next frame's
+request has been answered, so a dead server costs one timeout per camera frame, not one per tick.
+Forcing terms held longer than `max_hold` raise, so a server that answers frames but not the clock
+cannot leave the arm on stale terms either.
+"""
+from __future__ import annotations
+
+import ipaddress
+import json
+import math
+import struct
+from collections.abc import Callable
+from urllib.parse import urlsplit
+
+import numpy as np
+import zmq
+
+from .policies import Observation, Percept
+
+DEFAULT_ENDPOINT = "tcp://127.0.0.1:5557"
+DEFAULT_TIMEOUT = 0.1   # s per request: half the watchdog's 0.2 s, a few hundred times a frame's round trip
+CONNECT_TIMEOUT = 1.0   # s the start-up check waits for a server
+POLL_MS = 100           # how often the server looks at its stop flag
+_PERCEPT = struct.Struct("<3d")
+_CLOCK = struct.Struct("<2d")
+
+
+class RemotePerceptionError(ValueError):
+    """The perception server is missing, or answered with an error."""
+
+
+def check_endpoint(endpoint: str) -> str:
+    """The endpoint, if it stays on this machine: ipc://PATH or tcp://127.x.x.x:PORT (localhost allowed)."""
+    if not isinstance(endpoint, str):
+        raise ValueError(f"perception endpoint must be a string, got {endpoint!r}")
+    if endpoint.startswith("ipc://") and len(endpoint) > len("ipc://"):
+        return endpoint
+    example = f"e.g. {DEFAULT_ENDPOINT} or ipc:///tmp/lwr-perception"
+    if not endpoint.startswith("tcp://"):
+        raise ValueError(f"perception endpoint {endpoint!r}: use tcp:// on the loopback or ipc:// ({example})")
+    parts = urlsplit(endpoint)
+    host = parts.hostname
+    try:
+        port = parts.port
+    except ValueError:
+        port = None
+    if port is None or not 1 <= port <= 65535 or parts.path or host is None:
+        raise ValueError(f"perception endpoint {endpoint!r}: expected tcp://HOST:PORT ({example})")
+    if host == "localhost":
+        host = "127.0.0.1"  # zmq binds to addresses, not names
+    try:
+        loopback = ipaddress.ip_address(host).version == 4 and ipaddress.ip_address(host).is_loopback
+    except ValueError:
+        loopback = False
+    if not loopback:
+        raise ValueError(f"perception endpoint {endpoint!r}: host {parts.hostname!r} is not an IPv4 loopback "
+                         f"address; perception is served on this machine only ({example})")
+    return f"tcp://{host}:{port}"
+
+
+def encode_frame(image: np.ndarray) -> list[bytes]:
+    """A camera frame as [header, pixels]: the header gives shape and dtype, the pixels are raw bytes."""
+    image = np.ascontiguousarray(image)
+    header = json.dumps({"shape": list(image.shape), "dtype": image.dtype.str}).encode()
+    return [header, image.data]
+
+
+def decode_frame(header: bytes, data: bytes) -> np.ndarray:
+    """The frame back from [header, pixels]; it must be an HxWx3 uint8 RGB image (a read-only view)."""
+    try:
+        meta = json.loads(header)
+        shape, dtype = tuple(int(n) for n in meta["shape"]), np.dtype(meta["dtype"])
+    except (ValueError, KeyError, TypeError) as exc:
+        raise ValueError(f"bad frame header {header[:80]!r}: {exc}") from None
+    if dtype != np.uint8 or len(shape) != 3 or shape[2] != 3 or min(shape) < 1:
+        raise ValueError(f"bad frame: shape {list(shape)} dtype {dtype}; expected an HxWx3 uint8 RGB image")
+    if len(data) != math.prod(shape):
+        raise ValueError(f"bad frame: {len(data)} bytes for shape {list(shape)} ({math.prod(shape)} expected)")
+    return np.frombuffer(data, dtype=np.uint8).reshape(shape)
+
+
+class PerceptionServer:
+    """Answers frame, clock and hello requests with a camera-driven policy made by `make_policy()`.
+
+    `make_policy` is called at start (so a missing weights file fails at once) and again at every
+    hello, so each episode starts with fresh filters. At start the policy also sees one blank frame
+    of `warm_up_shape`: a process's first inference pays torch's lazy set-up (~0.1 s here), longer
+    than a request's timeout.
+    """
+
+    def __init__(self, endpoint: str, make_policy: Callable[[], object], warm_up_shape=(480, 640, 3)):
+        self.endpoint = check_endpoint(endpoint)
+        self.make_policy = make_policy
+        try:
+            self._new_policy().perceive(np.zeros(warm_up_shape, dtype=np.uint8))
+        except Exception:  # a blank frame may well be "object lost": only the set-up cost matters here
+            pass
+        self.policy = self._new_policy()
+        self.image = None
+        self.counts = {"episodes": 0, "frames": 0, "forcing": 0, "errors": 0}
+        self._socket = zmq.Context.instance().socket(zmq.REP)
+        self._socket.setsockopt(zmq.LINGER, 0)
+        try:
+            self._socket.bind(self.endpoint)
+        except zmq.ZMQError as exc:
+            self._socket.close()
+            raise ValueError(f"perception server cannot listen on {self.endpoint}: {exc}") from None
+
+    def _new_policy(self):
+        policy = self.make_policy()
+        if not hasattr(policy, "perceive"):
+            raise ValueError(f"policy {policy.name!r} does not look at the camera; the perception server "
+                             "hosts camera-driven policies")
+        return policy
+
+    def handle(self, request: list[bytes]) -> list[bytes]:
+        """One reply; whatever the policy or the request does wrong comes back as an error message."""
+        try:
+            kind = request[0]
+            if kind == b"forcing" and len(request) == 2:
+                t, s = _CLOCK.unpack(request[1])
+                self.counts["forcing"] += 1
+                F = np.asarray(self.policy.forcing(Observation(t, s, self.image, np.full(2, np.nan))), dtype=float)
+                if F.shape != (3,) or not np.all(np.isfinite(F)):
+                    raise ValueError(f"non-finite or malformed forcing {F}")
+                return [b"forcing", F.astype("<f8").tobytes()]
+            if kind == b"frame" and len(request) == 3:
+                self.counts["frames"] += 1
+                self.image = decode_frame(request[1], request[2])
+                percept = self.policy.perceive(self.image)
+                if percept is None:
+                    return [b"none"]
+                u, v = (float(x) for x in percept.position)
+                return [b"percept", _PERCEPT.pack(u, v, float(percept.confidence))]
+            if kind == b"hello" and len(request) == 2:
+                self.policy, self.image = self._new_policy(), None
+                self.counts["episodes"] += 1
+                return [b"ok", json.dumps({"policy": self.policy.name}).encode()]
+            raise ValueError(f"unknown request {[part[:16] for part in request]}")
+        except Exception as exc:  # the server outlives a bad request; the client stops its arm
+            self.counts["errors"] += 1
+            return [b"error", f"{type(exc).__name__}: {exc}".encode()]
+
+    def serve(self, should_stop: Callable[[], bool] = lambda: False, log: Callable[[str], None] | None = None,
+              every: int = 300) -> None:
+        """Answer requests until `should_stop()`; `log` gets a line per hello and per `every` frames."""
+        while not should_stop():
+            if not self._socket.poll(POLL_MS, zmq.POLLIN):
+                continue
+            request = self._socket.recv_multipart()
+            reply = self.handle(request)
+            self._socket.send_multipart(reply)
+            if log is not None and (request[0] == b"hello" or
+                                    (request[0] == b"frame" and self.counts["frames"] % every == 0)):
+                c = self.counts
+                log(f"{c['episodes']} episodes, {c['frames']} frames, {c['forcing']} forcing requests, "
+                    f"{c['errors']} errors")
+
+    def close(self) -> None:
+        self._socket.close()
+
+
+class RemoteForcing:
+    """The policy interface of a policy hosted by a perception server at `endpoint`.
+
+    Construction is the start-up check: a hello that must be answered within `connect_timeout`
+    by a server hosting `policy`.
+    """
+
+    needs_images = True
+
+    def __init__(self, endpoint: str = DEFAULT_ENDPOINT, policy: str = "cnn", timeout: float = DEFAULT_TIMEOUT,
+                 connect_timeout: float = CONNECT_TIMEOUT, max_hold: float = 0.2):
+        self.endpoint = check_endpoint(endpoint)
+        for field, value in (("timeout", timeout), ("connect_timeout", connect_timeout), ("max_hold", max_hold)):
+            if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
+                raise ValueError(f"RemoteForcing {field} must be a positive number of seconds, got {value!r}")
+        self.name = f"{policy} (remote)"
+        self.timeout, self.max_hold = float(timeout), float(max_hold)
+        self.timeouts = 0  # requests that went unanswered
+        self.F = np.zeros(3)
+        self.position, self.confidence = np.zeros(2), 0.0
+        self._down = False  # a request timed out: hold F, retry at the next frame
+        self._held_since = None
+        self._socket = None
+        reply = self._request([b"hello", policy.encode()], connect_timeout)
+        if reply is None:
+            self.close()
+            raise RemotePerceptionError(
+                f"no perception server answered at {self.endpoint} within {connect_timeout:g} s; start one with "
+                f"'lwr perception-server --endpoint {self.endpoint} --policy {policy}'")
+        hosted = json.loads(reply[1])["policy"]
+        if hosted != policy:
+            self.close()
+            raise RemotePerceptionError(f"the perception server at {self.endpoint} hosts the {hosted!r} policy, "
+                                        f"not {policy!r}")
+
+    def _request(self, frames: list, timeout: float) -> list[bytes] | None:
+        """The reply, or None after `timeout` s (the socket is then replaced); an error reply raises."""
+        if self._socket is None:
+            self._socket = zmq.Context.instance().socket(zmq.REQ)
+            self._socket.setsockopt(zmq.LINGER, 0)
+            self._socket.connect(self.endpoint)
+        try:
+            self._socket.send_multipart(frames, flags=zmq.NOBLOCK)
+            answered = self._socket.poll(int(math.ceil(timeout * 1000)), zmq.POLLIN)
+        except zmq.Again:
+            answered = False
+        if not answered:
+            self.timeouts += 1
+            self.close()  # a REQ socket waiting for a reply accepts no new request: start a fresh one
+            return None
+        reply = self._socket.recv_multipart()
+        if reply[0] == b"error":
+            raise RemotePerceptionError(f"perception server at {self.endpoint}: {reply[1].decode(errors='replace')}")
+        return reply
+
+    def perceive(self, image: np.ndarray) -> Percept | None:
+        """The hosted policy's percept of this frame, or None when the server did not answer in time."""
+        reply = self._request([b"frame", *encode_frame(image)], self.timeout)
+        self._down = reply is None
+        if reply is None or reply[0] == b"none":
+            return None
+        if reply[0] != b"percept" or len(reply) != 2:
+            raise RemotePerceptionError(f"perception server at {self.endpoint}: unexpected reply {reply[0]!r}")
+        u, v, confidence = _PERCEPT.unpack(reply[1])
+        self.position, self.confidence = np.array([u, v]), confidence
+        return Percept(self.position, confidence)
+
+    def forcing(self, obs: Observation) -> np.ndarray:
+        """The hosted policy's forcing terms at obs.s; the last ones (held) while the server is silent."""
+        reply = None if self._down else self._request([b"forcing", _CLOCK.pack(obs.t, obs.s)], self.timeout)
+        if reply is None:
+            self._down = True
+            self._held_since = obs.t if self._held_since is None else self._held_since
+            if obs.t - self._held_since > self.max_hold:
+                raise RemotePerceptionError(f"no forcing terms from the perception server at {self.endpoint} "
+                                            f"for {obs.t - self._held_since:.3f} s")
+            return self.F
+        if reply[0] != b"forcing" or len(reply) != 2 or len(reply[1]) != 24:
+            raise RemotePerceptionError(f"perception server at {self.endpoint}: unexpected reply {reply[0]!r}")
+        self._held_since = None
+        self.F = np.frombuffer(reply[1], dtype="<f8").astype(float)
+        return self.F
+
+    def close(self) -> None:
+        if self._socket is not None:
+            self._socket.close()
+            self._socket = None

@@ -6,7 +6,7 @@ from pathlib import Path
 import numpy as np
 
 from dmp import TaskParameterizedGMR
-from perception.shipped import shipped_weights
+from perception.shipped import MARKER, shipped_weights
 from safety import SafetyGate, WorkspaceBox, WorkspaceCheck, lwr4plus_limits
 
 from .config import EpisodeConfig
@@ -30,9 +30,15 @@ WORKSPACE_HEIGHT = 0.15  # m above the table the tool may go; the sweep keeps it
 CONTACT_ALLOWANCE = 0.02
 
 
-def default_weights(policy: str) -> Path | None:
-    """The shipped marker weights of a camera-driven policy (None for the others)."""
-    return {"cnn": DEFAULT_WEIGHTS, "convrnn": DEFAULT_CONVRNN_WEIGHTS}.get(policy)
+def default_weights(policy: str, object_name: str = MARKER) -> Path | None:
+    """The shipped weights of a camera-driven policy for a trash object (None for the other policies).
+
+    cnn: the marker model for the marker, the real-objects model for the others (the thesis' two
+    models); convrnn: its marker model for every object (the thesis trained no other).
+    """
+    if policy == "cnn":
+        return shipped_weights(object_name)
+    return {"convrnn": DEFAULT_CONVRNN_WEIGHTS}.get(policy)
 
 
 def require_policy_files(policy: str, teacher_path, weights_path) -> None:
@@ -76,15 +82,15 @@ class Stack:
             self._teacher = TaskParameterizedGMR.load(self.teacher_path)
         return self._teacher
 
-    def weights_for(self, policy: str) -> Path:
-        """The weights a camera-driven policy loads: the ones given, else its shipped ones."""
-        return self.weights_path or default_weights(policy)
+    def weights_for(self, policy: str, object_name: str = MARKER) -> Path:
+        """The weights a camera-driven policy loads: the ones given, else its shipped ones for the object."""
+        return self.weights_path or default_weights(policy, object_name)
 
     def reference(self) -> TeacherForcing | None:
         """The teacher at the true state, to compare a policy's forcing with (None without a teacher file)."""
         return TeacherForcing(self.teacher()) if self.teacher_path.is_file() else None
 
-    def policy(self, name: str, trash_start):
+    def policy(self, name: str, trash_start, object_name: str = MARKER):
         if self.remote is not None:  # the policy runs in the perception server; this checks it answers
             from .remote_perception import RemoteForcing
 
@@ -99,7 +105,7 @@ class Stack:
         if name == "cnn":  # guided by the camera alone; torch is imported only for it
             from .vision_policy import CNNForcing
 
-            return CNNForcing(self.weights_for("cnn"))
+            return CNNForcing(self.weights_for("cnn", object_name))
         if name == "convrnn":  # the thesis' first network (Fig. 2.6), camera alone
             from .convrnn_policy import ConvRNNForcing
 
@@ -134,7 +140,7 @@ class Stack:
         world = self.world(object_name)
         start = np.asarray(trash_start, dtype=float)
         world.place_trash(start)  # validates the start before any output is written
-        pol = self.policy(policy, start)
+        pol = self.policy(policy, start, object_name)
         own = recorder is None and out_dir is not None
         if own:
             recorder = EpisodeRecorder(out_dir, EXTRA_COLUMNS, fps=self.config.camera_fps, video=self.config.video)

@@ -1,8 +1,22 @@
-"""`lwr bench`: latency of the control tick's parts and the real-time factor (measure and print;
-never a timed test). Figures that compare are measured in the same run."""
+"""`lwr bench`: latency of the control tick's parts, of perception, and the real-time factor (measure
+and print; never a timed test). Figures that compare are measured in the same run.
+
+What runs:
+- IK.step alone, and its floor: bare Ruckig (one update) plus one Pinocchio Jacobian and SE(3) error;
+- one episode of the `cnn` policy with the shipped weights, the camera at 30 Hz and perception on
+  every frame: the control tick without perception (policy head, DMP, IK, gate), the physics step,
+  the render, the perception per frame, and the real-time factor (simulated s per wall s);
+- perception per frame again on rendered frames, against a plain matrix product with as many
+  multiply-adds as the CNN's conv layers at its input size (im2col: (H W, C_in k^2) @ (C_in k^2, C_out)
+  per layer), on the same number of threads;
+- `predict` (preprocessing, conv layers, soft-argmax, filters, head) of a ThesisCNN at 200x200 input,
+  the thesis' resolution (issue #5's figure; the weights do not change the cost).
+"""
 from __future__ import annotations
 
+import itertools
 import logging
+import os
 import time
 
 import numpy as np
@@ -15,10 +29,28 @@ from .config import EpisodeConfig
 from .episode import Stack
 from .ik import tool_pose
 
+POLICY = "cnn"
+TARGETS = {  # issue #6 (tick, real-time factor) and issue #5 (perception at 200x200), on this machine
+    "tick_median_us": 100.0, "tick_p99_us": 200.0, "realtime_factor": 2.0, "perception_200_median_ms": 5.0,
+}
+
 
 def _stats(samples_ns, scale: float = 1e3) -> dict:
+    """Median and 99th percentile of durations in ns, divided by scale (1e3: us, 1e6: ms)."""
     x = np.asarray(samples_ns, dtype=float) / scale
     return {"median": float(np.median(x)), "p99": float(np.percentile(x, 99)), "n": int(x.size)}
+
+
+def _timed(fn, n: int, warmup: int) -> list[int]:
+    """Durations (ns) of n calls of fn() after warmup untimed ones."""
+    for _ in range(warmup):
+        fn()
+    samples = []
+    for _ in range(n):
+        t0 = time.perf_counter_ns()
+        fn()
+        samples.append(time.perf_counter_ns() - t0)
+    return samples
 
 
 def bench_ik_step(stack: Stack, n: int = 20000, dt: float = 0.002) -> dict:
@@ -59,30 +91,111 @@ def bench_baseline(stack: Stack, n: int = 20000, dt: float = 0.002) -> dict:
     return _stats(samples)
 
 
-def run_benchmarks() -> dict:
-    logging.disable(logging.WARNING)
-    stack = Stack(EpisodeConfig(video=True))
-    result = {"ik_step_us": bench_ik_step(stack), "baseline_ruckig_plus_pinocchio_us": bench_baseline(stack)}
+def conv_multiply_adds(model, size: int) -> int:
+    """Multiply-adds of the conv layers on a size x size input (stride 1, SAME): H W C_out C_in k^2 each."""
+    import torch
+
+    return sum(size * size * m.out_channels * m.in_channels * m.kernel_size[0] * m.kernel_size[1]
+               for m in model.modules() if isinstance(m, torch.nn.Conv2d))
+
+
+def bench_matmul(model, size: int, n: int = 100) -> dict:
+    """The conv layers' multiply-adds as plain matrix products (their im2col form), in torch on the
+    thread count perception runs with: the compute the convolutions cannot undercut."""
+    import torch
+
+    g = torch.Generator().manual_seed(0)
+    pairs = [(torch.randn(size * size, m.in_channels * m.kernel_size[0] * m.kernel_size[1], generator=g),
+              torch.randn(m.in_channels * m.kernel_size[0] * m.kernel_size[1], m.out_channels, generator=g))
+             for m in model.modules() if isinstance(m, torch.nn.Conv2d)]
+
+    def products():
+        for a, b in pairs:
+            torch.mm(a, b)
+
+    result = _stats(_timed(products, n, warmup=10), 1e6)
+    result["multiply_adds"] = sum(a.shape[0] * a.shape[1] * b.shape[1] for a, b in pairs)
+    result["threads"] = torch.get_num_threads()
+    return result
+
+
+def bench_perception(predictor, frames: list[np.ndarray], n: int = 200) -> dict:
+    """`locate` (preprocessing, conv layers, windowed soft-argmax, filters) per frame, on rendered frames."""
+    cycle = itertools.cycle(frames)
+    samples = _timed(lambda: predictor.locate(next(cycle)), n, warmup=10)
+    predictor.reset()
+    return _stats(samples, 1e6)
+
+
+def bench_predict_200(frames: list[np.ndarray], n: int = 100) -> dict:
+    """`predict` of a ThesisCNN(input_size=200): the thesis' input size, seeded weights."""
+    from perception import Predictor, ThesisCNN
+
+    predictor = Predictor(ThesisCNN(input_size=200, seed=0))
+    cycle = itertools.cycle(frames)
+    samples = _timed(lambda: predictor.predict(next(cycle), 0.5), n, warmup=5)
+    return _stats(samples, 1e6)
+
+
+def run_episode_benchmark(stack: Stack, policy: str = POLICY) -> dict:
+    """One whole episode of the policy at the configured camera rate; the loop times its parts."""
     timing: dict = {}
-    # the render runs for the recorder as it would for a camera-driven policy: 30 Hz frames
-    recorder = _FrameSink()
+    recorder = _FrameSink()  # takes every frame and row as a recorder would, and writes nothing
     t0 = time.perf_counter()
-    summary = stack.run("teacher", "marker", stack.layout.region_point(0.5, 0.5), recorder=recorder, timing=timing)
+    summary = stack.run(policy, "marker", stack.layout.region_point(0.5, 0.5), recorder=recorder, timing=timing)
     wall = time.perf_counter() - t0
-    result.update({
+    return {
         "tick_us": _stats(timing["tick"]),
         "physics_us": _stats(timing["physics"]),
         "render_ms": _stats(timing["render"], 1e6),
+        "perception_ms": _stats(timing["perception"], 1e6) if "perception" in timing else None,
         "realtime_factor": summary["sim_time_s"] / wall,
-        "episode": {"policy": "teacher", "sim_time_s": summary["sim_time_s"], "wall_time_s": wall,
-                    "camera_fps": stack.config.camera_fps, "frames": recorder.frames, "success": summary["success"]},
-    })
+        "episode": {"policy": policy, "sim_time_s": summary["sim_time_s"], "wall_time_s": wall,
+                    "camera_fps": stack.config.camera_fps, "frames": recorder.frames,
+                    "perceptions": len(timing.get("perception", ())), "success": summary["success"],
+                    "stop_reason": summary["stop_reason"]},
+    }
+
+
+def run_benchmarks() -> dict:
+    logging.disable(logging.WARNING)
+    load_start = os.getloadavg()
+    stack = Stack(EpisodeConfig(video=True))
+    result = {"ik_step_us": bench_ik_step(stack), "baseline_ruckig_plus_pinocchio_us": bench_baseline(stack)}
+    result.update(run_episode_benchmark(stack))
+
+    world = stack.world("marker")
+    world.reset(stack.q_home, stack.layout.region_point(0.5, 0.5))
+    frames = [world.render()]
+    for _ in range(3):  # a few distinct frames: the trash moved a little between them
+        world.move_trash(0.01, 0.0)
+        frames.append(world.render())
+    policy = stack.policy(POLICY, stack.layout.region_point(0.5, 0.5))
+    predictor = policy.predictor
+    size = predictor.input_size
+    perception = bench_perception(predictor, frames)
+    matmul = bench_matmul(predictor.model, size)
+    result["perception_vs_matmul"] = {
+        "input_size": size, "conv_multiply_adds": conv_multiply_adds(predictor.model, size),
+        "perception_ms": perception, "matmul_ms": matmul, "ratio_median": perception["median"] / matmul["median"],
+    }
+    result["perception_200_ms"] = bench_predict_200(frames)
     stack.close()
+
+    result["targets"] = {
+        name: {"limit": limit, "met": met} for name, limit, met in (
+            ("tick_median_us", TARGETS["tick_median_us"], result["tick_us"]["median"] < TARGETS["tick_median_us"]),
+            ("tick_p99_us", TARGETS["tick_p99_us"], result["tick_us"]["p99"] < TARGETS["tick_p99_us"]),
+            ("realtime_factor", TARGETS["realtime_factor"], result["realtime_factor"] >= TARGETS["realtime_factor"]),
+            ("perception_200_median_ms", TARGETS["perception_200_median_ms"],
+             result["perception_200_ms"]["median"] < TARGETS["perception_200_median_ms"]),
+        )}
+    result["load_average"] = {"start": list(load_start), "end": list(os.getloadavg()), "cpus": os.cpu_count()}
     return result
 
 
 class _FrameSink:
-    """A recorder that asks for the camera frames, as a camera-driven policy would, and only counts them."""
+    """A recorder that takes the camera frames and log rows, as `lwr run`'s does, and only counts them."""
 
     wants_frames = True
 

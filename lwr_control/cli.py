@@ -156,9 +156,11 @@ def build_parser() -> argparse.ArgumentParser:
     tr.add_argument("--json", action="store_true", help="print the report as one JSON object")
 
     bench = sub.add_parser("bench", help="measure the latency of the control tick's parts",
-                           description="Median and p99 of the IK step, the control tick (policy, DMP, IK, gate), "
-                                       "the physics step and the render, a bare Ruckig + Pinocchio baseline measured "
-                                       "in the same run, and the real-time factor of one episode.")
+                           description="Median and p99 of the IK step, the control tick without perception "
+                                       "(policy head, DMP, IK, gate), the physics step, the render and the perception "
+                                       "per frame, with a bare Ruckig + Pinocchio baseline and a plain matrix product "
+                                       "of the CNN's multiply-adds measured in the same run; perception at 200x200 "
+                                       "input; the real-time factor of one cnn episode (30 Hz camera).")
     bench.add_argument("--json", action="store_true", help="print one JSON object")
     return parser
 
@@ -379,11 +381,20 @@ def cmd_bench(args) -> int:
     if args.json:
         print(json.dumps(result))
         return 0
-    for name, r in result.items():
+    compared = result["perception_vs_matmul"]
+    rows = dict(result, perception_locate_ms=compared["perception_ms"], matmul_same_multiply_adds_ms=compared["matmul_ms"])
+    for name, r in rows.items():
         if isinstance(r, dict) and "median" in r:
             unit = name.rsplit("_", 1)[-1]
             print(f"{name[: -len(unit) - 1]:34s} median {r['median']:8.2f} {unit:2s}  p99 {r['p99']:8.2f} {unit}  (n={r['n']})")
-    print(f"{'real-time factor (teacher, 30 Hz camera)':34s} {result['realtime_factor']:.2f}")
+    episode = result["episode"]
+    print(f"{'real-time factor':34s} {result['realtime_factor']:.2f} ({episode['policy']} policy, "
+          f"{episode['camera_fps']:g} Hz camera, {episode['perceptions']} of {episode['frames']} frames perceived)")
+    print(f"{'perception / plain matmul':34s} {compared['ratio_median']:.2f} x ({compared['conv_multiply_adds'] / 1e6:.1f} M "
+          f"multiply-adds at {compared['input_size']}x{compared['input_size']})")
+    missed = [name for name, t in result["targets"].items() if not t["met"]]
+    print(f"{'targets':34s} {'all met' if not missed else 'missed: ' + ', '.join(missed)}"
+          f" (load average {result['load_average']['start'][0]:.1f} at the start)")
     return 0
 
 

@@ -401,12 +401,13 @@ def cmd_bench(args) -> int:
 def cmd_perception_server(args) -> int:
     from perception.shipped import shipped_weights
 
-    from .episode import Stack
+    from .episode import Stack, default_weights
     from .remote_perception import PerceptionServer
 
     if args.report_every < 1:
         raise ValueError(f"--report-every must be at least 1, got {args.report_every}")
-    weights = args.weights or shipped_weights(args.object)
+    # the cnn ships a model per object; the others their marker model
+    weights = args.weights or (shipped_weights(args.object) if args.policy == "cnn" else default_weights(args.policy))
     stack = Stack(weights_path=weights)
     server = PerceptionServer(args.endpoint, lambda: stack.policy(args.policy, None))
     signals = []

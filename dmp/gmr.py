@@ -36,27 +36,32 @@ class GaussianMixtureRegression:
         s_io = covariances[:, i, o]
         chol = np.linalg.cholesky(s_ii)
         # whiten(x - mu) = L^-1 (x - mu), so |whiten|^2 is the Mahalanobis distance.
-        self._whiten = np.linalg.inv(chol)
-        self._regression = np.transpose(np.linalg.solve(s_ii, s_io), (0, 2, 1))
-        self._mu_in = means[:, i]
-        self._mu_out = means[:, o]
+        whiten = np.linalg.inv(chol)
+        regression = np.transpose(np.linalg.solve(s_ii, s_io), (0, 2, 1))
+        # both per-component maps of (x - mu_I) stacked, so one batched product gives the whitened
+        # distance and the local regression: a 500 Hz caller pays numpy's per-call cost once, not twice
+        self._maps_t = np.ascontiguousarray(np.transpose(np.concatenate([whiten, regression], axis=1), (0, 2, 1)))
+        self._mu_in = means[:, None, i]
+        self._mu_out = means[:, None, o]
         log_det = 2.0 * np.log(np.diagonal(chol, axis1=1, axis2=2)).sum(axis=1)
         # The 2 pi normalisation is common to all components and cancels in h_k.
-        self._log_prior = np.log(weights) - 0.5 * log_det
+        self._log_prior = (np.log(weights) - 0.5 * log_det)[:, None]
         self.n_inputs = n_inputs
         self.n_outputs = n_features - n_inputs
 
+    def _maps(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(h (n_components, N), local means (n_components, N, n_outputs)) for x (N, n_inputs)."""
+        mapped = (x[None, :, :] - self._mu_in) @ self._maps_t  # (K, N, n_inputs + n_outputs)
+        z = mapped[:, :, : self.n_inputs]
+        log_h = self._log_prior - 0.5 * (z * z).sum(axis=2)
+        h = np.exp(log_h - log_h.max(axis=0))
+        return h / h.sum(axis=0), self._mu_out + mapped[:, :, self.n_inputs:]
+
     def responsibilities(self, x: np.ndarray) -> np.ndarray:
         """h_k(x) for x (N, n_inputs) -> (n_components, N), columns summing to 1."""
-        diff = x[None, :, :] - self._mu_in[:, None, :]
-        z = np.einsum("kij,knj->kni", self._whiten, diff)
-        log_h = self._log_prior[:, None] - 0.5 * np.einsum("kni,kni->kn", z, z)
-        log_h -= log_h.max(axis=0, keepdims=True)
-        h = np.exp(log_h)
-        return h / h.sum(axis=0, keepdims=True)
+        return self._maps(x)[0]
 
     def predict(self, x: np.ndarray) -> np.ndarray:
         """E[y | x] for x (N, n_inputs) -> (N, n_outputs)."""
-        diff = x[None, :, :] - self._mu_in[:, None, :]
-        local = self._mu_out[:, None, :] + np.einsum("kij,knj->kni", self._regression, diff)
-        return np.einsum("kn,kni->ni", self.responsibilities(x), local)
+        h, local = self._maps(x)
+        return (h[:, :, None] * local).sum(axis=0)

@@ -71,6 +71,7 @@ class DMP:
         self._x = None
         self._cached_dt = None
         self._cached_transition = None
+        self._half_tick = (None, 1.0)  # (dt, exp(-alpha dt / (2 tau))): mid_tick_phase runs every tick
 
     # -- parameters ---------------------------------------------------------
 
@@ -218,7 +219,11 @@ class DMP:
         error drops from ~0.2 mm to ~0.3 um.
         """
         self._require_reset()
-        return self._s * math.exp(-0.5 * self._alpha * positive(dt, "dt") / self._tau)
+        cached_dt, factor = self._half_tick
+        if dt != cached_dt:
+            factor = math.exp(-0.5 * self._alpha * positive(dt, "dt") / self._tau)
+            self._half_tick = (dt, factor)
+        return self._s * factor
 
     def rollout(self, F_of_s, dt: float, n_steps: int) -> np.ndarray:
         """Run n_steps ticks from the current state with F = F_of_s(mid_tick_phase(dt)).

@@ -157,3 +157,19 @@ def test_killing_the_server_mid_motion_ends_in_a_controlled_stop(tmp_path):
     assert 1.0 < summary["stop"]["t_request_s"] <= 1.0 + SHORT.perception_timeout + 0.04, summary["stop"]
     # about one 0.1 s timeout per camera frame until the watchdog trips (6-7 frames), then the brake
     assert after_kill < 5.0, after_kill
+
+
+def test_the_server_stops_cleanly_on_sigterm(tmp_path):
+    endpoint = f"ipc://{tmp_path}/perception"
+    proc = subprocess.Popen([sys.executable, "-m", "lwr_control.cli", "perception-server", "--endpoint", endpoint],
+                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    try:
+        assert f"listening on {endpoint}" in proc.stdout.readline()
+        RemoteForcing(endpoint, "cnn").close()  # one episode's hello
+        proc.send_signal(signal.SIGTERM)
+        out, _ = proc.communicate(timeout=10)
+    finally:
+        proc.kill()
+        proc.wait()
+    assert proc.returncode == 0, out
+    assert "stopped (SIGTERM): 1 episodes, 0 frames, 0 forcing requests, 0 errors" in out, out

@@ -12,7 +12,7 @@ from pathlib import Path
 import numpy as np
 
 EPILOG = "Run 'lwr COMMAND --help' for the options of a command."
-POLICY_CHOICES = ["cnn", "teacher", "demo", "straight"]
+POLICY_CHOICES = ["cnn", "convrnn", "teacher", "demo", "straight"]
 
 
 def _add_trash_options(p: argparse.ArgumentParser) -> None:
@@ -37,9 +37,11 @@ def build_parser() -> argparse.ArgumentParser:
                                      "summary.json into --out.")
     run.add_argument("--policy", default="cnn", choices=POLICY_CHOICES,
                      help="what shapes the motion: cnn = the thesis' CNN on the camera image (default); "
+                          "convrnn = the thesis' first network (CONVRNN, Fig. 2.6) on the camera image; "
                           "teacher = the GMR teacher fed with the true trash position; demo = the scripted "
                           "demonstration for the true start; straight = zero forcing (the straight line H -> G)")
-    run.add_argument("--weights", type=Path, help="CNN weights (default: the marker model shipped in the package)")
+    run.add_argument("--weights", type=Path, help="cnn or convrnn weights (default: the policy's model shipped "
+                                                  "for --object: cnn marker or real-objects, convrnn marker)")
     run.add_argument("--teacher", type=Path, help="teacher file (default: the one shipped in the package)")
     run.add_argument("--object", default="marker", help="trash object: marker, sponge, paper_ball, bottle_cap, cardboard")
     _add_trash_options(run)
@@ -107,8 +109,12 @@ def build_parser() -> argparse.ArgumentParser:
     ev.add_argument("--objects", default="marker", help="comma-separated object names (drawn per episode)")
     ev.add_argument("--region", default="inside", choices=["inside", "outside", "all"],
                     help="where the starts are drawn: inside the region, in a ring around it, or both")
+    ev.add_argument("--disturb-rate", type=float, default=0.0, metavar="R",
+                    help="pushes of the trash per second while the arm approaches it (0.5-3 s; each 3-6 cm in a "
+                         "random direction, drawn from the seed); default 0: none")
     ev.add_argument("--teacher", type=Path, help="teacher file (default: the one shipped in the package)")
-    ev.add_argument("--weights", type=Path, help="CNN weights (default: the marker model shipped in the package)")
+    ev.add_argument("--weights", type=Path, help="cnn or convrnn weights (default: the policy's model shipped "
+                                                 "for each episode's object)")
     ev.add_argument("--workers", type=int, default=2, help="processes (default 2)")
     ev.add_argument("--json", action="store_true", help="print one JSON object")
 
@@ -120,7 +126,10 @@ def build_parser() -> argparse.ArgumentParser:
                                         "drawn from --seed, and record every camera frame with its data.txt row. "
                                         "Motions already complete in --out are kept (an interrupted run continues).")
     gen.add_argument("--motions", type=int, default=50, help="number of motions (default 50)")
-    gen.add_argument("--object", default="marker", help="trash object (default marker)")
+    objs = gen.add_mutually_exclusive_group()
+    objs.add_argument("--object", help="trash object (default marker)")
+    objs.add_argument("--objects", help="comma-separated trash objects, one per motion, balanced and shuffled "
+                                        "with --seed (e.g. sponge,paper_ball,bottle_cap,cardboard)")
     gen.add_argument("--out", type=Path, required=True, help="dataset folder")
     gen.add_argument("--seed", type=int, default=0, help="seed of the start positions (default 0)")
     gen.add_argument("--region", default="inside", choices=["inside", "outside", "all"])
@@ -148,12 +157,44 @@ def build_parser() -> argparse.ArgumentParser:
     tr.add_argument("--config", choices=["cpu", "thesis"], default="cpu",
                     help="cpu: 96x96, batch 32, every 2nd frame, few epochs (minutes here); thesis: 200x200, "
                          "batch 100, every frame, Table 2.3 (for a GPU)")
-    tr.add_argument("--stages", default="fc,conv,end_to_end", help="comma-separated stages to run")
+    tr.add_argument("--model", choices=["cnn", "convrnn"], default="cnn",
+                    help="cnn: the thesis' main CNN (default); convrnn: its first network (Fig. 2.6), trained in "
+                         "the steps position, fc, end_to_end (Table 2.2; cpu: 64x64, every 3rd frame)")
+    tr.add_argument("--stages", help="comma-separated stages to run (default: all of the model's: cnn "
+                                     "fc,conv,end_to_end; convrnn position,fc,end_to_end)")
+    tr.add_argument("--position-epochs", type=int, help="convrnn: override the position step's epochs")
     for flag, kind in (("--input-size", int), ("--batch-size", int), ("--fc-epochs", int), ("--conv-epochs", int),
                        ("--end-to-end-epochs", int), ("--frame-stride", int), ("--n-validation", int),
                        ("--seed", int), ("--threads", int), ("--device", str)):
         tr.add_argument(flag, type=kind, help="override the configuration's value")
+    tr.add_argument("--augment", choices=["none", "paste"],
+                    help="none: the recorded frames as they are (default); paste: object crops cut from the "
+                         "dataset pasted on its background frames (needs 'lwr dataset generate --backgrounds')")
     tr.add_argument("--json", action="store_true", help="print the report as one JSON object")
+
+    sc = sub.add_parser("score", help="score a trained CNN on a recorded dataset (thesis Tables 3.1, 3.2)",
+                        description="Run the CNN on every frame of DIR and print one JSON object "
+                                    '{"training": {...}, "validation": {...}}: position error in pixels of a '
+                                    "200x200 frame (horizontal, vertical) with accuracy by eq. (3.1), forcing-term "
+                                    "error per term with accuracy by eq. (3.2). The split is the one 'lwr train' "
+                                    "uses. Also saves the curve-fitting plots and the feature maps into --out.")
+    sc.add_argument("--data", type=Path, required=True, help="dataset folder (lwr dataset generate, or a recording)")
+    sc.add_argument("--weights", type=Path, help="weights file (default: the shipped model for the dataset's object)")
+    sc.add_argument("--validation-only", action="store_true",
+                    help="score every motion as validation (a dataset the model never saw)")
+    sc.add_argument("--n-validation", type=int, default=5, help="validation motions of the split (default 5)")
+    sc.add_argument("--frame-stride", type=int, default=1, help="score every k-th frame (default 1: all)")
+    sc.add_argument("--out", type=Path, help="folder for the plots (default runs/score-<timestamp>/)")
+    sc.add_argument("--json", action="store_true", help="print only the JSON object")
+
+    pc = sub.add_parser("perceive", help="render one camera frame and locate the trash in it with the CNN",
+                        description="Place the trash, render one frame in the simulator and print the true and the "
+                                    "predicted position (pixels of a 200x200 frame, u horizontal) and the confidence.")
+    pc.add_argument("--object", default="marker", help="trash object (default marker)")
+    _add_trash_options(pc)
+    pc.add_argument("--seed", type=int, default=0, help="seed of the start when no position is given")
+    pc.add_argument("--weights", type=Path, help="weights file (default: the shipped model for the object)")
+    pc.add_argument("--json", action="store_true", help="print one JSON object")
 
     bench = sub.add_parser("bench", help="measure the latency of the control tick's parts",
                            description="Median and p99 of the IK step, the control tick without perception "
@@ -181,7 +222,7 @@ def cmd_run(args) -> int:
     from safety import StopServer
 
     from .config import EpisodeConfig
-    from .episode import DEFAULT_TEACHER, DEFAULT_WEIGHTS, Stack
+    from .episode import DEFAULT_TEACHER, Stack, default_weights
     from .events import Disturbance, Fault
     from .task import trash_start
     from .world import Layout
@@ -194,8 +235,8 @@ def cmd_run(args) -> int:
     out = args.out or Path("runs") / datetime.now().strftime("%Y%m%d-%H%M%S")
     disturbances = [Disturbance.parse(d) for d in args.disturb]
     faults = [Fault.parse(f) for f in args.fault]
-    stack = Stack(config, teacher_path=args.teacher or DEFAULT_TEACHER, weights_path=args.weights or DEFAULT_WEIGHTS,
-                  remote=args.remote_perception)
+    stack = Stack(config, teacher_path=args.teacher or DEFAULT_TEACHER,
+                  weights_path=args.weights or default_weights(args.policy, args.object), remote=args.remote_perception)
     # fail on a missing teacher or weights file, or on no perception server, before anything is written
     checked = stack.policy(args.policy, start)
     if hasattr(checked, "close"):
@@ -251,7 +292,7 @@ def cmd_teach(args) -> int:
 
 
 def cmd_eval(args) -> int:
-    from .episode import DEFAULT_TEACHER, DEFAULT_WEIGHTS
+    from .episode import DEFAULT_TEACHER
     from .evaluation import evaluate
     from .world.trash import trash_spec
 
@@ -262,7 +303,7 @@ def cmd_eval(args) -> int:
     try:
         result = evaluate(args.policy, args.episodes, args.seed, objects, region=args.region,
                           workers=args.workers, teacher_path=args.teacher or DEFAULT_TEACHER, progress=progress,
-                          weights_path=args.weights or DEFAULT_WEIGHTS)
+                          weights_path=args.weights, disturb_rate=args.disturb_rate)
     finally:
         bar.close()
     if args.json:
@@ -272,6 +313,8 @@ def cmd_eval(args) -> int:
         print(f"{args.policy}: {result['successes']}/{len(result['episodes'])} episodes succeeded "
               f"({100 * result['success_rate']:.1f} %), region {args.region}; safety violations {s['violations']}, "
               f"stops {s['stops']}; {result['timing']['wall_time_s']:.0f} s")
+        if result["disturbed_episodes"]:
+            print(f"{result['disturbed_episodes']} episodes had the trash pushed (rate {args.disturb_rate}/s)")
     return 0
 
 
@@ -317,7 +360,9 @@ def cmd_dataset(args) -> int:
     bar, progress = _progress_bar(args.motions, "motions", "motion", args.json)
     t0 = time.perf_counter()
     try:
-        report = generate(args.out, args.motions, args.object, args.seed, region=args.region,
+        objects = ([o.strip() for o in args.objects.split(",") if o.strip()] if args.objects
+                   else args.object or "marker")
+        report = generate(args.out, args.motions, objects, args.seed, region=args.region,
                           backgrounds=args.backgrounds,
                           config=EpisodeConfig(video=False), workers=args.workers, teacher_path=teacher,
                           progress=progress)
@@ -353,11 +398,15 @@ def cmd_train(args) -> int:
     from perception.dataset import DatasetError
     from perception.training import STAGES, TrainConfig, train
 
+    if args.model == "convrnn":
+        return _train_convrnn(args)
+    if args.position_epochs is not None:
+        raise ValueError("--position-epochs is a convrnn setting (add --model convrnn)")
     names = ("input_size", "batch_size", "fc_epochs", "conv_epochs", "end_to_end_epochs", "frame_stride",
-             "n_validation", "seed", "threads", "device")
+             "n_validation", "seed", "threads", "device", "augment")
     overrides = {n: getattr(args, n) for n in names if getattr(args, n) is not None}
     config = TrainConfig.thesis(**overrides) if args.config == "thesis" else TrainConfig(**overrides)
-    stages = [x.strip() for x in args.stages.split(",") if x.strip()]
+    stages = [x.strip() for x in (args.stages or ",".join(STAGES)).split(",") if x.strip()]
     unknown = [x for x in stages if x not in STAGES]
     if unknown:
         raise ValueError(f"unknown stage(s) {unknown}; known: {', '.join(STAGES)}")
@@ -371,6 +420,35 @@ def cmd_train(args) -> int:
         m = report["metrics"]
         times = ", ".join(f"{k} {v['seconds']:.0f} s" for k, v in report["stages"].items())
         print(f"trained ({times}); validation: {json.dumps(m)}; weights {report['paths']['weights']}")
+    return 0
+
+
+def _train_convrnn(args) -> int:
+    from perception.dataset import DatasetError
+    from perception.training_convrnn import STAGES, ConvRNNTrainConfig, train
+
+    for flag, value in (("--conv-epochs", args.conv_epochs), ("--augment", args.augment)):
+        if value is not None:
+            raise ValueError(f"{flag} is a cnn setting; the convrnn trains on the recorded frames as they are")
+    names = ("input_size", "batch_size", "position_epochs", "fc_epochs", "end_to_end_epochs", "frame_stride",
+             "n_validation", "seed", "threads", "device")
+    overrides = {n: getattr(args, n) for n in names if getattr(args, n) is not None}
+    config = ConvRNNTrainConfig.thesis(**overrides) if args.config == "thesis" else ConvRNNTrainConfig(**overrides)
+    stages = [x.strip() for x in (args.stages or ",".join(STAGES)).split(",") if x.strip()]
+    unknown = [x for x in stages if x not in STAGES]
+    if unknown:
+        raise ValueError(f"unknown convrnn stage(s) {unknown}; known: {', '.join(STAGES)}")
+    try:
+        report = train(args.data, args.out, config, stages=stages, progress=not args.json)
+    except DatasetError as exc:
+        raise ValueError(str(exc)) from None
+    if args.json:
+        print(json.dumps(report, default=str))
+    else:
+        times = ", ".join(f"{k} {v['seconds']:.0f} s" for k, v in report["stages"].items())
+        accuracy = ", ".join(f"{a:.1f}" for a in report["forcing_accuracy"]["validation"] or [])
+        print(f"convrnn trained ({times}); validation: {json.dumps(report['metrics'])}; forcing accuracy "
+              f"{accuracy} %; weights {report['paths']['weights']}")
     return 0
 
 
@@ -432,8 +510,62 @@ def cmd_perception_server(args) -> int:
     return 0
 
 
+def cmd_score(args) -> int:
+    from perception.dataset import DatasetError
+    from perception.scoring import score
+
+    out = args.out or Path("runs") / datetime.now().strftime("score-%Y%m%d-%H%M%S")
+    bar, progress = _progress_bar(0, "motions", "motion", False)
+    try:
+        def on_motion(k, n):
+            bar.total = n
+            progress(k, n)
+
+        result = score(args.data, args.weights, validation_only=args.validation_only,
+                       n_validation=args.n_validation, frame_stride=args.frame_stride, plots_dir=out,
+                       progress=on_motion)
+    except DatasetError as exc:
+        raise ValueError(str(exc)) from None
+    finally:
+        bar.close()
+    print(json.dumps(result) if args.json else json.dumps(result, indent=2))
+    print(f"plots in {out}/", file=sys.stderr)
+    return 0
+
+
+def cmd_perceive(args) -> int:
+    from perception import load_model, to_normalized
+    from perception.inference import to_px200
+
+    from .episode import Stack
+    from .task import trash_start
+
+    stack = Stack()
+    start = trash_start(stack.layout, np.random.default_rng(args.seed), trash_xy=args.trash_xy,
+                        trash_rel=args.trash_rel)
+    model = load_model(args.weights, object_name=args.object)
+    try:
+        world = stack.world(args.object)
+        world.reset(stack.q_home, start)
+        frame = world.render()
+        true_px = to_px200(to_normalized(world.project(world.trash_position())))
+    finally:
+        stack.close()
+    out = model.predict(frame, 1.0)
+    result = {"true_px": true_px.tolist(), "pred_px": out.uv_px.tolist(), "confidence": out.confidence}
+    if args.json:
+        print(json.dumps(result))
+    else:
+        err = np.abs(out.uv_px - true_px)
+        print(f"{args.object} at {start[0]:.3f}, {start[1]:.3f} m: true ({true_px[0]:.1f}, {true_px[1]:.1f}) px, "
+              f"predicted ({out.uv_px[0]:.1f}, {out.uv_px[1]:.1f}) px (error {err[0]:.2f} / {err[1]:.2f} px of a "
+              f"200x200 frame), confidence {out.confidence:.3f}")
+    return 0
+
+
 COMMANDS = {"run": cmd_run, "stop": cmd_stop, "ik": cmd_ik, "teach": cmd_teach, "eval": cmd_eval,
             "dataset": cmd_dataset, "replay": cmd_replay, "train": cmd_train, "bench": cmd_bench,
+            "score": cmd_score, "perceive": cmd_perceive,
             "perception-server": cmd_perception_server}
 
 

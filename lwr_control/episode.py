@@ -12,7 +12,8 @@ from safety import SafetyGate, WorkspaceBox, WorkspaceCheck, lwr4plus_limits
 from .config import EpisodeConfig
 from .demonstrator import sweep_demonstration
 from .ik import IK
-from .loop import EXTRA_COLUMNS, make_dmp, run_episode
+from .loop import EXTRA_COLUMNS, make_dmp, run_episode, summarise_timing
+from .plots import plot_forcing
 from .policies import DemoForcing, TeacherForcing, ZeroForcing
 from .recorder import EpisodeRecorder
 from .robot import LWR_URDF
@@ -145,6 +146,7 @@ class Stack:
         if own:
             recorder = EpisodeRecorder(out_dir, EXTRA_COLUMNS, fps=self.config.camera_fps, video=self.config.video)
         self._gate = self.gate()
+        timing = {} if timing is None else timing
         try:
             summary = run_episode(world, self.ik, self._gate, pol, self.config, self.q_home, start,
                                   recorder=recorder, progress=progress, on_tick=on_tick,
@@ -154,9 +156,11 @@ class Stack:
             self._gate = None
             if hasattr(pol, "close"):  # a remote policy's socket
                 pol.close()
+        summary["timing"] = summarise_timing(timing, summary)
         summary.update(meta or {})
         if own:
             recorder.close(summary)
+            plot_forcing(Path(out_dir) / "log.csv", Path(out_dir) / "forcing.png", pol.name, summary["disturbances"])
         return summary
 
     def close(self) -> None:

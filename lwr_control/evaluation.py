@@ -5,16 +5,25 @@ same episodes and policies compare side by side.
 """
 from __future__ import annotations
 
+import math
 import time
 from dataclasses import dataclass
 
 import numpy as np
 
 from .config import EpisodeConfig
-from .episode import DEFAULT_TEACHER, DEFAULT_WEIGHTS, POLICIES, Stack, require_policy_files
+from .events import Disturbance
+from .episode import DEFAULT_TEACHER, POLICIES, Stack, default_weights, require_policy_files
 from .parallel import map_on_stacks
 from .task import sample_relative
 from .world import Layout
+
+
+# --disturb-rate: pushes while the blade approaches (the thesis' hand moved the sponge then), each
+# by 3-6 cm in a random direction, keeping the trash within the region grown by a quarter of its size
+PUSH_WINDOW_S = (0.5, 3.0)
+PUSH_DISTANCE_M = (0.03, 0.06)
+PUSH_BOUNDS_REL = (-0.25, 1.25)
 
 
 @dataclass(frozen=True)
@@ -23,22 +32,47 @@ class EpisodeSpec:
     object_name: str
     trash_rel: tuple[float, float]
     trash_xy: tuple[float, float]
+    disturbances: tuple[Disturbance, ...] = ()
 
 
-def draw_episodes(n: int, seed: int, objects: list[str], region: str, layout: Layout) -> list[EpisodeSpec]:
+def draw_pushes(rng: np.random.Generator, rate: float, trash_rel, layout: Layout) -> tuple[Disturbance, ...]:
+    """A Poisson process of `rate` pushes per second over PUSH_WINDOW_S, each PUSH_DISTANCE_M long."""
+    t0, t1 = PUSH_WINDOW_S
+    times = np.sort(rng.uniform(t0, t1, size=rng.poisson(rate * (t1 - t0))))
+    rel, pushes = np.array(trash_rel, dtype=float), []
+    size = np.array(layout.region_max) - np.array(layout.region_min)
+    for t in times:
+        while True:  # rejection: a push that would carry the trash too far from the region is redrawn
+            angle, length = rng.uniform(0, 2 * np.pi), rng.uniform(*PUSH_DISTANCE_M)
+            d = length * np.array([np.cos(angle), np.sin(angle)])
+            new = rel + d / size
+            if np.all((new >= PUSH_BOUNDS_REL[0]) & (new <= PUSH_BOUNDS_REL[1])):
+                break
+        rel = new
+        pushes.append(Disturbance(float(t), float(d[0]), float(d[1])))
+    return tuple(pushes)
+
+
+def draw_episodes(n: int, seed: int, objects: list[str], region: str, layout: Layout,
+                  disturb_rate: float = 0.0) -> list[EpisodeSpec]:
+    """Starts and objects from `seed`; pushes from their own stream per episode, so the starts do
+    not depend on the disturbance rate."""
+    if not (math.isfinite(disturb_rate) and disturb_rate >= 0):
+        raise ValueError(f"--disturb-rate must be a finite number >= 0 (pushes per second), got {disturb_rate}")
     rng = np.random.default_rng(seed)
     specs = []
     for i in range(n):
         ab = sample_relative(rng, region)
         xy = layout.region_point(*ab)
-        specs.append(EpisodeSpec(i, objects[int(rng.integers(len(objects)))], tuple(map(float, ab)),
-                                 tuple(map(float, xy))))
+        name = objects[int(rng.integers(len(objects)))]
+        pushes = draw_pushes(np.random.default_rng([seed, i, 1]), disturb_rate, ab, layout) if disturb_rate else ()
+        specs.append(EpisodeSpec(i, name, tuple(map(float, ab)), tuple(map(float, xy)), pushes))
     return specs
 
 
 def _run_one(stack: Stack, job) -> dict:
     policy, spec = job
-    summary = stack.run(policy, spec.object_name, spec.trash_xy)
+    summary = stack.run(policy, spec.object_name, spec.trash_xy, disturbances=spec.disturbances)
     layout = stack.layout
     final = np.array(summary["trash_final"])
     return {
@@ -46,6 +80,8 @@ def _run_one(stack: Stack, job) -> dict:
         "trash_start": list(spec.trash_xy), "inside_region": bool(layout.in_region(*spec.trash_xy)),
         "success": summary["success"],
         "final_distance_m": float(np.hypot(*(final - np.array(layout.dustpan_center)))),
+        "disturbances": summary["disturbances"], "pixel_error": summary["pixel_error"],
+        "forcing_error": summary["forcing_error"],
         "stop_reason": summary["stop_reason"], "violations": summary["violations"],
         "limit_interventions": summary["statuses"].get("limited", 0),
         "wall_time_s": summary["wall_time_s"],
@@ -54,23 +90,29 @@ def _run_one(stack: Stack, job) -> dict:
 
 def evaluate(policy: str, episodes: int, seed: int, objects: list[str], region: str = "inside",
              config: EpisodeConfig = EpisodeConfig(video=False), workers: int = 2, teacher_path=DEFAULT_TEACHER,
-             progress=None, weights_path=DEFAULT_WEIGHTS) -> dict:
-    """Run the episodes (in `workers` processes) and summarise them."""
+             progress=None, weights_path=None, disturb_rate: float = 0.0) -> dict:
+    """Run the episodes (in `workers` processes) and summarise them; `disturb_rate` pushes per second
+    (see draw_pushes) move the trash while the arm approaches it. `weights_path` None: every
+    episode's camera-driven policy loads the shipped weights of that episode's object."""
     if episodes < 1:
         raise ValueError(f"--episodes must be at least 1, got {episodes}")
     if policy not in POLICIES:
         raise ValueError(f"unknown policy {policy!r}; known: {', '.join(POLICIES)}")
-    require_policy_files(policy, teacher_path, weights_path)
-    specs = draw_episodes(episodes, seed, objects, region, Layout())
+    for name in objects:
+        require_policy_files(policy, teacher_path, weights_path or default_weights(policy, name))
+    specs = draw_episodes(episodes, seed, objects, region, Layout(), disturb_rate)
     t0 = time.perf_counter()
     results = map_on_stacks(_run_one, [(policy, spec) for spec in specs], config, workers=workers,
                             teacher_path=teacher_path, progress=progress, weights_path=weights_path)
     wall = time.perf_counter() - t0
     n_ok = sum(r["success"] for r in results)
     return {
-        "policy": policy, "seed": seed, "region": region, "objects": objects,
+        "policy": policy, "seed": seed, "region": region, "objects": objects, "disturb_rate": disturb_rate,
         "success_rate": n_ok / len(results),
         "successes": n_ok,
+        "disturbed_episodes": int(sum(bool(r["disturbances"]) for r in results)),
+        "pixel_error": _mean_of([r["pixel_error"] for r in results]),
+        "forcing_error": _mean_of([r["forcing_error"] for r in results]),
         "episodes": results,
         "safety": {"violations": int(sum(r["violations"] for r in results)),
                    "stops": int(sum(r["stop_reason"] is not None for r in results)),
@@ -78,3 +120,13 @@ def evaluate(policy: str, episodes: int, seed: int, objects: list[str], region: 
         "timing": {"wall_time_s": wall, "episodes_per_minute": 60 * len(results) / wall,
                    "mean_episode_wall_time_s": float(np.mean([r["wall_time_s"] for r in results]))},
     }
+
+
+def _mean_of(values: list):
+    """The mean over episodes of per-episode error dicts or lists (None where an episode had none)."""
+    values = [v for v in values if v is not None]
+    if not values:
+        return None
+    if isinstance(values[0], dict):
+        return {k: float(np.mean([v[k] for v in values])) for k in values[0]}
+    return np.mean(values, axis=0).tolist()

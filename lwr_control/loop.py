@@ -164,6 +164,18 @@ def run_episode(world: SweepWorld, ik: IK, gate, policy, config: EpisodeConfig, 
     return summary
 
 
+def summarise_timing(timing: dict, summary: dict) -> dict:
+    """Median and p99 of each timed part (us for the tick and physics, ms per frame for render and
+    perception) and the episode's real-time factor (simulated seconds per wall second)."""
+    out = {}
+    for name, samples in timing.items():
+        unit, scale = ("ms", 1e6) if name in ("render", "perception") else ("us", 1e3)
+        x = np.asarray(samples, dtype=float) / scale
+        out[f"{name}_{unit}"] = {"median": float(np.median(x)), "p99": float(np.percentile(x, 99)), "n": int(x.size)}
+    out["realtime_factor"] = summary["sim_time_s"] / max(summary["wall_time_s"], 1e-9)
+    return out
+
+
 def _append(timing: dict | None, name: str, t0_ns: int) -> None:
     if timing is not None:
         timing.setdefault(name, []).append(time.perf_counter_ns() - t0_ns)

@@ -6,10 +6,13 @@ Each stage can be switched off; OnlineFilter applies them in this order to every
    (the control loop stops on it); it changes no state.
 2. Jump rejection ("Avoiding jumping"): a prediction farther than `max_jump_px` pixels of a
    200x200 frame (0.01 normalized each) from the last accepted one, in either axis (the thesis
-   bounds the absolute difference), is discarded and the previous output kept. After
-   `max_rejections` consecutive rejections the new prediction is accepted: the object truly
-   moved (or the first fix was wrong), and waiting longer would never re-acquire it.
-   Re-acquisition restarts the low-pass at the new position rather than blending towards it.
+   bounds the absolute difference), is discarded and the previous output kept. A jump that the
+   next predictions confirm (`confirm_frames` in a row, each within the bound of the one before)
+   is accepted: the object truly moved, as when a person pushes it, and holding the old position
+   longer would steer the arm to where the trash was. Inconsistent jumps are accepted only after
+   `max_rejections` consecutive rejections (the first fix was wrong, and waiting longer would
+   never re-acquire it). Re-acquisition restarts the low-pass at the new position rather than
+   blending towards it.
 3. Low-pass, eq. (2.17): p = alpha * p_current + (1 - alpha) * p_prev, p_prev the previous output.
 """
 from __future__ import annotations
@@ -28,6 +31,7 @@ class FilterConfig:
     alpha: float = 0.3
     jump_rejection: bool = True
     max_jump_px: float = 5.0
+    confirm_frames: int = 3
     max_rejections: int = 15
     confidence_gate: bool = True
     # the window-mass confidence of a flat 200x200 map is 0.042 (perception.softargmax); calibrate on validation
@@ -38,9 +42,10 @@ class FilterConfig:
             raise ValueError(f"FilterConfig.alpha must be in (0, 1], got {self.alpha}")
         if not self.max_jump_px > 0:
             raise ValueError(f"FilterConfig.max_jump_px must be positive, got {self.max_jump_px}")
-        if isinstance(self.max_rejections, bool) or not isinstance(self.max_rejections, int) \
-                or self.max_rejections < 1:
-            raise ValueError(f"FilterConfig.max_rejections must be an integer >= 1, got {self.max_rejections!r}")
+        for name in ("confirm_frames", "max_rejections"):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, int) or value < 1:
+                raise ValueError(f"FilterConfig.{name} must be an integer >= 1, got {value!r}")
         if not 0.0 <= self.min_confidence <= 1.0:
             raise ValueError(f"FilterConfig.min_confidence must be in [0, 1], got {self.min_confidence}")
 
@@ -77,6 +82,8 @@ class OnlineFilter:
         self._output: np.ndarray | None = None
         self._last_accepted: np.ndarray | None = None
         self._rejections = 0
+        self._candidate: np.ndarray | None = None
+        self._confirmations = 0
         self.lost = False
 
     def update(self, position, confidence: float = 1.0) -> FilterResult:
@@ -90,7 +97,10 @@ class OnlineFilter:
             return self._accept(position, confidence, restart=True)
         if c.jump_rejection and is_jump(position, self._last_accepted, c.max_jump):
             self._rejections += 1
-            if self._rejections < c.max_rejections:
+            consistent = self._candidate is not None and not is_jump(position, self._candidate, c.max_jump)
+            self._confirmations = self._confirmations + 1 if consistent else 1
+            self._candidate = position
+            if self._confirmations < c.confirm_frames and self._rejections < c.max_rejections:
                 return FilterResult(self._output.copy(), confidence, False)
             return self._accept(position, confidence, restart=True)
         return self._accept(position, confidence, restart=False)
@@ -103,5 +113,6 @@ class OnlineFilter:
         smooth = self.config.smoothing and not restart
         self._output = low_pass(position, self._output, self.config.alpha) if smooth else position.copy()
         self._last_accepted = position
-        self._rejections = 0
+        self._rejections = self._confirmations = 0
+        self._candidate = None
         return FilterResult(self._output.copy(), confidence, True)

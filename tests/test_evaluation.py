@@ -25,6 +25,28 @@ def test_evaluation_reports_success_safety_and_timing():
     assert result["timing"]["wall_time_s"] > 0
 
 
+def test_pushes_are_drawn_from_the_seed_without_changing_the_starts():
+    calm = draw_episodes(20, 5, ["marker"], "inside", Layout())
+    pushed = draw_episodes(20, 5, ["marker"], "inside", Layout(), disturb_rate=0.8)
+    assert [e.trash_xy for e in calm] == [e.trash_xy for e in pushed]
+    assert pushed == draw_episodes(20, 5, ["marker"], "inside", Layout(), disturb_rate=0.8)
+    pushes = [d for e in pushed for d in e.disturbances]
+    assert 10 < len(pushes) < 70  # 0.8 per second over 2.5 s: 2 per episode on average
+    for d in pushes:
+        assert 0.5 <= d.t <= 3.0 and 0.03 <= (d.dx ** 2 + d.dy ** 2) ** 0.5 <= 0.06
+    with pytest.raises(ValueError, match="--disturb-rate"):
+        draw_episodes(1, 0, ["marker"], "inside", Layout(), disturb_rate=-1.0)
+
+
+def test_a_pushed_episode_reports_its_pushes_and_the_teacher_follows():
+    result = evaluate("teacher", 1, seed=2, objects=["marker"], config=EpisodeConfig(video=False), workers=1,
+                      disturb_rate=0.8)
+    episode = result["episodes"][0]
+    assert result["disturbed_episodes"] == 1 and episode["disturbances"], episode
+    assert episode["success"] and episode["violations"] == 0
+    assert episode["pixel_error"] is None and len(episode["forcing_error"]) == 3
+
+
 def test_straight_fails_where_the_teacher_succeeds():
     result = evaluate("straight", 2, seed=1, objects=["marker"], config=EpisodeConfig(video=False), workers=1)
     assert result["success_rate"] == 0.0

@@ -42,14 +42,28 @@ def test_a_jump_beyond_five_pixels_is_discarded():
 def test_consecutive_rejections_re_acquire_a_moved_object():
     f = OnlineFilter(FilterConfig(max_rejections=3, confidence_gate=False))
     f.update([0.0, 0.0])
-    assert [f.update([0.5, 0.5]).accepted for _ in range(3)] == [False, False, True]
-    assert np.allclose(f.update([0.5, 0.5]).position, [0.5, 0.5])   # the low-pass restarted there
+    jumps = [[0.5, 0.5], [-0.5, 0.5], [0.5, -0.5]]   # inconsistent, so only max_rejections accepts
+    assert [f.update(p).accepted for p in jumps] == [False, False, True]
+    assert np.allclose(f.update([0.5, -0.5]).position, [0.5, -0.5])   # the low-pass restarted there
+
+
+def test_a_confirmed_move_is_followed_after_three_frames_a_flicker_is_not():
+    f = OnlineFilter(FilterConfig(smoothing=False, confidence_gate=False))   # confirm_frames 3, max 15
+    f.update([0.0, 0.0])
+    # a push: the object is seen 20 px away, consistently (drifting by < 5 px a frame)
+    moved = [[0.2, 0.1], [0.21, 0.1], [0.22, 0.11]]
+    assert [f.update(p).accepted for p in moved] == [False, False, True]
+    assert np.allclose(f.update([0.22, 0.11]).position, [0.22, 0.11])
+    # single-frame flickers to scattered places never agree with each other: all rejected
+    flickers = [[-0.5, 0.5], [0.6, -0.4], [-0.5, -0.6], [0.7, 0.6]]
+    assert not any(f.update(p).accepted for p in flickers)
+    assert f.update([0.22, 0.12]).accepted
 
 
 def test_an_accepted_prediction_resets_the_rejection_count():
     f = OnlineFilter(FilterConfig(max_rejections=3, confidence_gate=False, smoothing=False))
     f.update([0.0, 0.0])
-    pattern = [[0.5, 0.5], [0.5, 0.5], [0.01, 0.0], [0.5, 0.5], [0.5, 0.5]]
+    pattern = [[0.5, 0.5], [-0.5, 0.5], [0.01, 0.0], [0.5, 0.5], [-0.5, 0.5]]
     assert [f.update(p).accepted for p in pattern] == [False, False, True, False, False]
 
 
@@ -74,6 +88,7 @@ def test_reset_forgets_the_track():
 
 @pytest.mark.parametrize("field, value", [("alpha", 0.0), ("alpha", 1.5), ("max_jump_px", 0.0),
                                           ("max_rejections", 0), ("max_rejections", 2.5),
+                                          ("confirm_frames", 0), ("confirm_frames", True),
                                           ("min_confidence", -0.1), ("min_confidence", 1.1)])
 def test_invalid_configuration_names_the_field(field, value):
     with pytest.raises(ValueError, match=f"FilterConfig.{field}"):

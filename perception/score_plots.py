@@ -1,0 +1,100 @@
+"""The figures of `lwr score`: true against predicted forcing terms (thesis Figs. 3.15/3.16) and the
+network's feature maps for one frame (Figs. 3.13/3.14)."""
+from __future__ import annotations
+
+import os
+from collections.abc import Sequence
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from .coords import from_normalized
+from .inference import Predictor
+from .preprocess import preprocess
+
+TERMS = ("F1 (x)", "F2 (y)", "F3 (yaw)")
+
+
+def _save(fig, path: Path) -> None:
+    tmp = path.with_name(path.stem + ".partial" + path.suffix)
+    fig.savefig(tmp, dpi=110)
+    os.replace(tmp, path)
+
+
+def plot_forcing_fit(predictions: Sequence, path: Path, title: str) -> None:
+    """One row per motion, one column per forcing term: the recorded F and the network's, over s."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    rows = len(predictions)
+    fig, axes = plt.subplots(rows, 3, figsize=(11, 2.1 * rows + 0.6), squeeze=False, sharex=True)
+    for r, p in enumerate(predictions):
+        s = p.motion.s[p.frames]
+        for i in range(3):
+            ax = axes[r, i]
+            ax.plot(s, p.true_forcing[:, i], color="black", lw=1.4, label="recorded (teacher)")
+            ax.plot(s, p.forcing[:, i], color="tab:red", lw=1.0, ls="--", label="CNN")
+            ax.invert_xaxis()  # s runs from 1 to 0 as the motion advances
+            if r == 0:
+                ax.set_title(TERMS[i])
+            if i == 0:
+                ax.set_ylabel(p.motion.name, fontsize=8)
+            if r == rows - 1:
+                ax.set_xlabel("clock s")
+    axes[0, 0].legend(fontsize=7, loc="best")
+    fig.suptitle(f"Forcing terms, recorded vs predicted: {title}")
+    fig.tight_layout()
+    _save(fig, path)
+    plt.close(fig)
+
+
+def plot_feature_maps(predictor: Predictor, prediction, path: Path) -> None:
+    """The input crop, the 32 maps of the last conv layer and their channel mean with the position."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    index = int(prediction.frames[len(prediction.frames) // 2])
+    frame = prediction.motion.image(index)
+    model = predictor.model
+    x = torch.from_numpy(preprocess(frame, predictor.input_size, predictor.cover))[None]
+    with torch.no_grad():
+        maps = torch.relu(model.conv3(torch.relu(model.conv2(torch.relu(model.conv1(x))))))[0].numpy()
+    reduced = maps.mean(axis=0)
+    k = int(np.searchsorted(prediction.frames, index))
+    size = predictor.input_size
+
+    def to_map(uv):  # normalized -> map pixel coordinates
+        return (np.asarray(uv) + 1.0) * size / 2.0 - 0.5
+
+    fig = plt.figure(figsize=(13, 6.2))
+    grid = fig.add_gridspec(4, 12)
+    ax = fig.add_subplot(grid[:2, :4])
+    ax.imshow(frame)
+    u, v = from_normalized(prediction.position[k])
+    ax.plot([u], [v], "o", mfc="none", mec="red", ms=12, label="predicted")
+    ax.axvline(159.5, color="white", lw=0.6)
+    ax.set_title(f"{prediction.motion.name}, frame {index} (the net sees the right 480x480)", fontsize=9)
+    ax.axis("off")
+    ax = fig.add_subplot(grid[2:, :4])
+    ax.imshow(reduced, cmap="viridis")
+    pu, pv = to_map(prediction.position[k])
+    ax.plot([pu], [pv], "o", mfc="none", mec="red", ms=10, label="predicted")
+    if prediction.true_position is not None:
+        tu, tv = to_map(prediction.true_position[k])
+        ax.plot([tu], [tv], "+", color="white", ms=10, label="true")
+    ax.legend(fontsize=7, loc="lower left")
+    ax.set_title(f"reduced map (channel mean), {size}x{size}", fontsize=9)
+    ax.axis("off")
+    for c in range(maps.shape[0]):
+        ax = fig.add_subplot(grid[c // 8, 4 + c % 8])
+        ax.imshow(maps[c], cmap="gray")
+        ax.set_xticks([]), ax.set_yticks([])
+    fig.suptitle("Feature maps of the last conv layer (32) and their reduced map")
+    fig.tight_layout()
+    _save(fig, path)
+    plt.close(fig)

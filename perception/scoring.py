@@ -1,0 +1,136 @@
+"""Offline scores of a trained ThesisCNN on a recorded dataset, as the thesis' Tables 3.1 and 3.2.
+
+Every frame goes through the inference path (preprocessing, conv layers, soft-argmax in a window
+around the strongest activation, FC head at the frame's clock s; no temporal filters, so frames
+score independently). Per set of motions (training and validation, split as `lwr train` splits):
+
+    position error  e = mean |p_pred - p_true| in pixels of a 200x200 frame, horizontal and vertical
+    eq. (3.1)       accuracy = (1 - e / 200 px) * 100
+    forcing error   e_i = mean |F_i,pred - F_i,true| per term i
+    eq. (3.2)       accuracy_i = (1 - e_i / D_i) * 100,  D_i = mean |F_i| over the training set
+
+With `validation_only` every motion is a validation motion (a dataset the model never saw) and
+D_i is taken over that dataset. Position errors need the true image positions, which simulated
+datasets record in motion.json; without them the position entries are None.
+"""
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from .coords import PIXELS_200_PER_UNIT, to_normalized
+from .dataset import Motion, read_dataset
+from .inference import Predictor, load_model
+from .preprocess import preprocess
+from .shipped import shipped_weights
+from .training import validation_split
+
+FRAME_PX = 200.0  # the reference of eq. (3.1)
+
+
+@dataclass
+class MotionPrediction:
+    """Per frame of one motion: predicted and true positions (normalized), forcing terms, confidence."""
+
+    motion: Motion
+    frames: np.ndarray          # the frame indices scored
+    position: np.ndarray        # (n, 2) predicted
+    true_position: np.ndarray | None
+    forcing: np.ndarray         # (n, 3) predicted
+    true_forcing: np.ndarray    # (n, 3) from data.txt
+    confidence: np.ndarray      # (n,)
+
+
+def dataset_object(motions: Sequence[Motion]) -> str:
+    """The trash object a dataset shows (motion.json's "object"; "marker" when unrecorded or mixed
+    with the marker, the real-objects name otherwise)."""
+    names = {(m.sidecar or {}).get("object", "marker") for m in motions}
+    return "marker" if "marker" in names or not names else sorted(names)[0]
+
+
+def predict_motion(predictor: Predictor, motion: Motion, frame_stride: int = 1, batch_size: int = 64
+                   ) -> MotionPrediction:
+    frames = np.arange(0, len(motion), frame_stride)
+    positions, confidences = [], []
+    for start in range(0, len(frames), batch_size):
+        batch = np.stack([preprocess(motion.image(int(i)), predictor.input_size, predictor.cover)
+                          for i in frames[start:start + batch_size]])
+        with torch.no_grad():
+            p, c = predictor.model.position_windowed(torch.from_numpy(batch), predictor.window)
+        positions.append(p.numpy().astype(float))
+        confidences.append(c.numpy().astype(float))
+    position = np.concatenate(positions)
+    s = motion.s[frames]
+    forcing = np.stack([predictor.head(uv, si) for uv, si in zip(position, s)])
+    pixels = motion.trash_pixels
+    true_position = None if pixels is None else to_normalized(pixels[frames])
+    return MotionPrediction(motion, frames, position, true_position, forcing, motion.forcing[frames],
+                            np.concatenate(confidences))
+
+
+def score_set(predictions: Sequence[MotionPrediction], denominator: np.ndarray) -> dict:
+    """Tables 3.1 / 3.2 for one set of motions."""
+    forcing_error = np.mean(np.concatenate([np.abs(p.forcing - p.true_forcing) for p in predictions]), axis=0)
+    result = {"motions": [p.motion.name for p in predictions],
+              "frames": int(sum(len(p.frames) for p in predictions)),
+              "position_px": None, "position_accuracy": None,
+              "forcing_error": forcing_error.tolist(),
+              "forcing_accuracy": ((1.0 - forcing_error / denominator) * 100.0).tolist(),
+              "forcing_denominator": denominator.tolist(),
+              "confidence": _quantiles(np.concatenate([p.confidence for p in predictions]))}
+    if all(p.true_position is not None for p in predictions):
+        err = np.mean(np.concatenate([np.abs(p.position - p.true_position) for p in predictions]),
+                      axis=0) * PIXELS_200_PER_UNIT
+        result["position_px"] = {"horizontal": float(err[0]), "vertical": float(err[1])}
+        result["position_accuracy"] = {"horizontal": float((1 - err[0] / FRAME_PX) * 100),
+                                       "vertical": float((1 - err[1] / FRAME_PX) * 100)}
+    return result
+
+
+def _quantiles(x: np.ndarray) -> dict:
+    return {"min": float(np.min(x)), "p01": float(np.percentile(x, 1)), "median": float(np.median(x))}
+
+
+def score(data_dir, weights=None, validation_only: bool = False, n_validation: int = 5, frame_stride: int = 1,
+          plots_dir=None, progress: Callable[[int, int], None] | None = None) -> dict:
+    """{"training": {...} or None, "validation": {...}} for the model on the dataset (see the module doc)."""
+    if frame_stride < 1:
+        raise ValueError(f"frame_stride must be at least 1, got {frame_stride}")
+    motions = read_dataset(data_dir)
+    weights = Path(weights) if weights is not None else shipped_weights(dataset_object(motions))
+    predictor = load_model(weights)
+    if validation_only:
+        val_index = list(range(len(motions)))
+    else:
+        if len(motions) <= n_validation:
+            raise ValueError(f"{data_dir}: {len(motions)} motions cannot be split into training and "
+                             f"{n_validation} validation motions; use --validation-only")
+        val_index = validation_split([m.forcing for m in motions], n_validation)
+    predictions = []
+    for k, motion in enumerate(motions):
+        predictions.append(predict_motion(predictor, motion, frame_stride))
+        if progress is not None:
+            progress(k + 1, len(motions))
+    validation = [predictions[i] for i in val_index]
+    training = [p for i, p in enumerate(predictions) if i not in set(val_index)]
+    reference = training or validation
+    denominator = np.mean(np.abs(np.concatenate([p.true_forcing for p in reference])), axis=0)
+    result = {"training": score_set(training, denominator) if training else None,
+              "validation": score_set(validation, denominator)}
+    for part in result.values():
+        if part is not None:
+            part["weights"] = str(weights)
+    if plots_dir is not None:
+        from .score_plots import plot_feature_maps, plot_forcing_fit
+
+        plots_dir = Path(plots_dir)
+        plots_dir.mkdir(parents=True, exist_ok=True)
+        plot_forcing_fit(validation, plots_dir / "forcing_fit_validation.png", "validation motions")
+        if training:
+            plot_forcing_fit(training[:len(validation)], plots_dir / "forcing_fit_training.png", "training motions")
+        plot_feature_maps(predictor, validation[0], plots_dir / "feature_maps.png")
+    return result

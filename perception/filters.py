@@ -34,8 +34,10 @@ class FilterConfig:
     confirm_frames: int = 3
     max_rejections: int = 15
     confidence_gate: bool = True
-    # the window-mass confidence of a flat 200x200 map is 0.042 (perception.softargmax); calibrate on validation
-    min_confidence: float = 0.25
+    # window-mass confidence: 0.042 for a flat map (perception.softargmax); the shipped marker model gave
+    # >= 0.976 on every frame showing the trash and a median of 0.14 (p99 0.66) on frames without it
+    # (120 frames each, teacher sweeps from inside and around the region): 0.5 lies between them
+    min_confidence: float = 0.5
 
     def __post_init__(self):
         if not 0.0 < self.alpha <= 1.0:

@@ -37,3 +37,13 @@ def test_the_policy_perceives_a_frame_then_forces_with_the_network_head_every_ti
 def test_missing_weights_are_named(tmp_path):
     with pytest.raises(ValueError, match="weights file not found"):
         CNNForcing(tmp_path / "none.npz")
+
+
+def test_a_frame_without_the_trash_is_lost():
+    stack = Stack(EpisodeConfig(video=False))
+    world = stack.world("marker")
+    world.reset(stack.q_home, stack.layout.region_point(0.5, 0.5))
+    policy = CNNForcing(DEFAULT_WEIGHTS)
+    policy.perceive(world.render())
+    with pytest.raises(ValueError, match="object lost"):
+        policy.perceive(world.render(with_trash=False))

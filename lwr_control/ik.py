@@ -146,21 +146,27 @@ class IK:
     def _dls_step(self, q: np.ndarray, e: np.ndarray, J: np.ndarray, posture_gain: float) -> np.ndarray:
         """One damped least-squares step with the posture task in the nullspace.
 
-        LAPACK's dposv solves both right-hand sides and returns the Cholesky factor L of
-        J J^T + lambda_0^2 I, whose diagonal gives the manipulability w = prod(diag L); only near a
-        singularity is the system solved again with the larger damping. (numpy.linalg.solve costs
-        ~5 us a call here for a 6x6 system; dposv ~1 us.)
+        With A = J J^T + lambda^2 I and z = k_p (q_posture - q), the step of the module docstring is
+        dq = J^T A^-1 e + (I - J^T A^-1 J) z = J^T A^-1 (e - J z) + z: one right-hand side.
+        LAPACK's dposv solves it and returns the Cholesky factor L of J J^T + lambda_0^2 I, whose
+        diagonal gives the manipulability w = prod(diag L); only near a singularity is the system
+        solved again with the larger damping. (numpy.linalg.solve costs ~5 us a call here for a 6x6
+        system; dposv ~1 us.)
         """
         c = self.config
         z = posture_gain * (self.posture - q)
-        rhs = np.array([e, J @ z]).T  # (6, 2), Fortran-ordered as LAPACK wants it: no copy in dposv
+        r = e - J @ z
         JJt = J @ J.T
-        L, x, info = dposv(JJt + self._damped_eye, rhs, lower=1)
-        w = L[0, 0] * L[1, 1] * L[2, 2] * L[3, 3] * L[4, 4] * L[5, 5] if info == 0 else 0.0
+        L, y, info = dposv(JJt + self._damped_eye, r, lower=1)
+        if info == 0:
+            d = L.diagonal().tolist()
+            w = d[0] * d[1] * d[2] * d[3] * d[4] * d[5]
+        else:
+            w = 0.0
         if w < c.manipulability_threshold:
             lam2 = c.damping ** 2 + c.singular_damping ** 2 * (1.0 - w / c.manipulability_threshold) ** 2
-            _, x, _ = dposv(JJt + lam2 * self._eye, rhs, lower=1)
-        return J.T @ (x[:, 0] - x[:, 1]) + z
+            _, y, _ = dposv(JJt + lam2 * self._eye, r, lower=1)
+        return J.T @ y + z
 
     def _lm_step(self, q: np.ndarray, e: np.ndarray, J: np.ndarray, boost: float = 1.0) -> np.ndarray:
         """Levenberg-Marquardt step with damping lambda^2 = lambda_0^2 + |e|^2 / 100 (large far from

@@ -71,16 +71,15 @@ def _advance(q: float, v: float, a: float, sign: float, j_max: float, t1: float,
 
 def _rest(q: float, v: float, a: float, sign: float, j_max: float, t1: float, t2: float, t3: float) -> float:
     """Where the brake comes to rest: `_advance` to the end of all three phases, unrolled (the same
-    arithmetic, so the same floats), because the workspace check asks for it on every tick."""
+    arithmetic, so the same values), because the workspace check asks for it on every tick."""
     jerk = -sign * j_max
     q += t1 * (v + t1 * (a / 2.0 + t1 * jerk / 6.0))
     v += t1 * (a + t1 * jerk / 2.0)
     a += t1 * jerk
-    q += t2 * (v + t2 * (a / 2.0 + t2 * 0.0 / 6.0))
-    v += t2 * (a + t2 * 0.0 / 2.0)
-    a += t2 * 0.0
-    jerk = sign * j_max
-    return q + t3 * (v + t3 * (a / 2.0 + t3 * jerk / 6.0))
+    if t2 > 0.0:  # the phase at zero jerk (full deceleration); its terms in jerk vanish
+        q += t2 * (v + t2 * (a / 2.0))
+        v += t2 * a
+    return q + t3 * (v + t3 * (a / 2.0 + t3 * sign * j_max / 6.0))
 
 
 def _turn(q: float, v: float, a: float, sign: float, j_max: float) -> float:

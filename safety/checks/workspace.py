@@ -60,8 +60,10 @@ class WorkspaceCheck(CommandCheck):
         self.fk = fk
         self.box = box
 
-    def _inside(self, q: np.ndarray) -> bool:
-        p = np.asarray(self.fk(np.asarray(q, dtype=float)), dtype=float).reshape(-1)
+    def _inside(self, q) -> bool:
+        p = self.fk(np.asarray(q, dtype=float))
+        if not (type(p) is np.ndarray and p.shape == (3,) and p.dtype == np.float64):  # else convert
+            p = np.asarray(p, dtype=float).reshape(-1)
         return p.shape == (3,) and self.box.contains(p)
 
     def admits(self, candidate: JointState, brake: BrakeProfile) -> bool:

@@ -89,7 +89,9 @@ class TrainConfig:
     conv3_init: str = "thesis"
     cover: Cover | None = None           # base-marker cover (thesis Fig. 2.4), if any
     augment: str = "none"                # "none" or "paste" (see the module docstring)
-    paste_margin: float = 0.25           # random pastes in [margin, 1 - margin] of the map (thesis [50, 150]/200)
+    # random pastes in [margin, 1 - margin] of the map; the thesis' [50, 150] of 200 is 0.25, but our
+    # camera sees the dustpan (where every motion ends) at 0.84 of the map's height
+    paste_margin: float = 0.1
     crop_radius_px: float = 24.0         # half window that must hold a whole object, pixels of a 200x200 frame
     crop_threshold: int = 12             # grey levels that count as "differs from the background"
 

@@ -35,3 +35,13 @@ def test_generation_records_each_motion_with_its_object_and_the_same_starts(tmp_
 def test_bad_object_lists_are_refused(tmp_path, objects, match):
     with pytest.raises(ValueError, match=match):
         generate(tmp_path, 2, objects, seed=0)
+
+
+def test_the_command_line_takes_several_objects_or_one():
+    from lwr_control.cli import build_parser
+
+    args = build_parser().parse_args(["dataset", "generate", "--out", "d", "--objects", "sponge,cardboard"])
+    assert args.objects == "sponge,cardboard"
+    with pytest.raises(SystemExit):
+        build_parser().parse_args(["dataset", "generate", "--out", "d", "--object", "marker", "--objects", "sponge"])
+    assert build_parser().parse_args(["train", "--data", "d", "--out", "o", "--augment", "paste"]).augment == "paste"

@@ -15,7 +15,7 @@ TINY = {"input_size": SIZE, "batch_size": 8, "fc_epochs": 1, "conv_epochs": 1, "
         "frame_stride": 1, "n_validation": 2, "seed": 3, "threads": 1, "augment": "paste"}
 
 
-def _write(root, backgrounds=True, n_motions=5, n_frames=6):
+def _write(root, backgrounds=True, n_motions=4, n_frames=5):
     """Motions of a bright square on a noisy table, each frame also without the square."""
     rng = np.random.default_rng(0)
     for k in range(n_motions):
@@ -53,7 +53,8 @@ def test_crops_come_from_every_visible_object_and_composites_carry_their_labels(
     assert b["images"].shape == (len(data), 3, SIZE, SIZE)
     # random positions: in the central square, and the object's colour lies at each label
     at = normalized_to_map(b["position"].numpy(), SIZE)
-    assert at.min() >= 0.25 * SIZE - 0.5 and at.max() <= 0.75 * SIZE - 0.5
+    margin = TrainConfig().paste_margin
+    assert at.min() >= margin * SIZE - 0.5 and at.max() <= (1 - margin) * SIZE - 0.5
     assert not np.allclose(b["position"].numpy(), data.position.numpy(), atol=0.05)
     red = b["images"][torch.arange(len(data)), 0, torch.as_tensor(np.rint(at[:, 1])).long(),
                       torch.as_tensor(np.rint(at[:, 0])).long()]
@@ -77,11 +78,11 @@ def test_training_with_paste_runs_every_stage_and_reports_the_crops(data_dir, tm
     assert json.loads((tmp_path / "history.json").read_text())["conv"][0]["train_loss"] > 0
     # the paste settings are part of what a checkpoint must agree on
     with pytest.raises(ValueError, match="other settings"):
-        train(data_dir, tmp_path, TrainConfig(**{**TINY, "paste_margin": 0.1}), progress=False)
+        train(data_dir, tmp_path, TrainConfig(**{**TINY, "paste_margin": 0.3}), progress=False)
 
 
 def test_paste_needs_background_frames(tmp_path):
-    _write(tmp_path / "plain", backgrounds=False)
+    _write(tmp_path / "plain", backgrounds=False, n_motions=3, n_frames=2)
     with pytest.raises(ValueError, match="--backgrounds"):
         train(tmp_path / "plain", tmp_path / "out", TrainConfig(**TINY), progress=False)
 

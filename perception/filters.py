@@ -11,8 +11,9 @@ Each stage can be switched off; OnlineFilter applies them in this order to every
    is accepted: the object truly moved, as when a person pushes it, and holding the old position
    longer would steer the arm to where the trash was. Inconsistent jumps are accepted only after
    `max_rejections` consecutive rejections (the first fix was wrong, and waiting longer would
-   never re-acquire it). Re-acquisition restarts the low-pass at the new position rather than
-   blending towards it.
+   never re-acquire it). A confirmed move glides there through the low-pass, since a step in
+   the position is a step in the forcing terms and so in the DMP's acceleration; re-acquisition
+   restarts the low-pass at the new position (the old one was wrong).
 3. Low-pass, eq. (2.17): p = alpha * p_current + (1 - alpha) * p_prev, p_prev the previous output.
 """
 from __future__ import annotations
@@ -102,7 +103,9 @@ class OnlineFilter:
             consistent = self._candidate is not None and not is_jump(position, self._candidate, c.max_jump)
             self._confirmations = self._confirmations + 1 if consistent else 1
             self._candidate = position
-            if self._confirmations < c.confirm_frames and self._rejections < c.max_rejections:
+            if self._confirmations >= c.confirm_frames:
+                return self._accept(position, confidence, restart=False)
+            if self._rejections < c.max_rejections:
                 return FilterResult(self._output.copy(), confidence, False)
             return self._accept(position, confidence, restart=True)
         return self._accept(position, confidence, restart=False)

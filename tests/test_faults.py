@@ -20,8 +20,9 @@ def stack():
     ("target-jump", "rate: target jumped"),
     ("stop-button", "stop button"),
 ])
-def test_every_fault_ends_in_a_controlled_stop_without_violations(stack, kind, reason):
-    summary = stack.run("teacher", "marker", (0.62, 0.02), faults=[Fault(kind, 2.0)])
+@pytest.mark.parametrize("policy", ["teacher", "cnn"])
+def test_every_fault_ends_in_a_controlled_stop_without_violations(stack, kind, reason, policy):
+    summary = stack.run(policy, "marker", (0.62, 0.02), faults=[Fault(kind, 2.0)])
     assert summary["stop_reason"].startswith(reason), summary["stop_reason"]
     assert summary["violations"] == 0
     assert 2.0 <= summary["stop"]["t_request_s"] <= 2.0 + stack.config.perception_timeout + 0.04
@@ -32,10 +33,20 @@ def test_every_fault_ends_in_a_controlled_stop_without_violations(stack, kind, r
     assert summary["sim_time_s"] < 3.0                  # the episode ends at standstill
 
 
-def test_a_disturbance_moves_the_trash_and_the_teacher_follows_it(stack):
+@pytest.mark.parametrize("policy", ["teacher", "cnn"])
+def test_a_disturbance_moves_the_trash_and_the_policy_follows_it(stack, policy):
     start = stack.layout.region_point(0.2, 0.2)
-    summary = stack.run("teacher", "marker", start, disturbances=[Disturbance(1.5, 0.06, 0.08)])
+    summary = stack.run(policy, "marker", start, disturbances=[Disturbance(1.5, 0.06, 0.08)])
     assert summary["success"] and summary["violations"] == 0, summary
+
+
+@pytest.mark.parametrize("policy", ["straight", "demo", "teacher", "cnn", "convrnn"])
+def test_a_short_episode_of_every_policy_runs_clean(policy):
+    short = Stack(EpisodeConfig(duration=1.5, video=False))
+    summary = short.run(policy, "marker", short.layout.region_point(0.5, 0.5))
+    assert summary["stop_reason"] is None and summary["violations"] == 0 and summary["sim_time_s"] == 1.5
+    assert summary["policy"] == policy
+    short.close()
 
 
 def test_the_stop_method_of_the_stack_presses_the_running_gate(stack):

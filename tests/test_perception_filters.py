@@ -60,6 +60,14 @@ def test_a_confirmed_move_is_followed_after_three_frames_a_flicker_is_not():
     assert f.update([0.22, 0.12]).accepted
 
 
+def test_a_confirmed_move_glides_through_the_low_pass():
+    f = OnlineFilter(FilterConfig(confidence_gate=False))
+    f.update([0.0, 0.0])
+    f.update([0.2, 0.0]), f.update([0.2, 0.0])
+    assert np.allclose(f.update([0.2, 0.0]).position, [0.3 * 0.2, 0.0])   # accepted, blended with alpha
+    assert np.allclose(f.update([0.2, 0.0]).position, [0.2 - 0.7 ** 2 * 0.2, 0.0])
+
+
 def test_an_accepted_prediction_resets_the_rejection_count():
     f = OnlineFilter(FilterConfig(max_rejections=3, confidence_gate=False, smoothing=False))
     f.update([0.0, 0.0])

@@ -38,30 +38,35 @@ class GaussianMixtureRegression:
         # whiten(x - mu) = L^-1 (x - mu), so |whiten|^2 is the Mahalanobis distance.
         whiten = np.linalg.inv(chol)
         regression = np.transpose(np.linalg.solve(s_ii, s_io), (0, 2, 1))
-        # both per-component maps of (x - mu_I) stacked, so one batched product gives the whitened
-        # distance and the local regression: a 500 Hz caller pays numpy's per-call cost once, not twice
-        self._maps_t = np.ascontiguousarray(np.transpose(np.concatenate([whiten, regression], axis=1), (0, 2, 1)))
-        self._mu_in = means[:, None, i]
-        self._mu_out = means[:, None, o]
+        mu_in, mu_out = means[:, i], means[:, o]
+        # Every component's two maps of x are affine: sqrt(1/2) L^-1 (x - mu_I) (its squared norm is
+        # half the Mahalanobis distance) and mu_O + S_OI S_II^-1 (x - mu_I). Stacked into one matrix
+        # and one offset, a single product x @ A + b gives them all: a 500 Hz caller pays numpy's
+        # per-call cost a few times per query, not once per step of the formula.
+        maps = np.concatenate([np.sqrt(0.5) * whiten, regression], axis=1)  # (K, n_in + n_out, n_in)
+        offsets = np.concatenate([np.zeros_like(mu_in), mu_out], axis=1) - np.einsum("kij,kj->ki", maps, mu_in)
+        self._n_components = n_components
+        self._A = np.ascontiguousarray(maps.reshape(-1, n_inputs).T)  # (n_in, K (n_in + n_out))
+        self._b = offsets.reshape(-1)
         log_det = 2.0 * np.log(np.diagonal(chol, axis1=1, axis2=2)).sum(axis=1)
         # The 2 pi normalisation is common to all components and cancels in h_k.
-        self._log_prior = (np.log(weights) - 0.5 * log_det)[:, None]
+        self._log_prior = np.log(weights) - 0.5 * log_det
         self.n_inputs = n_inputs
         self.n_outputs = n_features - n_inputs
 
     def _maps(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """(h (n_components, N), local means (n_components, N, n_outputs)) for x (N, n_inputs)."""
-        mapped = (x[None, :, :] - self._mu_in) @ self._maps_t  # (K, N, n_inputs + n_outputs)
+        """Unnormalised h (N, n_components) and local means (N, n_components, n_outputs) for x (N, n_inputs)."""
+        mapped = (x @ self._A + self._b).reshape(x.shape[0], self._n_components, -1)
         z = mapped[:, :, : self.n_inputs]
-        log_h = self._log_prior - 0.5 * (z * z).sum(axis=2)
-        h = np.exp(log_h - log_h.max(axis=0))
-        return h / h.sum(axis=0), self._mu_out + mapped[:, :, self.n_inputs:]
+        log_h = self._log_prior - (z * z).sum(axis=2)
+        return np.exp(log_h - log_h.max(axis=1, keepdims=True)), mapped[:, :, self.n_inputs:]
 
     def responsibilities(self, x: np.ndarray) -> np.ndarray:
         """h_k(x) for x (N, n_inputs) -> (n_components, N), columns summing to 1."""
-        return self._maps(x)[0]
+        h = self._maps(x)[0]
+        return (h / h.sum(axis=1, keepdims=True)).T
 
     def predict(self, x: np.ndarray) -> np.ndarray:
         """E[y | x] for x (N, n_inputs) -> (N, n_outputs)."""
         h, local = self._maps(x)
-        return (h[:, :, None] * local).sum(axis=0)
+        return (h[:, None, :] @ local)[:, 0, :] / h.sum(axis=1, keepdims=True)

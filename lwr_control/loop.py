@@ -134,8 +134,10 @@ def run_episode(world: SweepWorld, ik: IK, gate, policy, config: EpisodeConfig, 
                 on_tick(obs, F)
             F_ref = np.full(3, np.nan)
             if reference is not None:  # outside the timed tick: the teacher at the true current state
+                t_reference = time.perf_counter_ns()
                 F_ref = reference.forcing(Observation(t, obs.s, None, trash[:2]))
                 forcing_errors.append(np.abs(F - F_ref))
+                t_tick += time.perf_counter_ns() - t_reference  # its time is not the tick's
             ref = dmp.step(F, dt)
             q_ik = ik.step(tool_pose(ref[0], ref[1], ref[2], h), q_ik, dt)
         q_target = q_ik

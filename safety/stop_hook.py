@@ -36,6 +36,10 @@ def default_stop_path() -> Path:
     return Path(tempfile.gettempdir()) / f"lwr-safety-{os.getuid()}" / "stop.sock"
 
 
+class StopHookBusy(ValueError):
+    """The stop button's socket belongs to another running controller."""
+
+
 class _Handler(socketserver.StreamRequestHandler):
     timeout = 1.0
 
@@ -47,7 +51,10 @@ class _Handler(socketserver.StreamRequestHandler):
                 return
         line = self.rfile.readline(MAX_MESSAGE)
         if not line.startswith(b"STOP"):
-            self.wfile.write(b"ERR\n")
+            try:
+                self.wfile.write(b"ERR\n")
+            except OSError:  # the peer did not wait for the answer
+                pass
             return
         reason = line[4:].strip().decode("utf-8", "replace") or "stop hook"
         try:
@@ -89,7 +96,8 @@ class StopServer:
             if not stat.S_ISSOCK(self.path.lstat().st_mode):
                 raise RuntimeError(f"stop hook: {self.path} exists and is not a socket")
             if _listening(self.path):
-                raise RuntimeError(f"stop hook: another controller is listening on {self.path}")
+                raise StopHookBusy(f"stop hook: another controller is listening on {self.path} (another 'lwr run' "
+                                   "on this machine? 'lwr stop' presses its button)")
             self.path.unlink()
         self._server = _Server(str(self.path), self.on_stop)
         os.chmod(self.path, 0o600)

@@ -44,7 +44,7 @@ def test_a_stale_socket_is_replaced_and_a_live_one_is_not(sock_path):
     stale.close()  # a crashed controller leaves its socket file behind
     assert press_stop("stale", path=sock_path) is False
     with StopServer(on_stop=lambda reason: None, path=sock_path):
-        with pytest.raises(RuntimeError, match="another controller"):
+        with pytest.raises(ValueError, match="another controller"):
             StopServer(on_stop=lambda reason: None, path=sock_path).start()
         assert press_stop("live", path=sock_path) is True
 

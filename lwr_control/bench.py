@@ -141,16 +141,19 @@ def run_episode_benchmark(stack: Stack, policy: str = POLICY) -> dict:
     """One whole episode of the policy at the configured camera rate; the loop times its parts."""
     timing: dict = {}
     recorder = _FrameSink()  # takes every frame and row as a recorder would, and writes nothing
-    t0 = time.perf_counter()
+    t0, cpu0 = time.perf_counter(), time.process_time()
     summary = stack.run(policy, "marker", stack.layout.region_point(0.5, 0.5), recorder=recorder, timing=timing)
-    wall = time.perf_counter() - t0
+    wall, cpu = time.perf_counter() - t0, time.process_time() - cpu0
     return {
         "tick_us": _stats(timing["tick"]),
         "physics_us": _stats(timing["physics"]),
         "render_ms": _stats(timing["render"], 1e6),
         "perception_ms": _stats(timing["perception"], 1e6) if "perception" in timing else None,
         "realtime_factor": summary["sim_time_s"] / wall,
-        "episode": {"policy": policy, "sim_time_s": summary["sim_time_s"], "wall_time_s": wall,
+        # on a shared machine the wall clock also counts the time other processes held the cores; the
+        # process's CPU time (all its threads: the software renderer may use both cores) does not
+        "realtime_factor_cpu": summary["sim_time_s"] / cpu,
+        "episode": {"policy": policy, "sim_time_s": summary["sim_time_s"], "wall_time_s": wall, "cpu_time_s": cpu,
                     "camera_fps": stack.config.camera_fps, "frames": recorder.frames,
                     "perceptions": len(timing.get("perception", ())), "success": summary["success"],
                     "stop_reason": summary["stop_reason"]},

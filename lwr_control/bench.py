@@ -137,6 +137,17 @@ def bench_predict_200(frames: list[np.ndarray], n: int = 100) -> dict:
     return _stats(samples, 1e6)
 
 
+def targets_met(result: dict) -> dict:
+    """Each target of TARGETS with its limit and whether this run's figure met it."""
+    figures = {"tick_median_us": (result["tick_us"]["median"], "below"),
+               "tick_p99_us": (result["tick_us"]["p99"], "below"),
+               "realtime_factor": (result["realtime_factor"], "at least"),
+               "perception_200_median_ms": (result["perception_200_ms"]["median"], "below")}
+    return {name: {"limit": TARGETS[name], "value": value,
+                   "met": value < TARGETS[name] if rule == "below" else value >= TARGETS[name]}
+            for name, (value, rule) in figures.items()}
+
+
 def run_episode_benchmark(stack: Stack, policy: str = POLICY) -> dict:
     """One whole episode of the policy at the configured camera rate; the loop times its parts."""
     timing: dict = {}
@@ -185,14 +196,7 @@ def run_benchmarks() -> dict:
     result["perception_200_ms"] = bench_predict_200(frames)
     stack.close()
 
-    result["targets"] = {
-        name: {"limit": limit, "met": met} for name, limit, met in (
-            ("tick_median_us", TARGETS["tick_median_us"], result["tick_us"]["median"] < TARGETS["tick_median_us"]),
-            ("tick_p99_us", TARGETS["tick_p99_us"], result["tick_us"]["p99"] < TARGETS["tick_p99_us"]),
-            ("realtime_factor", TARGETS["realtime_factor"], result["realtime_factor"] >= TARGETS["realtime_factor"]),
-            ("perception_200_median_ms", TARGETS["perception_200_median_ms"],
-             result["perception_200_ms"]["median"] < TARGETS["perception_200_median_ms"]),
-        )}
+    result["targets"] = targets_met(result)
     result["load_average"] = {"start": list(load_start), "end": list(os.getloadavg()), "cpus": os.cpu_count()}
     return result
 

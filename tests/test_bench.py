@@ -1,0 +1,20 @@
+"""`lwr bench`'s bookkeeping: the multiply-adds it compares perception with, and its target verdicts."""
+
+from lwr_control.bench import TARGETS, conv_multiply_adds, targets_met
+
+
+def test_conv_multiply_adds_of_the_thesis_cnn():
+    from perception import ThesisCNN
+
+    # 3x3 SAME convolutions 3->8->16->32 channels: H W 9 (3*8 + 8*16 + 16*32) = 239.04 M at 200x200
+    assert conv_multiply_adds(ThesisCNN(input_size=200), 200) == 200 * 200 * 9 * (3 * 8 + 8 * 16 + 16 * 32)
+    assert conv_multiply_adds(ThesisCNN(input_size=96), 96) == 96 * 96 * 9 * 664
+
+
+def test_targets_are_judged_against_their_limits():
+    result = {"tick_us": {"median": 0.9 * TARGETS["tick_median_us"], "p99": 1.5 * TARGETS["tick_p99_us"]},
+              "realtime_factor": TARGETS["realtime_factor"], "perception_200_ms": {"median": 9.0}}
+    verdicts = targets_met(result)
+    assert {name: v["met"] for name, v in verdicts.items()} == {
+        "tick_median_us": True, "tick_p99_us": False, "realtime_factor": True, "perception_200_median_ms": False}
+    assert verdicts["tick_p99_us"]["value"] == 1.5 * TARGETS["tick_p99_us"]

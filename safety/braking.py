@@ -141,8 +141,13 @@ class BrakeProfile:
     @cached_property
     def q_stop(self) -> list[float]:
         """Where each joint comes to rest."""
-        return [_rest(q, v, a, p[0], j, p[1], p[2], p[3])
-                for q, v, a, j, p in zip(self.q, self.v, self.a, self.j_max, self.phases)]
+        # the phases joint by joint, not through the cached list: the workspace check asks for this
+        # every tick, and the list is needed only near a bound (extent) or when braking (at)
+        stops = []
+        for q, v, a, a_max, j_max in zip(self.q, self.v, self.a, self.a_max, self.j_max):
+            sign, t1, t2, t3 = _phases(v, a, a_max, j_max)
+            stops.append(_rest(q, v, a, sign, j_max, t1, t2, t3))
+        return stops
 
     @cached_property
     def _q_turn(self) -> list[float]:

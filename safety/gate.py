@@ -274,8 +274,14 @@ class SafetyGate:
     def _goal_acceleration(self, v_goal: list[float]) -> list[float]:
         """The target's acceleration, estimated from its last two velocities and capped at 90 % of the
         limit; a goal at rest (or held back at a bound) is not accelerating."""
-        a = [0.0 if v == 0.0 else min(max((v - v0) / self.dt, -cap), cap)
-             for v, v0, cap in zip(v_goal, self._v_goal_last, self._a_goal_cap)]
+        a = []
+        for v, v0, cap in zip(v_goal, self._v_goal_last, self._a_goal_cap):
+            if v == 0.0:
+                a.append(0.0)
+                continue
+            estimate = (v - v0) / self.dt
+            # min(max(estimate, -cap), cap) as comparisons: the same floats, without two builtin calls
+            a.append(-cap if -cap > estimate else (cap if cap < estimate else estimate))
         self._v_goal_last = v_goal
         return a
 

@@ -177,6 +177,8 @@ def run_benchmarks() -> dict:
     stack = Stack(EpisodeConfig(video=True))
     result = {"ik_step_us": bench_ik_step(stack), "baseline_ruckig_plus_pinocchio_us": bench_baseline(stack)}
     result.update(run_episode_benchmark(stack))
+    baseline = result["baseline_ruckig_plus_pinocchio_us"]["median"]
+    result["tick_over_baseline_median"] = result["tick_us"]["median"] / baseline
 
     world = stack.world("marker")
     world.reset(stack.q_home, stack.layout.region_point(0.5, 0.5))

@@ -62,7 +62,7 @@ class ConvRNNTrainConfig:
     input_size: int = 64                 # network input S x S (thesis: 200)
     batch_size: int = 32                 # thesis: 100
     position_epochs: int = 6
-    fc_epochs: int = 40
+    fc_epochs: int = 100                 # cheap: the encoder's outputs are computed once
     end_to_end_epochs: int = 3
     position_lr: float = 0.001           # halved every position_halve_every epochs
     position_halve_every: int = 8

@@ -127,3 +127,36 @@ def test_the_position_step_lowers_its_loss(data_dir, tmp_path):
     rows = json.loads((tmp_path / "history.json").read_text())["position"]
     assert len(rows) == 8
     assert rows[-1]["train_loss"] < 0.7 * rows[0]["train_loss"]
+
+
+def test_lwr_train_model_convrnn(data_dir, tmp_path, capsys):
+    from lwr_control.cli import main
+
+    argv = ["train", "--model", "convrnn", "--data", str(data_dir), "--out", str(tmp_path), "--input-size", "24",
+            "--batch-size", "8", "--position-epochs", "1", "--fc-epochs", "1", "--end-to-end-epochs", "1",
+            "--frame-stride", "1", "--n-validation", "2", "--threads", "1", "--json"]
+    assert main(argv) == 0
+    report = json.loads(capsys.readouterr().out)
+    assert report["model"] == "ConvRNN" and list(report["stages"]) == list(STAGES)
+    assert report["config"]["input_size"] == 24 and (tmp_path / "weights.probe.npz").is_file()
+    assert main(argv + ["--conv-epochs", "2"]) == 2
+    assert "--conv-epochs is a cnn setting" in capsys.readouterr().err
+    assert main(argv + ["--stages", "conv"]) == 2
+    assert "unknown convrnn stage" in capsys.readouterr().err
+
+
+def test_the_probe_file_round_trips_and_a_wrong_one_is_named(tmp_path):
+    from perception.training_convrnn import load_probe, make_probe, probe_path, save_probe
+
+    assert probe_path(tmp_path / "weights.npz") == tmp_path / "weights.probe.npz"
+    probe = make_probe(0)
+    save_probe(probe, tmp_path / "p.npz")
+    weight, bias = load_probe(tmp_path / "p.npz")
+    np.testing.assert_array_equal(weight, probe.weight.detach().double().numpy())
+    np.testing.assert_array_equal(bias, probe.bias.detach().double().numpy())
+    np.savez(tmp_path / "bad.npz", weight=np.zeros((3, 32)), bias=np.zeros(2))
+    with pytest.raises(ValueError, match=r"bad.npz: probe weight \(3, 32\)"):
+        load_probe(tmp_path / "bad.npz")
+    (tmp_path / "junk.npz").write_bytes(b"not a zip")
+    with pytest.raises(ValueError, match="not a readable probe file"):
+        load_probe(tmp_path / "junk.npz")

@@ -223,6 +223,7 @@ def cmd_run(args) -> int:
 
     from .config import EpisodeConfig
     from .episode import DEFAULT_TEACHER, Stack, default_weights
+    from .world.trash import trash_spec
     from .events import Disturbance, Fault
     from .task import trash_start
     from .world import Layout
@@ -235,6 +236,7 @@ def cmd_run(args) -> int:
     out = args.out or Path("runs") / datetime.now().strftime("%Y%m%d-%H%M%S")
     disturbances = [Disturbance.parse(d) for d in args.disturb]
     faults = [Fault.parse(f) for f in args.fault]
+    trash_spec(args.object)  # an unknown object is named before its weights are looked for
     stack = Stack(config, teacher_path=args.teacher or DEFAULT_TEACHER,
                   weights_path=args.weights or default_weights(args.policy, args.object), remote=args.remote_perception)
     # fail on a missing teacher or weights file, or on no perception server, before anything is written
@@ -539,7 +541,9 @@ def cmd_perceive(args) -> int:
 
     from .episode import Stack
     from .task import trash_start
+    from .world.trash import trash_spec
 
+    trash_spec(args.object)
     stack = Stack()
     start = trash_start(stack.layout, np.random.default_rng(args.seed), trash_xy=args.trash_xy,
                         trash_rel=args.trash_rel)

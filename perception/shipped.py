@@ -1,6 +1,7 @@
 """The weights that ship in the package, by object (torch-free, so the control code can name them cheaply).
 
-The thesis trained two models: one for its single marker object and one for several real objects.
+The thesis trained two models: one for its single marker object and one for several real objects;
+every object other than the marker gets the real-objects model.
 """
 from __future__ import annotations
 
@@ -8,11 +9,11 @@ from pathlib import Path
 
 DATA_DIR = Path(__file__).resolve().parent / "data"
 MARKER = "marker"
-SHIPPED_WEIGHTS = {"marker": DATA_DIR / "cnn_marker.npz"}
+SHIPPED_WEIGHTS = {"marker": DATA_DIR / "cnn_marker.npz", "real objects": DATA_DIR / "cnn_real.npz"}
 
 
 def shipped_weights(object_name: str = MARKER) -> Path:
-    """The shipped CNN weights for a trash object."""
-    if object_name not in SHIPPED_WEIGHTS:
-        raise ValueError(f"no shipped weights for object {object_name!r}; known: {sorted(SHIPPED_WEIGHTS)}")
-    return SHIPPED_WEIGHTS[object_name]
+    """The shipped CNN weights for a trash object: the marker model or the real-objects model."""
+    if not isinstance(object_name, str) or not object_name:
+        raise ValueError(f"object name must be a non-empty string, got {object_name!r}")
+    return SHIPPED_WEIGHTS[MARKER if object_name == MARKER else "real objects"]

@@ -42,9 +42,10 @@ def test_a_disturbance_moves_the_trash_and_the_policy_follows_it(stack, policy):
 
 @pytest.mark.parametrize("policy", ["straight", "demo", "teacher", "cnn", "convrnn"])
 def test_a_short_episode_of_every_policy_runs_clean(policy):
-    short = Stack(EpisodeConfig(duration=1.5, video=False))
+    duration = 8.0 if policy == "demo" else 1.5   # the scripted demonstration needs its whole motion
+    short = Stack(EpisodeConfig(duration=duration, video=False))
     summary = short.run(policy, "marker", short.layout.region_point(0.5, 0.5))
-    assert summary["stop_reason"] is None and summary["violations"] == 0 and summary["sim_time_s"] == 1.5
+    assert summary["stop_reason"] is None and summary["violations"] == 0 and summary["sim_time_s"] == duration
     assert summary["policy"] == policy
     short.close()
 

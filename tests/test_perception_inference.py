@@ -58,5 +58,5 @@ def test_weights_of_another_model_or_a_corrupt_file_are_named(tmp_path):
         load_model(corrupt)
     with pytest.raises(ValueError, match="weights file not found"):
         load_model(tmp_path / "missing.npz")
-    with pytest.raises(ValueError, match="no shipped weights for object 'teapot'"):
-        load_model(object_name="teapot")
+    with pytest.raises(ValueError, match="object name must be a non-empty string"):
+        load_model(object_name="")

@@ -316,6 +316,9 @@ def _run_stage(stage: str, model: ConvRNN, probe: nn.Linear, config: ConvRNNTrai
     """Train (or resume) one step; returns {"epochs_run", "seconds_this_run"}; model and probe end trained."""
     device = torch.device(config.device)
     target = config.epochs(stage)
+    # on the device before the optimizer loads its state: Adam puts its moments where the parameters are
+    model.to(device)
+    probe.to(device)
     params = _stage_parameters(model, probe, stage)
     optimizer = torch.optim.Adam(params, lr=config.learning_rate(stage, 0), betas=(0.9, 0.999), eps=1e-8)
     generator = torch.Generator().manual_seed(config.seed * 1000 + STAGES.index(stage))
@@ -339,9 +342,9 @@ def _run_stage(stage: str, model: ConvRNN, probe: nn.Linear, config: ConvRNNTrai
         torch.manual_seed(config.seed * 1000 + STAGES.index(stage))
     history_all[stage] = history
     if done >= target:
+        model.cpu()
+        probe.cpu()
         return {"epochs_run": 0, "seconds_this_run": 0.0}
-    model.to(device)
-    probe.to(device)
     t_stage = time.perf_counter()
     # the FC step sees the frozen encoder's outputs only: computed once, as the thesis saved them
     enc_train = enc_val = None

@@ -160,3 +160,11 @@ def test_the_probe_file_round_trips_and_a_wrong_one_is_named(tmp_path):
     (tmp_path / "junk.npz").write_bytes(b"not a zip")
     with pytest.raises(ValueError, match="not a readable probe file"):
         load_probe(tmp_path / "junk.npz")
+
+
+@pytest.mark.skipif(not torch.cuda.is_available(), reason="needs a CUDA device")
+def test_train_and_resume_on_cuda(data_dir, tmp_path):
+    cfg = {**TINY, "device": "cuda"}
+    train(data_dir, tmp_path, ConvRNNTrainConfig(**cfg), progress=False)
+    r = train(data_dir, tmp_path, ConvRNNTrainConfig(**{**cfg, "end_to_end_epochs": 2}), progress=False)
+    assert [r["stages"][s]["epochs_run"] for s in STAGES] == [0, 0, 1]

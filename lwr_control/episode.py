@@ -6,7 +6,7 @@ from pathlib import Path
 import numpy as np
 
 from dmp import TaskParameterizedGMR
-from perception.shipped import MARKER, shipped_weights
+from perception.shipped import MARKER, SHIPPED_CONVRNN, shipped_weights
 from safety import SafetyGate, WorkspaceBox, WorkspaceCheck, lwr4plus_limits
 
 from .config import EpisodeConfig
@@ -23,7 +23,7 @@ from .world import Layout, SweepWorld
 DATA_DIR = Path(__file__).resolve().parent / "data"
 DEFAULT_TEACHER = DATA_DIR / "teacher.npz"
 DEFAULT_WEIGHTS = shipped_weights("marker")
-DEFAULT_CONVRNN_WEIGHTS = DATA_DIR / "convrnn_marker.npz"
+DEFAULT_CONVRNN_WEIGHTS = SHIPPED_CONVRNN
 POLICIES = ("straight", "demo", "teacher", "cnn", "convrnn")
 WORKSPACE_HEIGHT = 0.15  # m above the table the tool may go; the sweep keeps it at tool_height
 # m below the table top the tool may be commanded: a joint-space brake leaves the sweeping plane,

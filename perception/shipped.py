@@ -10,6 +10,7 @@ from pathlib import Path
 DATA_DIR = Path(__file__).resolve().parent / "data"
 MARKER = "marker"
 SHIPPED_WEIGHTS = {"marker": DATA_DIR / "cnn_marker.npz", "real objects": DATA_DIR / "cnn_real.npz"}
+SHIPPED_CONVRNN = DATA_DIR / "convrnn_marker.npz"   # the thesis trained its CONVRNN on the marker only
 
 
 def shipped_weights(object_name: str = MARKER) -> Path:

@@ -12,6 +12,7 @@ called every tick with the latest position (`head`), and a torch call costs more
 """
 from __future__ import annotations
 
+import warnings
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -58,6 +59,7 @@ class Predictor:
             torch.set_num_threads(threads)
         self.model = model.eval()
         self.input_size = int(model.input_size)
+        self._reduced_map = _compiled_reduced_map(model, self.input_size)
         self.window = window_for(self.input_size)
         self.cover = cover
         self.filter = OnlineFilter(filters)
@@ -73,8 +75,8 @@ class Predictor:
         """The unfiltered windowed soft-argmax position (2,) and its confidence for one frame."""
         x = torch.from_numpy(preprocess(frame, self.input_size, self.cover))[None]
         with torch.no_grad():
-            position, confidence = self.model.position_windowed(x, self.window)
-        return position[0].numpy().astype(float), float(confidence[0])
+            position, confidence = self.model.softargmax.windowed(self._reduced_map(x), self.window)
+        return position[0, 0].numpy().astype(float), float(confidence[0, 0])
 
     def locate(self, frame: np.ndarray) -> tuple[np.ndarray, float, bool]:
         """Filtered position (2,), confidence and whether the object is lost, for one new frame."""
@@ -92,6 +94,24 @@ class Predictor:
     def predict(self, frame: np.ndarray, s: float) -> Prediction:
         uv, confidence, lost = self.locate(frame)
         return Prediction(uv, to_px200(uv), self.head(uv, float(s)), confidence, lost)
+
+
+class _ReducedMap(torch.nn.Module):
+    def __init__(self, model: ThesisCNN):
+        super().__init__()
+        self.model = model
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        return self.model.reduced_map(x)
+
+
+def _compiled_reduced_map(model: ThesisCNN, size: int):
+    """The conv layers traced and frozen for one frame of the model's size: constant weights let
+    TorchScript fold the biases and fuse each convolution with its ReLU."""
+    example = torch.zeros(1, 3, size, size)
+    with warnings.catch_warnings(), torch.no_grad():
+        warnings.simplefilter("ignore")  # TorchScript's deprecation notice
+        return torch.jit.freeze(torch.jit.trace(_ReducedMap(model).eval(), example))
 
 
 def load_model(path: str | Path | None = None, filters: FilterConfig = FilterConfig(),

@@ -5,6 +5,7 @@ import torch
 
 from perception import ConvRNN, ThesisCNN, load_model, save_npz, shipped_weights, to_normalized
 from perception.inference import Predictor, to_px200, window_for
+from perception.preprocess import preprocess
 
 
 def _frame_with_blob(u: int, v: int) -> np.ndarray:
@@ -30,6 +31,13 @@ def test_predict_equals_the_network_on_the_windowed_position():
     with torch.no_grad():
         expected = predictor.model.head(torch.tensor(out.uv[None], dtype=torch.float32), torch.tensor([0.3]))
     assert np.allclose(out.forcing, expected.numpy()[0], atol=1e-5)
+    # the compiled conv layers give the eager network's windowed position and confidence
+    frame = _frame_with_blob(420, 300)
+    with torch.no_grad():
+        x = torch.from_numpy(preprocess(frame, 64))[None]
+        position, confidence = predictor.model.position_windowed(x, predictor.window)
+    uv, c = predictor.raw(frame)
+    assert np.allclose(uv, position[0].numpy(), atol=1e-5) and abs(c - float(confidence[0])) < 1e-5
 
 
 def test_pixels_of_a_200x200_frame_and_the_window_scale_with_the_input():

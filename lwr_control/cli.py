@@ -163,7 +163,8 @@ def build_parser() -> argparse.ArgumentParser:
     tr.add_argument("--stages", help="comma-separated stages to run (default: all of the model's: cnn "
                                      "fc,conv,end_to_end; convrnn position,fc,end_to_end)")
     tr.add_argument("--position-epochs", type=int, help="convrnn: override the position step's epochs")
-    for flag, kind in (("--input-size", int), ("--batch-size", int), ("--fc-epochs", int), ("--conv-epochs", int),
+    for flag, kind in (("--input-size", int), ("--batch-size", int), ("--fc-epochs", int), ("--fc-lr-every", int),
+                       ("--conv-epochs", int),
                        ("--end-to-end-epochs", int), ("--frame-stride", int), ("--n-validation", int),
                        ("--seed", int), ("--threads", int), ("--device", str)):
         tr.add_argument(flag, type=kind, help="override the configuration's value")
@@ -404,8 +405,8 @@ def cmd_train(args) -> int:
         return _train_convrnn(args)
     if args.position_epochs is not None:
         raise ValueError("--position-epochs is a convrnn setting (add --model convrnn)")
-    names = ("input_size", "batch_size", "fc_epochs", "conv_epochs", "end_to_end_epochs", "frame_stride",
-             "n_validation", "seed", "threads", "device", "augment")
+    names = ("input_size", "batch_size", "fc_epochs", "fc_lr_every", "conv_epochs", "end_to_end_epochs",
+             "frame_stride", "n_validation", "seed", "threads", "device", "augment")
     overrides = {n: getattr(args, n) for n in names if getattr(args, n) is not None}
     config = TrainConfig.thesis(**overrides) if args.config == "thesis" else TrainConfig(**overrides)
     stages = [x.strip() for x in (args.stages or ",".join(STAGES)).split(",") if x.strip()]
@@ -429,7 +430,8 @@ def _train_convrnn(args) -> int:
     from perception.dataset import DatasetError
     from perception.training_convrnn import STAGES, ConvRNNTrainConfig, train
 
-    for flag, value in (("--conv-epochs", args.conv_epochs), ("--augment", args.augment)):
+    for flag, value in (("--conv-epochs", args.conv_epochs), ("--fc-lr-every", args.fc_lr_every),
+                        ("--augment", args.augment)):
         if value is not None:
             raise ValueError(f"{flag} is a cnn setting; the convrnn trains on the recorded frames as they are")
     names = ("input_size", "batch_size", "position_epochs", "fc_epochs", "end_to_end_epochs", "frame_stride",

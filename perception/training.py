@@ -69,11 +69,13 @@ class TrainConfig:
     """Training settings; the defaults fit a 2-core CPU, `TrainConfig.thesis()` is Table 2.3."""
     input_size: int = 96                 # network input S x S (thesis: 200)
     batch_size: int = 32                 # thesis: 100
-    fc_epochs: int = 30
+    # the FC head underfits at the thesis' 20 epochs per learning rate (F3 MAE 0.12 on validation after
+    # 30 epochs, 0.047 after 240 with 80 per rate, on 30 marker motions): it is seconds of training
+    fc_epochs: int = 240
     conv_epochs: int = 8
     end_to_end_epochs: int = 4
     fc_lrs: tuple[float, ...] = (0.01, 0.001, 0.0001)   # switched every fc_lr_every epochs
-    fc_lr_every: int = 20
+    fc_lr_every: int = 80
     conv_lr: float = 0.001               # halved every conv_halve_every epochs, not below conv_lr_min
     conv_halve_every: int = 3
     conv_lr_min: float = 0.0001
@@ -145,7 +147,7 @@ class TrainConfig:
         The thesis gives no epoch counts; 60 FC epochs run its three learning rates 20 epochs
         each, 20 conv and 10 end-to-end epochs reach the 0.0001 floor and stay there a while.
         """
-        settings = {"input_size": 200, "batch_size": 100, "fc_epochs": 60, "conv_epochs": 20,
+        settings = {"input_size": 200, "batch_size": 100, "fc_epochs": 60, "fc_lr_every": 20, "conv_epochs": 20,
                     "end_to_end_epochs": 10, "frame_stride": 1,
                     "device": "cuda" if torch.cuda.is_available() else "cpu"}
         settings.update(overrides)

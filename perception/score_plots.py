@@ -32,18 +32,18 @@ def plot_forcing_fit(predictions: Sequence, path: Path, title: str) -> None:
     rows = len(predictions)
     fig, axes = plt.subplots(rows, 3, figsize=(11, 2.1 * rows + 0.6), squeeze=False, sharex=True)
     for r, p in enumerate(predictions):
-        s = p.motion.s[p.frames]
+        # over the frame index: the clock s decays exponentially, and over s the push and the turn
+        # at the motion's end would crowd into the last few percent of the axis
         for i in range(3):
             ax = axes[r, i]
-            ax.plot(s, p.true_forcing[:, i], color="black", lw=1.4, label="recorded (teacher)")
-            ax.plot(s, p.forcing[:, i], color="tab:red", lw=1.0, ls="--", label="CNN")
-            ax.invert_xaxis()  # s runs from 1 to 0 as the motion advances
+            ax.plot(p.frames, p.true_forcing[:, i], color="black", lw=1.4, label="recorded (teacher)")
+            ax.plot(p.frames, p.forcing[:, i], color="tab:red", lw=1.0, ls="--", label="CNN")
             if r == 0:
                 ax.set_title(TERMS[i])
             if i == 0:
                 ax.set_ylabel(p.motion.name, fontsize=8)
             if r == rows - 1:
-                ax.set_xlabel("clock s")
+                ax.set_xlabel("frame")
     axes[0, 0].legend(fontsize=7, loc="best")
     fig.suptitle(f"Forcing terms, recorded vs predicted: {title}")
     fig.tight_layout()

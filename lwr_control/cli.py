@@ -397,8 +397,24 @@ def cmd_replay(args) -> int:
     return 0
 
 
-def cmd_train(args) -> int:
+def _run_training(args, train, config_class, all_stages, names, model: str) -> dict:
+    """The configuration from the options given (on the cpu or thesis preset), the stages, the run."""
     from perception.dataset import DatasetError
+
+    overrides = {n: getattr(args, n) for n in names if getattr(args, n) is not None}
+    config = config_class.thesis(**overrides) if args.config == "thesis" else config_class(**overrides)
+    stages = [x.strip() for x in (args.stages or ",".join(all_stages)).split(",") if x.strip()]
+    unknown = [x for x in stages if x not in all_stages]
+    if unknown:
+        raise ValueError(f"unknown {'' if model == 'cnn' else model + ' '}stage(s) {unknown}; "
+                         f"known: {', '.join(all_stages)}")
+    try:
+        return train(args.data, args.out, config, stages=stages, progress=not args.json)
+    except DatasetError as exc:
+        raise ValueError(str(exc)) from None
+
+
+def cmd_train(args) -> int:
     from perception.training import STAGES, TrainConfig, train
 
     if args.model == "convrnn":
@@ -407,16 +423,7 @@ def cmd_train(args) -> int:
         raise ValueError("--position-epochs is a convrnn setting (add --model convrnn)")
     names = ("input_size", "batch_size", "fc_epochs", "fc_lr_every", "conv_epochs", "end_to_end_epochs",
              "frame_stride", "n_validation", "seed", "threads", "device", "augment")
-    overrides = {n: getattr(args, n) for n in names if getattr(args, n) is not None}
-    config = TrainConfig.thesis(**overrides) if args.config == "thesis" else TrainConfig(**overrides)
-    stages = [x.strip() for x in (args.stages or ",".join(STAGES)).split(",") if x.strip()]
-    unknown = [x for x in stages if x not in STAGES]
-    if unknown:
-        raise ValueError(f"unknown stage(s) {unknown}; known: {', '.join(STAGES)}")
-    try:
-        report = train(args.data, args.out, config, stages=stages, progress=not args.json)
-    except DatasetError as exc:
-        raise ValueError(str(exc)) from None
+    report = _run_training(args, train, TrainConfig, STAGES, names, "cnn")
     if args.json:
         print(json.dumps(report, default=str))
     else:
@@ -427,7 +434,6 @@ def cmd_train(args) -> int:
 
 
 def _train_convrnn(args) -> int:
-    from perception.dataset import DatasetError
     from perception.training_convrnn import STAGES, ConvRNNTrainConfig, train
 
     for flag, value in (("--conv-epochs", args.conv_epochs), ("--fc-lr-every", args.fc_lr_every),
@@ -436,16 +442,7 @@ def _train_convrnn(args) -> int:
             raise ValueError(f"{flag} is a cnn setting; the convrnn trains on the recorded frames as they are")
     names = ("input_size", "batch_size", "position_epochs", "fc_epochs", "end_to_end_epochs", "frame_stride",
              "n_validation", "seed", "threads", "device")
-    overrides = {n: getattr(args, n) for n in names if getattr(args, n) is not None}
-    config = ConvRNNTrainConfig.thesis(**overrides) if args.config == "thesis" else ConvRNNTrainConfig(**overrides)
-    stages = [x.strip() for x in (args.stages or ",".join(STAGES)).split(",") if x.strip()]
-    unknown = [x for x in stages if x not in STAGES]
-    if unknown:
-        raise ValueError(f"unknown convrnn stage(s) {unknown}; known: {', '.join(STAGES)}")
-    try:
-        report = train(args.data, args.out, config, stages=stages, progress=not args.json)
-    except DatasetError as exc:
-        raise ValueError(str(exc)) from None
+    report = _run_training(args, train, ConvRNNTrainConfig, STAGES, names, "convrnn")
     if args.json:
         print(json.dumps(report, default=str))
     else:

@@ -12,6 +12,7 @@ where the OS reports them). One connection per press: the client sends
 from __future__ import annotations
 
 import argparse
+import contextlib
 import logging
 import os
 import socket
@@ -51,10 +52,8 @@ class _Handler(socketserver.StreamRequestHandler):
                 return
         line = self.rfile.readline(MAX_MESSAGE)
         if not line.startswith(b"STOP"):
-            try:
+            with contextlib.suppress(OSError):  # the peer did not wait for the answer
                 self.wfile.write(b"ERR\n")
-            except OSError:  # the peer did not wait for the answer
-                pass
             return
         reason = line[4:].strip().decode("utf-8", "replace") or "stop hook"
         try:

@@ -46,7 +46,7 @@ def plot_forcing_fit(predictions: Sequence, path: Path, title: str) -> None:
                 ax.set_xlabel("frame")
     axes[0, 0].legend(fontsize=7, loc="best")
     fig.suptitle(f"Forcing terms, recorded vs predicted: {title}")
-    fig.tight_layout()
+    fig.tight_layout(rect=(0, 0, 1, 1 - 0.4 / fig.get_figheight()))  # room for the title above the columns
     _save(fig, path)
     plt.close(fig)
 

@@ -30,6 +30,7 @@ from .policies import Observation
 from .recorder import EpisodeRecorder
 from .world import SweepWorld
 
+NO_REFERENCE = (math.nan,) * 3  # the teacher's columns of the log when no teacher is compared
 EXTRA_COLUMNS = (["t", "x_ref", "y_ref", "yaw_ref", "tool_yaw"] + [f"q{i}_cmd" for i in range(1, 8)]
                  + ["status", "F1_teacher", "F2_teacher", "F3_teacher"])
 
@@ -132,7 +133,7 @@ def run_episode(world: SweepWorld, ik: IK, gate, policy, config: EpisodeConfig, 
                 F = np.zeros(3)
             if on_tick is not None:
                 on_tick(obs, F)
-            F_ref = np.full(3, np.nan)
+            F_ref = NO_REFERENCE
             if reference is not None:  # outside the timed tick: the teacher at the true current state
                 t_reference = time.perf_counter_ns()
                 F_ref = reference.forcing(Observation(t, obs.s, None, trash[:2]))

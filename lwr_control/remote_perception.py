@@ -23,6 +23,7 @@ cannot leave the arm on stale terms either.
 """
 from __future__ import annotations
 
+import contextlib
 import ipaddress
 import json
 import math
@@ -109,10 +110,9 @@ class PerceptionServer:
     def __init__(self, endpoint: str, make_policy: Callable[[], object], warm_up_shape=(480, 640, 3)):
         self.endpoint = check_endpoint(endpoint)
         self.make_policy = make_policy
-        try:
+        # a blank frame may well be "object lost": only the set-up cost matters here
+        with contextlib.suppress(Exception):
             self._new_policy().perceive(np.zeros(warm_up_shape, dtype=np.uint8))
-        except Exception:  # a blank frame may well be "object lost": only the set-up cost matters here
-            pass
         self.policy = self._new_policy()
         self.image = None
         self.counts = {"episodes": 0, "frames": 0, "forcing": 0, "errors": 0}

@@ -439,6 +439,31 @@ def plot_curves(history: dict, path: Path) -> None:
         plt.close(fig)
 
 
+def resume_stage(ckpt_path: Path, identity: dict, parent, modules: dict, optimizer, generator: torch.Generator,
+                 seed: int, stage: str, log: Callable[[str], None]) -> tuple[list[dict], int]:
+    """Load a stage's checkpoint into `modules` (by checkpoint key), the optimizer and the RNGs, and
+    return its (history, epochs done); a fresh stage is seeded instead. A checkpoint of other
+    settings is an error; one whose earlier stage has changed since (`parent`) restarts the stage."""
+    generator.manual_seed(seed)
+    if ckpt_path.is_file():
+        ckpt = torch.load(ckpt_path, map_location="cpu", weights_only=True)
+        if ckpt["config"] != identity:
+            raise ValueError(f"{ckpt_path}: written with other settings ({ckpt['config']}); "
+                             "use another output folder or remove it")
+        if ckpt["parent"] == parent:
+            for key, module in modules.items():
+                module.load_state_dict(ckpt[key])
+            optimizer.load_state_dict(ckpt["optimizer"])
+            generator.set_state(ckpt["generator"])
+            torch.set_rng_state(ckpt["torch_rng"])
+            if ckpt["epoch"]:
+                return ckpt["history"], ckpt["epoch"]
+        else:
+            log(f"{stage}: the previous stage changed since this checkpoint; restarting {stage}")
+    torch.manual_seed(seed)
+    return [], 0
+
+
 def _save_checkpoint(path: Path, state: dict) -> None:
     _atomic_write(path, lambda p: torch.save(state, p))
 
@@ -453,24 +478,9 @@ def _run_stage(stage: str, model: ThesisCNN, config: TrainConfig, train_set: Fra
     model.to(device)
     params = _stage_parameters(model, stage)
     optimizer = torch.optim.Adam(params, lr=config.learning_rate(stage, 0), betas=(0.9, 0.999), eps=1e-8)
-    generator = torch.Generator().manual_seed(config.seed * 1000 + STAGES.index(stage))
-    history: list[dict] = []
-    done = 0
-    if ckpt_path.is_file():
-        ckpt = torch.load(ckpt_path, map_location="cpu", weights_only=True)
-        if ckpt["config"] != config._identity():
-            raise ValueError(f"{ckpt_path}: written with other settings ({ckpt['config']}); "
-                             "use another output folder or remove it")
-        if ckpt["parent"] == parent:
-            model.load_state_dict(ckpt["model"])
-            optimizer.load_state_dict(ckpt["optimizer"])
-            generator.set_state(ckpt["generator"])
-            torch.set_rng_state(ckpt["torch_rng"])
-            history, done = ckpt["history"], ckpt["epoch"]
-        else:
-            log(f"{stage}: the previous stage changed since this checkpoint; restarting {stage}")
-    if not done:
-        torch.manual_seed(config.seed * 1000 + STAGES.index(stage))
+    generator = torch.Generator()
+    history, done = resume_stage(ckpt_path, config._identity(), parent, {"model": model}, optimizer, generator,
+                                 config.seed * 1000 + STAGES.index(stage), stage, log)
     history_all[stage] = history
     if done >= target:
         model.cpu()

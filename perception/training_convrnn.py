@@ -49,7 +49,7 @@ from .dataset import read_dataset
 from .models import ConvRNN
 from .preprocess import Cover
 from .softargmax import DEFAULT_INVERSE_TEMPERATURE
-from .training import FrameDataset, LabelFn, _atomic_write, _write_json, validation_split
+from .training import FrameDataset, LabelFn, _atomic_write, _write_json, resume_stage, validation_split
 from .weights import save_npz
 
 STAGES = ("position", "fc", "end_to_end")
@@ -321,25 +321,9 @@ def _run_stage(stage: str, model: ConvRNN, probe: nn.Linear, config: ConvRNNTrai
     probe.to(device)
     params = _stage_parameters(model, probe, stage)
     optimizer = torch.optim.Adam(params, lr=config.learning_rate(stage, 0), betas=(0.9, 0.999), eps=1e-8)
-    generator = torch.Generator().manual_seed(config.seed * 1000 + STAGES.index(stage))
-    history: list[dict] = []
-    done = 0
-    if ckpt_path.is_file():
-        ckpt = torch.load(ckpt_path, map_location="cpu", weights_only=True)
-        if ckpt["config"] != config._identity():
-            raise ValueError(f"{ckpt_path}: written with other settings ({ckpt['config']}); "
-                             "use another output folder or remove it")
-        if ckpt["parent"] == parent:
-            model.load_state_dict(ckpt["model"])
-            probe.load_state_dict(ckpt["probe"])
-            optimizer.load_state_dict(ckpt["optimizer"])
-            generator.set_state(ckpt["generator"])
-            torch.set_rng_state(ckpt["torch_rng"])
-            history, done = ckpt["history"], ckpt["epoch"]
-        else:
-            log(f"{stage}: the previous step changed since this checkpoint; restarting {stage}")
-    if not done:
-        torch.manual_seed(config.seed * 1000 + STAGES.index(stage))
+    generator = torch.Generator()
+    history, done = resume_stage(ckpt_path, config._identity(), parent, {"model": model, "probe": probe},
+                                 optimizer, generator, config.seed * 1000 + STAGES.index(stage), stage, log)
     history_all[stage] = history
     if done >= target:
         model.cpu()

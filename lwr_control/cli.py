@@ -171,6 +171,12 @@ def build_parser() -> argparse.ArgumentParser:
     tr.add_argument("--augment", choices=["none", "paste"],
                     help="none: the recorded frames as they are (default); paste: object crops cut from the "
                          "dataset pasted on its background frames (needs 'lwr dataset generate --backgrounds')")
+    tr.add_argument("--heatmap-weight", type=float,
+                    help="cnn: weight of a heatmap term in the conv stage (cross-entropy of the soft-argmax "
+                         "distribution against a Gaussian at the label; default 0, the thesis' loss)")
+    tr.add_argument("--heatmap-sigma-px", type=float, help="cnn: that Gaussian's sigma, pixels of a 200x200 frame")
+    tr.add_argument("--e2e-position-weight", dest="end_to_end_position_weight", type=float,
+                    help="cnn: weight of a position MSE term kept in the end-to-end stage (default 0)")
     tr.add_argument("--json", action="store_true", help="print the report as one JSON object")
 
     sc = sub.add_parser("score", help="score a trained CNN on a recorded dataset (thesis Tables 3.1, 3.2)",
@@ -422,7 +428,8 @@ def cmd_train(args) -> int:
     if args.position_epochs is not None:
         raise ValueError("--position-epochs is a convrnn setting (add --model convrnn)")
     names = ("input_size", "batch_size", "fc_epochs", "fc_lr_every", "conv_epochs", "end_to_end_epochs",
-             "frame_stride", "n_validation", "seed", "threads", "device", "augment")
+             "frame_stride", "n_validation", "seed", "threads", "device", "augment", "heatmap_weight",
+             "heatmap_sigma_px", "end_to_end_position_weight")
     report = _run_training(args, train, TrainConfig, STAGES, names, "cnn")
     if args.json:
         print(json.dumps(report, default=str))
@@ -437,7 +444,9 @@ def _train_convrnn(args) -> int:
     from perception.training_convrnn import STAGES, ConvRNNTrainConfig, train
 
     for flag, value in (("--conv-epochs", args.conv_epochs), ("--fc-lr-every", args.fc_lr_every),
-                        ("--augment", args.augment)):
+                        ("--augment", args.augment), ("--heatmap-weight", args.heatmap_weight),
+                        ("--heatmap-sigma-px", args.heatmap_sigma_px),
+                        ("--e2e-position-weight", args.end_to_end_position_weight)):
         if value is not None:
             raise ValueError(f"{flag} is a cnn setting; the convrnn trains on the recorded frames as they are")
     names = ("input_size", "batch_size", "position_epochs", "fc_epochs", "end_to_end_epochs", "frame_stride",

@@ -18,6 +18,8 @@ class EpisodeConfig:
     dmp_alpha: float = 5.0       # canonical decay: s = exp(-alpha t / tau)
     perception_timeout: float = 0.2  # s: an older perception result stops the arm (6 camera frames)
     video: bool = True           # write episode.mp4
+    # perceive each frame at the next camera tick, rendered meanwhile (lwr_control/frame_pipeline.py)
+    pipelined_frames: bool = True
 
     def __post_init__(self):
         for f in fields(self):

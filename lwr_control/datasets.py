@@ -16,6 +16,7 @@ the start positions, so a one-object dataset has the same starts as before.
 from __future__ import annotations
 
 from collections.abc import Sequence
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -106,6 +107,8 @@ def generate(out: str | Path, motions: int, objects: str | Sequence[str], seed: 
     starts = [layout.region_point(*sample_relative(rng, region)) for _ in range(motions)]
     chosen = motion_objects(objects, motions, rng)
     jobs = [(str(out), i, start, chosen[i], seed, backgrounds) for i, start in enumerate(starts)]
+    # each frame and its data row are of one instant, and the backgrounds are rendered between frames
+    config = replace(config, pipelined_frames=False)
     results = map_on_stacks(_record_motion, jobs, config, workers=workers, teacher_path=teacher_path,
                             progress=progress)
     made = [r for r in results if not r["skipped"]]

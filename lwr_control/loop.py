@@ -2,7 +2,7 @@
 
 Every arrow is a plain call with plain data; the loop owns no global state. Per tick (500 Hz):
 
-    (30 Hz) frame = world.render(); perception -> the trash position and the frame's time
+    (30 Hz) frame = camera.shoot(); perception -> the trash position and the frame's time
     s      = the DMP's phase
     F      = policy.forcing(observation)             (3,) forcing terms of x, y, yaw
     x      = dmp.step(F, dt)                         Cartesian target (x, y, yaw)
@@ -24,6 +24,7 @@ from perception import from_normalized, to_normalized
 from perception.coords import PIXELS_200_PER_UNIT
 
 from .config import EpisodeConfig
+from .frame_pipeline import FramePipeline
 from .events import TARGET_JUMP, Disturbance, Fault, PerceptionCrash
 from .ik import IK, planar_pose, tool_pose
 from .policies import Observation
@@ -76,6 +77,7 @@ def run_episode(world: SweepWorld, ik: IK, gate, policy, config: EpisodeConfig, 
     for f in faults:
         fault_at.setdefault(_tick(f.t, dt), []).append(f.kind)
     active: set[str] = set()
+    camera = FramePipeline(world, config.pipelined_frames)
     image, frame_t, seen_xy = None, 0.0, np.asarray(trash_xy, dtype=float)
     wall0 = time.perf_counter()
     max_track = 0.0
@@ -95,26 +97,28 @@ def run_episode(world: SweepWorld, ik: IK, gate, policy, config: EpisodeConfig, 
         if config.is_camera_tick(k) and "camera-freeze" not in active:
             if realtime:
                 time.sleep(max(0.0, t - (time.perf_counter() - wall0)))
+            frame = None
             try:
                 seen_xy = oracle_perception(trash, active)
                 if need_images:
                     t_render = time.perf_counter_ns()
-                    image = world.render()
+                    frame = camera.shoot(t, trash)
                     _append(timing, "render", t_render)
+                    image = image if frame is None else frame.image
                 percept = None
-                if perceives and not gate.latched:
+                if frame is not None and perceives and not gate.latched:
                     t_perceive = time.perf_counter_ns()
-                    percept = policy.perceive(image)
+                    percept = policy.perceive(frame.image)
                     _append(timing, "perception", t_perceive)
                 if percept is not None:
-                    pixel_errors.append(np.abs(percept.position - to_normalized(world.project(trash))))
+                    pixel_errors.append(np.abs(percept.position - to_normalized(world.project(frame.trash))))
                 if percept is not None or not perceives:  # no answer this frame: the perception ages
-                    frame_t = t
+                    frame_t = t if frame is None else frame.t
             except Exception as exc:  # whatever perception does, the arm stops under control
                 gate.stop(f"perception failed: {exc}")
                 percept = None
-            if recorder is not None and image is not None:
-                recorder.frame(image, [] if percept is None else [from_normalized(percept.position)])
+            if recorder is not None and frame is not None:
+                recorder.frame(frame.image, [] if percept is None else [from_normalized(percept.position)])
         s = float(dmp.s)
         if recorder is not None:  # the state the frame shows, before this tick's command
             q_meas, T_meas = world.q, world.tool_pose()
@@ -160,6 +164,9 @@ def run_episode(world: SweepWorld, ik: IK, gate, policy, config: EpisodeConfig, 
             progress(k + 1, config.n_ticks)
         if gate.standstill:
             break
+    last = camera.flush()
+    if recorder is not None and last is not None:
+        recorder.frame(last.image, [])
     summary = _summary(world, gate, policy, q_home, trash_xy, commands, statuses, max_track, disturbances, faults,
                        dt, time.perf_counter() - wall0)
     summary["pixel_error"] = _mean_error(pixel_errors, PIXELS_200_PER_UNIT, ("horizontal", "vertical"))

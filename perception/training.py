@@ -53,8 +53,10 @@ from torch import nn
 from .coords import PIXELS_200_PER_UNIT, to_normalized
 from .dataset import Motion, read_dataset
 from .augment import AUGMENTATIONS, Paster, collect_crops
+from .grid import coordinate_grid
 from .models import ThesisCNN
 from .preprocess import Cover, preprocess
+from .softargmax import soft_argmax
 from .weights import save_npz
 
 STAGES = ("fc", "conv", "end_to_end")
@@ -96,6 +98,13 @@ class TrainConfig:
     paste_margin: float = 0.1
     crop_radius_px: float = 24.0         # half window that must hold a whole object, pixels of a 200x200 frame
     crop_threshold: int = 12             # grey levels that count as "differs from the background"
+    # extra loss terms (0 = the thesis' losses): a heatmap term in "conv" pulls the whole softmax
+    # distribution onto a Gaussian at the label, so distractors elsewhere on the map are pushed down
+    # (the position MSE alone is met by symmetric blobs and gives weak gradients far from the
+    # object); a position term in "end_to_end" keeps the soft-argmax on the object while F is fitted
+    heatmap_weight: float = 0.0
+    heatmap_sigma_px: float = 3.0        # the Gaussian's sigma, pixels of a 200x200 frame
+    end_to_end_position_weight: float = 0.0
 
     def __post_init__(self):
         def need(ok: bool, name: str, what: str):
@@ -135,6 +144,9 @@ class TrainConfig:
              and 0.0 <= self.paste_margin < 0.5, "paste_margin", "a number in [0, 0.5)")
         need(is_pos("crop_radius_px"), "crop_radius_px", "a positive finite number")
         need(is_int("crop_threshold") and 0 <= self.crop_threshold < 255, "crop_threshold", "an integer in 0..254")
+        for name in ("heatmap_weight", "end_to_end_position_weight"):
+            need(is_pos(name) or getattr(self, name) == 0, name, "a non-negative finite number")
+        need(is_pos("heatmap_sigma_px"), "heatmap_sigma_px", "a positive finite number")
         try:
             torch.device(self.device)
         except (RuntimeError, TypeError):
@@ -181,6 +193,11 @@ class TrainConfig:
         if self.augment == "none":   # the paste settings do not matter then: older checkpoints stay resumable
             for name in ("augment", "paste_margin", "crop_radius_px", "crop_threshold"):
                 d.pop(name)
+        if self.heatmap_weight == 0:
+            d.pop("heatmap_weight")
+            d.pop("heatmap_sigma_px")
+        if self.end_to_end_position_weight == 0:
+            d.pop("end_to_end_position_weight")
         return d
 
 
@@ -342,12 +359,33 @@ def _stage_parameters(model: ThesisCNN, stage: str) -> list[nn.Parameter]:
     return [p for mod in modules for p in mod.parameters() if p.requires_grad]
 
 
-def _stage_loss(model: ThesisCNN, stage: str, b: dict) -> torch.Tensor:
+def heatmap_loss(logits: torch.Tensor, position: torch.Tensor, sigma: float) -> torch.Tensor:
+    """Cross-entropy of softmax(logits) (N, 1, H, W) against a Gaussian of std `sigma` (normalized units)
+    at each (nu, nv) of `position` (N, 2), minus the Gaussian's own entropy: 0 when they agree."""
+    n, _, h, w = logits.shape
+    nu, nv = coordinate_grid(h, w, logits.dtype, logits.device)
+    d2 = (nu[None] - position[:, 0, None, None]) ** 2 + (nv[None] - position[:, 1, None, None]) ** 2
+    target = torch.softmax((-d2 / (2 * sigma ** 2)).reshape(n, h * w), dim=-1)
+    log_p = torch.log_softmax(logits.reshape(n, h * w), dim=-1)
+    return (target * (torch.log(target.clamp_min(1e-30)) - log_p)).sum(-1).mean()
+
+
+def _stage_loss(model: ThesisCNN, stage: str, b: dict, config: TrainConfig) -> torch.Tensor:
     if stage == "fc":
         return nn.functional.l1_loss(model.head(b["position"], b["s"]), b["forcing"])
+    reduced = model.reduced_map(b["images"])
+    logits = reduced * model.softargmax.inverse_temperature
+    position = soft_argmax(logits)[0][:, 0]
     if stage == "conv":
-        return nn.functional.mse_loss(model.position(b["images"]), b["position"])
-    return nn.functional.mse_loss(model(b["images"], b["s"]), b["forcing"])
+        loss = nn.functional.mse_loss(position, b["position"])
+        if config.heatmap_weight:
+            sigma = config.heatmap_sigma_px / PIXELS_200_PER_UNIT
+            loss = loss + config.heatmap_weight * heatmap_loss(logits, b["position"], sigma)
+        return loss
+    loss = nn.functional.mse_loss(model.head(position, b["s"]), b["forcing"])
+    if config.end_to_end_position_weight:
+        loss = loss + config.end_to_end_position_weight * nn.functional.mse_loss(position, b["position"])
+    return loss
 
 
 @torch.no_grad()
@@ -516,7 +554,7 @@ def _run_stage(stage: str, model: ThesisCNN, config: TrainConfig, train_set: Fra
                 if augmentation is not None:
                     b = augmentation.apply(b, index, stage, paste_rng, device)
                 optimizer.zero_grad(set_to_none=True)
-                loss = _stage_loss(model, stage, b)
+                loss = _stage_loss(model, stage, b, config)
                 loss.backward()
                 optimizer.step()
                 loss_sum += float(loss.detach()) * len(index)

@@ -7,10 +7,12 @@ import torch
 
 from perception.coords import to_normalized
 from perception.dataset import MotionWriter, read_dataset
+from perception.grid import coordinate_grid
 from perception.training import (
     STAGES,
     FrameDataset,
     TrainConfig,
+    heatmap_loss,
     train,
     validation_split,
 )
@@ -72,7 +74,9 @@ def test_config_defaults_and_thesis():
                                          ("fc_lrs", ()), ("fc_lrs", (0.01, -1.0)), ("frame_stride", 0),
                                          ("n_validation", 0), ("threads", 0), ("conv_lr", 0.0),
                                          ("conv_lr_min", 0.01), ("seed", -1), ("conv3_init", "zeros"),
-                                         ("device", "no-such-device"), ("batch_size", 2.5)])
+                                         ("device", "no-such-device"), ("batch_size", 2.5),
+                                         ("heatmap_weight", -0.1), ("heatmap_sigma_px", 0.0),
+                                         ("end_to_end_position_weight", float("nan"))])
 def test_config_validation_names_field(name, value):
     with pytest.raises(ValueError, match=f"TrainConfig.{name}"):
         TrainConfig(**{name: value})
@@ -195,6 +199,25 @@ def test_conv_stage_lowers_position_loss(data_dir, tmp_path):
     assert len(history) == 6 and report["stages"]["conv"]["epochs_run"] == 6
     assert history[-1]["train_loss"] < 0.7 * history[0]["train_loss"]
     assert history[-1]["val_loss"] < history[0]["val_loss"]
+
+
+def test_the_heatmap_term_is_zero_only_on_a_gaussian_at_the_label():
+    nu, nv = coordinate_grid(48, 48)
+    label, sigma = torch.tensor([[0.2, -0.4]]), 0.05
+    gaussian = (-((nu - 0.2) ** 2 + (nv + 0.4) ** 2) / (2 * sigma ** 2))[None, None]
+    assert float(heatmap_loss(gaussian, label, sigma)) < 1e-5
+    assert float(heatmap_loss(gaussian, torch.tensor([[0.3, -0.4]]), sigma)) > 1.0   # a blob 5 px off
+    assert float(heatmap_loss(torch.zeros(1, 1, 48, 48), label, sigma)) > 1.0         # a flat map
+
+
+def test_the_extra_loss_terms_train_and_are_part_of_the_checkpoints_identity(data_dir, tmp_path):
+    cfg = {**TINY, "conv_epochs": 2, "heatmap_weight": 0.01, "end_to_end_position_weight": 10.0}
+    report = train(data_dir, tmp_path, TrainConfig(**cfg), progress=False)
+    assert report["config"]["heatmap_weight"] == 0.01 and report["stages"]["conv"]["epochs_run"] == 2
+    history = json.loads((tmp_path / "history.json").read_text())
+    assert history["conv"][-1]["train_loss"] < history["conv"][0]["train_loss"]
+    with pytest.raises(ValueError, match="other settings"):
+        train(data_dir, tmp_path, TrainConfig(**{**cfg, "heatmap_weight": 0.02}), progress=False)
 
 
 def test_config_with_cover_resumes(data_dir, tmp_path):

@@ -78,7 +78,8 @@ def test_a_remote_episode_is_the_local_one(stack, server):
     assert r["pixel_error"] == local["pixel_error"]
     assert len(forcing["remote"]) == SHORT.n_ticks
     np.testing.assert_allclose(forcing["remote"], forcing["local"], rtol=0, atol=1e-12)
-    assert server.counts["frames"] == 60 and server.counts["errors"] == 0
+    # 60 camera frames; pipelined, the last one is still being rendered when the episode ends
+    assert server.counts["frames"] == 59 and server.counts["errors"] == 0
 
 
 def test_a_silent_server_costs_one_timeout_per_frame_then_the_held_terms_run_out(stack, server):

@@ -12,6 +12,7 @@ from .arena import build_arena
 from .arm import Arm, ArmGains
 from .camera import Camera
 from .dustpan import Dustpan
+from .frames import FrameRenderer
 from .layout import Layout
 from .trash import Trash, trash_spec
 
@@ -127,16 +128,26 @@ class SweepWorld:
     # --- camera ------------------------------------------------------------------------------
     def render(self, with_trash: bool = True) -> np.ndarray:
         """The camera frame, HxWx3 uint8; `with_trash=False` renders the scene without the trash."""
+        self.capture(with_trash)
+        return self.collect()
+
+    def capture(self, with_trash: bool = True) -> None:
+        """Take the camera frame of this instant; its pixels come from `collect` (see frames.py)."""
         if self._renderer is None:
-            self._renderer = mujoco.Renderer(self._model, self.camera.height, self.camera.width)
+            self._renderer = FrameRenderer(self._model, self.camera.height, self.camera.width)
         rgba = self.physics.model.geom_rgba
         if not with_trash:
             rgba[self._trash_geoms, 3] = 0.0
         try:
-            self._renderer.update_scene(self._data, camera=self._camera_id)
-            return self._renderer.render().copy()
+            self._renderer.capture(self._data, self._camera_id)
         finally:
             rgba[self._trash_geoms] = self._trash_rgba
+
+    def collect(self) -> np.ndarray:
+        """The frame of the last `capture`, HxWx3 uint8."""
+        if self._renderer is None:
+            raise RuntimeError("SweepWorld.collect: no frame captured")
+        return self._renderer.collect()
 
     def project(self, point_world) -> np.ndarray:
         """Exact (u, v) pixel position of world point(s) in the camera frame (see camera.py)."""

@@ -1,0 +1,44 @@
+"""Which camera frame the loop gets at a camera tick: the one taken now, or (pipelined) the last one.
+
+Pipelined, the frame taken at one camera tick is read at the next: the software renderer
+rasterizes it in its own threads while the loop steps the arm (world/frames.py), and perception
+sees it one frame period late, as it would a camera's readout. The first frame is waited for, so
+perception answers before the arm moves; the next camera tick only takes a frame, and from then
+on every camera tick reads one and takes one.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+
+@dataclass(frozen=True)
+class Frame:
+    image: np.ndarray
+    t: float               # when it was taken, s
+    trash: np.ndarray      # the trash's true position then (world xyz)
+
+
+class FramePipeline:
+    def __init__(self, world, pipelined: bool = True):
+        self.world, self.pipelined = world, pipelined
+        self._pending: tuple[float, np.ndarray] | None = None
+        self._started = False
+
+    def shoot(self, t: float, trash: np.ndarray) -> Frame | None:
+        """Take the frame of instant t; return the frame to perceive now (None: none is ready)."""
+        if not (self.pipelined and self._started):
+            self._started = True
+            return Frame(self.world.render(), t, trash)
+        ready = self.flush()
+        self.world.capture()
+        self._pending = (t, trash)
+        return ready
+
+    def flush(self) -> Frame | None:
+        """The frame still being rendered, if any (at the end of an episode)."""
+        if self._pending is None:
+            return None
+        (t, trash), self._pending = self._pending, None
+        return Frame(self.world.collect(), t, trash)

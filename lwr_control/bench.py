@@ -3,7 +3,7 @@ and print; never a timed test). Figures that compare are measured in the same ru
 
 What runs:
 - IK.step alone, and its floor: bare Ruckig (one update) plus one Pinocchio Jacobian and SE(3) error;
-- one episode of the `cnn` policy with the shipped weights, the camera at 30 Hz and perception on
+- one episode (after a warm-up one) of the `cnn` policy with the shipped weights, the camera at 30 Hz and perception on
   every frame: the control tick without perception (policy head, DMP, IK, gate), the physics step,
   the render, the perception per frame, and the real-time factor (simulated s per wall s);
 - perception per frame again on rendered frames, against a plain matrix product with as many
@@ -149,7 +149,9 @@ def targets_met(result: dict) -> dict:
 
 
 def run_episode_benchmark(stack: Stack, policy: str = POLICY) -> dict:
-    """One whole episode of the policy at the configured camera rate; the loop times its parts."""
+    """One whole episode of the policy at the configured camera rate, after a warm-up episode (the
+    first builds the renderer and the perception's kernels); the loop times its parts."""
+    stack.run(policy, "marker", stack.layout.region_point(0.5, 0.5), recorder=_FrameSink())
     timing: dict = {}
     recorder = _FrameSink()  # takes every frame and row as a recorder would, and writes nothing
     t0, cpu0 = time.perf_counter(), time.process_time()

@@ -8,6 +8,7 @@ the projected point lands on the pixel that renders it.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 
@@ -40,7 +41,7 @@ class Camera:
         f = self.focal
         return np.array([[f, 0.0, self.width / 2 - 0.5], [0.0, f, self.height / 2 - 0.5], [0.0, 0.0, 1.0]])
 
-    @property
+    @cached_property  # a constant of the frozen camera, needed at every frame's projection
     def rotation(self) -> np.ndarray:
         """Columns: the camera's x (image right), y (image up) and z (backwards) axes in the world.
 

@@ -173,10 +173,11 @@ def build_parser() -> argparse.ArgumentParser:
                          "dataset pasted on its background frames (needs 'lwr dataset generate --backgrounds')")
     tr.add_argument("--heatmap-weight", type=float,
                     help="cnn: weight of a heatmap term in the conv stage (cross-entropy of the soft-argmax "
-                         "distribution against a Gaussian at the label; default 0, the thesis' loss)")
+                         "distribution against a Gaussian at the label; cpu default 0.01, 0 is the thesis' loss)")
     tr.add_argument("--heatmap-sigma-px", type=float, help="cnn: that Gaussian's sigma, pixels of a 200x200 frame")
     tr.add_argument("--e2e-position-weight", dest="end_to_end_position_weight", type=float,
-                    help="cnn: weight of a position MSE term kept in the end-to-end stage (default 0)")
+                    help="cnn: weight of a position MSE term kept in the end-to-end stage (cpu default 10, 0 is the "
+                         "thesis' loss)")
     tr.add_argument("--json", action="store_true", help="print the report as one JSON object")
 
     sc = sub.add_parser("score", help="score a trained CNN on a recorded dataset (thesis Tables 3.1, 3.2)",

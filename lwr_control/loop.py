@@ -54,7 +54,9 @@ def run_episode(world: SweepWorld, ik: IK, gate, policy, config: EpisodeConfig, 
 
     Perception runs at the camera rate: the oracle policies see the trash's true position in the
     frame's instant, a camera-driven policy's `perceive` sees the rendered frame (its error against
-    the true image position is summarised in pixels of a 200x200 frame). The perception's age feeds
+    the true image position then is summarised in pixels of a 200x200 frame); with
+    `config.pipelined_frames` that frame is the one taken at the previous camera tick
+    (frame_pipeline.py). The perception's age feeds
     the gate's watchdog, and a non-finite or failing result, like a failing policy, presses the stop
     button. With a `reference` policy (the teacher) its forcing at the true state is logged beside
     the policy's and the mean absolute difference summarised. After a controlled stop the episode ends at standstill.

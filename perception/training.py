@@ -4,9 +4,11 @@ Stages, in order (each starts from the weights the previous one ended with):
 
     "fc"          the FC head alone: (true normalized trash position, s) -> F, MAE loss,
                   learning rate 0.01 -> 0.001 -> 0.0001 switching every 20 epochs
-    "conv"        conv layers + soft-argmax alone: image -> normalized position, MSE loss,
+    "conv"        conv layers + soft-argmax alone: image -> normalized position, MSE loss
+                  (plus a heatmap term, `heatmap_weight`),
                   learning rate 0.001 halved every 3 epochs down to 0.0001
-    "end_to_end"  everything: image, s -> F, MSE loss, the same schedule as "conv"
+    "end_to_end"  everything: image, s -> F, MSE loss (plus a position term,
+                  `end_to_end_position_weight`), the same schedule as "conv"
 
 Adam (0.9, 0.999, 1e-8), training set shuffled every epoch. The split is by motion (thesis
 2.3.1): `validation_split` orders motions by their forcing-term curves and takes evenly spaced
@@ -98,13 +100,16 @@ class TrainConfig:
     paste_margin: float = 0.1
     crop_radius_px: float = 24.0         # half window that must hold a whole object, pixels of a 200x200 frame
     crop_threshold: int = 12             # grey levels that count as "differs from the background"
-    # extra loss terms (0 = the thesis' losses): a heatmap term in "conv" pulls the whole softmax
-    # distribution onto a Gaussian at the label, so distractors elsewhere on the map are pushed down
-    # (the position MSE alone is met by symmetric blobs and gives weak gradients far from the
-    # object); a position term in "end_to_end" keeps the soft-argmax on the object while F is fitted
-    heatmap_weight: float = 0.0
+    # loss terms beyond the thesis' (0 turns each off; thesis() does): a heatmap term in "conv" pulls
+    # the whole softmax distribution onto a Gaussian at the label, so distractors elsewhere on the
+    # map are pushed down (the position MSE alone is met by a spread of blobs around the label and
+    # gives weak gradients far from it); a position term in "end_to_end" keeps the soft-argmax on the
+    # object while F is fitted. On the four real objects the conv stage ended at 1.65 / 1.83 px with
+    # the heatmap term against 3.7 / 4.6 px without, and end to end at 0.42 / 0.63 px with the
+    # position term against 6.2 / 13.3 px without (docs/model_card_real.md)
+    heatmap_weight: float = 0.01
     heatmap_sigma_px: float = 3.0        # the Gaussian's sigma, pixels of a 200x200 frame
-    end_to_end_position_weight: float = 0.0
+    end_to_end_position_weight: float = 10.0
 
     def __post_init__(self):
         def need(ok: bool, name: str, what: str):
@@ -160,7 +165,8 @@ class TrainConfig:
         each, 20 conv and 10 end-to-end epochs reach the 0.0001 floor and stay there a while.
         """
         settings = {"input_size": 200, "batch_size": 100, "fc_epochs": 60, "fc_lr_every": 20, "conv_epochs": 20,
-                    "end_to_end_epochs": 10, "frame_stride": 1,
+                    "end_to_end_epochs": 10, "frame_stride": 1, "heatmap_weight": 0.0,
+                    "end_to_end_position_weight": 0.0,
                     "device": "cuda" if torch.cuda.is_available() else "cpu"}
         settings.update(overrides)
         return cls(**settings)

@@ -63,6 +63,9 @@ def test_config_defaults_and_thesis():
     assert (c.input_size, c.batch_size, c.frame_stride, c.n_validation, c.threads) == (96, 32, 2, 5, 2)
     t = TrainConfig.thesis()
     assert (t.input_size, t.batch_size, t.frame_stride) == (200, 100, 1)
+    # the thesis' losses alone; the CPU default adds the heatmap and end-to-end position terms
+    assert (t.heatmap_weight, t.end_to_end_position_weight) == (0.0, 0.0)
+    assert (c.heatmap_weight, c.end_to_end_position_weight) == (0.01, 10.0)
     # Table 2.3 schedules
     assert [t.learning_rate("fc", e) for e in (0, 19, 20, 39, 40, 100)] == [0.01, 0.01, 0.001, 0.001, 1e-4, 1e-4]
     assert [t.learning_rate("conv", e) for e in (0, 2, 3, 6, 9, 12, 30)] == [1e-3, 1e-3, 5e-4, 2.5e-4, 1.25e-4,

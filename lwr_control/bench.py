@@ -9,7 +9,7 @@ What runs:
 - perception per frame again on rendered frames, against a plain matrix product with as many
   multiply-adds as the CNN's conv layers at its input size (im2col: (H W, C_in k^2) @ (C_in k^2, C_out)
   per layer), on the same number of threads;
-- `predict` (preprocessing, conv layers, soft-argmax, filters, head) of a ThesisCNN at 200x200 input,
+- `predict` (preprocessing, conv layers, soft-argmax, filters, head) of a ThesisCNN at 200x200 input on both cores,
   the thesis' resolution (issue #5's figure; the weights do not change the cost).
 """
 from __future__ import annotations
@@ -127,14 +127,15 @@ def bench_perception(predictor, frames: list[np.ndarray], n: int = 200) -> dict:
     return _stats(samples, 1e6)
 
 
-def bench_predict_200(frames: list[np.ndarray], n: int = 100) -> dict:
-    """`predict` of a ThesisCNN(input_size=200): the thesis' input size, seeded weights."""
+def bench_predict_200(frames: list[np.ndarray], n: int = 100, threads: int = 2) -> dict:
+    """`predict` of a ThesisCNN(input_size=200): the thesis' input size, seeded weights, on both
+    cores (the loop's 96x96 perception keeps to one, beside the renderer)."""
     from perception import Predictor, ThesisCNN
 
-    predictor = Predictor(ThesisCNN(input_size=200, seed=0))
+    predictor = Predictor(ThesisCNN(input_size=200, seed=0), threads=threads)
     cycle = itertools.cycle(frames)
-    samples = _timed(lambda: predictor.predict(next(cycle), 0.5), n, warmup=5)
-    return _stats(samples, 1e6)
+    samples = _timed(lambda: predictor.predict(next(cycle), 0.5), n, warmup=20)
+    return {**_stats(samples, 1e6), "threads": threads}
 
 
 def targets_met(result: dict) -> dict:

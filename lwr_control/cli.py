@@ -596,6 +596,13 @@ def main(argv=None) -> int:
     except KeyboardInterrupt:
         print(f"lwr {args.command}: interrupted", file=sys.stderr)
         return 130
+    except RuntimeError as exc:
+        from .parallel import WorkerDied
+
+        if not isinstance(exc, WorkerDied):
+            raise
+        print(f"lwr {args.command}: error: {exc}", file=sys.stderr)
+        return 1
 
 
 if __name__ == "__main__":

@@ -3,6 +3,8 @@ from __future__ import annotations
 
 import multiprocessing as mp
 import os
+from concurrent.futures import ProcessPoolExecutor
+from concurrent.futures.process import BrokenProcessPool
 
 from .config import EpisodeConfig
 from .episode import DEFAULT_TEACHER, DEFAULT_WEIGHTS, Stack
@@ -40,9 +42,18 @@ def map_on_stacks(func, jobs: list, config: EpisodeConfig, workers: int = 2, tea
                 progress(len(results), len(jobs))
         return results
     ctx = mp.get_context("spawn")  # a fresh interpreter: no renderer or EGL context inherited
-    with ctx.Pool(workers, initializer=_init, initargs=(config, paths, func)) as pool:
-        for r in pool.imap(_call, jobs):
-            results.append(r)
-            if progress:
-                progress(len(results), len(jobs))
+    # an executor, not a Pool: a Pool replaces a worker that died and waits for its job for ever
+    with ProcessPoolExecutor(workers, mp_context=ctx, initializer=_init, initargs=(config, paths, func)) as pool:
+        try:
+            for r in pool.map(_call, jobs):
+                results.append(r)
+                if progress:
+                    progress(len(results), len(jobs))
+        except BrokenProcessPool:
+            raise WorkerDied(f"a worker process died (killed, or a crash in native code) after {len(results)} "
+                             f"of {len(jobs)} jobs") from None
     return results
+
+
+class WorkerDied(RuntimeError):
+    """A worker process ended without returning its job's result."""

@@ -9,16 +9,9 @@ a window around the strongest activation (41x41 pixels of a 200x200 map, scaled 
 input size) with its confidence, then the on-line filters (perception.filters). The FC head
 F = W3 relu(W2 relu(W1 [nu, nv, s] + b1) + b2) + b3 runs in numpy: in a 500 Hz control loop it is
 called every tick with the latest position (`head`), and a torch call costs more than its layers.
-
-Precision of the conv layers (`precision`): "float32", or "bfloat16" (weights and activations
-rounded to bfloat16, channels-last, the map returned in float32), which CPUs with bfloat16 matrix
-units (AMX, AVX512-BF16) run about twice as fast: measured here on the shipped marker model over
-unseen frames, its positions differ from float32's by 0.01 px on average (0.05 px at most, pixels
-of a 200x200 frame). "auto", the default, takes bfloat16 where the CPU has such units.
 """
 from __future__ import annotations
 
-import copy
 import warnings
 from dataclasses import dataclass
 from pathlib import Path
@@ -59,15 +52,14 @@ class Predictor:
     """A ThesisCNN with its on-line filters; stateful (the filters remember the last position)."""
 
     def __init__(self, model: ThesisCNN, filters: FilterConfig = FilterConfig(), cover: Cover | None = None,
-                 threads: int | None = 1, precision: str = "auto"):
+                 threads: int | None = 1):
         if not isinstance(model, ThesisCNN):
             raise ValueError(f"Predictor needs a ThesisCNN, got {type(model).__name__}")
         if threads is not None:  # one thread: a small frame is too small to share between cores
             torch.set_num_threads(threads)
         self.model = model.eval()
         self.input_size = int(model.input_size)
-        self.precision = resolve_precision(precision)
-        self._reduced_map = _compiled_reduced_map(model, self.input_size, self.precision)
+        self._reduced_map = _compiled_reduced_map(model, self.input_size)
         self.window = window_for(self.input_size)
         self.cover = cover
         self.filter = OnlineFilter(filters)
@@ -104,20 +96,6 @@ class Predictor:
         return Prediction(uv, to_px200(uv), self.head(uv, float(s)), confidence, lost)
 
 
-PRECISIONS = ("auto", "float32", "bfloat16")
-
-
-def resolve_precision(precision: str) -> str:
-    """"float32" or "bfloat16" for a requested precision ("auto": bfloat16 where the CPU has
-    bfloat16 matrix units)."""
-    if precision not in PRECISIONS:
-        raise ValueError(f"precision must be one of {PRECISIONS}, got {precision!r}")
-    if precision == "auto":
-        native = torch.cpu._is_amx_tile_supported() or torch.cpu._is_avx512_bf16_supported()
-        return "bfloat16" if native else "float32"
-    return precision
-
-
 class _ReducedMap(torch.nn.Module):
     def __init__(self, model: ThesisCNN):
         super().__init__()
@@ -127,24 +105,9 @@ class _ReducedMap(torch.nn.Module):
         return self.model.reduced_map(x)
 
 
-class _ReducedMapBFloat16(torch.nn.Module):
-    """A bfloat16, channels-last copy of the conv layers; float32 in and out."""
-
-    def __init__(self, model: ThesisCNN):
-        super().__init__()
-        self.model = copy.deepcopy(model).to(torch.bfloat16).to(memory_format=torch.channels_last)
-
-    def forward(self, x: torch.Tensor) -> torch.Tensor:
-        x = x.to(torch.bfloat16).contiguous(memory_format=torch.channels_last)
-        return self.model.reduced_map(x).float()
-
-
-def _compiled_reduced_map(model: ThesisCNN, size: int, precision: str = "float32"):
-    """The conv layers for one frame of the model's size. float32: traced and frozen, since
-    constant weights let TorchScript fold the biases and fuse each convolution with its ReLU;
-    bfloat16 runs eagerly (tracing it was no faster here)."""
-    if precision == "bfloat16":
-        return _ReducedMapBFloat16(model).eval()
+def _compiled_reduced_map(model: ThesisCNN, size: int):
+    """The conv layers traced and frozen for one frame of the model's size: constant weights let
+    TorchScript fold the biases and fuse each convolution with its ReLU."""
     example = torch.zeros(1, 3, size, size)
     with warnings.catch_warnings(), torch.no_grad():
         warnings.simplefilter("ignore")  # TorchScript's deprecation notice
@@ -152,7 +115,7 @@ def _compiled_reduced_map(model: ThesisCNN, size: int, precision: str = "float32
 
 
 def load_model(path: str | Path | None = None, filters: FilterConfig = FilterConfig(),
-               object_name: str = MARKER, cover: Cover | None = None, precision: str = "auto") -> Predictor:
+               object_name: str = MARKER, cover: Cover | None = None) -> Predictor:
     """A Predictor from a weights file written by `lwr train` (default: the shipped model for the object)."""
     path = shipped_weights(object_name) if path is None else Path(path)
     if not path.is_file():
@@ -160,4 +123,4 @@ def load_model(path: str | Path | None = None, filters: FilterConfig = FilterCon
     model = load_npz(path)
     if not isinstance(model, ThesisCNN):
         raise ValueError(f"{path}: holds a {type(model).__name__}, not the ThesisCNN this predictor runs")
-    return Predictor(model, filters, cover, precision=precision)
+    return Predictor(model, filters, cover)

@@ -26,7 +26,7 @@ def test_the_shipped_model_predicts_position_forcing_and_confidence():
 
 def test_predict_equals_the_network_on_the_windowed_position():
     torch.manual_seed(0)
-    predictor = Predictor(ThesisCNN(input_size=64, seed=3), precision="float32")
+    predictor = Predictor(ThesisCNN(input_size=64, seed=3))
     out = predictor.predict(_frame_with_blob(500, 200), 0.3)
     with torch.no_grad():
         expected = predictor.model.head(torch.tensor(out.uv[None], dtype=torch.float32), torch.tensor([0.3]))
@@ -38,18 +38,6 @@ def test_predict_equals_the_network_on_the_windowed_position():
         position, confidence = predictor.model.position_windowed(x, predictor.window)
     uv, c = predictor.raw(frame)
     assert np.allclose(uv, position[0].numpy(), atol=1e-5) and abs(c - float(confidence[0])) < 1e-5
-
-
-def test_bfloat16_conv_layers_find_the_float32_position_to_a_tenth_of_a_pixel():
-    model = load_model(precision="float32").model
-    exact, rounded = Predictor(model, precision="float32"), Predictor(model, precision="bfloat16")
-    assert rounded.precision == "bfloat16" and Predictor(model).precision in ("float32", "bfloat16")
-    for u, v in ((300, 150), (520, 330), (410, 420)):
-        frame = _frame_with_blob(u, v)
-        (uv32, c32), (uv16, c16) = exact.raw(frame), rounded.raw(frame)
-        assert np.all(np.abs(uv16 - uv32) * 100.0 < 0.1) and abs(c16 - c32) < 0.01
-    with pytest.raises(ValueError, match="precision must be one of"):
-        Predictor(model, precision="float16")
 
 
 def test_pixels_of_a_200x200_frame_and_the_window_scale_with_the_input():

@@ -47,7 +47,7 @@ def test_scores_are_the_thesis_equations_on_the_split(dataset, weights, tmp_path
     assert len(train["motions"]) == 4 and len(val["motions"]) == 2
     assert not set(train["motions"]) & set(val["motions"])
     # recompute the validation figures from the predictor, frame by frame
-    predictor = load_model(weights, precision="float32")  # lwr score runs the float32 network
+    predictor = load_model(weights)
     motions = {m.name: m for m in read_dataset(dataset)}
     pos_err, f_err = [], []
     for name in val["motions"]:

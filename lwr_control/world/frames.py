@@ -56,6 +56,7 @@ class FrameRenderer:
 
     def close(self) -> None:
         if self._context is not None:
+            self._context.make_current()  # the GL objects belong to this context, not the current one
             self._mjr.free()
             self._context.free()
             self._context = None

@@ -1,8 +1,9 @@
 """Which camera frame the loop gets at a camera tick: the one taken now, or (pipelined) the last one.
 
 Pipelined, the frame taken at one camera tick is read at the next: the software renderer
-rasterizes it in its own threads while the loop steps the arm (world/frames.py), and perception
-sees it one frame period late, as it would a camera's readout. The first frame is waited for, so
+rasterizes it in its own thread while the loop steps the arm (world/frames.py), and perception
+sees it one frame period late, as it would a camera's readout. The frame is taken after the
+perception of the previous one, so the rasterizer and the network never run at the same time. The first frame is waited for, so
 perception answers before the arm moves; the next camera tick only takes a frame, and from then
 on every camera tick reads one and takes one.
 """
@@ -23,18 +24,25 @@ class Frame:
 class FramePipeline:
     def __init__(self, world, pipelined: bool = True):
         self.world, self.pipelined = world, pipelined
-        self._pending: tuple[float, np.ndarray] | None = None
+        self._pending: tuple[float, np.ndarray] | None = None   # taken, being rendered
+        self._due: tuple[float, np.ndarray] | None = None       # to take once perception is done
         self._started = False
 
     def shoot(self, t: float, trash: np.ndarray) -> Frame | None:
-        """Take the frame of instant t; return the frame to perceive now (None: none is ready)."""
+        """The frame to perceive at the camera tick of instant t (None: none is ready). Pipelined, the
+        frame of instant t is taken by `take_next`, once perception has run."""
         if not (self.pipelined and self._started):
             self._started = True
             return Frame(self.world.render(), t, trash)
-        ready = self.flush()
-        self.world.capture()
-        self._pending = (t, trash)
-        return ready
+        self._due = (t, trash)
+        return self.flush()
+
+    def take_next(self) -> None:
+        """Start rendering the frame due, after the perception: the rasterizer never runs beside the
+        network (oneDNN's convolution crashed, 1 in 6 to 26 episodes, when it did)."""
+        if self._due is not None:
+            self.world.capture()
+            self._pending, self._due = self._due, None
 
     def flush(self) -> Frame | None:
         """The frame still being rendered, if any (at the end of an episode)."""

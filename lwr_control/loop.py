@@ -58,7 +58,8 @@ def run_episode(world: SweepWorld, ik: IK, gate, policy, config: EpisodeConfig, 
     `config.pipelined_frames` that frame is the one taken at the previous camera tick
     (frame_pipeline.py). The perception's age feeds
     the gate's watchdog, and a non-finite or failing result, like a failing policy, presses the stop
-    button. With a `reference` policy (the teacher) its forcing at the true state is logged beside
+    button. With a `reference` policy (the teacher) its forcing at the true state (at each camera
+    tick: a GMR query every tick cost 7 % of the episode's wall time) is logged beside
     the policy's and the mean absolute difference summarised. After a controlled stop the episode ends at standstill.
     `progress(k, n)` is called after every tick; `on_tick(obs, F)` sees what the policy saw and said;
     `timing`, a dict, receives per-tick durations (ns) of the control tick (policy, DMP, IK, gate),
@@ -99,13 +100,13 @@ def run_episode(world: SweepWorld, ik: IK, gate, policy, config: EpisodeConfig, 
         if config.is_camera_tick(k) and "camera-freeze" not in active:
             if realtime:
                 time.sleep(max(0.0, t - (time.perf_counter() - wall0)))
-            frame = None
+            frame, render_ns = None, 0
             try:
                 seen_xy = oracle_perception(trash, active)
                 if need_images:
                     t_render = time.perf_counter_ns()
                     frame = camera.shoot(t, trash)
-                    _append(timing, "render", t_render)
+                    render_ns = time.perf_counter_ns() - t_render
                     image = image if frame is None else frame.image
                 percept = None
                 if frame is not None and perceives and not gate.latched:
@@ -119,6 +120,11 @@ def run_episode(world: SweepWorld, ik: IK, gate, policy, config: EpisodeConfig, 
             except Exception as exc:  # whatever perception does, the arm stops under control
                 gate.stop(f"perception failed: {exc}")
                 percept = None
+            if need_images:
+                t_render = time.perf_counter_ns()
+                camera.take_next()
+                if timing is not None:
+                    timing.setdefault("render", []).append(render_ns + time.perf_counter_ns() - t_render)
             if recorder is not None and frame is not None:
                 recorder.frame(frame.image, [] if percept is None else [from_normalized(percept.position)])
         s = float(dmp.s)
@@ -140,7 +146,8 @@ def run_episode(world: SweepWorld, ik: IK, gate, policy, config: EpisodeConfig, 
             if on_tick is not None:
                 on_tick(obs, F)
             F_ref = NO_REFERENCE
-            if reference is not None:  # outside the timed tick: the teacher at the true current state
+            # outside the timed tick, at the camera rate: the teacher at the true current state
+            if reference is not None and config.is_camera_tick(k):
                 t_reference = time.perf_counter_ns()
                 F_ref = reference.forcing(Observation(t, obs.s, None, trash[:2]))
                 forcing_errors.append(np.abs(F - F_ref))

@@ -22,8 +22,9 @@ def plot_forcing(log_csv: str | Path, path: str | Path, policy: str, disturbance
     for i, ax in enumerate(axes):
         ax.plot(t, log[f"F{i + 1}"], color="tab:red", lw=1.2, label=policy)
         teacher = log[f"F{i + 1}_teacher"].astype(float)
-        if np.isfinite(teacher).any():
-            ax.plot(t, teacher, color="black", lw=1.0, ls="--", label="teacher (true position)")
+        known = np.isfinite(teacher)  # the loop queries the teacher at the camera rate
+        if known.any():
+            ax.plot(t[known], teacher[known], color="black", lw=1.0, ls="--", label="teacher (true position)")
         for d in disturbances:
             ax.axvline(d[0], color="tab:blue", lw=0.8, alpha=0.6)
         ax.set_ylabel(TERMS[i])

@@ -60,7 +60,12 @@ class _CountingWorld:
 
 def test_pipelined_frames_are_perceived_one_camera_tick_late_and_the_first_is_waited_for():
     camera = FramePipeline(_CountingWorld(), pipelined=True)
-    got = [camera.shoot(t, np.array([t, 0.0, 0.0])) for t in (0.0, 1.0, 2.0, 3.0)]
+    world = camera.world
+    got = []
+    for t in (0.0, 1.0, 2.0, 3.0):
+        got.append(camera.shoot(t, np.array([t, 0.0, 0.0])))
+        assert world.captured == max(1, int(t))  # nothing is being rendered while the network runs
+        camera.take_next()  # after the perception of what shoot returned
     assert int(got[0].image) == 1 and got[0].t == 0.0   # waited for: perception answers before the arm moves
     assert got[1] is None                               # taken now, read at the next camera tick
     assert [(int(f.image), f.t, f.trash[0]) for f in got[2:]] == [(2, 1.0, 1.0), (3, 2.0, 2.0)]
@@ -70,6 +75,9 @@ def test_pipelined_frames_are_perceived_one_camera_tick_late_and_the_first_is_wa
 
 def test_unpipelined_frames_are_read_at_their_own_tick():
     camera = FramePipeline(_CountingWorld(), pipelined=False)
-    assert [(int(f.image), f.t) for f in (camera.shoot(t, np.zeros(3)) for t in (0.0, 1.0, 2.0))] == \
-        [(1, 0.0), (2, 1.0), (3, 2.0)]
+    frames = []
+    for t in (0.0, 1.0, 2.0):
+        frames.append(camera.shoot(t, np.zeros(3)))
+        camera.take_next()
+    assert [(int(f.image), f.t) for f in frames] == [(1, 0.0), (2, 1.0), (3, 2.0)]
     assert camera.flush() is None

@@ -1,11 +1,11 @@
 """Which camera frame the loop gets at a camera tick: the one taken now, or (pipelined) the last one.
 
 Pipelined, the frame taken at one camera tick is read at the next: the software renderer
-rasterizes it in its own thread while the loop steps the arm (world/frames.py), and perception
-sees it one frame period late, as it would a camera's readout. The frame is taken after the
-perception of the previous one, so the rasterizer and the network never run at the same time. The first frame is waited for, so
-perception answers before the arm moves; the next camera tick only takes a frame, and from then
-on every camera tick reads one and takes one.
+rasterizes it in its own threads while the loop steps the arm (world/frames.py), and perception
+sees it one frame period late, as it would a camera's readout. A frame is taken after the
+perception of the previous one, so the rasterizer and the network never run at the same time.
+The first frame is waited for, so perception answers before the arm moves; the next camera tick
+only takes a frame, and from then on every camera tick reads one and takes one.
 """
 from __future__ import annotations
 

@@ -3,8 +3,10 @@
 At every new camera frame (`perceive`) the convolutional layers and the windowed soft-argmax give
 the trash's image position (nu, nv) and a confidence, which the on-line filters clean; every
 control tick (`forcing`) the FC head maps the latest (nu, nv) and s to the forcing terms (in numpy,
-see perception.inference). A lost object (confidence below the gate) raises, which the control
-loop turns into a controlled stop.
+see perception.inference). A frame whose confidence is below the gate (the object lost, or hidden
+for a moment under the blade) is no answer: the perception ages, the forcing keeps the last
+position, and the gate's watchdog stops the arm once no frame has been confident for the
+perception timeout (0.2 s, 6 frames), as it does when the camera freezes.
 """
 from __future__ import annotations
 
@@ -25,11 +27,12 @@ class CNNForcing:
         self.position = np.zeros(2)
         self.confidence = 0.0
 
-    def perceive(self, image: np.ndarray) -> Percept:
+    def perceive(self, image: np.ndarray) -> Percept | None:
         position, confidence, lost = self.predictor.locate(image)
+        self.confidence = confidence
         if lost:
-            raise ValueError(f"object lost: confidence {confidence:.3f} below the gate")
-        self.position, self.confidence = position, confidence
+            return None
+        self.position = position
         return Percept(position, confidence)
 
     def forcing(self, obs: Observation) -> np.ndarray:

@@ -39,11 +39,44 @@ def test_missing_weights_are_named(tmp_path):
         CNNForcing(tmp_path / "none.npz")
 
 
-def test_a_frame_without_the_trash_is_lost():
+def test_a_frame_without_the_trash_is_no_answer_and_keeps_the_last_position():
     stack = Stack(EpisodeConfig(video=False))
     world = stack.world("marker")
     world.reset(stack.q_home, stack.layout.region_point(0.5, 0.5))
     policy = CNNForcing(DEFAULT_WEIGHTS)
-    policy.perceive(world.render())
-    with pytest.raises(ValueError, match="object lost"):
-        policy.perceive(world.render(with_trash=False))
+    seen = policy.perceive(world.render()).position.copy()
+    assert policy.perceive(world.render(with_trash=False)) is None
+    assert np.array_equal(policy.position, seen) and policy.confidence < 0.5
+
+
+class _HidingCNN(CNNForcing):
+    """The cnn, shown frames without the trash from frame `first` to `last` (the object hidden)."""
+
+    def __init__(self, world, first: int, last: int):
+        super().__init__(DEFAULT_WEIGHTS)
+        self.world, self.first, self.last, self.frames = world, first, last, 0
+
+    def perceive(self, image):
+        self.frames += 1
+        if self.first <= self.frames <= self.last:
+            image = self.world.render(with_trash=False)
+        return super().perceive(image)
+
+
+@pytest.mark.parametrize("hidden, stops", [(3, False), (30, True)])
+def test_a_lost_object_stops_the_arm_after_the_perception_timeout_a_moment_hidden_does_not(hidden, stops):
+    from lwr_control.loop import run_episode
+
+    stack = Stack(EpisodeConfig(video=False, duration=3.0))
+    world = stack.world("marker")
+    # perception k sees the frame taken at (k - 1) / 30 s (pipelined): the last confident one is 28/30 s
+    policy = _HidingCNN(world, 30, 30 + hidden - 1)
+    last_seen = 28 / 30
+    summary = run_episode(world, stack.ik, stack.gate(), policy, stack.config, stack.q_home,
+                          stack.layout.region_point(0.5, 0.5))
+    assert summary["violations"] == 0
+    if stops:
+        assert summary["stop_reason"].startswith("watchdog: perception is"), summary["stop_reason"]
+        assert last_seen + 0.2 <= summary["stop"]["t_request_s"] <= last_seen + 0.2 + 0.004
+    else:
+        assert summary["stop_reason"] is None

@@ -84,10 +84,14 @@ class SpatialSoftArgmax(nn.Module):
     def inverse_temperature(self) -> torch.Tensor:
         return self.log_beta.exp()
 
+    def logits(self, features: torch.Tensor) -> torch.Tensor:
+        """beta * F, what the softmax takes."""
+        return features * self.inverse_temperature
+
     def forward(self, features: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
         """(N, C, H, W) -> positions (N, C, 2) as (nu, nv), distributions (N, C, H, W)."""
-        return soft_argmax(features * self.inverse_temperature)
+        return soft_argmax(self.logits(features))
 
     def windowed(self, features: torch.Tensor, window: int = DEFAULT_WINDOW) -> tuple[torch.Tensor, torch.Tensor]:
         """(N, C, H, W) -> windowed positions (N, C, 2) and confidences (N, C); see the module docstring."""
-        return windowed_soft_argmax(features * self.inverse_temperature, window)
+        return windowed_soft_argmax(self.logits(features), window)

@@ -379,9 +379,8 @@ def heatmap_loss(logits: torch.Tensor, position: torch.Tensor, sigma: float) -> 
 def _stage_loss(model: ThesisCNN, stage: str, b: dict, config: TrainConfig) -> torch.Tensor:
     if stage == "fc":
         return nn.functional.l1_loss(model.head(b["position"], b["s"]), b["forcing"])
-    reduced = model.reduced_map(b["images"])
-    logits = reduced * model.softargmax.inverse_temperature
-    position = soft_argmax(logits)[0][:, 0]
+    logits = model.softargmax.logits(model.reduced_map(b["images"]))
+    position = soft_argmax(logits)[0][:, 0]   # model.position, keeping the logits for the heatmap term
     if stage == "conv":
         loss = nn.functional.mse_loss(position, b["position"])
         if config.heatmap_weight:

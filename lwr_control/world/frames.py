@@ -12,7 +12,7 @@ import numpy as np
 
 
 class FrameRenderer:
-    """Offscreen RGB frames of one model's camera; `render()` is `capture()` then `collect()`."""
+    """Offscreen RGB frames of one model's camera: `capture` a frame, then `collect` its pixels."""
 
     def __init__(self, model: mujoco.MjModel, height: int, width: int):
         from OpenGL import GL  # after lwr_control set PYOPENGL_PLATFORM to the GL backend
@@ -49,10 +49,6 @@ class FrameRenderer:
         mujoco.mjr_readPixels(self._buffer, None, self._rect, self._mjr)
         self.pending = False
         return np.flipud(self._buffer).copy()
-
-    def render(self, data: mujoco.MjData, camera_id: int) -> np.ndarray:
-        self.capture(data, camera_id)
-        return self.collect()
 
     def close(self) -> None:
         if self._context is not None:

@@ -47,3 +47,19 @@ def test_the_demonstration_sweeps_the_trash_into_the_dustpan(rel):
     stack = Stack(EpisodeConfig(video=False))
     summary = stack.run("demo", "marker", stack.layout.region_point(*rel))
     assert summary["success"] and summary["violations"] == 0 and summary["stop_reason"] is None
+
+
+@pytest.mark.parametrize("rel", [(-0.5, -0.5), (-0.5, 1.5), (1.5, -0.5), (1.5, 1.5), (1.5, 0.5), (0.5, 1.5)])
+def test_every_sweep_from_the_outside_ring_stays_within_the_arms_reach(lwr_ik, rel):
+    """The ring of `--region outside` starts (half the region's size around it, corners included):
+    the arm reaches the whole demonstrated path with the blade down, clear of its joint limits."""
+    from lwr_control.ik import tool_pose
+    from lwr_control.task import home_configuration
+
+    layout = Layout()
+    q = home_configuration(lwr_ik, layout)
+    _, X = sweep_demonstration(layout, layout.region_point(*rel), 8.0, DT)
+    for x, y, yaw in X[::100]:
+        q, info = lwr_ik.solve(tool_pose(x, y, yaw, layout.tool_height), q)
+        assert info.converged, (rel, x, y)
+        assert np.min(np.minimum(q - lwr_ik.q_min, lwr_ik.q_max - q)) > 0.05, (rel, x, y)

@@ -23,8 +23,8 @@ class Camera:
     name: str = "kinect"
     # beside the dustpan, looking across the table: the trash ahead of the blade stays in view while
     # it is pushed (from the far side the wrist hides it), and H, the region and the pan fill the crop
-    position: tuple[float, float, float] = (0.60, -0.92, 0.84)
-    aim: tuple[float, float, float] = (0.55, -0.06, 0.0)   # world point shown at `aim_pixel`
+    position: tuple[float, float, float] = (0.52, -0.92, 0.84)
+    aim: tuple[float, float, float] = (0.47, -0.06, 0.0)   # world point shown at `aim_pixel`
     aim_pixel: tuple[float, float] = (399.5, 239.5)         # centre of the thesis' right 480x480 crop
     fovy: float = 45.0                                      # degrees, vertical (a Kinect's is ~43-46)
     width: int = 640

@@ -3,6 +3,9 @@
 The base stands on the table top (z = 0) near the table's edge, x points away from the edge,
 y to the robot's left. The tool starts at H on the +y side, the dustpan lies at G on the -y side,
 and the trash starts in a region further out than the straight line H-G, so zero forcing misses it.
+The region lies at mid-reach: with the blade down the arm reaches from about 0.4 to 0.73 m, and
+every sweep from the ring of "outside" starts around the region (half its size wide), via points
+behind the trash included, stays within that band.
 """
 from __future__ import annotations
 
@@ -16,10 +19,10 @@ class Layout:
     table_min: tuple[float, float] = (-0.12, -0.75)   # table top corners (x, y)
     table_max: tuple[float, float] = (1.05, 0.75)
     tool_height: float = 0.006                         # blade bottom above the table top
-    home: tuple[float, float, float] = (0.45, 0.40, -np.pi / 2)    # H: x, y, yaw
-    region_min: tuple[float, float] = (0.58, -0.10)   # start region of the trash, corner to corner
-    region_max: tuple[float, float] = (0.70, 0.12)
-    dustpan_center: tuple[float, float] = (0.45, -0.45)
+    home: tuple[float, float, float] = (0.37, 0.40, -np.pi / 2)    # H: x, y, yaw
+    region_min: tuple[float, float] = (0.50, -0.10)   # start region of the trash, corner to corner
+    region_max: tuple[float, float] = (0.62, 0.12)
+    dustpan_center: tuple[float, float] = (0.37, -0.45)
     # heading of the way into the pan: the opening faces the region, so trash pushed from anywhere
     # in it arrives within ~12 degrees of the pan's axis
     dustpan_heading: float = -np.pi / 2 - 0.38

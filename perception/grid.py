@@ -21,8 +21,10 @@ from .coords import CROP_SIZE
 
 
 def map_to_normalized(index, size: int):
-    """Map pixel index (any real, along an axis of `size` pixels) -> normalized coordinate."""
-    return (2 * np.asarray(index, dtype=float) + 1) / size - 1 - 1 / CROP_SIZE
+    """Map pixel index (any real, along an axis of `size` pixels; an array or a tensor) -> normalized coordinate."""
+    if not isinstance(index, torch.Tensor):
+        index = np.asarray(index, dtype=float)
+    return (2 * index + 1) / size - 1 - 1 / CROP_SIZE
 
 
 def normalized_to_map(n, size: int):

@@ -59,8 +59,8 @@ class Predictor:
             torch.set_num_threads(threads)
         self.model = model.eval()
         self.input_size = int(model.input_size)
-        self._reduced_map = _compiled_reduced_map(model, self.input_size)
         self.window = window_for(self.input_size)
+        self._locate = _compiled_locate(model, self.input_size, self.window)
         self.cover = cover
         self.filter = OnlineFilter(filters)
         layers = (model.fc1, model.fc2, model.out)
@@ -75,7 +75,7 @@ class Predictor:
         """The unfiltered windowed soft-argmax position (2,) and its confidence for one frame."""
         x = torch.from_numpy(preprocess(frame, self.input_size, self.cover))[None]
         with torch.no_grad():
-            position, confidence = self.model.softargmax.windowed(self._reduced_map(x), self.window)
+            position, confidence = self._locate(x)
         return position[0, 0].numpy().astype(float), float(confidence[0, 0])
 
     def locate(self, frame: np.ndarray) -> tuple[np.ndarray, float, bool]:
@@ -96,22 +96,23 @@ class Predictor:
         return Prediction(uv, to_px200(uv), self.head(uv, float(s)), confidence, lost)
 
 
-class _ReducedMap(torch.nn.Module):
-    def __init__(self, model: ThesisCNN):
+class _Locate(torch.nn.Module):
+    def __init__(self, model: ThesisCNN, window: int):
         super().__init__()
-        self.model = model
+        self.model, self.window = model, window
 
-    def forward(self, x: torch.Tensor) -> torch.Tensor:
-        return self.model.reduced_map(x)
+    def forward(self, x: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        return self.model.softargmax.windowed(self.model.reduced_map(x), self.window)
 
 
-def _compiled_reduced_map(model: ThesisCNN, size: int):
-    """The conv layers traced and frozen for one frame of the model's size: constant weights let
-    TorchScript fold the biases and fuse each convolution with its ReLU."""
+def _compiled_locate(model: ThesisCNN, size: int, window: int):
+    """The conv layers and the windowed soft-argmax, traced and frozen for one frame of the model's
+    size: constant weights let TorchScript fold the biases and fuse each convolution with its ReLU,
+    and the soft-argmax's few dozen small operations run without Python between them."""
     example = torch.zeros(1, 3, size, size)
     with warnings.catch_warnings(), torch.no_grad():
         warnings.simplefilter("ignore")  # TorchScript's deprecation notice
-        return torch.jit.freeze(torch.jit.trace(_ReducedMap(model).eval(), example))
+        return torch.jit.freeze(torch.jit.trace(_Locate(model, window).eval(), example))
 
 
 def load_model(path: str | Path | None = None, filters: FilterConfig = FilterConfig(),

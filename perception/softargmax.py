@@ -24,7 +24,7 @@ import math
 import torch
 from torch import nn
 
-from .grid import coordinate_grid
+from .grid import coordinate_grid, map_to_normalized
 
 DEFAULT_INVERSE_TEMPERATURE = math.exp(2.0)  # 7.4, a start that trained well (shared/facts.md)
 DEFAULT_WINDOW = 41
@@ -44,26 +44,28 @@ def soft_argmax(logits: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
     return _expectation(probabilities), probabilities
 
 
-def window_mask(logits: torch.Tensor, window: int) -> torch.Tensor:
-    """Boolean (N, C, H, W): the window x window square around each map's arg-max."""
+def windowed_soft_argmax(logits: torch.Tensor, window: int = DEFAULT_WINDOW) -> tuple[torch.Tensor, torch.Tensor]:
+    """(N, C, H, W) logits -> windowed positions (N, C, 2) and confidences (N, C).
+
+    Only the window x window square around each map's arg-max is read (gathered, the part beyond
+    the border left out), and the confidence is its share of the full softmax, exp(lse(window) -
+    lse(map)): the full map is passed over twice (arg-max, log-sum-exp), not masked and softmaxed.
+    """
     if window < 1 or window % 2 == 0:
         raise ValueError(f"window must be a positive odd number of pixels, got {window}")
     n, c, h, w = logits.shape
-    flat = logits.reshape(n, c, h * w).argmax(dim=-1)
-    row, col = (flat // w)[..., None, None], (flat % w)[..., None, None]
-    rows = torch.arange(h, device=logits.device)[:, None]
-    cols = torch.arange(w, device=logits.device)[None, :]
-    half = window // 2
-    return ((rows - row).abs() <= half) & ((cols - col).abs() <= half)
-
-
-def windowed_soft_argmax(logits: torch.Tensor, window: int = DEFAULT_WINDOW) -> tuple[torch.Tensor, torch.Tensor]:
-    """(N, C, H, W) logits -> windowed positions (N, C, 2) and confidences (N, C)."""
-    mask = window_mask(logits, window)
-    inside = logits.masked_fill(~mask, float("-inf"))
-    positions, _ = soft_argmax(inside)
-    _, full = soft_argmax(logits)
-    return positions, (full * mask).sum((-2, -1))
+    flat = logits.reshape(n, c, h * w)
+    peak = flat.argmax(dim=-1)
+    offsets = torch.arange(window, device=logits.device) - window // 2
+    rows, cols = (peak // w)[..., None] + offsets, (peak % w)[..., None] + offsets    # (N, C, window)
+    inside = ((rows >= 0) & (rows < h))[..., :, None] & ((cols >= 0) & (cols < w))[..., None, :]
+    index = rows.clamp(0, h - 1)[..., :, None] * w + cols.clamp(0, w - 1)[..., None, :]
+    patch = flat.gather(-1, index.reshape(n, c, -1)).reshape(index.shape).masked_fill(~inside, float("-inf"))
+    lse = torch.logsumexp(patch.reshape(n, c, -1), dim=-1)
+    probabilities = torch.exp(patch - lse[..., None, None])
+    nu, nv = map_to_normalized(cols, w).to(logits.dtype), map_to_normalized(rows, h).to(logits.dtype)
+    positions = torch.stack([(probabilities.sum(-2) * nu).sum(-1), (probabilities.sum(-1) * nv).sum(-1)], dim=-1)
+    return positions, torch.exp(lse - torch.logsumexp(flat, dim=-1))
 
 
 class SpatialSoftArgmax(nn.Module):

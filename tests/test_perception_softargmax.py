@@ -6,7 +6,6 @@ from perception.grid import map_to_normalized
 from perception.softargmax import (
     SpatialSoftArgmax,
     soft_argmax,
-    window_mask,
     windowed_soft_argmax,
 )
 
@@ -80,10 +79,24 @@ def test_confidence_is_window_mass():
 
 
 def test_window_is_clipped_at_the_border():
-    mask = window_mask(delta(0, 79, 1.0), window=7)[0, 0]
-    assert mask.sum() == 4 * 4 and mask[:4, 76:].all()
+    # a corner peak: the 7x7 window keeps its 4x4 part on the map, so the mass there is 16 pixels'
+    _, confidence = windowed_soft_argmax(delta(0, 79, 1.0), window=7)
+    assert np.isclose(confidence.item(), (np.e + 15) / (np.e + H * W - 1), rtol=1e-5)
     with pytest.raises(ValueError, match="odd"):
-        window_mask(delta(0, 0, 1.0), window=4)
+        windowed_soft_argmax(delta(0, 0, 1.0), window=4)
+
+
+def test_the_window_matches_a_masked_softmax_over_the_whole_map():
+    """The gathered window gives what restricting the full map's softmax to the square would."""
+    x = torch.randn(2, 3, 37, 53) * 4
+    positions, confidence = windowed_soft_argmax(x, window=9)
+    flat = x.reshape(2, 3, -1)
+    peak = flat.argmax(-1)
+    rows, cols = torch.meshgrid(torch.arange(37), torch.arange(53), indexing="ij")
+    mask = (((rows - (peak // 53)[..., None, None]).abs() <= 4) & ((cols - (peak % 53)[..., None, None]).abs() <= 4))
+    want, full = soft_argmax(x.masked_fill(~mask, float("-inf")))[0], soft_argmax(x)[1]
+    torch.testing.assert_close(positions, want, atol=1e-6, rtol=0)
+    torch.testing.assert_close(confidence, (full * mask).sum((-2, -1)), atol=1e-6, rtol=0)
 
 
 def test_gradients_reach_the_features_and_the_temperature():

@@ -127,14 +127,15 @@ def bench_perception(predictor, frames: list[np.ndarray], n: int = 200) -> dict:
     return _stats(samples, 1e6)
 
 
-def bench_predict_200(frames: list[np.ndarray], n: int = 100, threads: int = 2) -> dict:
+def bench_predict_200(frames: list[np.ndarray], n: int = 300, threads: int = 2) -> dict:
     """`predict` of a ThesisCNN(input_size=200): the thesis' input size, seeded weights, on both
-    cores (the loop's 96x96 perception keeps to one, beside the renderer)."""
+    cores (the loop's 96x96 perception keeps to one, beside the renderer), in its steady state: the
+    first calls of a new model (TorchScript's profiling runs, oneDNN's kernels) are left out."""
     from perception import Predictor, ThesisCNN
 
     predictor = Predictor(ThesisCNN(input_size=200, seed=0), threads=threads)
     cycle = itertools.cycle(frames)
-    samples = _timed(lambda: predictor.predict(next(cycle), 0.5), n, warmup=20)
+    samples = _timed(lambda: predictor.predict(next(cycle), 0.5), n, warmup=50)
     return {**_stats(samples, 1e6), "threads": threads}
 
 

@@ -6,6 +6,8 @@ from dmp import wrap
 from lwr_control.config import EpisodeConfig
 from lwr_control.demonstrator import DemoTiming, sweep_demonstration, via_point
 from lwr_control.episode import Stack
+from lwr_control.ik import tool_pose
+from lwr_control.task import home_configuration
 from lwr_control.world import Layout
 
 DT = 0.002
@@ -53,9 +55,6 @@ def test_the_demonstration_sweeps_the_trash_into_the_dustpan(rel):
 def test_every_sweep_from_the_outside_ring_stays_within_the_arms_reach(lwr_ik, rel):
     """The ring of `--region outside` starts (half the region's size around it, corners included):
     the arm reaches the whole demonstrated path with the blade down, clear of its joint limits."""
-    from lwr_control.ik import tool_pose
-    from lwr_control.task import home_configuration
-
     layout = Layout()
     q = home_configuration(lwr_ik, layout)
     _, X = sweep_demonstration(layout, layout.region_point(*rel), 8.0, DT)

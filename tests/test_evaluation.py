@@ -61,7 +61,7 @@ def test_unknown_policy_and_missing_teacher_are_reported(tmp_path):
 
 def test_a_run_log_replays_through_the_gate_within_millimetres(tmp_path):
     stack = Stack(EpisodeConfig(duration=4.0, video=False))
-    stack.run("teacher", "marker", (0.54, 0.02), out_dir=tmp_path / "run")
+    stack.run("teacher", "marker", stack.layout.region_point(0.33, 0.55), out_dir=tmp_path / "run")
     report = replay(stack, tmp_path / "run" / "log.csv")
     assert report["tool_error_m"]["max"] < 0.005 and report["stop_reason"] is None
     with pytest.raises(ValueError, match="neither a recorded motion folder nor a log"):

@@ -22,7 +22,7 @@ def stack():
 ])
 @pytest.mark.parametrize("policy", ["teacher", "cnn"])
 def test_every_fault_ends_in_a_controlled_stop_without_violations(stack, kind, reason, policy):
-    summary = stack.run(policy, "marker", (0.54, 0.02), faults=[Fault(kind, 2.0)])
+    summary = stack.run(policy, "marker", stack.layout.region_point(0.33, 0.55), faults=[Fault(kind, 2.0)])
     assert summary["stop_reason"].startswith(reason), summary["stop_reason"]
     assert summary["violations"] == 0
     assert 2.0 <= summary["stop"]["t_request_s"] <= 2.0 + stack.config.perception_timeout + 0.04
@@ -54,7 +54,7 @@ def test_the_stop_method_of_the_stack_presses_the_running_gate(stack):
     def press(k, n):
         if k == 1000:
             stack.stop("test button")
-    summary = stack.run("teacher", "marker", (0.54, 0.02), progress=press)
+    summary = stack.run("teacher", "marker", stack.layout.region_point(0.33, 0.55), progress=press)
     assert summary["stop_reason"] == "test button" and summary["violations"] == 0
 
 

@@ -78,7 +78,7 @@ def test_projection_matches_the_rendered_image_to_a_pixel(lwr_ik):
     q_home = home_configuration(lwr_ik, w.layout)
     seg = mujoco.Renderer(w.physics.model.ptr, w.camera.height, w.camera.width)
     seg.enable_segmentation_rendering()
-    for xy in [(0.50, -0.08), (0.60, 0.12), (0.37, 0.0)]:
+    for xy in [w.layout.region_point(0.0, 0.1), w.layout.region_point(0.85, 1.0), w.layout.region_point(-1.1, 0.45)]:
         w.reset(q_home, xy)
         seg.update_scene(w.physics.data.ptr, camera=w.camera.name)
         mask = np.isin(seg.render()[..., 0], w._trash_geoms)
@@ -142,8 +142,8 @@ def test_trash_off_the_straight_path_stays_where_it_was():
 
 def test_the_same_episode_twice_is_identical_bit_for_bit(tmp_path):
     stack = Stack(EpisodeConfig(duration=2.0, video=False))
-    a = stack.run("teacher", "sponge", (0.54, 0.05), out_dir=tmp_path / "a")
-    b = stack.run("teacher", "sponge", (0.54, 0.05), out_dir=tmp_path / "b")
+    a = stack.run("teacher", "sponge", stack.layout.region_point(0.33, 0.68), out_dir=tmp_path / "a")
+    b = stack.run("teacher", "sponge", stack.layout.region_point(0.33, 0.68), out_dir=tmp_path / "b")
     assert (tmp_path / "a" / "log.csv").read_bytes() == (tmp_path / "b" / "log.csv").read_bytes()
     assert a["trash_final"] == b["trash_final"]
 

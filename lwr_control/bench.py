@@ -3,9 +3,12 @@ and print; never a timed test). Figures that compare are measured in the same ru
 
 What runs:
 - IK.step alone, and its floor: bare Ruckig (one update) plus one Pinocchio Jacobian and SE(3) error;
+- the control tick without perception (DMP, IK, gate): one episode (after a warm-up one) of the
+  `straight` policy, no camera;
 - one episode (after a warm-up one) of the `cnn` policy with the shipped weights, the camera at 30 Hz and perception on
-  every frame: the control tick without perception (policy head, DMP, IK, gate), the physics step,
-  the render, the perception per frame, and the real-time factor (simulated s per wall s);
+  every frame: its control tick (policy head, DMP, IK, gate; the camera's work between ticks slows
+  the ticks that follow it), the physics step, the render, the perception per frame, and the
+  real-time factor (simulated s per wall s);
 - perception per frame again on rendered frames, against a plain matrix product with as many
   multiply-adds as the CNN's conv layers at its input size (im2col: (H W, C_in k^2) @ (C_in k^2, C_out)
   per layer), on the same number of threads;
@@ -150,6 +153,16 @@ def targets_met(result: dict) -> dict:
             for name, (value, rule) in figures.items()}
 
 
+def bench_control_tick(stack: Stack) -> dict:
+    """The control tick without perception (DMP, IK, gate) over a whole episode of the `straight`
+    policy, no camera, after a warm-up episode."""
+    start = stack.layout.region_point(0.5, 0.5)
+    stack.run("straight", "marker", start)
+    timing: dict = {}
+    stack.run("straight", "marker", start, timing=timing)
+    return _stats(timing["tick"])
+
+
 def run_episode_benchmark(stack: Stack, policy: str = POLICY) -> dict:
     """One whole episode of the policy at the configured camera rate, after a warm-up episode (the
     first builds the renderer and the perception's kernels); the loop times its parts."""
@@ -160,7 +173,7 @@ def run_episode_benchmark(stack: Stack, policy: str = POLICY) -> dict:
     summary = stack.run(policy, "marker", stack.layout.region_point(0.5, 0.5), recorder=recorder, timing=timing)
     wall, cpu = time.perf_counter() - t0, time.process_time() - cpu0
     return {
-        "tick_us": _stats(timing["tick"]),
+        "tick_in_vision_episode_us": _stats(timing["tick"]),
         "physics_us": _stats(timing["physics"]),
         "render_ms": _stats(timing["render"], 1e6),
         "perception_ms": _stats(timing["perception"], 1e6) if "perception" in timing else None,
@@ -179,7 +192,8 @@ def run_benchmarks() -> dict:
     logging.disable(logging.WARNING)
     load_start = os.getloadavg()
     stack = Stack(EpisodeConfig(video=True))
-    result = {"ik_step_us": bench_ik_step(stack), "baseline_ruckig_plus_pinocchio_us": bench_baseline(stack)}
+    result = {"ik_step_us": bench_ik_step(stack), "baseline_ruckig_plus_pinocchio_us": bench_baseline(stack),
+              "tick_us": bench_control_tick(stack)}
     result.update(run_episode_benchmark(stack))
     baseline = result["baseline_ruckig_plus_pinocchio_us"]["median"]
     result["tick_over_baseline_median"] = result["tick_us"]["median"] / baseline

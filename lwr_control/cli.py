@@ -206,8 +206,9 @@ def build_parser() -> argparse.ArgumentParser:
 
     bench = sub.add_parser("bench", help="measure the latency of the control tick's parts",
                            description="Median and p99 of the IK step, the control tick without perception "
-                                       "(policy head, DMP, IK, gate), the physics step, the render and the perception "
-                                       "per frame, with a bare Ruckig + Pinocchio baseline and a plain matrix product "
+                                       "(DMP, IK, gate; an episode with no camera), the control tick, physics step, "
+                                       "render and perception per frame of a cnn episode, "
+                                       "with a bare Ruckig + Pinocchio baseline and a plain matrix product "
                                        "of the CNN's multiply-adds measured in the same run; perception at 200x200 "
                                        "input; the real-time factor of one cnn episode (30 Hz camera).")
     bench.add_argument("--json", action="store_true", help="print one JSON object")

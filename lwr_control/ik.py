@@ -20,7 +20,8 @@ from pathlib import Path
 
 import numpy as np
 import pinocchio as pin
-from scipy.linalg.lapack import dposv
+
+from safety.compiled import kernel
 
 from .robot import load_pinocchio
 
@@ -64,27 +65,102 @@ class IKInfo:
                 "orientation_error": self.orientation_error, "iterations": self.iterations}
 
 
+@kernel
+def _rigid_transform_fault(T) -> int:
+    """0 for a 4x4 array of finite values whose rotation block R has R R^T = I (to 1e-6) and
+    det R > 0; 1 for non-finite values; 2 for a block that is not a rotation."""
+    for i in range(4):
+        for j in range(4):
+            if not np.isfinite(T[i, j]):
+                return 1
+    orthogonality = 0.0  # |R R^T - I|^2 over all nine entries
+    for i in range(3):
+        for j in range(3):
+            dot = T[i, 0] * T[j, 0] + T[i, 1] * T[j, 1] + T[i, 2] * T[j, 2] - (1.0 if i == j else 0.0)
+            orthogonality += dot * dot
+    det = (T[0, 0] * (T[1, 1] * T[2, 2] - T[1, 2] * T[2, 1]) - T[0, 1] * (T[1, 0] * T[2, 2] - T[1, 2] * T[2, 0])
+           + T[0, 2] * (T[1, 0] * T[2, 1] - T[1, 1] * T[2, 0]))
+    return 0 if orthogonality < 1e-12 and det > 0.0 else 2
+
+
 def _as_se3(T_target) -> pin.SE3:
     """The target as pin.SE3, checked: 16 finite values, a rotation block R with R R^T = I (to 1e-6)
-    and det R > 0. Written for the 500 Hz path: on Python floats, since numpy's per-call overhead on
-    a 4x4 matrix costs more than the arithmetic (11 -> 4 us a call)."""
+    and det R > 0."""
     if isinstance(T_target, pin.SE3):
         T_target = T_target.homogeneous
     T = np.asarray(T_target, dtype=float)
     if T.shape != (4, 4):
         raise ValueError(f"T_target must be a 4x4 homogeneous matrix, got shape {T.shape}")
-    (a, b, c, x), (d, e, f, y), (g, h, i, z), (l0, l1, l2, l3) = T.tolist()
-    # a sum of squares is finite only if every term is (NaN and inf propagate)
-    if not math.isfinite(a * a + b * b + c * c + d * d + e * e + f * f + g * g + h * h + i * i
-                         + x * x + y * y + z * z + l0 * l0 + l1 * l1 + l2 * l2 + l3 * l3):
+    fault = _rigid_transform_fault(T)
+    if fault == 1:
         raise ValueError("T_target contains non-finite values (NaN or inf)")
-    # |R R^T - I|^2 over all nine entries: the three diagonal terms and twice the three off-diagonal ones
-    rr = ((a * a + b * b + c * c - 1.0) ** 2 + (d * d + e * e + f * f - 1.0) ** 2 + (g * g + h * h + i * i - 1.0) ** 2
-          + 2.0 * ((a * d + b * e + c * f) ** 2 + (a * g + b * h + c * i) ** 2 + (d * g + e * h + f * i) ** 2))
-    det = a * (e * i - f * h) - b * (d * i - f * g) + c * (d * h - e * g)
-    if not (rr < 1e-12 and det > 0):
+    if fault == 2:
         raise ValueError("T_target's rotation block is not a rotation matrix")
     return pin.SE3(T)
+
+
+@kernel
+def _cholesky_solve(A, b):
+    """(x, w): the solution of A x = b for a symmetric positive definite A, by its Cholesky factor
+    L L^T = A, and w = prod(diag L) = sqrt(det A); w = 0 (and x undefined) if A is not positive
+    definite. For the 6x6 systems of one IK tick a plain loop beats LAPACK's call overhead."""
+    n = b.size
+    L = np.zeros((n, n))
+    w = 1.0
+    for j in range(n):
+        d = A[j, j]
+        for k in range(j):
+            d -= L[j, k] * L[j, k]
+        if not d > 0.0:
+            return np.zeros(n), 0.0
+        L[j, j] = np.sqrt(d)
+        w *= L[j, j]
+        for i in range(j + 1, n):
+            x = A[i, j]
+            for k in range(j):
+                x -= L[i, k] * L[j, k]
+            L[i, j] = x / L[j, j]
+    y = b.copy()
+    for i in range(n):  # L y = b
+        for k in range(i):
+            y[i] -= L[i, k] * y[k]
+        y[i] /= L[i, i]
+    for i in range(n - 1, -1, -1):  # L^T x = y
+        for k in range(i + 1, n):
+            y[i] -= L[k, i] * y[k]
+        y[i] /= L[i, i]
+    return y, w
+
+
+@kernel
+def _damped_least_squares(J, e, z, damping, singular_damping, threshold):
+    """dq = J^T A^-1 (e - J z) + z, A = J J^T + lambda^2 I, lambda raised as sqrt(det(J J^T)) falls
+    below threshold (the module docstring's step, with z the posture task's pull)."""
+    m, n = J.shape
+    r = e - J @ z
+    JJt = J @ J.T
+    A = JJt + damping**2 * np.eye(m)
+    y, w = _cholesky_solve(A, r)
+    if w < threshold:
+        lam2 = damping**2 + singular_damping**2 * (1.0 - w / threshold) ** 2
+        y, w = _cholesky_solve(JJt + lam2 * np.eye(m), r)
+    return J.T @ y + z
+
+
+@kernel
+def _differential_step(J, e, q, posture, gain, damping, singular_damping, threshold, v_max, dt, q_min, q_max):
+    """One tick: the damped least-squares step towards e with the posture pull gain (posture - q),
+    scaled so that no joint exceeds v_max over dt, the result clipped into [q_min, q_max]."""
+    dq = _damped_least_squares(J, e, gain * (posture - q), damping, singular_damping, threshold)
+    ratio = 0.0
+    for i in range(q.size):
+        ratio = max(ratio, abs(dq[i]) / (v_max[i] * dt))
+    if ratio <= 1.0:
+        ratio = 1.0
+    out = np.empty(q.size)
+    for i in range(q.size):
+        out[i] = min(max(q[i] + dq[i] / ratio, q_min[i]), q_max[i])
+    return out
 
 
 class IK:
@@ -107,7 +183,6 @@ class IK:
         self.posture = (0.5 * (self.q_min + self.q_max) if posture is None
                         else self._check_q(posture, "posture"))
         self._eye = np.eye(6)
-        self._damped_eye = config.damping ** 2 * self._eye
 
     @classmethod
     def from_urdf(cls, path: str | Path, frame: str = "tool", config: IKConfig = IKConfig(), posture=None) -> "IK":
@@ -147,26 +222,13 @@ class IK:
         """One damped least-squares step with the posture task in the nullspace.
 
         With A = J J^T + lambda^2 I and z = k_p (q_posture - q), the step of the module docstring is
-        dq = J^T A^-1 e + (I - J^T A^-1 J) z = J^T A^-1 (e - J z) + z: one right-hand side.
-        LAPACK's dposv solves it and returns the Cholesky factor L of J J^T + lambda_0^2 I, whose
-        diagonal gives the manipulability w = prod(diag L); only near a singularity is the system
-        solved again with the larger damping. (numpy.linalg.solve costs ~5 us a call here for a 6x6
-        system; dposv ~1 us.)
+        dq = J^T A^-1 e + (I - J^T A^-1 J) z = J^T A^-1 (e - J z) + z: one right-hand side. The
+        Cholesky factor of J J^T + lambda_0^2 I gives the manipulability w = prod(diag L); only near
+        a singularity is the system solved again with the larger damping.
         """
         c = self.config
-        z = posture_gain * (self.posture - q)
-        r = e - J @ z
-        JJt = J @ J.T
-        L, y, info = dposv(JJt + self._damped_eye, r, lower=1)
-        if info == 0:
-            d = L.diagonal().tolist()
-            w = d[0] * d[1] * d[2] * d[3] * d[4] * d[5]
-        else:
-            w = 0.0
-        if w < c.manipulability_threshold:
-            lam2 = c.damping ** 2 + c.singular_damping ** 2 * (1.0 - w / c.manipulability_threshold) ** 2
-            _, y, _ = dposv(JJt + lam2 * self._eye, r, lower=1)
-        return J.T @ y + z
+        return _damped_least_squares(J, e, posture_gain * (self.posture - q), c.damping, c.singular_damping,
+                                     c.manipulability_threshold)
 
     def _lm_step(self, q: np.ndarray, e: np.ndarray, J: np.ndarray, boost: float = 1.0) -> np.ndarray:
         """Levenberg-Marquardt step with damping lambda^2 = lambda_0^2 + |e|^2 / 100 (large far from
@@ -233,11 +295,9 @@ class IK:
         if not (math.isfinite(dt) and dt > 0):
             raise ValueError(f"dt must be a positive number, got {dt!r}")
         e, J = self._error_and_jacobian(q, target)
-        dq = self._dls_step(q, e, J, self.config.posture_gain)
-        ratio = float((np.abs(dq) / (self.v_max * dt)).max())  # the method skips np.max's Python wrapper
-        if ratio > 1.0:
-            dq /= ratio
-        return np.minimum(np.maximum(q + dq, self.q_min), self.q_max)
+        c = self.config
+        return _differential_step(J, e, q, self.posture, c.posture_gain, c.damping, c.singular_damping,
+                                  c.manipulability_threshold, self.v_max, dt, self.q_min, self.q_max)
 
 
 def tool_pose(x: float, y: float, yaw: float, height: float) -> np.ndarray:

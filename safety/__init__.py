@@ -1,4 +1,4 @@
-"""The command gate between the control loop and the arm (ruckig + numpy only).
+"""The command gate between the control loop and the arm (ruckig, numpy and numba only).
 
 It never imports the robot stack: limits and forward kinematics are handed in.
 """

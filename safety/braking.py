@@ -11,8 +11,7 @@ The profile assumes the state came from a jerk-limited motion within the same
 limits (|a| <= a_max, and v + a|a|/(2 j_max) within the velocity limit), as
 Ruckig's and this brake's states are.
 
-Per-joint float arithmetic, not numpy: for 7 joints it is several times
-faster than numpy's per-call overhead, and this runs on every tick.
+Per-joint arithmetic, compiled (safety.compiled): it runs for 7 joints on every tick.
 """
 
 from __future__ import annotations
@@ -23,15 +22,17 @@ from functools import cached_property
 
 import numpy as np
 
+from safety.compiled import kernel
 from safety.limits import JointLimits
 
 
+@kernel
 def _phases(v: float, a: float, a_max: float, j_max: float) -> tuple[float, float, float, float]:
     """(sign, t1, t2, t3): jerk -sign*j_max for t1, 0 for t2, +sign*j_max for t3."""
     # In the frame where the velocity left after zeroing the acceleration is
     # non-negative, braking means negative jerk first.
-    # Conditional expressions stand in for copysign, min and max (the same results, zeros' signs
-    # included): builtin calls dominate this function's cost, and it runs for 7 joints every tick.
+    # Conditional expressions stand in for copysign, min and max: the same results, zeros' signs
+    # included (min and max would pick either of -0.0 and 0.0).
     coast = v + a * abs(a) / (2.0 * j_max)
     if coast != 0.0:
         sign = 1.0 if coast > 0.0 else -1.0
@@ -57,8 +58,10 @@ def _phases(v: float, a: float, a_max: float, j_max: float) -> tuple[float, floa
     return sign, (as_ - peak) / j_max, t2, -peak / j_max
 
 
+@kernel
 def _advance(q: float, v: float, a: float, sign: float, j_max: float, t1: float, t2: float, t3: float, t: float):
-    for jerk, h in ((-sign * j_max, t1), (0.0, t2), (sign * j_max, t3)):
+    for phase in range(3):
+        jerk, h = (-sign * j_max, t1) if phase == 0 else ((0.0, t2) if phase == 1 else (sign * j_max, t3))
         h = min(h, t)
         q += h * (v + h * (a / 2.0 + h * jerk / 6.0))
         v += h * (a + h * jerk / 2.0)
@@ -69,6 +72,7 @@ def _advance(q: float, v: float, a: float, sign: float, j_max: float, t1: float,
     return q, v, a
 
 
+@kernel
 def _rest(q: float, v: float, a: float, sign: float, j_max: float, t1: float, t2: float, t3: float) -> float:
     """Where the brake comes to rest: `_advance` to the end of all three phases, unrolled (the same
     arithmetic, so the same values), because the workspace check asks for it on every tick."""
@@ -82,6 +86,7 @@ def _rest(q: float, v: float, a: float, sign: float, j_max: float, t1: float, t2
     return q + t3 * (v + t3 * (a / 2.0 + t3 * sign * j_max / 6.0))
 
 
+@kernel
 def _turn(q: float, v: float, a: float, sign: float, j_max: float) -> float:
     # The only place the brake can reverse before its end: moving against the
     # braking side while the acceleration still pushes towards it (first
@@ -93,6 +98,7 @@ def _turn(q: float, v: float, a: float, sign: float, j_max: float) -> float:
     return q + sign * tau * (vs + tau * (as_ / 2.0 - tau * j_max / 6.0))
 
 
+@kernel
 def reach_bound(v: float, a: float, a_max: float, j_max: float) -> float:
     """An upper bound on how far a joint moves, either way, along its brake from (v, a).
 
@@ -104,6 +110,7 @@ def reach_bound(v: float, a: float, a_max: float, j_max: float) -> float:
     return speed * ((abs(a) + 2.0 * a_max) / j_max + speed / a_max)
 
 
+@kernel
 def stop_interval(q: float, v: float, a: float, a_max: float, j_max: float) -> tuple[float, float]:
     """Lowest and highest position of one joint along its brake from (q, v, a)."""
     sign, t1, t2, t3 = _phases(v, a, a_max, j_max)
@@ -112,61 +119,92 @@ def stop_interval(q: float, v: float, a: float, a_max: float, j_max: float) -> t
     return min(q, q_turn, q_stop), max(q, q_turn, q_stop)
 
 
+@kernel
+def _brake_at(q, v, a, a_max, j_max, t):
+    """(q, v, a) of every joint after t seconds of braking, as rows of one (3, n) array."""
+    out = np.empty((3, q.size))
+    for i in range(q.size):
+        sign, t1, t2, t3 = _phases(v[i], a[i], a_max[i], j_max[i])
+        out[0, i], out[1, i], out[2, i] = _advance(q[i], v[i], a[i], sign, j_max[i], t1, t2, t3, t)
+    return out
+
+
+@kernel
+def _stop_positions(q, v, a, a_max, j_max):
+    out = np.empty(q.size)
+    for i in range(q.size):
+        sign, t1, t2, t3 = _phases(v[i], a[i], a_max[i], j_max[i])
+        out[i] = _rest(q[i], v[i], a[i], sign, j_max[i], t1, t2, t3)
+    return out
+
+
+@kernel
+def _extent(q, v, a, a_max, j_max):
+    """(lowest, highest) position of every joint along its brake, as rows of one (2, n) array."""
+    out = np.empty((2, q.size))
+    for i in range(q.size):
+        out[0, i], out[1, i] = stop_interval(q[i], v[i], a[i], a_max[i], j_max[i])
+    return out
+
+
+@kernel
+def _times_and_distances(q, v, a, a_max, j_max):
+    """Time to standstill and path length of every joint's brake, as rows of one (2, n) array."""
+    out = np.empty((2, q.size))
+    for i in range(q.size):
+        sign, t1, t2, t3 = _phases(v[i], a[i], a_max[i], j_max[i])
+        q_turn = _turn(q[i], v[i], a[i], sign, j_max[i])
+        q_stop = _rest(q[i], v[i], a[i], sign, j_max[i], t1, t2, t3)
+        out[0, i] = t1 + t2 + t3
+        out[1, i] = abs(q_turn - q[i]) + abs(q_stop - q_turn)
+    return out
+
+
+def _vector(x) -> np.ndarray:
+    return np.ascontiguousarray(x, dtype=float)
+
+
 @dataclass(frozen=True)
 class BrakeProfile:
-    """The brake of every joint from the state (q, v, a); positions as lists of floats."""
+    """The brake of every joint from the state (q, v, a), each an array over the joints."""
 
-    q: list[float]
-    v: list[float]
-    a: list[float]
-    a_max: list[float]
-    j_max: list[float]
+    q: np.ndarray
+    v: np.ndarray
+    a: np.ndarray
+    a_max: np.ndarray
+    j_max: np.ndarray
 
     @classmethod
     def from_state(cls, q, v, a, limits: JointLimits) -> BrakeProfile:
-        q, v, a = (np.asarray(x, dtype=float).tolist() for x in (q, v, a))
-        return cls(q, v, a, limits.a_max.tolist(), limits.j_max.tolist())
+        return cls(_vector(q), _vector(v), _vector(a), _vector(limits.a_max), _vector(limits.j_max))
 
-    @cached_property
-    def phases(self) -> list[tuple[float, float, float, float]]:
-        """(sign, t1, t2, t3) per joint, see :func:`_phases`; computed when first needed."""
-        return [_phases(*args) for args in zip(self.v, self.a, self.a_max, self.j_max)]
+    def _args(self):
+        return self.q, self.v, self.a, self.a_max, self.j_max
 
-    def at(self, t: float) -> tuple[list[float], list[float], list[float]]:
+    def at(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(q, v, a) after t seconds of braking; exactly at rest once a joint's profile is over."""
-        states = [_advance(*args, *p, t) for *args, p in zip(self.q, self.v, self.a, self.j_max, self.phases)]
-        q, v, a = zip(*states)
-        return list(q), list(v), list(a)
+        q, v, a = _brake_at(*self._args(), float(t))
+        return q, v, a
 
     @cached_property
-    def q_stop(self) -> list[float]:
+    def q_stop(self) -> np.ndarray:
         """Where each joint comes to rest."""
-        # the phases joint by joint, not through the cached list: the workspace check asks for this
-        # every tick, and the list is needed only near a bound (extent) or when braking (at)
-        stops = []
-        for q, v, a, a_max, j_max in zip(self.q, self.v, self.a, self.a_max, self.j_max):
-            sign, t1, t2, t3 = _phases(v, a, a_max, j_max)
-            stops.append(_rest(q, v, a, sign, j_max, t1, t2, t3))
-        return stops
+        return _stop_positions(*self._args())
 
-    @cached_property
-    def _q_turn(self) -> list[float]:
-        return [_turn(q, v, a, p[0], j) for q, v, a, j, p in zip(self.q, self.v, self.a, self.j_max, self.phases)]
-
-    def extent(self) -> tuple[list[float], list[float]]:
+    def extent(self) -> tuple[np.ndarray, np.ndarray]:
         """(lowest, highest) position of each joint along the whole brake."""
-        points = list(zip(self.q, self._q_turn, self.q_stop))
-        return [min(p) for p in points], [max(p) for p in points]
+        lowest, highest = _extent(*self._args())
+        return lowest, highest
 
     @property
     def time(self) -> np.ndarray:
         """Time to standstill per joint (s)."""
-        return np.array([t1 + t2 + t3 for _, t1, t2, t3 in self.phases])
+        return _times_and_distances(*self._args())[0]
 
     @property
     def distance(self) -> np.ndarray:
         """Path length travelled by each joint until standstill (rad)."""
-        return np.array([abs(t - q) + abs(s - t) for q, t, s in zip(self.q, self._q_turn, self.q_stop)])
+        return _times_and_distances(*self._args())[1]
 
 
 def braking_time_and_distance(v, a, limits: JointLimits) -> tuple[np.ndarray, np.ndarray]:

@@ -10,7 +10,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from safety.braking import BrakeProfile, braking_time_and_distance, stop_interval
+from safety.braking import BrakeProfile, braking_time_and_distance
 from safety.checks import (
     CommandCheck,
     FiniteCheck,
@@ -20,15 +20,14 @@ from safety.checks import (
     Watchdog,
     WorkspaceCheck,
 )
+from safety.compiled import kernel
+from safety.goal import goal_acceleration, goal_position_and_velocity
 from safety.limits import JointLimits
 from safety.planner import PlannerError, RuckigPlanner
 from safety.tracker import JerkTracker
 from safety.records import LIMITED, OK, STOPPED, STOPPING, Command, JointState, StopRecord, Target, fault
 
 logger = logging.getLogger(__name__)
-
-GOAL_INSET = 1e-6
-"""rad by which clipped goals stay inside [lower, upper]."""
 
 PLAUSIBLE_RTOL = 1e-9
 """Relative slack on Ruckig's velocity and acceleration before its output counts as a failure."""
@@ -110,23 +109,15 @@ class SafetyGate:
             self.target_checks.append(RateCheck(max_target_step, q0))
         if max_age:
             self.target_checks.append(Watchdog(max_age))
-        self.command_checks: list[CommandCheck] = [PositionLimitCheck(self.lower, self.upper, limits)]
+        self.command_checks: list[CommandCheck] = [PositionLimitCheck(self.lower, self.upper)]
         if workspace is not None:
             self.command_checks.append(workspace)
         self._planner = RuckigPlanner(limits, dt)
         self._tracker = JerkTracker(limits, dt)
-        self._v_goal_last = [0.0] * limits.dof
-        self._a_goal_cap = (0.9 * np.asarray(limits.a_max, dtype=float)).tolist()
-        self._lower, self._upper = self.lower.tolist(), self.upper.tolist()
-        self._goal_lower, self._goal_upper = self.lower + GOAL_INSET, self.upper - GOAL_INSET
-        self._limit_lists = (limits.v_max.tolist(), limits.a_max.tolist(), limits.j_max.tolist())
-        # reach_bound's (|a| + 2 a_max) / j_max at a = 0, per joint
-        self._reach_terms = [(0.0 + 2.0 * a_max) / j_max for a_max, j_max in zip(*self._limit_lists[1:])]
-        slack = 1.0 + PLAUSIBLE_RTOL
-        # the plausibility bounds, multiplied out once (the same floats as multiplying every tick)
-        self._plausible_limits = [(v_max * slack, a_max * slack, 2.0 * j_max)
-                                  for v_max, a_max, j_max in zip(*self._limit_lists)]
+        self._v_max, self._a_max, self._j_max = (np.array(x, dtype=float) for x in (limits.v_max, limits.a_max,
+                                                                                    limits.j_max))
         self._zeros = np.zeros(n)
+        self._v_goal_last = self._zeros
         self._state = JointState(q0, self._zeros, self._zeros)
         self._ticks = 0
         self._lock = threading.Lock()
@@ -218,13 +209,14 @@ class SafetyGate:
 
         q_goal, v_goal, clipped = self._goal(target)
         reasons = ("target_clipped",) if clipped else ()
-        a_goal = self._goal_acceleration(v_goal)
+        a_goal = goal_acceleration(v_goal, self._v_goal_last, self._a_max, self.dt)
+        self._v_goal_last = v_goal
         try:
             if self._tracker.captures(self._state, q_goal, v_goal):
                 candidate = self._tracker.step(self._state, q_goal, v_goal, a_goal)
             else:
-                candidate = self._planner.step(self._state, np.array(q_goal), np.array(v_goal), np.array(a_goal))
-            if not self._plausible(candidate):
+                candidate = self._planner.step(self._state, q_goal, v_goal, a_goal)
+            if not _plausible(candidate.q, candidate.v, candidate.a, self._v_max, self._a_max, self._j_max):
                 raise PlannerError(f"implausible output q={candidate.q} v={candidate.v} a={candidate.a}")
         except Exception as error:  # Ruckig raises on some valid inputs; brake instead
             if "ruckig" not in self._reasons:
@@ -241,67 +233,17 @@ class SafetyGate:
                 return self._brake_tick(LIMITED, reasons + (check.name,))
         return self._commit(candidate, LIMITED if reasons else OK, reasons)
 
-    def _goal(self, target: Target) -> tuple[list[float], list[float], bool]:
-        # goals stop GOAL_INSET inside the bounds: a time-optimal approach to a goal exactly on a bound
-        # carries rounding that the brake check sees as crossing it, and the joint would never arrive
-        q_goal = np.minimum(np.maximum(target.q, self._goal_lower), self._goal_upper).tolist()
-        clipped = q_goal != target.q.tolist()
-        if target.v is None:
-            return q_goal, self._zeros, clipped
-        v_goal = []
-        for q, q_asked, v, lower, upper, v_max, a_max, j_max, rest_term in zip(
-            q_goal, target.q.tolist(), target.v.tolist(), self._lower, self._upper, *self._limit_lists,
-            self._reach_terms
-        ):
-            if q != q_asked:
-                v = 0.0
-            elif -v_max > v:  # min(max(v, -v_max), v_max) as comparisons: cheaper, the same floats
-                v = -v_max
-            elif v_max < v:
-                v = v_max
-            # A goal velocity whose own brake leaves the bounds cannot be met there.
-            if v != 0.0:
-                # reach_bound(v, 0.0, a_max, j_max) with its constant term precomputed (the same floats)
-                speed = abs(v)
-                reach = speed * (rest_term + speed / a_max)
-                if not (lower <= q - reach and q + reach <= upper):
-                    lowest, highest = stop_interval(q, v, 0.0, a_max, j_max)
-                    if lowest < lower or highest > upper:
-                        v = 0.0
-            v_goal.append(v)
-        return q_goal, v_goal, clipped or v_goal != target.v.tolist()
-
-    def _goal_acceleration(self, v_goal: list[float]) -> list[float]:
-        """The target's acceleration, estimated from its last two velocities and capped at 90 % of the
-        limit; a goal at rest (or held back at a bound) is not accelerating."""
-        a = []
-        for v, v0, cap in zip(v_goal, self._v_goal_last, self._a_goal_cap):
-            if v == 0.0:
-                a.append(0.0)
-                continue
-            estimate = (v - v0) / self.dt
-            # min(max(estimate, -cap), cap) as comparisons: the same floats, without two builtin calls
-            a.append(-cap if -cap > estimate else (cap if cap < estimate else estimate))
-        self._v_goal_last = v_goal
-        return a
-
-    def _plausible(self, s: JointState) -> bool:
-        for q, v, a, (v_bound, a_bound, two_j_max) in zip(s.q.tolist(), s.v.tolist(), s.a.tolist(),
-                                                          self._plausible_limits):
-            # the last term is the brake's precondition: zeroing a stays within v_max
-            if not (math.isfinite(q) and abs(v) <= v_bound and abs(a) <= a_bound):
-                return False
-            if abs(v + a * abs(a) / two_j_max) > v_bound:
-                return False
-        return True
+    def _goal(self, target: Target) -> tuple[np.ndarray, np.ndarray, bool]:
+        """See safety.goal; a target without velocity is approached to rest."""
+        v = self._zeros if target.v is None else target.v
+        return goal_position_and_velocity(target.q, v, self.lower, self.upper, self._v_max, self._a_max,
+                                          self._j_max)
 
     def _brake_from(self, s: JointState) -> BrakeProfile:
-        # BrakeProfile.from_state on the limits' lists made once, not converted every tick
-        return BrakeProfile(s.q.tolist(), s.v.tolist(), s.a.tolist(), self._limit_lists[1], self._limit_lists[2])
+        return BrakeProfile(s.q, s.v, s.a, self._a_max, self._j_max)
 
     def _brake(self) -> JointState:
-        q, v, a = self._brake_from(self._state).at(self.dt)
-        return JointState(np.array(q), np.array(v), np.array(a))
+        return JointState(*self._brake_from(self._state).at(self.dt))
 
     def _brake_tick(self, status: str, reasons: tuple[str, ...]) -> Command:
         return self._commit(self._brake(), status, reasons)
@@ -346,6 +288,20 @@ class SafetyGate:
                 logger.info("safety gate: following the target at t=%.3f s", self.time)
             self._reasons = reasons
         return Command(state.q, state.v, state.a, self.time, status, reasons)
+
+
+@kernel
+def _plausible(q, v, a, v_max, a_max, j_max) -> bool:
+    """Finite, within the velocity and acceleration limits (to PLAUSIBLE_RTOL), and meeting the
+    brake's precondition: zeroing the acceleration at full jerk stays within v_max."""
+    slack = 1.0 + PLAUSIBLE_RTOL
+    for i in range(q.size):
+        v_bound = v_max[i] * slack
+        if not (np.isfinite(q[i]) and abs(v[i]) <= v_bound and abs(a[i]) <= a_max[i] * slack):
+            return False
+        if abs(v[i] + a[i] * abs(a[i]) / (2.0 * j_max[i])) > v_bound:
+            return False
+    return True
 
 
 def _as_target(q_target, v_target, ages) -> Target:

@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from safety.compiled import kernel
 from safety.limits import JointLimits
 from safety.records import JointState
 
@@ -23,52 +24,48 @@ CAPTURE_POSITION = 0.005  # rad: the linear law's jerk saturates about here
 CAPTURE_VELOCITY = 0.05   # rad/s
 
 
+@kernel
+def _captures(q_target, v_target, q, v) -> bool:
+    moving = False
+    for i in range(q.size):
+        if not (abs(q_target[i] - q[i]) < CAPTURE_POSITION and abs(v_target[i] - v[i]) < CAPTURE_VELOCITY):
+            return False
+        moving = moving or v_target[i] != 0.0
+    return moving
+
+
+@kernel
+def _track(q, v, a, q_target, v_target, a_target, a_max, j_max, dt, kp, kv, ka):
+    """One tick of the law for every joint: (q, v, a) as rows of one (3, n) array."""
+    h2, h3 = dt * dt / 2.0, dt**3 / 6.0
+    out = np.empty((3, q.size))
+    for i in range(q.size):
+        j = kp * (q_target[i] - q[i]) + kv * (v_target[i] - v[i]) + ka * (a_target[i] - a[i])
+        j = min(max(j, -j_max[i], (-a_max[i] - a[i]) / dt), j_max[i], (a_max[i] - a[i]) / dt)
+        out[0, i] = q[i] + v[i] * dt + a[i] * h2 + j * h3
+        out[1, i] = v[i] + a[i] * dt + j * h2
+        out[2, i] = a[i] + j * dt
+    return out
+
+
 class JerkTracker:
-    """The law above, per joint on floats (7 joints: faster than numpy's per-call overhead)."""
+    """The law above, for every joint at once."""
 
     def __init__(self, limits: JointLimits, dt: float, bandwidth: float = 25.0):
         if not bandwidth > 0.0:
             raise ValueError(f"bandwidth must be positive, got {bandwidth}")
-        self.dt = dt
-        self._limits = list(zip(limits.a_max.tolist(), limits.j_max.tolist()))
+        self.dt = float(dt)
+        self._a_max = np.array(limits.a_max, dtype=float)
+        self._j_max = np.array(limits.j_max, dtype=float)
         wc = float(bandwidth)
         self._kp, self._kv, self._ka = wc**3, 3.0 * wc**2, 3.0 * wc
 
     @staticmethod
     def captures(state: JointState, q_target, v_target) -> bool:
         """A moving target close enough in position and velocity for the linear law."""
-        # plain loops: all() over generators costs a few microseconds more on this every-tick path
-        if not any(v_target):
-            return False
-        for g, q in zip(q_target, state.q.tolist()):
-            if not abs(g - q) < CAPTURE_POSITION:
-                return False
-        for g, v in zip(v_target, state.v.tolist()):
-            if not abs(g - v) < CAPTURE_VELOCITY:
-                return False
-        return True
+        return _captures(np.asarray(q_target, dtype=float), np.asarray(v_target, dtype=float), state.q, state.v)
 
     def step(self, state: JointState, q_target, v_target, a_target) -> JointState:
-        dt = self.dt
-        h2, h3 = dt * dt / 2.0, dt**3 / 6.0
-        kp, kv, ka = self._kp, self._kv, self._ka
-        qs, vs, as_ = [], [], []
-        for q, v, a, qt, vt, at, (a_max, j_max) in zip(state.q.tolist(), state.v.tolist(), state.a.tolist(),
-                                                      q_target, v_target, a_target, self._limits):
-            j = kp * (qt - q) + kv * (vt - v) + ka * (at - a)
-            # j = min(max(j, -j_max, (-a_max - a) / dt), j_max, (a_max - a) / dt), spelled out as
-            # comparisons (the same result): the builtins' call overhead dominated this loop
-            lowest = (-a_max - a) / dt
-            if -j_max > j:
-                j = -j_max
-            if lowest > j:
-                j = lowest
-            if j_max < j:
-                j = j_max
-            highest = (a_max - a) / dt
-            if highest < j:
-                j = highest
-            qs.append(q + v * dt + a * h2 + j * h3)
-            vs.append(v + a * dt + j * h2)
-            as_.append(a + j * dt)
-        return JointState(np.array(qs), np.array(vs), np.array(as_))
+        q, v, a = _track(state.q, state.v, state.a, q_target, v_target, a_target, self._a_max, self._j_max,
+                         self.dt, self._kp, self._kv, self._ka)
+        return JointState(q, v, a)

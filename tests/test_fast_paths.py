@@ -1,6 +1,6 @@
 """The per-tick fast paths equal the formulas they stand in for.
 
-The control tick's hot code is written on Python floats, unrolled or folded (see the docstrings of
+The control tick's hot code is compiled, unrolled or folded (see the docstrings of
 safety.braking._rest, safety.checks.position, dmp.gmr, lwr_control.ik._dls_step); each test here
 computes the same quantity the plain way and holds the two equal.
 """
@@ -55,7 +55,7 @@ def test_phases_match_their_min_max_form():
 def test_position_check_fast_bound_is_reach_bound():
     """Far from the bounds the check admits by reach_bound alone; just inside it, it must look closer."""
     lower, upper = LIM.q_min + 0.02, LIM.q_max - 0.02
-    check = PositionLimitCheck(lower, upper, LIM)
+    check = PositionLimitCheck(lower, upper)
     v = 0.5 * LIM.v_max
     a = np.zeros(7)
     reach = np.array([reach_bound(vi, 0.0, am, jm) for vi, am, jm in zip(v, LIM.a_max, LIM.j_max)])

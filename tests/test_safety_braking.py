@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from safety import JointLimits, braking_time_and_distance, lwr4plus_limits
-from safety.braking import BrakeProfile
+from safety.braking import BrakeProfile, _phases
 
 LIM = lwr4plus_limits()
 DT = 0.002
@@ -97,7 +97,7 @@ def test_brake_respects_velocity_acceleration_and_jerk():
         samples = np.array([np.array(profile.at(t)) for t in times])  # (T, 3, n)
         assert np.all(np.abs(samples[:, 1]) <= LIM.v_max * (1 + 1e-9))
         assert np.all(np.abs(samples[:, 2]) <= LIM.a_max * (1 + 1e-9))
-        signs, t1, t2, t3 = np.array(profile.phases).T
+        signs, t1, t2, t3 = np.array([_phases(*args) for args in zip(v, a, LIM.a_max, LIM.j_max)]).T
         assert np.all(np.array([t1, t2, t3]) >= 0.0)
 
 

@@ -10,36 +10,36 @@ from __future__ import annotations
 
 import numpy as np
 
-from safety.braking import BrakeProfile
+from safety.braking import BrakeProfile, reach_bound, stop_interval
 from safety.checks.base import CommandCheck
-from safety.limits import JointLimits
+from safety.compiled import kernel
 from safety.records import JointState
 
 SLACK = 1e-9
 """rad kept free of the bounds, so that rounding on the brake never crosses them."""
 
 
+@kernel
+def _brake_within(q, v, a, a_max, j_max, lower, upper) -> bool:
+    """Whether every joint's brake stays within [lower, upper]: far from the bounds the cheap
+    reach_bound decides, the exact extent only near them."""
+    for i in range(q.size):
+        reach = reach_bound(v[i], a[i], a_max[i], j_max[i])
+        if lower[i] <= q[i] - reach and q[i] + reach <= upper[i]:
+            continue
+        lowest, highest = stop_interval(q[i], v[i], a[i], a_max[i], j_max[i])
+        if not (lower[i] <= lowest and highest <= upper[i]):
+            return False
+    return True
+
+
 class PositionLimitCheck(CommandCheck):
     name = "position_limit"
     latches = False
 
-    def __init__(self, lower: np.ndarray, upper: np.ndarray, limits: JointLimits):
-        self.lower = (np.asarray(lower, dtype=float) + SLACK).tolist()
-        self.upper = (np.asarray(upper, dtype=float) - SLACK).tolist()
-        # per joint: a_max, j_max, 2 a_max, 2 j_max, the constants of reach_bound, multiplied out once
-        self._terms = [(a_max, j_max, 2.0 * a_max, 2.0 * j_max)
-                       for a_max, j_max in zip(limits.a_max.tolist(), limits.j_max.tolist())]
+    def __init__(self, lower: np.ndarray, upper: np.ndarray):
+        self.lower = np.asarray(lower, dtype=float) + SLACK
+        self.upper = np.asarray(upper, dtype=float) - SLACK
 
     def admits(self, candidate: JointState, brake: BrakeProfile) -> bool:
-        # far from the bounds a cheap bound on the brake's travel decides; the exact extent only near them
-        for q, v, a, lo, hi, (a_max, j_max, two_a_max, two_j_max) in zip(brake.q, brake.v, brake.a, self.lower,
-                                                                         self.upper, self._terms):
-            # reach_bound(v, a, a_max, j_max), inlined (the same floats): this loop runs every tick
-            speed = abs(v) + a * a / two_j_max
-            reach = speed * ((abs(a) + two_a_max) / j_max + speed / a_max)
-            if not (lo <= q - reach and q + reach <= hi):
-                break
-        else:
-            return True
-        lowest, highest = brake.extent()
-        return all(lo <= x for lo, x in zip(self.lower, lowest)) and all(x <= hi for x, hi in zip(highest, self.upper))
+        return _brake_within(brake.q, brake.v, brake.a, brake.a_max, brake.j_max, self.lower, self.upper)

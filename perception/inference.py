@@ -7,8 +7,9 @@ forcing terms out.
 Per frame: preprocessing (crop, resize, normalise), the conv layers, the soft-argmax restricted to
 a window around the strongest activation (41x41 pixels of a 200x200 map, scaled to the model's
 input size) with its confidence, then the on-line filters (perception.filters). The FC head
-F = W3 relu(W2 relu(W1 [nu, nv, s] + b1) + b2) + b3 runs in numpy: in a 500 Hz control loop it is
-called every tick with the latest position (`head`), and a torch call costs more than its layers.
+F = W3 relu(W2 relu(W1 [nu, nv, s] + b1) + b2) + b3 runs compiled (numba) in float64: in a 500 Hz
+control loop it is called every tick with the latest position (`head`), and a torch call (or
+numpy's, per layer) costs more than its layers.
 """
 from __future__ import annotations
 
@@ -18,6 +19,7 @@ from pathlib import Path
 
 import numpy as np
 import torch
+from numba import njit
 
 from .coords import PIXELS_200_PER_UNIT
 from .filters import FilterConfig, OnlineFilter
@@ -27,6 +29,23 @@ from .shipped import MARKER, shipped_weights
 from .softargmax import DEFAULT_WINDOW
 from .weights import load_npz
 
+
+
+@njit(cache=True, nogil=True)
+def _dense_relu(w, b, x, relu: bool):
+    y = b.copy()
+    for i in range(w.shape[0]):
+        for k in range(w.shape[1]):
+            y[i] += w[i, k] * x[k]
+        if relu and y[i] < 0.0:
+            y[i] = 0.0
+    return y
+
+
+@njit(cache=True, nogil=True)
+def _head_forward(w1, b1, w2, b2, w3, b3, u, v, s):
+    x = _dense_relu(w1, b1, np.array([u, v, s]), True)
+    return _dense_relu(w3, b3, _dense_relu(w2, b2, x, True), False)
 
 
 def to_px200(uv) -> np.ndarray:
@@ -86,10 +105,7 @@ class Predictor:
     def head(self, uv, s: float) -> np.ndarray:
         """The FC layers: forcing terms (3,) at position uv (normalized) and clock s."""
         (w1, b1), (w2, b2), (w3, b3) = self._head
-        x = np.array([uv[0], uv[1], s], dtype=float)
-        x = np.maximum(w1 @ x + b1, 0.0)
-        x = np.maximum(w2 @ x + b2, 0.0)
-        return w3 @ x + b3
+        return _head_forward(w1, b1, w2, b2, w3, b3, float(uv[0]), float(uv[1]), float(s))
 
     def predict(self, frame: np.ndarray, s: float) -> Prediction:
         uv, confidence, lost = self.locate(frame)

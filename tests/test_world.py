@@ -5,8 +5,10 @@ import pytest
 
 from lwr_control.config import EpisodeConfig
 from lwr_control.episode import Stack
-from lwr_control.task import home_configuration, trash_start
+from lwr_control.task import OUTSIDE_SPAN, home_configuration, trash_start
 from lwr_control.world import Layout, SweepWorld
+from lwr_control.world.camera import Camera
+from perception.coords import CROP_LEFT, CROP_SIZE
 from lwr_control.world.trash import OBJECTS
 
 
@@ -114,6 +116,18 @@ def test_relative_start_positions_span_the_region():
     assert np.allclose(trash_start(layout, rng, trash_rel=(0.5, 0.5)), layout.region_point(0.5, 0.5))
     with pytest.raises(ValueError, match="not both"):
         trash_start(layout, rng, trash_xy=(0.6, 0), trash_rel=(0.5, 0.5))
+
+
+def test_the_cameras_crop_shows_home_every_start_and_the_dustpan():
+    """The camera is placed by hand, apart from the layout: a layout that moves must move it too."""
+    layout, camera = Layout(), Camera()
+    ring = [-OUTSIDE_SPAN, 1.0 + OUTSIDE_SPAN]
+    points = [(*layout.region_point(a, b), 0.0) for a in ring for b in ring]
+    points += [(*layout.home[:2], 0.0), (*layout.goal[:2], 0.0), (*layout.dustpan_center, 0.0)]
+    u, v = camera.project(np.array(points)).T
+    margin = 40  # pixels of the 480x480 crop: an object at a start point is seen whole
+    assert np.all((CROP_LEFT + margin <= u) & (u <= CROP_LEFT + CROP_SIZE - margin)), u
+    assert np.all((margin <= v) & (v <= CROP_SIZE - margin)), v
 
 
 def test_the_straight_line_misses_the_start_region():

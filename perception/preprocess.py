@@ -60,7 +60,11 @@ def preprocess(frame_rgb: np.ndarray, size: int = 200, cover: Cover | None = Non
     crop = frame_rgb[:, CROP_LEFT:CROP_LEFT + CROP_SIZE]
     if size != CROP_SIZE:
         crop = cv2.resize(crop, (size, size), interpolation=cv2.INTER_AREA)
-    return ((crop.astype(np.float32) - 128.0) / 128.0).transpose(2, 0, 1).copy()
+    # channels first in the one copy that converts; (x - 128) / 128 in place (exact in float32)
+    out = crop.transpose(2, 0, 1).astype(np.float32, order="C")
+    out -= np.float32(128.0)
+    out /= np.float32(128.0)
+    return out
 
 
 def preprocess_batch(frames_rgb, size: int = 200, cover: Cover | None = None) -> torch.Tensor:

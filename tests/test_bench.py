@@ -18,3 +18,16 @@ def test_targets_are_judged_against_their_limits():
     assert {name: v["met"] for name, v in verdicts.items()} == {
         "tick_median_us": True, "tick_p99_us": False, "realtime_factor": True, "perception_200_median_ms": False}
     assert verdicts["tick_p99_us"]["value"] == 1.5 * TARGETS["tick_p99_us"]
+
+
+def test_the_control_tick_is_timed_over_a_whole_episode_without_camera():
+    from lwr_control.bench import bench_control_tick
+    from lwr_control.config import EpisodeConfig
+    from lwr_control.episode import Stack
+
+    stack = Stack(EpisodeConfig(duration=0.2, video=False))
+    try:
+        tick = bench_control_tick(stack)
+    finally:
+        stack.close()
+    assert tick["n"] == 100 and 0.0 < tick["median"] <= tick["p99"]

@@ -103,7 +103,7 @@ def _as_se3(T_target) -> pin.SE3:
 def _cholesky_solve(A, b):
     """(x, w): the solution of A x = b for a symmetric positive definite A, by its Cholesky factor
     L L^T = A, and w = prod(diag L) = sqrt(det A); w = 0 (and x undefined) if A is not positive
-    definite. For the 6x6 systems of one IK tick a plain loop beats LAPACK's call overhead."""
+    definite. A plain compiled loop is all the 6x6 system of one IK tick needs."""
     n = b.size
     L = np.zeros((n, n))
     w = 1.0

@@ -196,15 +196,20 @@ class BrakeProfile:
         lowest, highest = _extent(*self._args())
         return lowest, highest
 
+    @cached_property
+    def _account(self) -> np.ndarray:
+        """Rows: time to standstill and path length per joint, computed together once."""
+        return _times_and_distances(*self._args())
+
     @property
     def time(self) -> np.ndarray:
         """Time to standstill per joint (s)."""
-        return _times_and_distances(*self._args())[0]
+        return self._account[0]
 
     @property
     def distance(self) -> np.ndarray:
         """Path length travelled by each joint until standstill (rad)."""
-        return _times_and_distances(*self._args())[1]
+        return self._account[1]
 
 
 def braking_time_and_distance(v, a, limits: JointLimits) -> tuple[np.ndarray, np.ndarray]:

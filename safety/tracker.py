@@ -62,8 +62,9 @@ class JerkTracker:
 
     @staticmethod
     def captures(state: JointState, q_target, v_target) -> bool:
-        """A moving target close enough in position and velocity for the linear law."""
-        return _captures(np.asarray(q_target, dtype=float), np.asarray(v_target, dtype=float), state.q, state.v)
+        """A moving target (arrays over the joints, as `step` takes) close enough in position and
+        velocity for the linear law."""
+        return _captures(q_target, v_target, state.q, state.v)
 
     def step(self, state: JointState, q_target, v_target, a_target) -> JointState:
         q, v, a = _track(state.q, state.v, state.a, q_target, v_target, a_target, self._a_max, self._j_max,

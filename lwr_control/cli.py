@@ -53,7 +53,8 @@ def build_parser() -> argparse.ArgumentParser:
                      help="move the trash by DX, DY metres at T seconds, like a person's hand (repeatable)")
     run.add_argument("--fault", action="append", default=[], metavar="KIND@T",
                      help="inject a fault at T seconds: camera-freeze, perception-nan, perception-crash, "
-                          "target-jump or stop-button (repeatable); each ends in a controlled stop")
+                          "target-jump, stop-button or arm-blocked (A1 seized: the arm cannot follow; the "
+                          "following-error supervision stops it) (repeatable); each ends in a controlled stop")
     run.add_argument("--realtime", action="store_true",
                      help="pace the episode to the wall clock, so a person can press 'lwr stop' in time")
     run.add_argument("--no-video", action="store_true", help="skip episode.mp4 (faster)")

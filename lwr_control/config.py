@@ -3,8 +3,29 @@ from __future__ import annotations
 
 import math
 import tomllib
-from dataclasses import dataclass, fields, replace
+from dataclasses import dataclass, field, fields, replace
 from pathlib import Path
+
+from safety.bounds import bounded
+
+
+@dataclass(frozen=True)
+class GateConfig:
+    """The safety gate's settings (the [gate] table), each held within its hard bound
+    (safety/bounds.py): no value switches a protection off."""
+
+    margin: float = 0.02            # rad kept clear of each joint's limits
+    max_target_step: float = 0.2    # rad per tick: a larger jump of the IK's target is a fault
+    following_error: float = 0.05   # rad the measured joints may lag the command (nominal: ~1e-3)
+    following_time: float = 0.01    # s over that lag before it is a fault (then a stop is requested)
+    workspace_height: float = 0.15  # m above the table the tool may go; the sweep keeps it at tool_height
+    # m below the table top the tool may be commanded: a joint-space brake leaves the sweeping plane,
+    # and from sweeping speed its rest pose was seen 12 mm below it (6 mm under the table top)
+    contact_allowance: float = 0.02
+
+    def __post_init__(self):
+        for f in fields(self):
+            bounded(f.name, getattr(self, f.name), f"config field 'gate.{f.name}'")
 
 
 @dataclass(frozen=True)
@@ -20,12 +41,18 @@ class EpisodeConfig:
     video: bool = True           # write episode.mp4
     # perceive each frame at the next camera tick, rendered meanwhile (lwr_control/frame_pipeline.py)
     pipelined_frames: bool = True
+    gate: GateConfig = field(default_factory=GateConfig)
 
     def __post_init__(self):
         for f in fields(self):
             value = getattr(self, f.name)
             if f.type == "float" and not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
                 raise ValueError(f"config field {f.name!r} must be a positive number, got {value!r}")
+            if f.type == "bool" and not isinstance(value, bool):
+                raise ValueError(f"config field {f.name!r} must be true or false, got {value!r}")
+        bounded("max_age", self.perception_timeout, "config field 'perception_timeout'")
+        if not isinstance(self.gate, GateConfig):
+            raise ValueError(f"config field 'gate' must be a GateConfig, got {self.gate!r}")
         rate = 1.0 / self.control_dt
         if abs(rate - round(rate)) > 1e-6:
             raise ValueError(f"config field 'control_dt' ({self.control_dt}) must give a whole rate in Hz")
@@ -50,15 +77,32 @@ class EpisodeConfig:
 
     @classmethod
     def from_toml(cls, path: str | Path, **overrides) -> "EpisodeConfig":
-        """Read the [episode] table of a TOML file; keyword overrides win (e.g. from the command line)."""
+        """Read the [episode] and [gate] tables of a TOML file; keyword overrides of episode fields win
+        (e.g. from the command line)."""
         path = Path(path)
         try:
-            table = tomllib.loads(path.read_text()).get("episode", {})
+            document = tomllib.loads(path.read_text())
         except (OSError, tomllib.TOMLDecodeError) as exc:
             raise ValueError(f"config file {path}: {exc}") from None
-        known = {f.name for f in fields(cls)}
-        unknown = set(table) - known
-        if unknown:
-            raise ValueError(f"config file {path}: unknown field(s) {sorted(unknown)} in [episode]; "
-                             f"known: {sorted(known)}")
-        return replace(cls(**table), **{k: v for k, v in overrides.items() if v is not None})
+        unknown_tables = set(document) - {"episode", "gate"}
+        if unknown_tables:
+            raise ValueError(f"config file {path}: unknown table(s) {sorted(unknown_tables)}; known: episode, gate")
+        episode = _table(path, document, "episode", cls, exclude={"gate"})
+        gate = _table(path, document, "gate", GateConfig)
+        try:
+            config = cls(**episode, gate=GateConfig(**gate))
+        except ValueError as exc:
+            raise ValueError(f"config file {path}: {exc}") from None
+        return replace(config, **{k: v for k, v in overrides.items() if v is not None})
+
+
+def _table(path: Path, document: dict, name: str, config_class, exclude=frozenset()) -> dict:
+    """The document's [name] table, whose keys must be fields of config_class."""
+    table = document.get(name, {})
+    if not isinstance(table, dict):
+        raise ValueError(f"config file {path}: {name!r} must be a table ([{name}])")
+    known = {f.name for f in fields(config_class)} - set(exclude)
+    unknown = set(table) - known
+    if unknown:
+        raise ValueError(f"config file {path}: unknown field(s) {sorted(unknown)} in [{name}]; known: {sorted(known)}")
+    return table

@@ -25,10 +25,6 @@ DEFAULT_TEACHER = DATA_DIR / "teacher.npz"
 DEFAULT_WEIGHTS = shipped_weights("marker")
 DEFAULT_CONVRNN_WEIGHTS = SHIPPED_CONVRNN
 POLICIES = ("straight", "demo", "teacher", "cnn", "convrnn")
-WORKSPACE_HEIGHT = 0.15  # m above the table the tool may go; the sweep keeps it at tool_height
-# m below the table top the tool may be commanded: a joint-space brake leaves the sweeping plane,
-# and from sweeping speed its rest pose was seen 12 mm below it (6 mm under the table top)
-CONTACT_ALLOWANCE = 0.02
 
 
 def default_weights(policy: str, object_name: str = MARKER) -> Path | None:
@@ -117,13 +113,16 @@ class Stack:
         return self.gate_at(self.q_home)
 
     def gate_at(self, q0) -> SafetyGate:
-        """A fresh gate with the arm at rest at q0: watchdog on perception, workspace box above the table."""
+        """A fresh gate with the arm at rest at q0: watchdog on perception, workspace box above the
+        table, following-error supervision; settings from config.gate."""
         lo, hi = self.layout.table_min, self.layout.table_max
-        box = WorkspaceBox.above_table((lo[0], hi[0]), (lo[1], hi[1]), table_z=0.0, height=WORKSPACE_HEIGHT,
-                                        contact_allowance=CONTACT_ALLOWANCE)
-        return SafetyGate(lwr4plus_limits(), self.config.control_dt, np.asarray(q0, dtype=float),
-                          max_age={"perception": self.config.perception_timeout},
-                          workspace=WorkspaceCheck(self.ik.position, box))
+        c, dt = self.config.gate, self.config.control_dt
+        box = WorkspaceBox.above_table((lo[0], hi[0]), (lo[1], hi[1]), table_z=0.0, height=c.workspace_height,
+                                        contact_allowance=c.contact_allowance)
+        return SafetyGate(lwr4plus_limits(), dt, np.asarray(q0, dtype=float), margin=c.margin,
+                          max_target_step=c.max_target_step, max_age={"perception": self.config.perception_timeout},
+                          workspace=WorkspaceCheck(self.ik.position, box), following_error=c.following_error,
+                          following_ticks=max(1, round(c.following_time / dt)))
 
     def stop(self, reason: str) -> None:
         """The stop button of the running episode (any thread); ignored between episodes."""

@@ -83,6 +83,7 @@ def _run_one(stack: Stack, job) -> dict:
         "disturbances": summary["disturbances"], "pixel_error": summary["pixel_error"],
         "forcing_error": summary["forcing_error"],
         "stop_reason": summary["stop_reason"], "violations": summary["violations"],
+        "following_error_max_rad": summary["following_error"]["max_rad"],
         "limit_interventions": summary["statuses"].get("limited", 0),
         "wall_time_s": summary["wall_time_s"],
     }
@@ -116,6 +117,9 @@ def evaluate(policy: str, episodes: int, seed: int, objects: list[str], region: 
         "episodes": results,
         "safety": {"violations": int(sum(r["violations"] for r in results)),
                    "stops": int(sum(r["stop_reason"] is not None for r in results)),
+                   "following_error_stops": int(sum((r["stop_reason"] or "").startswith("following-error")
+                                                    for r in results)),
+                   "max_following_error_rad": float(max(r["following_error_max_rad"] for r in results)),
                    "limit_interventions": int(sum(r["limit_interventions"] for r in results))},
         "timing": {"wall_time_s": wall, "episodes_per_minute": 60 * len(results) / wall,
                    "mean_episode_wall_time_s": float(np.mean([r["wall_time_s"] for r in results]))},

@@ -8,8 +8,9 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-FAULT_KINDS = ("camera-freeze", "perception-nan", "perception-crash", "target-jump", "stop-button")
+FAULT_KINDS = ("camera-freeze", "perception-nan", "perception-crash", "target-jump", "stop-button", "arm-blocked")
 TARGET_JUMP = 0.5  # rad added to A1's target: past the gate's per-tick rate bound
+BLOCKED_JOINT = 0  # arm-blocked seizes A1, the joint every sweep turns most: the arm cannot follow
 
 
 def _number(text: str, what: str, spec: str) -> float:

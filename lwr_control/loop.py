@@ -25,7 +25,7 @@ from perception.coords import PIXELS_200_PER_UNIT
 
 from .config import EpisodeConfig
 from .frame_pipeline import FramePipeline
-from .events import TARGET_JUMP, Disturbance, Fault, PerceptionCrash
+from .events import BLOCKED_JOINT, TARGET_JUMP, Disturbance, Fault, PerceptionCrash
 from .ik import IK, planar_pose, tool_pose
 from .policies import Observation
 from .recorder import EpisodeRecorder
@@ -94,6 +94,8 @@ def run_episode(world: SweepWorld, ik: IK, gate, policy, config: EpisodeConfig, 
             active.add(kind)
             if kind == "stop-button":
                 gate.stop("stop button (injected fault)")
+            if kind == "arm-blocked":
+                world.block_joint(BLOCKED_JOINT)
         for d in moves.get(k, ()):
             world.move_trash(d.dx, d.dy)
         trash = world.trash_position()
@@ -157,7 +159,7 @@ def run_episode(world: SweepWorld, ik: IK, gate, policy, config: EpisodeConfig, 
         q_target = q_ik
         if "target-jump" in fault_at.get(k, ()):
             q_target = q_ik + np.eye(len(q_ik))[0] * TARGET_JUMP
-        cmd = gate.step(q_target, (q_ik - q_prev) / dt, ages={"perception": t - frame_t})
+        cmd = gate.step(q_target, (q_ik - q_prev) / dt, ages={"perception": t - frame_t}, measured=world.q)
         t_physics = time.perf_counter_ns()
         world.step(cmd.q, cmd.v)
         if timing is not None:
@@ -219,6 +221,12 @@ def oracle_perception(trash_position: np.ndarray, faults: set[str]) -> np.ndarra
     return xy
 
 
+def _following_bound(gate) -> float | None:
+    """The gate's following-error bound (rad), None if it has no such check."""
+    bounds = [c.bound for c in gate.measurement_checks if c.name == "following-error"]
+    return bounds[0] if bounds else None
+
+
 def _summary(world, gate, policy, q_home, trash_xy, commands, statuses, max_track, disturbances, faults, dt,
              wall_time) -> dict:
     """The episode's account: success by physics, the stop, the audit of every command sent."""
@@ -236,6 +244,8 @@ def _summary(world, gate, policy, q_home, trash_xy, commands, statuses, max_trac
         "tool_final": [float(v) for v in tool],
         "goal_error_m": float(np.hypot(tool[0] - layout.goal[0], tool[1] - layout.goal[1])),
         "max_tracking_error_rad": max_track,
+        "following_error": {"max_rad": max_track, "bound_rad": _following_bound(gate),
+                            "stopped": stop is not None and stop.check == "following-error"},
         "stop_reason": stop.reason if stop is not None else None,
         "stop": None if stop is None else {"check": stop.check, "t_request_s": stop.t_request,
                                            "duration_s": stop.duration, "max_distance_rad": stop.max_distance,

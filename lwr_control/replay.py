@@ -74,7 +74,7 @@ def replay(stack: Stack, path: str | Path, object_name: str = "marker", progress
     gate = stack.gate_at(q_rec[0])
     errors, tool_errors, statuses = [], [], {}
     for k in range(len(t)):
-        cmd = gate.step(q_ref[k], v_ref[k], ages={"perception": 0.0})
+        cmd = gate.step(q_ref[k], v_ref[k], ages={"perception": 0.0}, measured=world.q)
         world.step(cmd.q, cmd.v)
         statuses[cmd.status] = statuses.get(cmd.status, 0) + 1
         if k + 1 < len(t):  # the state reached at t[k+1] against the reference there

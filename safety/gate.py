@@ -10,10 +10,14 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from safety.bounds import bounded
 from safety.braking import BrakeProfile, braking_time_and_distance
 from safety.checks import (
     CommandCheck,
     FiniteCheck,
+    FollowingErrorCheck,
+    MeasuredWorkspaceCheck,
+    MeasurementCheck,
     PositionLimitCheck,
     RateCheck,
     TargetCheck,
@@ -69,7 +73,16 @@ class SafetyGate:
             joint); None disables the check.
         max_age: watchdog limits, seconds per source name (see
             :mod:`safety.checks.watchdog`); None or empty disables it.
-        workspace: Cartesian workspace check; None disables it.
+        workspace: Cartesian workspace check; None disables it. With a
+            measurement, the measured tool is checked against its box too.
+        following_error: rad the measured joints may lag the last command
+            (see :mod:`safety.checks.following`) for ``following_ticks``
+            ticks; None disables it. Measurement checks run on the ticks
+            whose ``step`` is given the measured joints.
+
+    Rate bound, watchdog ages and following error are held within
+    :data:`safety.bounds.BOUNDS`: a value that would switch the check off is
+    refused.
     """
 
     def __init__(
@@ -82,6 +95,8 @@ class SafetyGate:
         max_target_step=0.2,
         max_age: Mapping[str, float] | None = None,
         workspace: WorkspaceCheck | None = None,
+        following_error: float | None = None,
+        following_ticks: int = 5,
     ):
         if not (np.isfinite(dt) and dt > 0.0):
             raise ValueError(f"dt must be a positive number of seconds, got {dt}")
@@ -106,12 +121,20 @@ class SafetyGate:
         self.dt = float(dt)
         self.target_checks: list[TargetCheck] = [FiniteCheck(n)]
         if max_target_step is not None:
+            for step in np.ravel(max_target_step):
+                bounded("max_target_step", float(step))
             self.target_checks.append(RateCheck(max_target_step, q0))
         if max_age:
             self.target_checks.append(Watchdog(max_age))
         self.command_checks: list[CommandCheck] = [PositionLimitCheck(self.lower, self.upper)]
+        self.measurement_checks: list[MeasurementCheck] = []
+        if following_error is not None:
+            bounded("following_time", following_ticks * self.dt, "following_ticks * dt")
+            self.measurement_checks.append(FollowingErrorCheck(bounded("following_error", following_error),
+                                                               following_ticks))
         if workspace is not None:
             self.command_checks.append(workspace)
+            self.measurement_checks.append(MeasuredWorkspaceCheck(workspace))
         self._planner = RuckigPlanner(limits, dt)
         self._tracker = JerkTracker(limits, dt)
         self._v_max, self._a_max, self._j_max = (np.array(x, dtype=float) for x in (limits.v_max, limits.a_max,
@@ -168,12 +191,12 @@ class SafetyGate:
             if self._stop is None:
                 return True
             self._stop = None
-        for check in self.target_checks:
+        for check in (*self.target_checks, *self.measurement_checks):
             check.rearm(self._state.q)
         logger.info("safety gate: reset, following targets again")
         return True
 
-    def step(self, q_target, v_target=None, ages: Mapping[str, float] | None = None) -> Command:
+    def step(self, q_target, v_target=None, ages: Mapping[str, float] | None = None, measured=None) -> Command:
         """The command for the next tick. Never raises.
 
         Args:
@@ -182,25 +205,34 @@ class SafetyGate:
                 (the target is then approached to rest).
             ages: seconds since each watched source's latest result, e.g.
                 ``{"perception": 0.012}``; sources left out keep ageing.
+            measured: the joint angles measured now, before this command
+                (n,), for the measurement checks; None skips them.
         """
         try:
-            return self._step(q_target, v_target, ages)
+            return self._step(q_target, v_target, ages, measured)
         except Exception:  # the control loop must get a command whatever happened
             logger.exception("safety gate: internal error")
             if self._stop is None:
                 self._latch("internal", "internal error in the safety gate", fault("internal"))
             return self._stop_tick()
 
-    def _step(self, q_target, v_target, ages) -> Command:
+    def _step(self, q_target, v_target, ages, measured) -> Command:
         with self._lock:
             request, self._request = self._request, None
         if self._stop is None and request is not None:
             self._latch("stop", request, None)
+        t = self.time + self.dt
+        if self._stop is None and measured is not None:
+            q_measured = _vector(measured)
+            for check in self.measurement_checks:
+                message = check.fault(q_measured, self._state, t)
+                if message is not None:
+                    self._latch(check.name, message, fault(check.name))
+                    break
         if self._stop is not None:
             return self._stop_tick()
 
         target = _as_target(q_target, v_target, ages)
-        t = self.time + self.dt
         for check in self.target_checks:
             message = check.fault(target, t)
             if message is not None:
@@ -304,13 +336,15 @@ def _plausible(q, v, a, v_max, a_max, j_max) -> bool:
     return True
 
 
-def _as_target(q_target, v_target, ages) -> Target:
-    def vector(value):
-        try:
-            return np.array(value, dtype=float)
-        except (TypeError, ValueError):
-            return np.array([np.nan])
+def _vector(value) -> np.ndarray:
+    """`value` as a float array; something unreadable as [nan], which every check refuses."""
+    try:
+        return np.array(value, dtype=float)
+    except (TypeError, ValueError):
+        return np.array([np.nan])
 
+
+def _as_target(q_target, v_target, ages) -> Target:
     def age(value) -> float:
         try:
             return float(value)
@@ -318,7 +352,7 @@ def _as_target(q_target, v_target, ages) -> Target:
             return math.nan  # the watchdog treats an unreadable age as stale
 
     return Target(
-        vector(q_target),
-        None if v_target is None else vector(v_target),
+        _vector(q_target),
+        None if v_target is None else _vector(v_target),
         {} if ages is None else {str(k): age(v) for k, v in ages.items()},
     )

@@ -55,7 +55,8 @@ class Command:
     reasons: tuple[str, ...] = ()
     """Which parts fired this tick: "target_clipped", "position_limit",
     "ruckig", or the check that latched a stop ("finite", "rate", "watchdog",
-    "workspace", "stop", "internal")."""
+    "workspace", "following-error", "measured-workspace", "stop",
+    "internal")."""
 
 
 @dataclass(frozen=True)

@@ -19,7 +19,10 @@ def test_the_seed_alone_fixes_the_episodes():
 def test_evaluation_reports_success_safety_and_timing():
     result = evaluate("teacher", 2, seed=1, objects=["marker"], config=EpisodeConfig(video=False), workers=1)
     assert result["success_rate"] == 1.0 and len(result["episodes"]) == 2
-    assert result["safety"] == {"violations": 0, "stops": 0, "limit_interventions": 0}
+    safety = result["safety"]
+    assert {k: safety[k] for k in ("violations", "stops", "limit_interventions", "following_error_stops")} == {
+        "violations": 0, "stops": 0, "limit_interventions": 0, "following_error_stops": 0}
+    assert 0 < safety["max_following_error_rad"] < 0.005  # nominal tracking: ~1e-3 rad
     episode = result["episodes"][0]
     assert episode["inside_region"] and episode["final_distance_m"] < 0.08 and episode["stop_reason"] is None
     assert result["timing"]["wall_time_s"] > 0

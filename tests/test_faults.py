@@ -19,6 +19,7 @@ def stack():
     ("perception-crash", "perception failed: perception crashed"),
     ("target-jump", "rate: target jumped"),
     ("stop-button", "stop button"),
+    ("arm-blocked", "following-error: measured joints [0] lag"),
 ])
 @pytest.mark.parametrize("policy", ["teacher", "cnn"])
 def test_every_fault_ends_in_a_controlled_stop_without_violations(stack, kind, reason, policy):

@@ -79,7 +79,7 @@ def drive(seed, plan, rate_check, reset_chance=0.5, counts=None):
     q0 = rng.uniform(lower, upper)
     box = WorkspaceBox(np.array([-3.0, -3.0, toy_fk(q0)[2] - 0.3]), np.array([3.0, 3.0, toy_fk(q0)[2] + 0.3]))
     workspace = WorkspaceCheck(toy_fk, box) if seed % 2 else None
-    gate = SafetyGate(LIM, DT, q0, margin=margin, max_target_step=0.3 if rate_check else None, workspace=workspace)
+    gate = SafetyGate(LIM, DT, q0, margin=margin, max_target_step=0.25 if rate_check else None, workspace=workspace)
     adversary = Adversary(rng, q0)
     q = [q0]
     for kind, ticks in plan:

@@ -16,6 +16,8 @@ from .frames import FrameRenderer
 from .layout import Layout
 from .trash import Trash, trash_spec
 
+BLOCKED_DAMPING = 1e5  # N m s / rad: A1's 176 N m drive then turns it at 2 mrad/s at most
+
 
 class SweepWorld:
     """Table, LWR 4+ with sweeper, dustpan, one trash object and the fixed camera.
@@ -58,6 +60,7 @@ class SweepWorld:
         self._camera_id = int(bind(root.find("camera", camera.name)).element_id)
         self._trash_geoms = np.array(bind(self.trash.body.find_all("geom")).element_id)
         self._trash_rgba = self.physics.model.geom_rgba[self._trash_geoms].copy()
+        self._arm_damping = self._model.dof_damping[self._arm_dof].copy()
         self._renderer = None
 
     # --- episode -----------------------------------------------------------------------------
@@ -67,6 +70,7 @@ class SweepWorld:
         if q0.shape != (len(self._arm_qpos),) or not np.all(np.isfinite(q0)):
             raise ValueError(f"q0 must be {len(self._arm_qpos)} finite joint angles, got {q0!r}")
         self.physics.reset()
+        self._model.dof_damping[self._arm_dof] = self._arm_damping  # a joint blocked last episode works again
         self._data.qpos[self._arm_qpos] = q0
         self._data.ctrl[:] = Arm.command(q0, np.zeros_like(q0))
         self.place_trash(trash_xy, trash_yaw)
@@ -90,6 +94,11 @@ class SweepWorld:
         x, y = self.trash_position()[:2]
         q = self._data.qpos[self._trash_qpos + 3:self._trash_qpos + 7]
         self.place_trash((x + dx, y + dy), 2 * np.arctan2(q[3], q[0]))
+
+    def block_joint(self, index: int) -> None:
+        """Seize arm joint `index` until the next reset (a failed drive, an arm caught by something):
+        a viscous damping that the drive's force range cannot overcome."""
+        self._model.dof_damping[self._arm_dof[index]] = BLOCKED_DAMPING
 
     def step(self, q_cmd, v_cmd=None) -> None:
         q_cmd = np.asarray(q_cmd, dtype=float)

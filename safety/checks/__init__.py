@@ -1,13 +1,17 @@
-from safety.checks.base import CommandCheck, TargetCheck
+from safety.checks.base import CommandCheck, MeasurementCheck, TargetCheck
 from safety.checks.finite import FiniteCheck
+from safety.checks.following import FollowingErrorCheck
 from safety.checks.position import PositionLimitCheck
 from safety.checks.rate import RateCheck
 from safety.checks.watchdog import Watchdog
-from safety.checks.workspace import WorkspaceBox, WorkspaceCheck
+from safety.checks.workspace import MeasuredWorkspaceCheck, WorkspaceBox, WorkspaceCheck
 
 __all__ = [
     "CommandCheck",
     "FiniteCheck",
+    "FollowingErrorCheck",
+    "MeasuredWorkspaceCheck",
+    "MeasurementCheck",
     "PositionLimitCheck",
     "RateCheck",
     "TargetCheck",

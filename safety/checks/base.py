@@ -1,4 +1,4 @@
-"""The two kinds of check the gate composes."""
+"""The three kinds of check the gate composes."""
 
 from __future__ import annotations
 
@@ -34,3 +34,16 @@ class CommandCheck(abc.ABC):
     @abc.abstractmethod
     def admits(self, candidate: JointState, brake: BrakeProfile) -> bool:
         """Whether the candidate may be sent: it and its brake to rest stay acceptable."""
+
+
+class MeasurementCheck(abc.ABC):
+    """Judges what the arm did: the joints measured this tick against the last command."""
+
+    name: str
+
+    @abc.abstractmethod
+    def fault(self, q_measured: np.ndarray, commanded: JointState, t: float) -> str | None:
+        """A message saying how the measured arm departs from its command, or None."""
+
+    def rearm(self, q: np.ndarray) -> None:
+        """Called when the gate (re)starts following targets from rest at q."""

@@ -12,6 +12,7 @@ from __future__ import annotations
 import math
 from collections.abc import Mapping
 
+from safety.bounds import bounded
 from safety.checks.base import TargetCheck
 from safety.records import Target
 
@@ -20,10 +21,7 @@ class Watchdog(TargetCheck):
     name = "watchdog"
 
     def __init__(self, max_age: Mapping[str, float]):
-        for source, limit in max_age.items():
-            if not limit > 0.0:
-                raise ValueError(f"max_age[{source!r}] must be positive, got {limit}")
-        self.max_age = dict(max_age)
+        self.max_age = {source: bounded("max_age", limit, f"max_age[{source!r}]") for source, limit in max_age.items()}
         self._stamp = {source: 0.0 for source in self.max_age}
 
     def fault(self, target: Target, t: float) -> str | None:

@@ -17,7 +17,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from safety.braking import BrakeProfile
-from safety.checks.base import CommandCheck
+from safety.checks.base import CommandCheck, MeasurementCheck
 from safety.records import JointState
 
 
@@ -60,11 +60,30 @@ class WorkspaceCheck(CommandCheck):
         self.fk = fk
         self.box = box
 
-    def _inside(self, q) -> bool:
+    def inside(self, q) -> bool:
+        """Whether the tool at joint angles q lies in the box."""
         p = self.fk(np.asarray(q, dtype=float))
         if not (type(p) is np.ndarray and p.shape == (3,) and p.dtype == np.float64):  # else convert
             p = np.asarray(p, dtype=float).reshape(-1)
         return p.shape == (3,) and self.box.contains(p)
 
     def admits(self, candidate: JointState, brake: BrakeProfile) -> bool:
-        return self._inside(candidate.q) and self._inside(brake.q_stop)
+        return self.inside(candidate.q) and self.inside(brake.q_stop)
+
+
+class MeasuredWorkspaceCheck(MeasurementCheck):
+    """The measured tool must be inside the box too: commands inside it say nothing of an arm
+    pushed or dragged out of it."""
+
+    name = "measured-workspace"
+
+    def __init__(self, workspace: WorkspaceCheck):
+        self.workspace = workspace
+
+    def fault(self, q_measured: np.ndarray, commanded: JointState, t: float) -> str | None:
+        if q_measured.shape != commanded.q.shape:
+            return f"unreadable joint measurement {q_measured}"
+        if self.workspace.inside(q_measured):
+            return None
+        tool = np.asarray(self.workspace.fk(q_measured), dtype=float).round(4).tolist()
+        return f"the measured tool at {tool} m is outside the workspace box"

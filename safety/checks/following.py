@@ -1,0 +1,42 @@
+"""The measured joints must follow the commanded ones, as arm controllers supervise it.
+
+Each tick the joint angles measured before the command are compared with the command of the tick
+before, which the arm had one tick to reach. A lag over `bound` on any joint for `ticks`
+consecutive ticks is a fault: a blocked joint, a collision, a failing drive or commands the arm
+cannot follow. Nominal tracking here lags by about 1e-3 rad.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from safety.checks.base import MeasurementCheck
+from safety.records import JointState
+
+
+class FollowingErrorCheck(MeasurementCheck):
+    name = "following-error"
+
+    def __init__(self, bound: float, ticks: int):
+        if not (bound > 0.0 and ticks >= 1):
+            raise ValueError(f"following error: need bound > 0 and ticks >= 1, got {bound} and {ticks}")
+        self.bound, self.ticks = float(bound), int(ticks)
+        self._over = 0
+        self.max_error = 0.0
+        """The largest lag seen (rad), for the episode's account."""
+
+    def fault(self, q_measured: np.ndarray, commanded: JointState, t: float) -> str | None:
+        if q_measured.shape != commanded.q.shape or not np.all(np.isfinite(q_measured)):
+            return f"unreadable joint measurement {q_measured}"
+        lag = np.abs(q_measured - commanded.q)
+        worst = float(lag.max())
+        self.max_error = max(self.max_error, worst)
+        self._over = self._over + 1 if worst > self.bound else 0
+        if self._over < self.ticks:
+            return None
+        joints = np.flatnonzero(lag > self.bound).tolist()
+        return (f"measured joints {joints} lag the command by {lag[joints].round(4).tolist()} rad "
+                f"for {self._over} ticks (bound {self.bound:g} rad)")
+
+    def rearm(self, q: np.ndarray) -> None:
+        self._over = 0

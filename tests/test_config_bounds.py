@@ -1,0 +1,78 @@
+"""Safety-relevant configuration has hard bounds: no value switches a protection off."""
+import subprocess
+import sys
+from dataclasses import fields
+
+import numpy as np
+import pytest
+
+from lwr_control.config import EpisodeConfig, GateConfig
+from lwr_control.episode import Stack
+from safety import SafetyGate, lwr4plus_limits
+from safety.bounds import BOUNDS
+
+
+def test_a_watchdog_age_of_1e9_s_is_refused_naming_the_field_and_its_bound():
+    with pytest.raises(ValueError) as error:
+        EpisodeConfig(perception_timeout=1e9)
+    print("\n" + str(error.value))
+    assert "config field 'perception_timeout'" in str(error.value) and "(0, 0.5] s" in str(error.value)
+
+
+@pytest.mark.parametrize("name, value", [("margin", 0.0), ("max_target_step", 10.0), ("following_error", 1e9),
+                                         ("following_time", 5.0), ("workspace_height", 100.0),
+                                         ("contact_allowance", 1.0), ("max_target_step", float("inf")),
+                                         ("following_error", float("nan")), ("margin", "0.02"), ("margin", True)])
+def test_a_gate_setting_outside_its_bound_is_refused(name, value):
+    with pytest.raises(ValueError, match=f"config field 'gate.{name}'"):
+        GateConfig(**{name: value})
+
+
+def test_every_gate_setting_has_a_bound_and_the_defaults_lie_within():
+    for f in fields(GateConfig):
+        assert BOUNDS[f.name].admits(getattr(GateConfig(), f.name)), f.name
+    assert BOUNDS["max_age"].admits(EpisodeConfig().perception_timeout)
+
+
+def test_the_gate_itself_refuses_ages_and_rate_bounds_that_switch_its_checks_off():
+    lim, q0 = lwr4plus_limits(), np.array([0.0, 0.5, 0.0, -1.0, 0.0, 0.8, 0.0])
+    with pytest.raises(ValueError, match=r"max_age\['perception'\] = 1000000000.0 is outside"):
+        SafetyGate(lim, 0.002, q0, max_age={"perception": 1e9})
+    with pytest.raises(ValueError, match="max_target_step = 5.0 is outside"):
+        SafetyGate(lim, 0.002, q0, max_target_step=5.0)
+
+
+def test_the_stack_builds_its_gate_from_the_gate_table():
+    stack = Stack(EpisodeConfig(video=False, gate=GateConfig(following_error=0.03, max_target_step=0.1)))
+    gate = stack.gate()
+    assert [c.name for c in gate.measurement_checks] == ["following-error", "measured-workspace"]
+    assert gate.measurement_checks[0].bound == 0.03 and gate.measurement_checks[0].ticks == 5
+    assert gate.target_checks[1].max_step[0] == 0.1
+
+
+def test_toml_with_only_an_episode_table_loads_unchanged_and_a_gate_table_is_read(tmp_path):
+    old = tmp_path / "old.toml"
+    old.write_text("[episode]\nduration = 4.0\nperception_timeout = 0.3\n")
+    config = EpisodeConfig.from_toml(old)
+    assert config.duration == 4.0 and config.perception_timeout == 0.3 and config.gate == GateConfig()
+    new = tmp_path / "new.toml"
+    new.write_text("[episode]\nduration = 4.0\n[gate]\nfollowing_error = 0.08\n")
+    assert EpisodeConfig.from_toml(new).gate.following_error == 0.08
+
+
+@pytest.mark.parametrize("text, message", [
+    ("[episode]\nperception_timeout = 1e9\n", "config field 'perception_timeout' = 1000000000.0 is outside"),
+    ("[gate]\nmax_target_step = 3.0\n", "config field 'gate.max_target_step' = 3.0 is outside"),
+    ("[gate]\nwatchdog = 3.0\n", "unknown field(s) ['watchdog'] in [gate]"),
+    ("[safety]\nmargin = 0.0\n", "unknown table(s) ['safety']"),
+    ("gate = 3\n", "'gate' must be a table"),
+    ("[episode]\nvideo = \"no\"\n", "config field 'video' must be true or false"),
+])
+def test_a_bad_config_file_is_one_line_and_exit_2(tmp_path, text, message):
+    path = tmp_path / "bad.toml"
+    path.write_text(text)
+    r = subprocess.run([sys.executable, "-m", "lwr_control.cli", "run", "--policy", "straight", "--config", str(path),
+                        "--out", str(tmp_path / "out")], capture_output=True, text=True, timeout=120)
+    assert r.returncode == 2, r.stderr
+    assert r.stderr.count("\n") == 1 and message in r.stderr and "Traceback" not in r.stderr, r.stderr
+    assert not (tmp_path / "out").exists()

@@ -8,10 +8,24 @@ cannot follow. Nominal tracking here lags by about 1e-3 rad.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from safety.checks.base import MeasurementCheck
+from safety.compiled import kernel
 from safety.records import JointState
+
+
+@kernel
+def _worst_lag(q_measured, q_commanded) -> float:
+    """max |q_measured - q_commanded| over the joints; inf if a measurement is not finite."""
+    worst = 0.0
+    for i in range(q_measured.size):
+        if not np.isfinite(q_measured[i]):
+            return np.inf
+        worst = max(worst, abs(q_measured[i] - q_commanded[i]))
+    return worst
 
 
 class FollowingErrorCheck(MeasurementCheck):
@@ -26,14 +40,16 @@ class FollowingErrorCheck(MeasurementCheck):
         """The largest lag seen (rad), for the episode's account."""
 
     def fault(self, q_measured: np.ndarray, commanded: JointState, t: float) -> str | None:
-        if q_measured.shape != commanded.q.shape or not np.all(np.isfinite(q_measured)):
+        if q_measured.shape != commanded.q.shape or q_measured.dtype != np.float64:
             return f"unreadable joint measurement {q_measured}"
-        lag = np.abs(q_measured - commanded.q)
-        worst = float(lag.max())
+        worst = _worst_lag(q_measured, commanded.q)
+        if worst == math.inf:
+            return f"unreadable joint measurement {q_measured}"
         self.max_error = max(self.max_error, worst)
         self._over = self._over + 1 if worst > self.bound else 0
         if self._over < self.ticks:
             return None
+        lag = np.abs(q_measured - commanded.q)
         joints = np.flatnonzero(lag > self.bound).tolist()
         return (f"measured joints {joints} lag the command by {lag[joints].round(4).tolist()} rad "
                 f"for {self._over} ticks (bound {self.bound:g} rad)")

@@ -250,9 +250,7 @@ def cmd_run(args) -> int:
     stack = Stack(config, teacher_path=args.teacher or DEFAULT_TEACHER,
                   weights_path=args.weights or default_weights(args.policy, args.object), remote=args.remote_perception)
     # fail on a missing teacher or weights file, or on no perception server, before anything is written
-    checked = stack.policy(args.policy, start)
-    if hasattr(checked, "close"):
-        checked.close()
+    stack.policy(args.policy, start).close()
     bar, progress = _progress_bar(config.n_ticks, "episode", "tick", args.json, every=250)
 
     def on_signal(signum, frame):  # a controlled stop, a complete log, then exit

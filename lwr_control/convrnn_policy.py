@@ -27,12 +27,12 @@ from perception.preprocess import preprocess
 from perception.softargmax import DEFAULT_WINDOW
 from perception.training_convrnn import load_probe, probe_path
 
-from .policies import Observation, Percept
+from .policies import Observation, Percept, Policy
 
 
-class ConvRNNForcing:
+class ConvRNNForcing(Policy):
     name = "convrnn"
-    needs_images = True
+    uses_camera = True
 
     def __init__(self, weights: str | Path):
         weights = Path(weights)

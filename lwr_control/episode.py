@@ -12,12 +12,13 @@ from safety import SafetyGate, WorkspaceBox, WorkspaceCheck, lwr4plus_limits
 from .config import EpisodeConfig
 from .demonstrator import sweep_demonstration
 from .ik import IK
-from .loop import EXTRA_COLUMNS, make_dmp, run_episode, summarise_timing
+from .hooks import EXTRA_COLUMNS, Faults, PerceptionScore, Pushes, Recording, TeacherComparison, TickObserver, Timer
+from .loop import Episode, make_dmp
 from .plots import plot_forcing
-from .policies import DemoForcing, TeacherForcing, ZeroForcing
+from .policies import DemoForcing, Policy, TeacherForcing, ZeroForcing
 from .recorder import EpisodeRecorder
 from .robot import LWR_URDF
-from .task import home_configuration
+from .task import SweepTask, home_configuration
 from .world import Layout, SweepWorld
 
 DATA_DIR = Path(__file__).resolve().parent / "data"
@@ -45,6 +46,29 @@ def require_policy_files(policy: str, teacher_path, weights_path) -> None:
     if policy in ("cnn", "convrnn") and not Path(weights_path).is_file():
         model = " --model convrnn" if policy == "convrnn" else ""
         raise ValueError(f"weights file not found: {weights_path} (train one with 'lwr train{model}')")
+
+
+def run_episode(world: SweepWorld, ik: IK, gate: SafetyGate, policy: Policy, config: EpisodeConfig, q_home: np.ndarray,
+                trash_xy, *, recorder=None, progress=None, on_tick=None, disturbances=(), faults=(),
+                realtime: bool = False, timing: dict | None = None, reference: Policy | None = None) -> dict:
+    """One sweep from the home configuration with the usual hooks; returns its summary.
+
+    `recorder` (frame, row) gets every frame and a log row per tick; `on_tick(obs, F)` sees what
+    the policy saw and said; `timing`, a dict, receives the per-tick and per-frame durations (ns);
+    `reference` (the teacher) is compared with the policy at each camera tick.
+    """
+    dt = config.control_dt
+    hooks = [Faults(faults, dt), Pushes(disturbances, dt), PerceptionScore()]
+    if reference is not None:
+        hooks.append(TeacherComparison(reference))
+    if recorder is not None:
+        hooks.append(Recording(recorder))
+    if on_tick is not None:
+        hooks.append(TickObserver(on_tick))
+    if timing is not None:
+        hooks.append(Timer(timing))
+    episode = Episode(world, ik, gate, policy, config, q_home, SweepTask(world.layout, trash_xy), hooks, realtime)
+    return episode.run(progress)
 
 
 class Stack:
@@ -153,9 +177,7 @@ class Stack:
                                   timing=timing, reference=self.reference())
         finally:
             self._gate = None
-            if hasattr(pol, "close"):  # a remote policy's socket
-                pol.close()
-        summary["timing"] = summarise_timing(timing, summary)
+            pol.close()
         summary.update(meta or {})
         if own:
             recorder.close(summary)

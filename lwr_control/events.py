@@ -7,8 +7,21 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from enum import StrEnum
 
-FAULT_KINDS = ("camera-freeze", "perception-nan", "perception-crash", "target-jump", "stop-button", "arm-blocked")
+
+class FaultKind(StrEnum):
+    """What an injected fault breaks (lwr_control/hooks.py Faults switches it on)."""
+
+    CAMERA_FREEZE = "camera-freeze"        # no new frame: the perception ages until the watchdog stops
+    PERCEPTION_NAN = "perception-nan"      # the perception gives NaN
+    PERCEPTION_CRASH = "perception-crash"  # the perception raises
+    TARGET_JUMP = "target-jump"            # one joint target jumps past the rate bound
+    STOP_BUTTON = "stop-button"            # the stop button is pressed
+    ARM_BLOCKED = "arm-blocked"            # a joint seizes: the measured arm stops following
+
+
+FAULT_KINDS = tuple(kind.value for kind in FaultKind)
 TARGET_JUMP = 0.5  # rad added to A1's target: past the gate's per-tick rate bound
 BLOCKED_JOINT = 0  # arm-blocked seizes A1, the joint every sweep turns most: the arm cannot follow
 
@@ -42,16 +55,19 @@ class Disturbance:
 
 @dataclass(frozen=True)
 class Fault:
-    kind: str
+    kind: FaultKind
     t: float
+
+    def __post_init__(self):
+        if self.kind not in FAULT_KINDS:
+            raise ValueError(f"unknown fault kind {self.kind!r}; known: {', '.join(FAULT_KINDS)}")
+        object.__setattr__(self, "kind", FaultKind(self.kind))
 
     @classmethod
     def parse(cls, spec: str) -> "Fault":
         kind, sep, t = spec.partition("@")
         if not sep:
             raise ValueError(f"fault {spec!r} must read KIND@T, e.g. camera-freeze@3.0")
-        if kind not in FAULT_KINDS:
-            raise ValueError(f"unknown fault kind {kind!r}; known: {', '.join(FAULT_KINDS)}")
         t = _number(t, "time", spec)
         if t < 0:
             raise ValueError(f"fault time in {spec!r} must be >= 0")

@@ -1,39 +1,36 @@
-"""The control loop of one episode: clock -> forcing -> DMP -> tool pose -> IK -> safety -> sim.
+"""The episode as a stepper: clock -> forcing -> DMP -> tool pose -> IK -> safety -> sim, one tick a step.
 
-Every arrow is a plain call with plain data; the loop owns no global state. Per tick (500 Hz):
+As in dm_control's composer, a task owns what the episode means (its start, when it ends, what
+its summary says: lwr_control/task.py), the `Episode` runs one control tick per `step()`, and
+everything else attaches as a hook (hooks.py): faults, pushes, the recorder, timers, the teacher
+comparison. Per tick (500 Hz):
 
     (30 Hz) frame = camera.shoot(); perception -> the trash position and the frame's time
     s      = the DMP's phase
     F      = policy.forcing(observation)             (3,) forcing terms of x, y, yaw
     x      = dmp.step(F, dt)                         Cartesian target (x, y, yaw)
     q_ik   = ik.step(tool_pose(x), q_ik, dt)         differential IK on the commanded state
-    cmd    = gate.step(q_ik, dq_ik, ages)            the only way a command reaches the arm
+    cmd    = gate.step(q_ik, dq_ik, ages, measured)  the only way a command reaches the arm
     world.step(cmd.q, cmd.v)
 """
 from __future__ import annotations
 
 import math
 import time
+from dataclasses import dataclass, field
 
 import numpy as np
 
 from dmp import DMP
-from safety import audit_commands
-
-from perception import from_normalized, to_normalized
-from perception.coords import PIXELS_200_PER_UNIT
+from perception import to_normalized
+from safety import Command, audit_commands
 
 from .config import EpisodeConfig
-from .frame_pipeline import FramePipeline
-from .events import BLOCKED_JOINT, TARGET_JUMP, Disturbance, Fault, PerceptionCrash
-from .ik import IK, planar_pose, tool_pose
-from .policies import Observation
-from .recorder import EpisodeRecorder
+from .events import FaultKind, PerceptionCrash
+from .frame_pipeline import Frame, FramePipeline
+from .ik import IK, tool_pose
+from .policies import Observation, Percept, Policy
 from .world import SweepWorld
-
-NO_REFERENCE = (math.nan,) * 3  # the teacher's columns of the log when no teacher is compared
-EXTRA_COLUMNS = (["t", "x_ref", "y_ref", "yaw_ref", "tool_yaw"] + [f"q{i}_cmd" for i in range(1, 8)]
-                 + ["status", "F1_teacher", "F2_teacher", "F3_teacher"])
 
 
 def make_dmp(config: EpisodeConfig) -> DMP:
@@ -41,184 +38,207 @@ def make_dmp(config: EpisodeConfig) -> DMP:
                angular=[False, False, True])
 
 
-def _tick(t: float, dt: float) -> int:
-    """The control tick at or after time t."""
-    return int(np.ceil(t / dt - 1e-9))
+@dataclass
+class Tick:
+    """What happened in one control tick, for the hooks' after_step."""
+
+    k: int
+    t: float
+    s: float                    # the DMP's phase at the tick's start
+    trash: np.ndarray           # the trash's true position (world xyz) at the tick's start
+    obs: Observation | None     # what the policy saw (None once a stop is latched)
+    F: np.ndarray               # the forcing terms it gave
+    cmd: Command
+    camera: bool                # a camera tick
+    control_ns: int = 0         # policy, DMP, IK and gate
+    physics_ns: int = 0
+    render_ns: int | None = None       # camera ticks that rendered
+    perception_ns: int | None = None   # camera ticks whose frame the policy perceived
+    F_reference: tuple = (math.nan,) * 3   # filled by the teacher comparison, if attached
 
 
-def run_episode(world: SweepWorld, ik: IK, gate, policy, config: EpisodeConfig, q_home: np.ndarray, trash_xy, *,
-                recorder: EpisodeRecorder | None = None, progress=None, on_tick=None,
-                disturbances: tuple[Disturbance, ...] = (), faults: tuple[Fault, ...] = (),
-                realtime: bool = False, timing: dict | None = None, reference=None) -> dict:
-    """Run one episode from the home configuration; returns its summary (success judged by physics).
+class Hook:
+    """Attached to an episode; every method is optional. Hooks run in the order given."""
 
-    Perception runs at the camera rate: the oracle policies see the trash's true position in the
-    frame's instant, a camera-driven policy's `perceive` sees the rendered frame (its error against
-    the true image position then is summarised in pixels of a 200x200 frame); with
-    `config.pipelined_frames` that frame is the one taken at the previous camera tick
-    (frame_pipeline.py). The perception's age feeds
-    the gate's watchdog, and a non-finite or failing result, like a failing policy, presses the stop
-    button. With a `reference` policy (the teacher) its forcing at the true state (at each camera
-    tick: a GMR query every tick cost 7 % of the episode's wall time) is logged beside
-    the policy's and the mean absolute difference summarised. After a controlled stop the episode ends at standstill.
-    `progress(k, n)` is called after every tick; `on_tick(obs, F)` sees what the policy saw and said;
-    `timing`, a dict, receives per-tick durations (ns) of the control tick (policy, DMP, IK, gate),
-    the physics step, and per frame the render and the perception.
+    wants_frames: bool = False
+    """True: camera frames are rendered for this hook even when the policy does not look at them."""
+
+    def initialize_episode(self, episode: "Episode") -> None:
+        """After the task has set the episode up, before the first tick."""
+
+    def before_step(self, episode: "Episode", k: int) -> None:
+        """At the start of tick k, before the camera and the control."""
+
+    def before_command(self, episode: "Episode", q_target: np.ndarray) -> np.ndarray:
+        """The joint target about to enter the gate; a hook may return another (a fault does)."""
+        return q_target
+
+    def after_frame(self, episode: "Episode", frame: Frame, percept: Percept | None) -> None:
+        """After a camera frame was perceived (percept None: no answer this frame)."""
+
+    def after_step(self, episode: "Episode", tick: Tick) -> None:
+        """After tick k's command reached the physics."""
+
+    def summary(self, episode: "Episode") -> dict:
+        """Keys this hook adds to the episode's summary."""
+        return {}
+
+
+class Episode:
+    """One episode of the sweeping stack, stepped tick by tick.
+
+    `reset()` lets the task set the world up and the hooks start; `step()` runs one control tick
+    and returns its Tick; `done` is the time limit or the task's end (a controlled stop at
+    standstill); `summary()` is the task's account, the gate's and the hooks'. `run()` does all.
     """
-    layout = world.layout
-    world.reset(q_home, trash_xy)
-    dmp = make_dmp(config)
-    dmp.reset(np.array(layout.home), np.array(layout.goal))
-    q_ik = q_home.copy()
-    dt, h = config.control_dt, layout.tool_height
-    perceives = hasattr(policy, "perceive")
-    need_images = getattr(recorder, "wants_frames", False) or perceives
-    moves = {}
-    for d in disturbances:
-        moves.setdefault(_tick(d.t, dt), []).append(d)
-    fault_at = {}
-    for f in faults:
-        fault_at.setdefault(_tick(f.t, dt), []).append(f.kind)
-    active: set[str] = set()
-    camera = FramePipeline(world, config.pipelined_frames)
-    image, frame_t, seen_xy = None, 0.0, np.asarray(trash_xy, dtype=float)
-    wall0 = time.perf_counter()
-    max_track = 0.0
-    commands = []
-    statuses: dict[str, int] = {}
-    F = np.zeros(3)
-    pixel_errors, forcing_errors = [], []
-    for k in range(config.n_ticks):
+
+    def __init__(self, world: SweepWorld, ik: IK, gate, policy: Policy, config: EpisodeConfig, q_home: np.ndarray,
+                 task, hooks=(), realtime: bool = False):
+        self.world, self.ik, self.gate, self.policy, self.config = world, ik, gate, policy, config
+        self.q_home, self.task, self.realtime = q_home, task, realtime
+        self.hooks = (task, *hooks)  # the task first: it sets the world up and starts the summary
+        self.perceives = policy.uses_camera
+        self.faults: set[FaultKind] = set()   # switched on by the fault hook; each stage fails as it would
+        self.commands: list[np.ndarray] = []
+        self.statuses: dict[str, int] = {}
+
+    def reset(self) -> None:
+        self.k = 0
+        self.dmp = make_dmp(self.config)
+        self.q_ik = self.q_home.copy()
+        self.camera = FramePipeline(self.world, self.config.pipelined_frames)
+        self.renders = self.perceives or any(hook.wants_frames for hook in self.hooks)
+        self.image, self.frame_t = None, 0.0
+        self.seen_xy = np.asarray(self.task.trash_start, dtype=float)
+        self.F = np.zeros(3)
+        self.faults.clear()
+        self.commands.clear()
+        self.statuses.clear()
+        self.max_lag = 0.0  # rad, the largest |measured - commanded| after a physics step
+        self.wall0 = time.perf_counter()
+        for hook in self.hooks:
+            hook.initialize_episode(self)
+
+    @property
+    def done(self) -> bool:
+        return self.k >= self.config.n_ticks or self.task.should_terminate(self)
+
+    def step(self) -> Tick:
+        k, dt = self.k, self.config.control_dt
         t = k * dt
-        for kind in fault_at.get(k, ()):
-            active.add(kind)
-            if kind == "stop-button":
-                gate.stop("stop button (injected fault)")
-            if kind == "arm-blocked":
-                world.block_joint(BLOCKED_JOINT)
-        for d in moves.get(k, ()):
-            world.move_trash(d.dx, d.dy)
-        trash = world.trash_position()
-        if config.is_camera_tick(k) and "camera-freeze" not in active:
-            if realtime:
-                time.sleep(max(0.0, t - (time.perf_counter() - wall0)))
-            frame, render_ns = None, 0
-            try:
-                seen_xy = oracle_perception(trash, active)
-                if need_images:
-                    t_render = time.perf_counter_ns()
-                    frame = camera.shoot(t, trash)
-                    render_ns = time.perf_counter_ns() - t_render
-                    image = image if frame is None else frame.image
-                percept = None
-                if frame is not None and perceives and not gate.latched:
-                    t_perceive = time.perf_counter_ns()
-                    percept = policy.perceive(frame.image)
-                    _append(timing, "perception", t_perceive)
-                if percept is not None:
-                    pixel_errors.append(np.abs(percept.position - to_normalized(world.project(frame.trash))))
-                if percept is not None or not perceives:  # no answer this frame: the perception ages
-                    frame_t = t if frame is None else frame.t
-            except Exception as exc:  # whatever perception does, the arm stops under control
-                gate.stop(f"perception failed: {exc}")
-                percept = None
-            if need_images:
-                t_render = time.perf_counter_ns()
-                camera.take_next()
-                if timing is not None:
-                    timing.setdefault("render", []).append(render_ns + time.perf_counter_ns() - t_render)
-            if recorder is not None and frame is not None:
-                recorder.frame(frame.image, [] if percept is None else [from_normalized(percept.position)])
-        s = float(dmp.s)
-        if recorder is not None:  # the state the frame shows, before this tick's command
-            q_meas, T_meas = world.q, world.tool_pose()
-        q_prev = q_ik
-        t_tick = time.perf_counter_ns()
-        if not gate.latched:
-            # the forcing is held over the tick, so it is sampled at the tick's middle phase (exact
-            # for the DMP's discretisation; start-of-tick sampling would lag by half a tick)
-            obs = Observation(t, dmp.mid_tick_phase(dt), image, seen_xy)
-            try:
-                F = np.asarray(policy.forcing(obs), dtype=float)
-                if F.shape != (3,) or not math.isfinite(F @ F):
-                    raise ValueError(f"non-finite or malformed forcing {F}")
-            except Exception as exc:
-                gate.stop(f"{policy.name} policy failed: {exc}")
-                F = np.zeros(3)
-            if on_tick is not None:
-                on_tick(obs, F)
-            F_ref = NO_REFERENCE
-            # outside the timed tick, at the camera rate: the teacher at the true current state
-            if reference is not None and config.is_camera_tick(k):
-                t_reference = time.perf_counter_ns()
-                F_ref = reference.forcing(Observation(t, obs.s, None, trash[:2]))
-                forcing_errors.append(np.abs(F - F_ref))
-                t_tick += time.perf_counter_ns() - t_reference  # its time is not the tick's
-            ref = dmp.step(F, dt)
-            q_ik = ik.step(tool_pose(ref[0], ref[1], ref[2], h), q_ik, dt)
-        q_target = q_ik
-        if "target-jump" in fault_at.get(k, ()):
-            q_target = q_ik + np.eye(len(q_ik))[0] * TARGET_JUMP
-        cmd = gate.step(q_target, (q_ik - q_prev) / dt, ages={"perception": t - frame_t}, measured=world.q)
+        for hook in self.hooks:
+            hook.before_step(self, k)
+        trash = self.world.trash_position()
+        camera_tick = self.config.is_camera_tick(k)
+        render_ns = perception_ns = None
+        if camera_tick and FaultKind.CAMERA_FREEZE not in self.faults:
+            render_ns, perception_ns = self._camera(t, trash)
+        s = float(self.dmp.s)
+        q_prev = self.q_ik
+        t_control = time.perf_counter_ns()
+        obs = None if self.gate.latched else self._control(t)
+        q_target = self.q_ik
+        for hook in self.hooks:
+            q_target = hook.before_command(self, q_target)
+        cmd = self.gate.step(q_target, (self.q_ik - q_prev) / dt, ages={"perception": t - self.frame_t},
+                             measured=self.world.q)
         t_physics = time.perf_counter_ns()
-        world.step(cmd.q, cmd.v)
-        if timing is not None:
-            timing.setdefault("tick", []).append(t_physics - t_tick)
-            _append(timing, "physics", t_physics)
-        commands.append(cmd.q)
-        statuses[cmd.status] = statuses.get(cmd.status, 0) + 1
-        if recorder is not None:
-            recorder.row([s, *q_meas, T_meas[0, 3], T_meas[1, 3], trash[0], trash[1], *F,
-                          t, *dmp.x, planar_pose(T_meas)[2], *cmd.q, cmd.status, *F_ref])
-        max_track = max(max_track, float(np.max(np.abs(world.q - cmd.q))))
-        if progress is not None:
-            progress(k + 1, config.n_ticks)
-        if gate.standstill:
-            break
-    last = camera.flush()
-    if recorder is not None and last is not None:
-        recorder.frame(last.image, [])
-    summary = _summary(world, gate, policy, q_home, trash_xy, commands, statuses, max_track, disturbances, faults,
-                       dt, time.perf_counter() - wall0)
-    summary["pixel_error"] = _mean_error(pixel_errors, PIXELS_200_PER_UNIT, ("horizontal", "vertical"))
-    summary["forcing_error"] = _mean_error(forcing_errors, 1.0, None)
-    return summary
+        self.world.step(cmd.q, cmd.v)
+        tick = Tick(k, t, s, trash, obs, self.F, cmd, camera_tick, t_physics - t_control,
+                    time.perf_counter_ns() - t_physics, render_ns, perception_ns)
+        self.commands.append(cmd.q)
+        self.statuses[cmd.status] = self.statuses.get(cmd.status, 0) + 1
+        self.max_lag = max(self.max_lag, float(np.max(np.abs(self.world.q - cmd.q))))
+        for hook in self.hooks:
+            hook.after_step(self, tick)
+        self.k = k + 1
+        return tick
 
+    def _camera(self, t: float, trash: np.ndarray) -> tuple[int | None, int | None]:
+        """A camera tick: take the frame, let the policy perceive it (or the oracle see the truth).
+        Returns the ns spent rendering (None: nothing rendered) and perceiving (None: not perceived)."""
+        if self.realtime:
+            time.sleep(max(0.0, t - (time.perf_counter() - self.wall0)))
+        frame, render_ns, percept, perception_ns = None, 0, None, None
+        try:
+            self.seen_xy = oracle_perception(trash, self.faults)
+            if self.renders:
+                t_render = time.perf_counter_ns()
+                frame = self.camera.shoot(t, trash)
+                render_ns = time.perf_counter_ns() - t_render
+                self.image = self.image if frame is None else frame.image
+            if frame is not None and self.perceives and not self.gate.latched:
+                t_perceive = time.perf_counter_ns()
+                percept = self.policy.perceive(frame.image)
+                perception_ns = time.perf_counter_ns() - t_perceive
+            if percept is not None or not self.perceives:  # no answer this frame: the perception ages
+                self.frame_t = t if frame is None else frame.t
+        except Exception as exc:  # whatever perception does, the arm stops under control
+            self.gate.stop(f"perception failed: {exc}")
+            percept = None
+        if self.renders:
+            t_render = time.perf_counter_ns()
+            self.camera.take_next()
+            render_ns += time.perf_counter_ns() - t_render
+        if frame is not None:
+            for hook in self.hooks:
+                hook.after_frame(self, frame, percept)
+        return (render_ns if self.renders else None), perception_ns
 
-def summarise_timing(timing: dict, summary: dict) -> dict:
-    """Median and p99 of each timed part (us for the tick and physics, ms per frame for render and
-    perception) and the episode's real-time factor (simulated seconds per wall second)."""
-    out = {}
-    for name, samples in timing.items():
-        unit, scale = ("ms", 1e6) if name in ("render", "perception") else ("us", 1e3)
-        x = np.asarray(samples, dtype=float) / scale
-        out[f"{name}_{unit}"] = {"median": float(np.median(x)), "p99": float(np.percentile(x, 99)), "n": int(x.size)}
-    out["realtime_factor"] = summary["sim_time_s"] / max(summary["wall_time_s"], 1e-9)
-    return out
+    def _control(self, t: float) -> Observation:
+        """Policy, DMP and IK for this tick; returns what the policy saw."""
+        dt = self.config.control_dt
+        # the forcing is held over the tick, so it is sampled at the tick's middle phase (exact
+        # for the DMP's discretisation; start-of-tick sampling would lag by half a tick)
+        obs = Observation(t, self.dmp.mid_tick_phase(dt), self.image, self.seen_xy)
+        try:
+            F = np.asarray(self.policy.forcing(obs), dtype=float)
+            if F.shape != (3,) or not math.isfinite(F @ F):
+                raise ValueError(f"non-finite or malformed forcing {F}")
+        except Exception as exc:
+            self.gate.stop(f"{self.policy.name} policy failed: {exc}")
+            F = np.zeros(3)
+        self.F = F
+        ref = self.dmp.step(F, dt)
+        self.q_ik = self.ik.step(tool_pose(ref[0], ref[1], ref[2], self.task.tool_height), self.q_ik, dt)
+        return obs
 
+    def run(self, progress=None) -> dict:
+        """Reset, step until done, flush the camera; the summary. `progress(k, n)` after every tick."""
+        self.reset()
+        while not self.done:
+            self.step()
+            if progress is not None:
+                progress(self.k, self.config.n_ticks)
+        last = self.camera.flush()
+        if last is not None:
+            for hook in self.hooks:
+                hook.after_frame(self, last, None)
+        return self.summary()
 
-def _append(timing: dict | None, name: str, t0_ns: int) -> None:
-    if timing is not None:
-        timing.setdefault(name, []).append(time.perf_counter_ns() - t0_ns)
-
-
-def _mean_error(errors: list, scale: float, names):
-    """Mean absolute errors per component (None without samples), as a dict by name or a list."""
-    if not errors:
-        return None
-    mean = (np.mean(errors, axis=0) * scale).tolist()
-    return dict(zip(names, mean)) if names else mean
-
-
-def oracle_perception(trash_position: np.ndarray, faults: set[str]) -> np.ndarray:
-    """The perception stage for the oracle policies: the trash's true (x, y) in the frame's instant,
-    as a perfect tracker would give it; injected faults make it fail the ways a real one can."""
-    if "perception-crash" in faults:
-        raise PerceptionCrash("perception crashed (injected fault)")
-    xy = np.full(2, np.nan) if "perception-nan" in faults else trash_position[:2].copy()
-    if not math.isfinite(xy @ xy):
-        raise ValueError(f"non-finite result {xy}")
-    return xy
+    def summary(self) -> dict:
+        """The stop and the audit of every command sent, the task's account and the hooks' keys."""
+        dt = self.config.control_dt
+        audit = audit_commands(np.vstack([self.q_home, *self.commands]), dt, self.gate.limits)  # rested at q_home
+        stop = self.gate.last_stop
+        out = {
+            "policy": self.policy.name,
+            "stop_reason": stop.reason if stop is not None else None,
+            "stop": None if stop is None else {"check": stop.check, "t_request_s": stop.t_request,
+                                               "duration_s": stop.duration, "max_distance_rad": stop.max_distance,
+                                               "predicted_duration_s": stop.predicted_duration,
+                                               "predicted_max_distance_rad": stop.predicted_max_distance},
+            "max_tracking_error_rad": self.max_lag,
+            "following_error": {"max_rad": self.max_lag, "bound_rad": _following_bound(self.gate),
+                                "stopped": stop is not None and stop.check == "following-error"},
+            "statuses": dict(self.statuses),
+            "violations": audit.violations,
+        }
+        for hook in self.hooks:
+            out.update(hook.summary(self))
+        out["sim_time_s"] = len(self.commands) * dt
+        out["wall_time_s"] = time.perf_counter() - self.wall0
+        return out
 
 
 def _following_bound(gate) -> float | None:
@@ -227,34 +247,13 @@ def _following_bound(gate) -> float | None:
     return bounds[0] if bounds else None
 
 
-def _summary(world, gate, policy, q_home, trash_xy, commands, statuses, max_track, disturbances, faults, dt,
-             wall_time) -> dict:
-    """The episode's account: success by physics, the stop, the audit of every command sent."""
-    layout = world.layout
-    final = world.trash_position()
-    tool = world.tool_pose()[:3, 3]
-    audit = audit_commands(np.vstack([q_home, *commands]), dt, gate.limits)  # the arm rested at q_home
-    stop = gate.last_stop
-    return {
-        "success": bool(world.trash_in_dustpan()),
-        "policy": policy.name,
-        "object": world.spec.name,
-        "trash_start": [float(v) for v in trash_xy],
-        "trash_final": [float(v) for v in final[:2]],
-        "tool_final": [float(v) for v in tool],
-        "goal_error_m": float(np.hypot(tool[0] - layout.goal[0], tool[1] - layout.goal[1])),
-        "max_tracking_error_rad": max_track,
-        "following_error": {"max_rad": max_track, "bound_rad": _following_bound(gate),
-                            "stopped": stop is not None and stop.check == "following-error"},
-        "stop_reason": stop.reason if stop is not None else None,
-        "stop": None if stop is None else {"check": stop.check, "t_request_s": stop.t_request,
-                                           "duration_s": stop.duration, "max_distance_rad": stop.max_distance,
-                                           "predicted_duration_s": stop.predicted_duration,
-                                           "predicted_max_distance_rad": stop.predicted_max_distance},
-        "statuses": statuses,
-        "violations": audit.violations,
-        "disturbances": [[d.t, d.dx, d.dy] for d in disturbances],
-        "faults": [f"{f.kind}@{f.t:g}" for f in faults],
-        "sim_time_s": len(commands) * dt,
-        "wall_time_s": wall_time,
-    }
+def oracle_perception(trash_position: np.ndarray, faults: set) -> np.ndarray:
+    """The perception stage for the oracle policies: the trash's true (x, y) in the frame's instant,
+    as a perfect tracker would give it; injected faults make it fail the ways a real one can."""
+    if FaultKind.PERCEPTION_CRASH in faults:
+        raise PerceptionCrash("perception crashed (injected fault)")
+    xy = np.full(2, np.nan) if FaultKind.PERCEPTION_NAN in faults else trash_position[:2].copy()
+    if not math.isfinite(xy @ xy):
+        raise ValueError(f"non-finite result {xy}")
+    return xy
+

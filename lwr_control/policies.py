@@ -1,10 +1,10 @@
 """Policies: what gives the DMPs their forcing terms F (x, y, yaw) each tick.
 
 Each has one verb, `forcing(obs) -> (3,)`, where obs carries the phase s, the latest camera frame
-and the trash's true position (for the oracle policies). A policy that looks at the camera also
-has `perceive(image) -> Percept | None`, which the control loop calls once per new frame (timed
-apart from the tick); None means no answer this frame (a timeout), which ages the perception for
-the watchdog, and an exception stops the arm.
+and the trash's true position (for the oracle policies). A policy that looks at the camera
+(`uses_camera`) also has `perceive(image) -> Percept | None`, which the control loop calls once
+per new frame (timed apart from the tick); None means no answer this frame (a timeout), which
+ages the perception for the watchdog, and an exception stops the arm.
 """
 from __future__ import annotations
 
@@ -33,7 +33,24 @@ class Percept:
     confidence: float
 
 
-class ZeroForcing:
+class Policy:
+    """The interface every policy has; the oracle ones use only `name` and `forcing`."""
+
+    name: str
+    uses_camera: bool = False
+    """True: `perceive` is called with every new camera frame (and frames are rendered for it)."""
+
+    def forcing(self, obs: Observation) -> np.ndarray:
+        raise NotImplementedError
+
+    def perceive(self, image: np.ndarray) -> Percept | None:
+        raise NotImplementedError(f"the {self.name} policy does not look at the camera")
+
+    def close(self) -> None:
+        """Release what the policy holds (a socket, for a remote one)."""
+
+
+class ZeroForcing(Policy):
     """`straight`: F = 0, so the DMP moves on the straight line from H to G."""
 
     name = "straight"
@@ -42,7 +59,7 @@ class ZeroForcing:
         return np.zeros(3)
 
 
-class DemoForcing:
+class DemoForcing(Policy):
     """`demo`: the forcing terms fitted to one scripted demonstration, replayed open loop over s."""
 
     name = "demo"
@@ -55,7 +72,7 @@ class DemoForcing:
         return self._F_of_s(obs.s)
 
 
-class TeacherForcing:
+class TeacherForcing(Policy):
     """`teacher`: the task-parameterized GMR fed with the trash's true current position (an oracle)."""
 
     name = "teacher"

@@ -34,7 +34,7 @@ from urllib.parse import urlsplit
 import numpy as np
 import zmq
 
-from .policies import Observation, Percept
+from .policies import Observation, Percept, Policy
 
 DEFAULT_ENDPOINT = "tcp://127.0.0.1:5557"
 DEFAULT_TIMEOUT = 0.1   # s per request: half the watchdog's 0.2 s, a few hundred times a frame's round trip
@@ -126,7 +126,7 @@ class PerceptionServer:
 
     def _new_policy(self):
         policy = self.make_policy()
-        if not hasattr(policy, "perceive"):
+        if not policy.uses_camera:
             raise ValueError(f"policy {policy.name!r} does not look at the camera; the perception server "
                              "hosts camera-driven policies")
         return policy
@@ -178,14 +178,14 @@ class PerceptionServer:
         self._socket.close()
 
 
-class RemoteForcing:
+class RemoteForcing(Policy):
     """The policy interface of a policy hosted by a perception server at `endpoint`.
 
     Construction is the start-up check: a hello that must be answered within `connect_timeout`
     by a server hosting `policy`.
     """
 
-    needs_images = True
+    uses_camera = True
 
     def __init__(self, endpoint: str = DEFAULT_ENDPOINT, policy: str = "cnn", timeout: float = DEFAULT_TIMEOUT,
                  connect_timeout: float = CONNECT_TIMEOUT, max_hold: float = 0.2):

@@ -1,10 +1,42 @@
-"""The sweeping task on the LWR: the home configuration and the start positions of the trash."""
+"""The sweeping task on the LWR: what an episode means, the home configuration, the trash's starts."""
 from __future__ import annotations
 
 import numpy as np
 
 from .ik import IK, tool_pose
+from .loop import Episode, Hook
 from .world.layout import Layout
+
+
+class SweepTask(Hook):
+    """One piece of trash, from its start into the dustpan: the arm starts at rest at H and the DMP
+    runs from H to G; the episode ends early at a controlled stop's standstill; success is the
+    trash inside the dustpan, as the physics judges it."""
+
+    def __init__(self, layout: Layout, trash_start):
+        self.layout = layout
+        self.trash_start = np.asarray(trash_start, dtype=float)
+        self.tool_height = layout.tool_height
+
+    def initialize_episode(self, episode: Episode) -> None:
+        episode.world.reset(episode.q_home, self.trash_start)
+        episode.dmp.reset(np.array(self.layout.home), np.array(self.layout.goal))
+
+    def should_terminate(self, episode: Episode) -> bool:
+        return episode.gate.standstill
+
+    def summary(self, episode: Episode) -> dict:
+        world = episode.world
+        final, tool = world.trash_position(), world.tool_pose()[:3, 3]
+        goal = self.layout.goal
+        return {
+            "success": bool(world.trash_in_dustpan()),
+            "object": world.spec.name,
+            "trash_start": [float(v) for v in self.trash_start],
+            "trash_final": [float(v) for v in final[:2]],
+            "tool_final": [float(v) for v in tool],
+            "goal_error_m": float(np.hypot(tool[0] - goal[0], tool[1] - goal[1])),
+        }
 
 # elbow up, flange down, blade across -y: the branch every episode starts on
 NOMINAL_SEED = np.array([0.0, -0.6, 0.0, 1.4, 0.0, -1.1, -np.pi / 2])

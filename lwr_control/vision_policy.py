@@ -14,12 +14,12 @@ import numpy as np
 
 from perception import FilterConfig, load_model
 
-from .policies import Observation, Percept
+from .policies import Observation, Percept, Policy
 
 
-class CNNForcing:
+class CNNForcing(Policy):
     name = "cnn"
-    needs_images = True
+    uses_camera = True
 
     def __init__(self, weights, filters: FilterConfig = FilterConfig()):
         self.predictor = load_model(weights, filters)

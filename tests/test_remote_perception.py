@@ -12,7 +12,7 @@ import pytest
 from lwr_control.cli import main
 from lwr_control.config import EpisodeConfig
 from lwr_control.episode import DEFAULT_WEIGHTS, Stack
-from lwr_control.loop import run_episode
+from lwr_control.episode import run_episode
 from lwr_control.policies import Observation
 from lwr_control.remote_perception import PerceptionServer, RemoteForcing, RemotePerceptionError, check_endpoint
 from lwr_control.vision_policy import CNNForcing

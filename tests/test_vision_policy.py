@@ -65,7 +65,7 @@ class _HidingCNN(CNNForcing):
 
 @pytest.mark.parametrize("hidden, stops", [(3, False), (30, True)])
 def test_a_lost_object_stops_the_arm_after_the_perception_timeout_a_moment_hidden_does_not(hidden, stops):
-    from lwr_control.loop import run_episode
+    from lwr_control.episode import run_episode
 
     stack = Stack(EpisodeConfig(video=False, duration=3.0))
     world = stack.world("marker")

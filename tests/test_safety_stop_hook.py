@@ -1,8 +1,12 @@
 """The stop hook over a real Unix domain socket in a temporary directory."""
 
+import contextlib
+import json
 import os
 import socket
 import stat
+import subprocess
+import sys
 import threading
 import time
 
@@ -10,7 +14,8 @@ import numpy as np
 import pytest
 
 from safety import STOPPING, SafetyGate, StopServer, lwr4plus_limits, press_stop
-from safety.stop_hook import main
+from safety import stop_hook
+from safety.stop_hook import CLIENT_DEADLINE, MAX_CLIENTS, StopHookUnsafe, main
 
 
 @pytest.fixture
@@ -57,12 +62,6 @@ def test_a_failing_on_stop_is_not_acknowledged(sock_path):
         assert press_stop("x", path=sock_path) is False
 
 
-def test_an_unsafe_directory_is_refused(tmp_path):
-    open_dir = tmp_path / "open"
-    open_dir.mkdir()
-    open_dir.chmod(0o755)
-    with pytest.raises(RuntimeError, match="0700"):
-        StopServer(on_stop=print, path=open_dir / "stop.sock").start()
 
 
 def test_the_button_stops_a_running_gate(sock_path):
@@ -90,3 +89,192 @@ def test_the_button_stops_a_running_gate(sock_path):
     assert gate.standstill and STOPPING in statuses
     assert gate.last_stop.reason == "pressed from a shell"
     assert main(["again", "--path", str(sock_path)]) == 1
+
+
+class Tricklers:
+    """n clients of path that send one byte every period s, never a whole line, and reconnect when dropped."""
+
+    def __init__(self, path, n, period=0.02):
+        self.path, self.period = path, period
+        self.clients = [self._connect() for _ in range(n)]
+        self.reconnects = 0
+        self._done = threading.Event()
+        self._thread = threading.Thread(target=self._trickle)
+
+    def _connect(self):
+        client = socket.socket(socket.AF_UNIX, socket.SOCK_STREAM)
+        client.settimeout(0.5)
+        try:
+            client.connect(str(self.path))
+        except OSError:
+            pass  # the server is gone: the next send fails and tries again
+        return client
+
+    def _trickle(self):
+        while not self._done.wait(self.period):
+            for i, client in enumerate(self.clients):
+                try:
+                    client.send(b"S")
+                except OSError:
+                    client.close()
+                    self.clients[i] = self._connect()
+                    self.reconnects += 1
+
+    def __enter__(self):
+        self._thread.start()
+        return self
+
+    def __exit__(self, *exc):
+        self._done.set()
+        self._thread.join()
+        for client in self.clients:
+            client.close()
+
+
+def timed_press(path, what):
+    start = time.perf_counter()
+    assert press_stop(what, path=path) is True
+    latency = time.perf_counter() - start
+    print(f"stop press acknowledged in {latency * 1e3:.2f} ms with {what} connected")
+    return latency
+
+
+@pytest.mark.parametrize("n", [10, 64])
+def test_a_press_is_acknowledged_at_once_with_slow_clients_connected(sock_path, n):
+    received = []
+    with StopServer(on_stop=received.append, path=sock_path), Tricklers(sock_path, n, period=0.05):
+        time.sleep(0.2)  # every slow client is accepted and has sent some bytes
+        assert timed_press(sock_path, f"{n} slow clients") < 0.1
+    assert received == [f"{n} slow clients"]
+
+
+def test_a_press_is_acknowledged_at_once_with_64_idle_clients_connected(sock_path):
+    received = []
+    with StopServer(on_stop=received.append, path=sock_path):
+        idle = [socket.socket(socket.AF_UNIX) for _ in range(64)]
+        for client in idle:
+            client.connect(str(sock_path))
+        time.sleep(0.1)
+        assert timed_press(sock_path, "64 idle clients") < 0.1
+        for client in idle:
+            client.close()
+    assert received == ["64 idle clients"]
+
+
+def test_idle_and_trickling_clients_are_dropped_at_their_deadline(sock_path):
+    with StopServer(on_stop=print, path=sock_path), socket.socket(socket.AF_UNIX) as idle:
+        idle.connect(str(sock_path))
+        start = time.monotonic()
+        with Tricklers(sock_path, 1, period=0.02) as trickler:
+            idle.settimeout(CLIENT_DEADLINE + 1.0)
+            assert idle.recv(16) == b"", "dropped unanswered"
+            idle_dropped = time.monotonic() - start
+            while trickler.reconnects == 0 and time.monotonic() - start < CLIENT_DEADLINE + 1.0:
+                time.sleep(0.01)
+            trickler_dropped = time.monotonic() - start
+    assert CLIENT_DEADLINE - 0.05 < idle_dropped < CLIENT_DEADLINE + 0.5
+    assert CLIENT_DEADLINE - 0.05 < trickler_dropped < CLIENT_DEADLINE + 0.5, "trickling does not extend the deadline"
+
+
+def test_a_full_table_drops_its_oldest_client_for_a_press(sock_path):
+    with StopServer(on_stop=lambda reason: None, path=sock_path):
+        idle = [socket.socket(socket.AF_UNIX) for _ in range(MAX_CLIENTS)]
+        for client in idle:
+            client.connect(str(sock_path))
+        time.sleep(0.1)
+        assert timed_press(sock_path, f"{MAX_CLIENTS} idle clients") < 0.1
+        idle[0].settimeout(0.1)
+        assert idle[0].recv(16) == b"", "the oldest made room"
+        for client in idle:
+            client.close()
+
+
+def assert_refused(path, match, capsys):
+    with pytest.raises(StopHookUnsafe, match=match) as refusal:
+        press_stop("planted", path=path)
+    assert "\n" not in str(refusal.value)
+    with pytest.raises(StopHookUnsafe, match=match):
+        StopServer(on_stop=print, path=path).start()
+    assert main(["planted", "--path", str(path)]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("python -m safety: error: stop hook:") and err.count("\n") == 1
+
+
+def test_an_open_folder_is_refused(tmp_path, capsys):
+    open_dir = tmp_path / "open"
+    open_dir.mkdir()
+    open_dir.chmod(0o755)
+    assert_refused(open_dir / "stop.sock", "mode 0700", capsys)
+
+
+def test_a_folder_of_another_user_is_refused(sock_path, capsys, monkeypatch):
+    sock_path.parent.mkdir(mode=0o700)
+    uid = os.getuid()
+    monkeypatch.setattr(os, "getuid", lambda: uid + 1)
+    assert_refused(sock_path, f"belong to this user \\(uid {uid + 1}\\)", capsys)
+
+
+def test_a_socket_of_another_user_is_refused(sock_path, monkeypatch):
+    with StopServer(on_stop=print, path=sock_path):
+        uid = os.getuid()
+        monkeypatch.setattr(os, "getuid", lambda: uid + 1)
+        with pytest.raises(StopHookUnsafe, match=f"belongs to uid {uid},"):
+            stop_hook._check_socket(sock_path)
+
+
+def test_a_symlinked_folder_or_socket_is_refused(tmp_path, capsys):
+    received = []
+    real = tmp_path / "real" / "stop.sock"
+    with StopServer(on_stop=received.append, path=real):
+        (tmp_path / "linked").symlink_to(real.parent)
+        assert_refused(tmp_path / "linked" / "stop.sock", "is a symlink", capsys)
+        planted = tmp_path / "planted"
+        planted.mkdir(mode=0o700)
+        (planted / "stop.sock").symlink_to(real)
+        assert_refused(planted / "stop.sock", "is a symlink", capsys)
+        assert press_stop("direct", path=real) is True
+    assert received == ["direct"], "no refused press reached the controller"
+
+
+def test_a_listener_of_another_user_is_refused_and_refuses(sock_path, capsys, monkeypatch):
+    received = []
+    with StopServer(on_stop=received.append, path=sock_path):
+        monkeypatch.setattr(stop_hook, "_peer_uid", lambda connection: os.getuid() + 1)
+        assert_refused(sock_path, f"runs as uid {os.getuid() + 1}, not this user's", capsys)
+        with socket.socket(socket.AF_UNIX) as client:  # the server sees the same foreign uid in its client
+            client.settimeout(1.0)
+            client.connect(str(sock_path))
+            reply = b""
+            with contextlib.suppress(ConnectionError):  # closed unread: a reset, or a plain end
+                client.sendall(b"STOP foreign\n")
+                reply = client.recv(16)
+            assert reply == b""
+    assert received == []
+
+
+def test_lwr_stop_refuses_a_planted_folder_in_one_line(tmp_path):
+    (tmp_path / "lwr-safety").mkdir(mode=0o755)
+    (tmp_path / "lwr-safety").chmod(0o755)
+    r = subprocess.run([sys.executable, "-m", "lwr_control.cli", "stop"], capture_output=True, text=True,
+                       timeout=60, env={**os.environ, "XDG_RUNTIME_DIR": str(tmp_path)})
+    assert r.returncode == 2 and r.stderr.startswith("lwr stop: error: stop hook:") and r.stderr.count("\n") == 1
+
+
+def test_one_lwr_stop_stops_a_run_with_10_slow_clients_on_its_socket(tmp_path):
+    env = {**os.environ, "XDG_RUNTIME_DIR": str(tmp_path)}
+    out = tmp_path / "run"
+    run = subprocess.Popen([sys.executable, "-m", "lwr_control.cli", "run", "--policy", "teacher", "--realtime",
+                            "--no-video", "--duration", "8", "--out", str(out), "--json"],
+                           stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env)
+    deadline = time.monotonic() + 60.0
+    while not (out / "log.csv.partial").exists():  # the episode runs: its gate takes the press
+        assert time.monotonic() < deadline and run.poll() is None, "the run did not start"
+        time.sleep(0.1)
+    with Tricklers(tmp_path / "lwr-safety" / "stop.sock", 10):
+        stop = subprocess.run([sys.executable, "-m", "lwr_control.cli", "stop", "--reason", "operator under load"],
+                              capture_output=True, text=True, timeout=60, env=env)
+    stdout, stderr = run.communicate(timeout=60)
+    assert stop.returncode == 0 and "acknowledged" in stop.stdout, stop.stderr
+    assert run.returncode == 0, stderr
+    summary = json.loads(stdout)
+    assert summary["stop_reason"] == "operator under load" and summary["sim_time_s"] < 7.0

@@ -14,6 +14,12 @@ def lwr(*args, timeout=300):
                           timeout=timeout)
 
 
+@pytest.fixture(autouse=True)
+def private_stop_button(tmp_path, monkeypatch):
+    """Each test's `lwr run` and `lwr stop` meet in a folder of their own, never at the user's real stop button."""
+    monkeypatch.setenv("XDG_RUNTIME_DIR", str(tmp_path))
+
+
 def test_ik_prints_one_json_object_for_the_lwr():
     r = lwr("ik", "--target", "0.6", "0.1", "0.006", str(np.pi), "0", "-1.2", "--json")
     assert r.returncode == 0, r.stderr

@@ -25,11 +25,14 @@ import torch
 from .coords import PIXELS_200_PER_UNIT, to_normalized
 from .dataset import Motion, read_dataset
 from .inference import Predictor, load_model
+from .outputs import prepare_folder
 from .preprocess import preprocess
 from .shipped import shipped_weights
 from .training import validation_split
 
 FRAME_PX = 200.0  # the reference of eq. (3.1)
+# the plots `score` writes into plots_dir, temporary names included (perception.score_plots)
+PLOTS = ("forcing_fit_validation.png", "forcing_fit_training.png", "feature_maps.png", "*.partial.png")
 
 
 @dataclass
@@ -96,8 +99,10 @@ def _quantiles(x: np.ndarray) -> dict:
 
 
 def score(data_dir, weights=None, validation_only: bool = False, n_validation: int = 5, frame_stride: int = 1,
-          plots_dir=None, progress: Callable[[int, int], None] | None = None) -> dict:
-    """{"training": {...} or None, "validation": {...}} for the model on the dataset (see the module doc)."""
+          plots_dir=None, progress: Callable[[int, int], None] | None = None, overwrite: bool = False) -> dict:
+    """{"training": {...} or None, "validation": {...}} for the model on the dataset (see the module doc).
+
+    Plots of an earlier score in `plots_dir` are refused before any frame is scored, unless `overwrite`."""
     if frame_stride < 1:
         raise ValueError(f"frame_stride must be at least 1, got {frame_stride}")
     motions = read_dataset(data_dir)
@@ -110,6 +115,8 @@ def score(data_dir, weights=None, validation_only: bool = False, n_validation: i
             raise ValueError(f"{data_dir}: {len(motions)} motions cannot be split into training and "
                              f"{n_validation} validation motions; use --validation-only")
         val_index = validation_split([m.forcing for m in motions], n_validation)
+    if plots_dir is not None:
+        prepare_folder(plots_dir, PLOTS, overwrite, "score")
     predictions = []
     for k, motion in enumerate(motions):
         predictions.append(predict_motion(predictor, motion, frame_stride))
@@ -128,7 +135,6 @@ def score(data_dir, weights=None, validation_only: bool = False, n_validation: i
         from .score_plots import plot_feature_maps, plot_forcing_fit
 
         plots_dir = Path(plots_dir)
-        plots_dir.mkdir(parents=True, exist_ok=True)
         plot_forcing_fit(validation, plots_dir / "forcing_fit_validation.png", "validation motions")
         if training:
             plot_forcing_fit(training[:len(validation)], plots_dir / "forcing_fit_training.png", "training motions")

@@ -20,10 +20,13 @@ Files under out_dir:
     weights.npz              the final weights (save_npz)
     history.json             per-stage, per-epoch losses and validation metrics
     curves.png               training / validation loss per stage
+    report.json              what `train` returns
+    training.json            the settings: the model, the config's identity, the data's (`data_identity`)
 All written under a temporary name and renamed, so an interrupted run leaves no half file.
-Calling `train` again with the same out_dir skips finished stages and resumes a partial one at
-its next epoch; asking for more epochs than a finished stage had continues it (and restarts the
-later stages, whose starting weights have changed).
+Calling `train` again with the same out_dir and settings skips finished stages and resumes a
+partial one at its next epoch; asking for more epochs than a finished stage had continues it (and
+restarts the later stages, whose starting weights have changed). Other settings or other data are
+refused before any work (perception.outputs), unless `overwrite` removes the earlier training.
 
 Validation metrics: position error in pixels of a 200x200 frame (normalized error * 100),
 horizontal and vertical mean absolute; forcing-term MAE per dimension.
@@ -40,6 +43,7 @@ scores are those of real objects in place.
 from __future__ import annotations
 
 import dataclasses
+import hashlib
 import json
 import math
 import os
@@ -57,12 +61,16 @@ from .dataset import Motion, read_dataset
 from .augment import AUGMENTATIONS, Paster, collect_crops
 from .grid import coordinate_grid
 from .models import ThesisCNN
+from .outputs import atomic_write as _atomic_write, prepare_folder, write_json as _write_json
 from .preprocess import Cover, preprocess
 from .softargmax import soft_argmax
 from .weights import save_npz
 
 STAGES = ("fc", "conv", "end_to_end")
 CHECKPOINTS = "checkpoints"
+MANIFEST = "training.json"
+# everything a training writes into its folder (both models'), temporary files included
+OUTPUTS = (MANIFEST, CHECKPOINTS, "*.npz", "history.json", "curves.png", "report.json", ".*.tmp")
 
 
 # ----------------------------------------------------------------------------------------------
@@ -434,16 +442,6 @@ def evaluate(model: ThesisCNN, data: FrameDataset, stage: str = "end_to_end", ba
     return metrics
 
 
-def _atomic_write(path: Path, write: Callable[[Path], None]) -> None:
-    tmp = path.with_name(f".{path.name}.tmp")
-    write(tmp)
-    os.replace(tmp, path)
-
-
-def _write_json(path: Path, obj) -> None:
-    _atomic_write(path, lambda p: p.write_text(json.dumps(obj, indent=1) + "\n"))
-
-
 def plot_curves(history: dict, path: Path) -> None:
     """Training and validation loss per stage, one panel each, log scale; written atomically."""
     import matplotlib
@@ -592,12 +590,25 @@ def _run_stage(stage: str, model: ThesisCNN, config: TrainConfig, train_set: Fra
     return {"epochs_run": epochs_run, "seconds_this_run": time.perf_counter() - t_stage}
 
 
+def data_identity(motions: Sequence[Motion]) -> dict:
+    """What a training folder records of its data: the motion count and a digest of every motion's
+    name, data.txt rows and sidecar (the frames follow from them in a generated dataset)."""
+    digest = hashlib.sha256()
+    for m in motions:
+        digest.update(m.name.encode())
+        digest.update(np.ascontiguousarray(m.data, dtype=np.float64).tobytes())
+        digest.update(json.dumps(m.sidecar, sort_keys=True).encode())
+    return {"motions": len(motions), "sha256": digest.hexdigest()[:16]}
+
+
 def train(data_dir, out_dir, config: TrainConfig | None = None, stages: Sequence[str] = STAGES,
-          progress: bool = True, labels: LabelFn | None = None, log: Callable[[str], None] | None = None) -> dict:
+          progress: bool = True, labels: LabelFn | None = None, log: Callable[[str], None] | None = None,
+          overwrite: bool = False) -> dict:
     """Train ThesisCNN on the motions in data_dir; files go to out_dir (see the module docstring).
 
     `stages` picks which of "fc", "conv", "end_to_end" to train this call; a stage left out
-    still passes on the weights of its checkpoint, if out_dir has one. Returns a report:
+    still passes on the weights of its checkpoint, if out_dir has one. `overwrite` removes an
+    earlier training of other settings or data from out_dir (else it is refused). Returns a report:
     {"stages": {stage: {"epochs", "epochs_run", "seconds", "seconds_this_run", "last"}},
      "metrics": validation metrics of the final model, "split": motion names, "samples",
      "paths": {...}, "config": {...}}.
@@ -608,13 +619,15 @@ def train(data_dir, out_dir, config: TrainConfig | None = None, stages: Sequence
     if log is None:
         log = (lambda msg: None) if not progress else (lambda msg: print(msg, flush=True))
     out_dir = Path(out_dir)
-    (out_dir / CHECKPOINTS).mkdir(parents=True, exist_ok=True)
+    motions = read_dataset(data_dir)
+    if config.n_validation >= len(motions):
+        raise ValueError(f"{data_dir}: {len(motions)} motions, too few for n_validation={config.n_validation}")
+    prepare_folder(out_dir, OUTPUTS, overwrite, "training", MANIFEST,
+                   {"model": "ThesisCNN", "config": config._identity(), "data": data_identity(motions)})
+    (out_dir / CHECKPOINTS).mkdir(exist_ok=True)
     previous_threads = torch.get_num_threads()
     torch.set_num_threads(config.threads)
     try:
-        motions = read_dataset(data_dir)
-        if config.n_validation >= len(motions):
-            raise ValueError(f"{data_dir}: {len(motions)} motions, too few for n_validation={config.n_validation}")
         val_index = validation_split([m.forcing for m in motions], config.n_validation)
         train_motions = [m for i, m in enumerate(motions) if i not in val_index]
         val_motions = [motions[i] for i in val_index]

@@ -24,8 +24,10 @@ Files under out_dir, each written under a temporary name and renamed:
     weights.probe.npz        the probe (plain arrays): the policy's position readout of the LSTM outputs
     history.json, curves.png per-stage, per-epoch losses and validation metrics; their plot
     report.json              what `train` returns
-Calling `train` again with the same out_dir skips finished steps and resumes a partial one at its
-next epoch; more epochs for a finished step continue it and restart the later ones.
+    training.json            the settings, as perception.training writes them
+Calling `train` again with the same out_dir and settings skips finished steps and resumes a partial
+one at its next epoch; more epochs for a finished step continue it and restart the later ones.
+Other settings or other data are refused before any work, unless `overwrite`.
 
 Metrics (validation motions): position error of the probe in pixels of a 200x200 frame
 (|normalized error| * 100, horizontal and vertical means); forcing MAE per term and accuracy by
@@ -49,7 +51,9 @@ from .dataset import read_dataset
 from .models import ConvRNN
 from .preprocess import Cover
 from .softargmax import DEFAULT_INVERSE_TEMPERATURE
-from .training import FrameDataset, LabelFn, _atomic_write, _write_json, resume_stage, validation_split
+from .outputs import prepare_folder
+from .training import (MANIFEST, OUTPUTS, FrameDataset, LabelFn, _atomic_write, _write_json, data_identity,
+                       resume_stage, validation_split)
 from .weights import save_npz
 
 STAGES = ("position", "fc", "end_to_end")
@@ -396,11 +400,13 @@ def _run_stage(stage: str, model: ConvRNN, probe: nn.Linear, config: ConvRNNTrai
 
 
 def train(data_dir, out_dir, config: ConvRNNTrainConfig | None = None, stages: Sequence[str] = STAGES,
-          progress: bool = True, labels: LabelFn | None = None, log: Callable[[str], None] | None = None) -> dict:
+          progress: bool = True, labels: LabelFn | None = None, log: Callable[[str], None] | None = None,
+          overwrite: bool = False) -> dict:
     """Train a ConvRNN on the motions in data_dir; files go to out_dir (see the module docstring).
 
     `stages` picks which of "position", "fc", "end_to_end" run this call; one left out still
-    passes on the weights of its checkpoint, if out_dir has one. Returns a report:
+    passes on the weights of its checkpoint, if out_dir has one. `overwrite` removes an earlier
+    training of other settings or data from out_dir (else it is refused). Returns a report:
     {"model": "ConvRNN", "stages": {stage: {"epochs", "epochs_run", "seconds", "seconds_this_run", "last"}},
      "metrics": validation metrics of the final model, "training_metrics": the same on the training
      frames, "forcing_accuracy": {"training", "validation"} (eq. 3.2), "split", "samples", "paths", "config"}.
@@ -411,14 +417,16 @@ def train(data_dir, out_dir, config: ConvRNNTrainConfig | None = None, stages: S
     if log is None:
         log = (lambda msg: None) if not progress else (lambda msg: print(msg, flush=True))
     out_dir = Path(out_dir)
-    (out_dir / CHECKPOINTS).mkdir(parents=True, exist_ok=True)
+    motions = read_dataset(data_dir)
+    if config.n_validation >= len(motions):
+        raise ValueError(f"{data_dir}: {len(motions)} motions, too few for n_validation={config.n_validation}")
+    prepare_folder(out_dir, OUTPUTS, overwrite, "training", MANIFEST,
+                   {"model": "ConvRNN", "config": config._identity(), "data": data_identity(motions)})
+    (out_dir / CHECKPOINTS).mkdir(exist_ok=True)
     previous_threads = torch.get_num_threads()
     torch.set_num_threads(config.threads)
     t_total = time.perf_counter()
     try:
-        motions = read_dataset(data_dir)
-        if config.n_validation >= len(motions):
-            raise ValueError(f"{data_dir}: {len(motions)} motions, too few for n_validation={config.n_validation}")
         val_index = validation_split([m.forcing for m in motions], config.n_validation)
         train_motions = [m for i, m in enumerate(motions) if i not in val_index]
         val_motions = [motions[i] for i in val_index]

@@ -1,0 +1,135 @@
+"""Output folders and files: new, continued with the same settings, or refused before any work.
+
+Every command that writes into `--out` calls `prepare_folder` (or `prepare_file`) before its work,
+so a folder never mixes two outputs and an earlier output is never replaced unasked:
+
+- a command's output in a folder is what matches its `owned` name patterns; a folder holding none
+  (an empty one, or one with other files only) is new;
+- a resumable output (a dataset, a training) records the settings that define it in a manifest
+  (JSON, written atomically); the next call with the same settings continues it, one with other
+  settings is refused with the fields that differ named;
+- an output that cannot continue (a run, a score) is refused whenever one is there;
+- with `overwrite`, the old output (only what `owned` matches) is removed first.
+
+Here rather than in lwr_control because the training, in this package, uses it too (perception
+never imports lwr_control).
+"""
+from __future__ import annotations
+
+import json
+import os
+import shutil
+from collections.abc import Callable, Sequence
+from fnmatch import fnmatch
+from pathlib import Path
+
+HINT = "use --overwrite to replace it"
+
+
+def atomic_write(path: Path, write: Callable[[Path], None]) -> None:
+    """`write(tmp)` to a temporary name beside `path`, then rename it into place."""
+    tmp = path.with_name(f".{path.name}.tmp")
+    write(tmp)
+    os.replace(tmp, path)
+
+
+def write_json(path: Path, obj) -> None:
+    atomic_write(path, lambda p: p.write_text(json.dumps(obj, indent=1) + "\n"))
+
+
+def _make_folder(folder: Path, out: Path) -> None:
+    """Make `folder` (`out` or its parent) if missing; one line naming `out` if it cannot be made
+    or written into."""
+    existing = next(p for p in (folder, *folder.parents) if p.exists())
+    if not existing.is_dir():
+        raise ValueError(f"--out {out} cannot be created: {existing} is a file")
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise ValueError(f"--out {out} cannot be created: {exc.strerror}") from None
+    if not os.access(folder, os.W_OK | os.X_OK):
+        raise ValueError(f"--out {out}: {folder} is not writable")
+
+
+def _owned(folder: Path, owned: Sequence[str]) -> list[Path]:
+    return [p for p in sorted(folder.iterdir()) if any(fnmatch(p.name, pattern) for pattern in owned)]
+
+
+def _remove(paths: Sequence[Path]) -> None:
+    for p in paths:
+        if p.is_dir() and not p.is_symlink():
+            shutil.rmtree(p)
+        else:
+            p.unlink()
+
+
+def _flat(settings: dict, prefix: str = "") -> dict:
+    """Nested settings as {"a.b": value}, so a difference names the innermost field."""
+    out = {}
+    for key, value in settings.items():
+        if isinstance(value, dict) and value:
+            out.update(_flat(value, f"{prefix}{key}."))
+        else:
+            out[f"{prefix}{key}"] = value
+    return out
+
+
+def _shown(value) -> str:
+    return "(none)" if value is None else value if isinstance(value, str) else json.dumps(value)
+
+
+def _differences(old: dict, new: dict) -> list[str]:
+    """'field old, not new' for every field whose value differs (missing ones as none)."""
+    a, b = _flat(old), _flat(new)
+    return [f"{k} {_shown(a.get(k))}, not {_shown(b.get(k))}" for k in sorted(set(a) | set(b)) if a.get(k) != b.get(k)]
+
+
+def prepare_folder(folder, owned: Sequence[str], overwrite: bool, what: str, manifest: str | None = None,
+                   settings: dict | None = None) -> bool:
+    """Make `folder` ready for a command's output before its work; True if it continues an earlier one.
+
+    `owned`: name patterns of everything the command writes there, `manifest` among them when
+    given; `what` names the output in messages ("run", "dataset"). Without a manifest an earlier
+    output is refused; with one (and its `settings`, JSON-serialisable) it is continued if they
+    are equal and refused with the differing fields named otherwise. `overwrite` removes the
+    earlier output instead. ValueError (one line) for a refusal or a folder that cannot be used.
+    """
+    folder = Path(folder)
+    if folder.exists() and not folder.is_dir():
+        raise ValueError(f"--out {folder} is a file, not a folder")
+    _make_folder(folder, folder)
+    found = _owned(folder, owned)
+    settings = None if settings is None else json.loads(json.dumps(settings))   # as the manifest reads back
+    if found and overwrite:
+        _remove(found)
+    elif found and manifest is None:
+        names = ", ".join(p.name for p in found[:3]) + (", ..." if len(found) > 3 else "")
+        raise ValueError(f"--out {folder} holds an earlier {what} ({names}); {HINT}")
+    elif found:
+        path = folder / manifest
+        if not path.is_file():
+            raise ValueError(f"--out {folder} holds a {what} of unknown settings (no {manifest}); {HINT}")
+        try:
+            old = json.loads(path.read_text())
+        except (json.JSONDecodeError, UnicodeDecodeError) as exc:
+            raise ValueError(f"--out {folder}: {manifest} is not valid JSON ({exc}); {HINT}") from None
+        changed = _differences(old, settings) if isinstance(old, dict) else [f"{manifest} is not a JSON object"]
+        if changed:
+            raise ValueError(f"--out {folder} holds a {what} with other settings ({'; '.join(changed)}); {HINT}")
+        return True
+    if manifest is not None:
+        write_json(folder / manifest, settings)
+    return False
+
+
+def prepare_file(path, overwrite: bool) -> Path:
+    """Check that `path` can take a command's output file before its work: an existing file is
+    refused unless `overwrite` (then the caller replaces it atomically, so a failed run keeps the
+    old one); a folder there, or a parent that cannot be made, is one line."""
+    path = Path(path)
+    if path.is_dir():
+        raise ValueError(f"--out {path} is a folder, not a file")
+    if path.exists() and not overwrite:
+        raise ValueError(f"--out {path} exists; {HINT}")
+    _make_folder(path.parent, path)
+    return path

@@ -16,7 +16,7 @@ $(STAMP): pyproject.toml
 	touch $(STAMP)
 
 sweep: $(STAMP)  ## the main job: one simulated sweep, outputs in runs/sweep/
-	$(BIN)/lwr run --out runs/sweep
+	$(BIN)/lwr run --out runs/sweep --overwrite
 
 test: $(STAMP)   ## the default test run (fast checks)
 	$(BIN)/python -m pytest -q

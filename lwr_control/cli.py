@@ -47,6 +47,7 @@ def build_parser() -> argparse.ArgumentParser:
     _add_trash_options(run)
     run.add_argument("--seed", type=int, default=0, help="seed of every random choice (default 0)")
     run.add_argument("--out", type=Path, help="output folder (default runs/<timestamp>/)")
+    run.add_argument("--overwrite", action="store_true", help="replace an earlier run's files in --out")
     run.add_argument("--config", type=Path, help="TOML file with an [episode] table (see lwr_control/config.py)")
     run.add_argument("--duration", type=float, help="simulated seconds (default 10)")
     run.add_argument("--disturb", action="append", default=[], metavar="T:DX:DY",
@@ -94,6 +95,7 @@ def build_parser() -> argparse.ArgumentParser:
                            description="Run demonstrations on a grid of trash starts over the region (both cores) "
                                        "and fit the task-parameterized GMR F(s, T); writes an .npz file.")
     teach.add_argument("--out", type=Path, help="teacher file to write (default: the package's teacher.npz)")
+    teach.add_argument("--overwrite", action="store_true", help="replace an existing --out file")
     teach.add_argument("--grid", type=int, default=5, help="demonstrations per side of the grid (default 5: 25 demos)")
     teach.add_argument("--components", type=int, default=20, help="Gaussian components (default 20)")
     teach.add_argument("--seed", type=int, default=0, help="seed of the EM initialisation")
@@ -124,13 +126,16 @@ def build_parser() -> argparse.ArgumentParser:
     gen = ds_sub.add_parser("generate", help="run the teacher in the simulator and record its motions",
                             description="Run the GMR teacher (true trash position) for --motions episodes with starts "
                                         "drawn from --seed, and record every camera frame with its data.txt row. "
-                                        "Motions already complete in --out are kept (an interrupted run continues).")
+                                        "Motions already complete in --out are kept (an interrupted run continues); "
+                                        "a dataset of other settings there (--motions included) is refused.")
     gen.add_argument("--motions", type=int, default=50, help="number of motions (default 50)")
     objs = gen.add_mutually_exclusive_group()
     objs.add_argument("--object", help="trash object (default marker)")
     objs.add_argument("--objects", help="comma-separated trash objects, one per motion, balanced and shuffled "
                                         "with --seed (e.g. sponge,paper_ball,bottle_cap,cardboard)")
     gen.add_argument("--out", type=Path, required=True, help="dataset folder")
+    gen.add_argument("--overwrite", action="store_true",
+                     help="replace the dataset in --out (else one of other settings is refused)")
     gen.add_argument("--seed", type=int, default=0, help="seed of the start positions (default 0)")
     gen.add_argument("--region", default="inside", choices=["inside", "outside", "all"])
     gen.add_argument("--backgrounds", action="store_true",
@@ -154,6 +159,8 @@ def build_parser() -> argparse.ArgumentParser:
                                     "history.json and report.json into --out.")
     tr.add_argument("--data", type=Path, required=True, help="dataset folder (lwr dataset generate)")
     tr.add_argument("--out", type=Path, required=True, help="training folder (checkpoints, weights, curves)")
+    tr.add_argument("--overwrite", action="store_true",
+                    help="replace the training in --out (else one of other settings or data is refused)")
     tr.add_argument("--config", choices=["cpu", "thesis"], default="cpu",
                     help="cpu: 96x96, batch 32, every 2nd frame, few epochs (minutes here); thesis: 200x200, "
                          "batch 100, every frame, Table 2.3 (for a GPU)")
@@ -193,6 +200,7 @@ def build_parser() -> argparse.ArgumentParser:
     sc.add_argument("--n-validation", type=int, default=5, help="validation motions of the split (default 5)")
     sc.add_argument("--frame-stride", type=int, default=1, help="score every k-th frame (default 1: all)")
     sc.add_argument("--out", type=Path, help="folder for the plots (default runs/score-<timestamp>/)")
+    sc.add_argument("--overwrite", action="store_true", help="replace an earlier score's plots in --out")
     sc.add_argument("--json", action="store_true", help="print only the JSON object")
 
     pc = sub.add_parser("perceive", help="render one camera frame and locate the trash in it with the CNN",
@@ -228,12 +236,14 @@ def _progress_bar(total: int, desc: str, unit: str, quiet: bool, every: int = 1)
 
 
 def cmd_run(args) -> int:
+    from perception.outputs import prepare_folder
     from safety import StopServer
 
     from .config import EpisodeConfig
     from .episode import DEFAULT_TEACHER, Stack, default_weights
     from .world.trash import trash_spec
     from .events import Disturbance, Fault
+    from .recorder import OUTPUTS as RUN_OUTPUTS
     from .task import trash_start
     from .world import Layout
 
@@ -252,6 +262,7 @@ def cmd_run(args) -> int:
     checked = stack.policy(args.policy, start)
     if hasattr(checked, "close"):
         checked.close()
+    prepare_folder(out, RUN_OUTPUTS, args.overwrite, "run")
     bar, progress = _progress_bar(config.n_ticks, "episode", "tick", args.json, every=250)
 
     def on_signal(signum, frame):  # a controlled stop, a complete log, then exit
@@ -294,7 +305,7 @@ def cmd_teach(args) -> int:
     bar, progress = _progress_bar(args.grid ** 2, "demonstrations", "demo", args.json)
     try:
         report = teach(args.out or DEFAULT_TEACHER, per_side=args.grid, n_components=args.components,
-                       seed=args.seed, workers=args.workers, progress=progress)
+                       seed=args.seed, workers=args.workers, progress=progress, overwrite=args.overwrite)
     finally:
         bar.close()
     print(json.dumps(report) if args.json else
@@ -376,7 +387,7 @@ def cmd_dataset(args) -> int:
         report = generate(args.out, args.motions, objects, args.seed, region=args.region,
                           backgrounds=args.backgrounds,
                           config=EpisodeConfig(video=False), workers=args.workers, teacher_path=teacher,
-                          progress=progress)
+                          progress=progress, overwrite=args.overwrite)
     finally:
         bar.close()
     report["wall_time_s"] = time.perf_counter() - t0
@@ -417,7 +428,7 @@ def _run_training(args, train, config_class, all_stages, names, model: str) -> d
         raise ValueError(f"unknown {'' if model == 'cnn' else model + ' '}stage(s) {unknown}; "
                          f"known: {', '.join(all_stages)}")
     try:
-        return train(args.data, args.out, config, stages=stages, progress=not args.json)
+        return train(args.data, args.out, config, stages=stages, progress=not args.json, overwrite=args.overwrite)
     except DatasetError as exc:
         raise ValueError(str(exc)) from None
 
@@ -535,7 +546,7 @@ def cmd_score(args) -> int:
 
         result = score(args.data, args.weights, validation_only=args.validation_only,
                        n_validation=args.n_validation, frame_stride=args.frame_stride, plots_dir=out,
-                       progress=on_motion)
+                       progress=on_motion, overwrite=args.overwrite)
     except DatasetError as exc:
         raise ValueError(str(exc)) from None
     finally:

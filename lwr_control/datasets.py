@@ -9,19 +9,26 @@ data.txt row per frame, plus the sidecar with the camera and the trash's true pi
 labels need no marker detection. Motions already complete in the output folder are kept, so an
 interrupted generation continues where it stopped.
 
+DIR/dataset.json records the settings that define the dataset (`dataset_settings`); a generation
+into a folder holding a dataset of other settings is refused before any work, naming the fields,
+unless `overwrite` removes it first (perception.outputs). The number of motions is one of them: a
+larger count is no extension, since with several objects the shuffle of the objects depends on it.
+
 With several objects, each motion records one of them: the list repeated to the number of motions
 (so every object gets the same count, give or take one) and shuffled with the seed, drawn after
 the start positions, so a one-object dataset has the same starts as before.
 """
 from __future__ import annotations
 
+import hashlib
 from collections.abc import Sequence
-from dataclasses import replace
+from dataclasses import asdict, replace
 from pathlib import Path
 
 import numpy as np
 
 from perception.dataset import N_COLUMNS, MotionWriter
+from perception.outputs import prepare_folder
 
 from .config import EpisodeConfig
 from .episode import DEFAULT_TEACHER, Stack
@@ -31,6 +38,9 @@ from .world import Layout
 from .world.trash import trash_spec
 
 DATASET_POLICY = "teacher"
+MANIFEST = "dataset.json"
+# everything a generation writes into its folder: the manifest, motions, unfinished motions
+OUTPUTS = (MANIFEST, "motion_*", ".motion_*.partial")
 
 
 class MotionRecorder:
@@ -89,10 +99,20 @@ def motion_objects(objects: Sequence[str], motions: int, rng: np.random.Generato
     return [cycled[i] for i in rng.permutation(motions)]
 
 
+def dataset_settings(motions: int, objects: Sequence[str], seed: int, region: str, backgrounds: bool,
+                     config: EpisodeConfig, teacher_path) -> dict:
+    """What defines a generated dataset (its dataset.json): the options, the teacher file's digest
+    and the episode settings that shape the frames and rows."""
+    episode = {k: v for k, v in asdict(config).items() if k not in ("video", "pipelined_frames")}
+    return {"motions": motions, "objects": list(objects), "seed": seed, "region": region, "backgrounds": backgrounds,
+            "teacher_sha256": hashlib.sha256(Path(teacher_path).read_bytes()).hexdigest()[:16], "episode": episode}
+
+
 def generate(out: str | Path, motions: int, objects: str | Sequence[str], seed: int, region: str = "inside",
              backgrounds: bool = False, config: EpisodeConfig = EpisodeConfig(video=False), workers: int = 2,
-             teacher_path=DEFAULT_TEACHER, progress=None) -> dict:
-    """Record `motions` teacher episodes with starts (and, for several objects, objects) drawn from `seed`."""
+             teacher_path=DEFAULT_TEACHER, progress=None, overwrite: bool = False) -> dict:
+    """Record `motions` teacher episodes with starts (and, for several objects, objects) drawn from `seed`;
+    `overwrite` removes a dataset of other settings from `out` first (else it is refused)."""
     if motions < 1:
         raise ValueError(f"--motions must be at least 1, got {motions}")
     objects = [objects] if isinstance(objects, str) else list(objects)
@@ -101,7 +121,8 @@ def generate(out: str | Path, motions: int, objects: str | Sequence[str], seed: 
     for name in objects:
         trash_spec(name)
     out = Path(out)
-    out.mkdir(parents=True, exist_ok=True)
+    prepare_folder(out, OUTPUTS, overwrite, "dataset", MANIFEST,
+                   dataset_settings(motions, objects, seed, region, backgrounds, config, teacher_path))
     rng = np.random.default_rng(seed)
     layout = Layout()
     starts = [layout.region_point(*sample_relative(rng, region)) for _ in range(motions)]

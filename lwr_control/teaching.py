@@ -18,6 +18,7 @@ from pathlib import Path
 import numpy as np
 
 from dmp import TaskParameterizedGMR
+from perception.outputs import prepare_file
 
 from .config import EpisodeConfig
 from .episode import Stack
@@ -67,13 +68,13 @@ def fit_teacher(demos: list[Demonstration], n_components: int = 20, seed: int = 
 
 
 def teach(out: str | Path, config: EpisodeConfig = EpisodeConfig(video=False), per_side: int = 5,
-          n_components: int = 20, seed: int = 0, workers: int = 2, progress=None) -> dict:
-    """Record the demonstrations, fit the teacher, write it to `out` (atomically); a report."""
+          n_components: int = 20, seed: int = 0, workers: int = 2, progress=None, overwrite: bool = False) -> dict:
+    """Record the demonstrations, fit the teacher, write it to `out` (atomically); a report.
+    An existing `out` is refused before any demonstration, unless `overwrite`."""
     starts = demo_starts(Layout(), per_side)
+    out = prepare_file(out, overwrite)
     demos = map_on_stacks(record_demonstration, list(starts), config, workers=workers, progress=progress)
     teacher = fit_teacher(demos, n_components=n_components, seed=seed)
-    out = Path(out)
-    out.parent.mkdir(parents=True, exist_ok=True)
     tmp = out.with_name(out.stem + ".partial.npz")
     teacher.save(tmp)
     tmp.replace(out)

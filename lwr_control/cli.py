@@ -594,9 +594,9 @@ def main(argv=None) -> int:
     except ValueError as exc:  # user-facing mistakes: one clear line, no traceback
         print(f"lwr {args.command}: error: {exc}", file=sys.stderr)
         return 2
-    except KeyboardInterrupt:
-        print(f"lwr {args.command}: interrupted", file=sys.stderr)
-        return 130
+    except KeyboardInterrupt as exc:  # Ctrl-C, or SIGTERM where parallel.Interrupted carries it (its signum)
+        print(f"lwr {args.command}: interrupted" + (f" ({exc})" if str(exc) else ""), file=sys.stderr)
+        return 128 + getattr(exc, "signum", signal.SIGINT)
     except RuntimeError as exc:
         from .parallel import WorkerDied
 

@@ -1,16 +1,32 @@
-"""Episodes on both cores: each worker process builds one Stack and runs jobs on it."""
+"""Episodes on both cores: each worker process builds one Stack and runs jobs on it.
+
+Stopping: SIGINT or SIGTERM to the parent cancels the jobs not started and ends the running ones
+(SIGTERM, then SIGKILL after a grace period) rather than waiting for them, then raises Interrupted.
+A worker's SIGTERM unwinds its job, so the job's own cleanup runs (a MotionWriter removes its
+temporary folder). Workers ignore SIGINT, inherited from the parent that ignores it while starting
+them, so Ctrl-C (SIGINT to the whole process group) is handled by the parent alone, with no
+traceback per worker. A worker whose parent dies, even by SIGKILL, gets SIGTERM.
+"""
 from __future__ import annotations
 
+import ctypes
 import multiprocessing as mp
 import os
+import signal
+import sys
+import threading
+import time
 from concurrent.futures import ProcessPoolExecutor
 from concurrent.futures.process import BrokenProcessPool
+from contextlib import contextmanager
 
 from .config import EpisodeConfig
 from .episode import DEFAULT_TEACHER, DEFAULT_WEIGHTS, Stack
 
 _STACK: Stack | None = None
 _FUNC = None
+_PR_SET_PDEATHSIG = 1   # linux/prctl.h
+STOP_GRACE_S = 2.0      # a worker's SIGTERM unwinds within one control tick; SIGKILL after this
 
 
 def _init(config: EpisodeConfig, paths: dict, func) -> None:
@@ -21,8 +37,70 @@ def _init(config: EpisodeConfig, paths: dict, func) -> None:
     _STACK, _FUNC = Stack(config, **paths), func
 
 
+def _init_worker(parent_pid: int, config: EpisodeConfig, paths: dict, func) -> None:
+    _die_with_parent(parent_pid)
+    _init(config, paths, func)
+    # only now: a SIGTERM while the stack is built ends the worker by the default action, silently
+    # (the executor logs a traceback for any exception raised in the initializer)
+    signal.signal(signal.SIGTERM, _exit_on_sigterm)
+
+
+def _die_with_parent(parent_pid: int) -> None:
+    """SIGTERM this process when its parent ends, however it ends."""
+    prctl = getattr(ctypes.CDLL(None, use_errno=True), "prctl", None) if sys.platform == "linux" else None
+    if prctl is None or prctl(_PR_SET_PDEATHSIG, signal.SIGTERM) != 0:
+        threading.Thread(target=_watch_parent, args=(parent_pid,), daemon=True).start()
+    elif os.getppid() != parent_pid:  # it died before prctl took effect
+        os.kill(os.getpid(), signal.SIGTERM)
+
+
+def _watch_parent(parent_pid: int) -> None:
+    """Without prctl: an orphan is adopted by another process, so its parent pid changes."""
+    while os.getppid() == parent_pid:
+        time.sleep(0.5)
+    os.kill(os.getpid(), signal.SIGTERM)
+
+
+def _exit_on_sigterm(signum, frame):
+    # once: the executor terminates every worker again when it sees the first one gone, and a
+    # second SystemExit would cut the job's cleanup short
+    signal.signal(signum, signal.SIG_IGN)
+    raise SystemExit(128 + signum)
+
+
 def _call(job):
-    return _FUNC(_STACK, job)
+    try:
+        return _FUNC(_STACK, job)
+    except SystemExit as exc:  # SIGTERM (_exit_on_sigterm): the job has cleaned up; end, do not take the next job
+        os._exit(exc.code)
+
+
+class Interrupted(KeyboardInterrupt):
+    """SIGINT or SIGTERM stopped map_on_stacks (the CLI exits 128 + signum); the message says how
+    many jobs had finished."""
+
+    def __init__(self, signum: int, message: str = ""):
+        super().__init__(message or signal.Signals(signum).name)
+        self.signum = signum
+
+
+def _raise_interrupted(signum, frame):  # SIGTERM as Ctrl-C: the same stop, not an orphaned pool
+    raise Interrupted(signum)
+
+
+def _stop(pool: ProcessPoolExecutor) -> None:
+    """Cancel the jobs not started and end the running workers now, not when their jobs finish."""
+    processes = list(pool._processes.values())  # no public list before Python 3.14's terminate_workers()
+    pool.shutdown(wait=False, cancel_futures=True)
+    for p in processes:
+        p.terminate()
+    deadline = time.monotonic() + STOP_GRACE_S
+    for p in processes:
+        p.join(max(0.0, deadline - time.monotonic()))
+        if p.is_alive():
+            p.kill()
+            p.join()
+    pool.shutdown(wait=True)
 
 
 def map_on_stacks(func, jobs: list, config: EpisodeConfig, workers: int = 2, teacher_path=DEFAULT_TEACHER,
@@ -30,29 +108,70 @@ def map_on_stacks(func, jobs: list, config: EpisodeConfig, workers: int = 2, tea
     """[func(stack, job) for job in jobs], in job order; func must be a module-level function.
 
     Every job runs on a fresh episode of a stack built from the same config, so results do not
-    depend on which worker ran them.
+    depend on which worker ran them. SIGINT or SIGTERM raises Interrupted once the workers are gone.
     """
     results = []
     paths = {"teacher_path": teacher_path, "weights_path": weights_path}
-    if workers <= 1 or len(jobs) <= 1:
-        _init(config, paths, func)
-        for job in jobs:
-            results.append(_call(job))
-            if progress:
-                progress(len(results), len(jobs))
-        return results
-    ctx = mp.get_context("spawn")  # a fresh interpreter: no renderer or EGL context inherited
-    # an executor, not a Pool: a Pool replaces a worker that died and waits for its job for ever
-    with ProcessPoolExecutor(workers, mp_context=ctx, initializer=_init, initargs=(config, paths, func)) as pool:
+    with _handling(_raise_interrupted, signal.SIGTERM):
+        if workers <= 1 or len(jobs) <= 1:
+            try:
+                _init(config, paths, func)
+                for job in jobs:
+                    results.append(func(_STACK, job))
+                    if progress:
+                        progress(len(results), len(jobs))
+            except KeyboardInterrupt as exc:
+                raise _interrupted(exc, len(results), len(jobs)) from None
+            return results
+        ctx = mp.get_context("spawn")  # a fresh interpreter: no renderer or EGL context inherited
+        # an executor, not a Pool: a Pool replaces a worker that died and waits for its job for ever
+        pool = ProcessPoolExecutor(workers, mp_context=ctx, initializer=_init_worker,
+                                   initargs=(os.getpid(), config, paths, func))
+        futures = []
         try:
-            for r in pool.map(_call, jobs):
-                results.append(r)
+            with _ignoring(signal.SIGINT):
+                futures = [pool.submit(_call, job) for job in jobs]
+            for future in futures:
+                results.append(future.result())
                 if progress:
                     progress(len(results), len(jobs))
-        except BrokenProcessPool:
-            raise WorkerDied(f"a worker process died (killed, or a crash in native code) after {len(results)} "
-                             f"of {len(jobs)} jobs") from None
+        except BaseException as exc:
+            finished = sum(f.done() and not f.cancelled() and f.exception() is None for f in futures)
+            with _ignoring(signal.SIGINT, signal.SIGTERM):  # a second Ctrl-C must not cut the stop short
+                _stop(pool)
+            if isinstance(exc, BrokenProcessPool):
+                raise WorkerDied(f"a worker process died (killed, or a crash in native code) after {finished} "
+                                 f"of {len(jobs)} jobs") from None
+            if isinstance(exc, KeyboardInterrupt):
+                raise _interrupted(exc, finished, len(jobs)) from None
+            raise
+        pool.shutdown()
     return results
+
+
+def _ignoring(*signums: int):
+    """Ignore the signals meanwhile; processes started meanwhile ignore them for good (across exec)."""
+    return _handling(signal.SIG_IGN, *signums)
+
+
+@contextmanager
+def _handling(handler, *signums: int):
+    """`handler` for the signals meanwhile, in the main thread (the only one that may set them)."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    previous = {s: signal.signal(s, handler) for s in signums}
+    try:
+        yield
+    finally:
+        for s, old in previous.items():
+            signal.signal(s, old)
+
+
+def _interrupted(exc: KeyboardInterrupt, finished: int, total: int) -> Interrupted:
+    signum = getattr(exc, "signum", signal.SIGINT)
+    return Interrupted(signum, f"{signal.Signals(signum).name}: {finished} of {total} jobs had finished; "
+                               f"the others were cancelled")
 
 
 class WorkerDied(RuntimeError):

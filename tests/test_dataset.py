@@ -62,6 +62,15 @@ def test_an_aborted_motion_leaves_nothing_behind(tmp_path):
         read_dataset(tmp_path)
 
 
+def test_a_killed_writers_folder_is_ignored_then_replaced(tmp_path):
+    killed = MotionWriter(tmp_path, "motion_001")  # SIGKILL runs no abort(): its folder stays
+    killed.add(np.zeros((480, 640, 3), np.uint8), np.zeros(15))
+    write_motion(tmp_path, "motion_000")
+    assert [m.name for m in read_dataset(tmp_path)] == ["motion_000"]
+    path, _ = write_motion(tmp_path, "motion_001", n=2)  # the next run records that motion again
+    assert len(read_motion(path)) == 2 and sorted(p.name for p in tmp_path.iterdir()) == ["motion_000", "motion_001"]
+
+
 def test_generation_records_the_teacher_with_true_pixel_labels(tmp_path):
     config = EpisodeConfig(duration=1.0, video=False)
     report = generate(tmp_path, 2, "sponge", seed=4, config=config, workers=1)

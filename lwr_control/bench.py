@@ -30,18 +30,13 @@ from safety import lwr4plus_limits
 
 from .config import EpisodeConfig
 from .episode import Stack
+from .hooks import latency_stats
 from .ik import tool_pose
 
 POLICY = "cnn"
 TARGETS = {  # issue #6 (tick, real-time factor) and issue #5 (perception at 200x200), on this machine
     "tick_median_us": 100.0, "tick_p99_us": 200.0, "realtime_factor": 2.0, "perception_200_median_ms": 5.0,
 }
-
-
-def _stats(samples_ns, scale: float = 1e3) -> dict:
-    """Median and 99th percentile of durations in ns, divided by scale (1e3: us, 1e6: ms)."""
-    x = np.asarray(samples_ns, dtype=float) / scale
-    return {"median": float(np.median(x)), "p99": float(np.percentile(x, 99)), "n": int(x.size)}
 
 
 def _timed(fn, n: int, warmup: int) -> list[int]:
@@ -70,7 +65,7 @@ def bench_ik_step(stack: Stack, n: int = 20000, dt: float = 0.002) -> dict:
         t0 = time.perf_counter_ns()
         q = ik.step(T, q, dt)
         samples.append(time.perf_counter_ns() - t0)
-    return _stats(samples)
+    return latency_stats(samples)
 
 
 def bench_baseline(stack: Stack, n: int = 20000, dt: float = 0.002) -> dict:
@@ -91,7 +86,7 @@ def bench_baseline(stack: Stack, n: int = 20000, dt: float = 0.002) -> dict:
         pin.updateFramePlacement(model, data, fid)
         pin.log6(data.oMf[fid].actInv(target))
         samples.append(time.perf_counter_ns() - t0)
-    return _stats(samples)
+    return latency_stats(samples)
 
 
 def conv_multiply_adds(model, size: int) -> int:
@@ -116,7 +111,7 @@ def bench_matmul(model, size: int, n: int = 100) -> dict:
         for a, b in pairs:
             torch.mm(a, b)
 
-    result = _stats(_timed(products, n, warmup=10), 1e6)
+    result = latency_stats(_timed(products, n, warmup=10), 1e6)
     result["multiply_adds"] = sum(a.shape[0] * a.shape[1] * b.shape[1] for a, b in pairs)
     result["threads"] = torch.get_num_threads()
     return result
@@ -127,7 +122,7 @@ def bench_perception(predictor, frames: list[np.ndarray], n: int = 200) -> dict:
     cycle = itertools.cycle(frames)
     samples = _timed(lambda: predictor.locate(next(cycle)), n, warmup=10)
     predictor.reset()
-    return _stats(samples, 1e6)
+    return latency_stats(samples, 1e6)
 
 
 def bench_predict_200(frames: list[np.ndarray], n: int = 300, threads: int = 2) -> dict:
@@ -139,7 +134,7 @@ def bench_predict_200(frames: list[np.ndarray], n: int = 300, threads: int = 2) 
     predictor = Predictor(ThesisCNN(input_size=200, seed=0), threads=threads)
     cycle = itertools.cycle(frames)
     samples = _timed(lambda: predictor.predict(next(cycle), 0.5), n, warmup=50)
-    return {**_stats(samples, 1e6), "threads": threads}
+    return {**latency_stats(samples, 1e6), "threads": threads}
 
 
 def targets_met(result: dict) -> dict:
@@ -160,7 +155,7 @@ def bench_control_tick(stack: Stack) -> dict:
     stack.run("straight", "marker", start)
     timing: dict = {}
     stack.run("straight", "marker", start, timing=timing)
-    return _stats(timing["tick"])
+    return latency_stats(timing["tick"])
 
 
 def run_episode_benchmark(stack: Stack, policy: str = POLICY) -> dict:
@@ -173,10 +168,10 @@ def run_episode_benchmark(stack: Stack, policy: str = POLICY) -> dict:
     summary = stack.run(policy, "marker", stack.layout.region_point(0.5, 0.5), recorder=recorder, timing=timing)
     wall, cpu = time.perf_counter() - t0, time.process_time() - cpu0
     return {
-        "tick_in_vision_episode_us": _stats(timing["tick"]),
-        "physics_us": _stats(timing["physics"]),
-        "render_ms": _stats(timing["render"], 1e6),
-        "perception_ms": _stats(timing["perception"], 1e6) if "perception" in timing else None,
+        "tick_in_vision_episode_us": latency_stats(timing["tick"]),
+        "physics_us": latency_stats(timing["physics"]),
+        "render_ms": latency_stats(timing["render"], 1e6),
+        "perception_ms": latency_stats(timing["perception"], 1e6) if "perception" in timing else None,
         "realtime_factor": summary["sim_time_s"] / wall,
         # on a shared machine the wall clock also counts the time other processes held the cores; the
         # process's CPU time (all its threads: the software renderer may use both cores) does not

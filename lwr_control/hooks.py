@@ -154,10 +154,15 @@ def summarise_timing(timing: dict, sim_time: float, wall_time: float) -> dict:
     out = {}
     for name, samples in timing.items():
         unit, scale = ("ms", 1e6) if name in ("render", "perception") else ("us", 1e3)
-        x = np.asarray(samples, dtype=float) / scale
-        out[f"{name}_{unit}"] = {"median": float(np.median(x)), "p99": float(np.percentile(x, 99)), "n": int(x.size)}
+        out[f"{name}_{unit}"] = latency_stats(samples, scale)
     out["realtime_factor"] = sim_time / max(wall_time, 1e-9)
     return out
+
+
+def latency_stats(samples_ns, scale: float = 1e3) -> dict:
+    """Median and 99th percentile of durations in ns, divided by scale (1e3: us, 1e6: ms)."""
+    x = np.asarray(samples_ns, dtype=float) / scale
+    return {"median": float(np.median(x)), "p99": float(np.percentile(x, 99)), "n": int(x.size)}
 
 
 def mean_error(errors: list, scale: float, names):

@@ -17,12 +17,11 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 
 from dmp import DMP
-from perception import to_normalized
 from safety import Command, audit_commands
 
 from .config import EpisodeConfig

@@ -2,10 +2,11 @@
 state (the thesis' Fig. 3.21), with the pushes of the trash marked."""
 from __future__ import annotations
 
-import os
 from pathlib import Path
 
 import numpy as np
+
+from perception.outputs import atomic_write
 
 TERMS = ("F1 (x)", "F2 (y)", "F3 (yaw)")
 
@@ -33,8 +34,5 @@ def plot_forcing(log_csv: str | Path, path: str | Path, policy: str, disturbance
     axes[-1].set_xlabel("time (s)" + ("; blue: the trash was pushed" if len(disturbances) else ""))
     fig.suptitle("Forcing terms during the episode")
     fig.tight_layout()
-    path = Path(path)
-    tmp = path.with_name(path.stem + ".partial" + path.suffix)
-    fig.savefig(tmp, dpi=110)
+    atomic_write(path, lambda tmp: fig.savefig(tmp, dpi=110))
     plt.close(fig)
-    os.replace(tmp, path)

@@ -7,11 +7,12 @@ leaves a file that looks finished but is not; the log is flushed every FLUSH_ROW
 from __future__ import annotations
 
 import csv
-import json
 import os
 from pathlib import Path
 
 import numpy as np
+
+from perception.outputs import write_json
 
 # the thesis' data.txt columns (Table 2.1), then ours
 FLUSH_ROWS = 50
@@ -19,12 +20,6 @@ FLUSH_ROWS = 50
 OUTPUTS = ("summary.json", "log.csv", "episode.mp4", "forcing.png", "*.partial", "*.partial.*")
 THESIS_COLUMNS = (["s"] + [f"q{i}" for i in range(1, 8)] + ["tool_x", "tool_y", "trash_x", "trash_y"]
                   + ["F1", "F2", "F3"])
-
-
-def write_json_atomic(path: Path, obj) -> None:
-    tmp = path.with_name(path.name + ".partial")
-    tmp.write_text(json.dumps(obj, indent=2, default=_json_default) + "\n")
-    os.replace(tmp, path)
 
 
 def _json_default(o):
@@ -96,4 +91,4 @@ class EpisodeRecorder:
         if self._video is not None:
             self._video.close()
             os.replace(self._video_tmp, self.out_dir / "episode.mp4")
-        write_json_atomic(self.out_dir / "summary.json", summary)
+        write_json(self.out_dir / "summary.json", summary, indent=2, default=_json_default)

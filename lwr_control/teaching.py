@@ -18,7 +18,7 @@ from pathlib import Path
 import numpy as np
 
 from dmp import TaskParameterizedGMR
-from perception.outputs import prepare_file
+from perception.outputs import atomic_write, prepare_file
 
 from .config import EpisodeConfig
 from .episode import Stack
@@ -75,8 +75,6 @@ def teach(out: str | Path, config: EpisodeConfig = EpisodeConfig(video=False), p
     out = prepare_file(out, overwrite)
     demos = map_on_stacks(record_demonstration, list(starts), config, workers=workers, progress=progress)
     teacher = fit_teacher(demos, n_components=n_components, seed=seed)
-    tmp = out.with_name(out.stem + ".partial.npz")
-    teacher.save(tmp)
-    tmp.replace(out)
+    atomic_write(out, teacher.save)
     return {"teacher": str(out), "demonstrations": len(demos), "successful": sum(d.success for d in demos),
             "n_components": n_components, "seed": seed}

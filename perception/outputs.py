@@ -26,15 +26,18 @@ from pathlib import Path
 HINT = "use --overwrite to replace it"
 
 
-def atomic_write(path: Path, write: Callable[[Path], None]) -> None:
-    """`write(tmp)` to a temporary name beside `path`, then rename it into place."""
-    tmp = path.with_name(f".{path.name}.tmp")
+def atomic_write(path: str | Path, write: Callable[[Path], None]) -> None:
+    """`write(tmp)` to a temporary name beside `path`, then rename it into place: a crash never
+    leaves a file that looks finished. The temporary name keeps the suffix (savefig and savez
+    go by it)."""
+    path = Path(path)
+    tmp = path.with_name(f".{path.stem}.partial{path.suffix}")
     write(tmp)
     os.replace(tmp, path)
 
 
-def write_json(path: Path, obj) -> None:
-    atomic_write(path, lambda p: p.write_text(json.dumps(obj, indent=1) + "\n"))
+def write_json(path: str | Path, obj, indent: int = 1, default=None) -> None:
+    atomic_write(path, lambda p: p.write_text(json.dumps(obj, indent=indent, default=default) + "\n"))
 
 
 def _make_folder(folder: Path, out: Path) -> None:

@@ -2,7 +2,6 @@
 network's feature maps for one frame (Figs. 3.13/3.14)."""
 from __future__ import annotations
 
-import os
 from collections.abc import Sequence
 from pathlib import Path
 
@@ -11,15 +10,14 @@ import torch
 
 from .coords import from_normalized
 from .inference import Predictor
+from .outputs import atomic_write
 from .preprocess import preprocess
 
 TERMS = ("F1 (x)", "F2 (y)", "F3 (yaw)")
 
 
 def _save(fig, path: Path) -> None:
-    tmp = path.with_name(path.stem + ".partial" + path.suffix)
-    fig.savefig(tmp, dpi=110)
-    os.replace(tmp, path)
+    atomic_write(path, lambda tmp: fig.savefig(tmp, dpi=110))
 
 
 def plot_forcing_fit(predictions: Sequence, path: Path, title: str) -> None:

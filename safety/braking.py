@@ -27,13 +27,19 @@ from safety.limits import JointLimits
 
 
 @kernel
+def coast_velocity(v: float, a: float, j_max: float) -> float:
+    """The velocity left once the acceleration a is brought to zero at full jerk: v + a |a| / (2 j_max)."""
+    return v + a * abs(a) / (2.0 * j_max)
+
+
+@kernel
 def _phases(v: float, a: float, a_max: float, j_max: float) -> tuple[float, float, float, float]:
     """(sign, t1, t2, t3): jerk -sign*j_max for t1, 0 for t2, +sign*j_max for t3."""
     # In the frame where the velocity left after zeroing the acceleration is
     # non-negative, braking means negative jerk first.
     # Conditional expressions stand in for copysign, min and max: the same results, zeros' signs
     # included (min and max would pick either of -0.0 and 0.0).
-    coast = v + a * abs(a) / (2.0 * j_max)
+    coast = coast_velocity(v, a, j_max)
     if coast != 0.0:
         sign = 1.0 if coast > 0.0 else -1.0
     else:
@@ -117,6 +123,17 @@ def stop_interval(q: float, v: float, a: float, a_max: float, j_max: float) -> t
     q_stop = _advance(q, v, a, sign, j_max, t1, t2, t3, math.inf)[0]
     q_turn = _turn(q, v, a, sign, j_max)
     return min(q, q_turn, q_stop), max(q, q_turn, q_stop)
+
+
+@kernel
+def brake_within(q: float, v: float, a: float, a_max: float, j_max: float, lower: float, upper: float) -> bool:
+    """Whether one joint's brake from (q, v, a) stays within [lower, upper]: far from the bounds the
+    cheap reach_bound decides, the exact extent only near them."""
+    reach = reach_bound(v, a, a_max, j_max)
+    if lower <= q - reach and q + reach <= upper:
+        return True
+    lowest, highest = stop_interval(q, v, a, a_max, j_max)
+    return lower <= lowest and highest <= upper
 
 
 @kernel

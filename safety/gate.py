@@ -11,7 +11,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from safety.bounds import bounded
-from safety.braking import BrakeProfile, braking_time_and_distance
+from safety.braking import BrakeProfile, braking_time_and_distance, coast_velocity
 from safety.checks import (
     CommandCheck,
     FiniteCheck,
@@ -331,7 +331,7 @@ def _plausible(q, v, a, v_max, a_max, j_max) -> bool:
         v_bound = v_max[i] * slack
         if not (np.isfinite(q[i]) and abs(v[i]) <= v_bound and abs(a[i]) <= a_max[i] * slack):
             return False
-        if abs(v[i] + a[i] * abs(a[i]) / (2.0 * j_max[i])) > v_bound:
+        if abs(coast_velocity(v[i], a[i], j_max[i])) > v_bound:
             return False
     return True
 

@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from safety.braking import reach_bound, stop_interval
+from safety.braking import brake_within
 from safety.compiled import kernel
 
 GOAL_INSET = 1e-6
@@ -32,12 +32,8 @@ def goal_position_and_velocity(q_target, v_target, lower, upper, v_max, a_max, j
     for i in range(n):
         q = min(max(q_target[i], lower[i] + GOAL_INSET), upper[i] - GOAL_INSET)
         v = 0.0 if q != q_target[i] else min(max(v_target[i], -v_max[i]), v_max[i])
-        if v != 0.0:
-            reach = reach_bound(v, 0.0, a_max[i], j_max[i])  # cheap; the exact extent only near a bound
-            if not (lower[i] <= q - reach and q + reach <= upper[i]):
-                lowest, highest = stop_interval(q, v, 0.0, a_max[i], j_max[i])
-                if lowest < lower[i] or highest > upper[i]:
-                    v = 0.0
+        if v != 0.0 and not brake_within(q, v, 0.0, a_max[i], j_max[i], lower[i], upper[i]):
+            v = 0.0
         changed = changed or q != q_target[i] or v != v_target[i]
         q_goal[i], v_goal[i] = q, v
     return q_goal, v_goal, changed

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from safety.braking import BrakeProfile, reach_bound, stop_interval
+from safety.braking import BrakeProfile, brake_within
 from safety.checks.base import CommandCheck
 from safety.compiled import kernel
 from safety.records import JointState
@@ -21,14 +21,9 @@ SLACK = 1e-9
 
 @kernel
 def _brake_within(q, v, a, a_max, j_max, lower, upper) -> bool:
-    """Whether every joint's brake stays within [lower, upper]: far from the bounds the cheap
-    reach_bound decides, the exact extent only near them."""
+    """Whether every joint's brake stays within [lower, upper]."""
     for i in range(q.size):
-        reach = reach_bound(v[i], a[i], a_max[i], j_max[i])
-        if lower[i] <= q[i] - reach and q[i] + reach <= upper[i]:
-            continue
-        lowest, highest = stop_interval(q[i], v[i], a[i], a_max[i], j_max[i])
-        if not (lower[i] <= lowest and highest <= upper[i]):
+        if not brake_within(q[i], v[i], a[i], a_max[i], j_max[i], lower[i], upper[i]):
             return False
     return True
 

@@ -66,6 +66,8 @@ def build_parser() -> argparse.ArgumentParser:
                         description="Host the perception (and forcing head) of a camera-driven policy in its own "
                                     "process, as in the thesis' server-client set-up: answers camera frames with "
                                     "the percept and the clock with the forcing terms over ZeroMQ on this machine. "
+                                    "Serves one controller of this user: the first to present the secret it writes "
+                                    "to a 0600 file (removed at exit), which 'lwr run' finds itself. "
                                     "Runs until Ctrl-C or SIGTERM.")
     ps.add_argument("--endpoint", default=DEFAULT_ENDPOINT,
                     help=f"where to listen: tcp://127.0.0.1:PORT or ipc://PATH (default {DEFAULT_ENDPOINT})")
@@ -507,7 +509,7 @@ def cmd_perception_server(args) -> int:
 
     handlers = {sig: signal.signal(sig, on_signal) for sig in (signal.SIGINT, signal.SIGTERM)}
     print(f"perception server: {args.policy} policy ({weights}) listening on {server.endpoint}; "
-          "Ctrl-C to stop", flush=True)
+          f"secret in {server.secret_path}; Ctrl-C to stop", flush=True)
     try:
         server.serve(lambda: bool(signals), log=lambda line: print(f"perception server: {line}", flush=True),
                      every=args.report_every)
@@ -516,9 +518,7 @@ def cmd_perception_server(args) -> int:
             signal.signal(sig, handler)
         server.close()
         stack.close()
-    c = server.counts
-    print(f"perception server stopped ({', '.join(signals)}): {c['episodes']} episodes, {c['frames']} frames, "
-          f"{c['forcing']} forcing requests, {c['errors']} errors", flush=True)
+    print(f"perception server stopped ({', '.join(signals)}): {server.summary()}", flush=True)
     return 0
 
 

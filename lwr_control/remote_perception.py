@@ -1,34 +1,66 @@
 """Perception in its own process, as in the thesis' server-client set-up (section 3.1, Fig. 3.1).
 
 The server (`lwr perception-server`) hosts a camera-driven policy (the `cnn` by default); the
-control loop holds a `RemoteForcing`, which has the policy interface and forwards each call over a
-ZeroMQ REQ/REP socket on this machine (loopback tcp or ipc). The simulator renders in the control
-process, so the frame travels with the request; on the real robot the server would grab it itself.
+control loop holds a `RemoteForcing`, which has the policy interface and forwards each call over
+ZeroMQ (a REQ socket to the server's ROUTER) on this machine (loopback tcp or ipc). The simulator
+renders in the control process, so the frame travels with the request; on the real robot the server
+would grab it itself.
 
 Requests and replies are multipart messages of plain bytes (no pickle):
 
-    [b"hello", policy]                 -> [b"ok", {"policy": name} as JSON]   a fresh policy (new episode)
+    [b"hello", policy, secret]         -> [b"ok", {"policy": name} as JSON]   a fresh policy (new episode)
     [b"frame", {"shape", "dtype"} as JSON, raw uint8 pixels]
                                        -> [b"percept", <3d u, v, confidence] or [b"none"]
     [b"forcing", <2d t, s]             -> [b"forcing", <3d F]
+    [b"bye"]                           -> [b"bye"]                          the session ends
+    a request the server refuses       -> [b"error", b"refused: " reason]   the client raises
     anything that fails on the server  -> [b"error", message]              the client raises
 
+Sessions. The server serves one controller at a time, so no other client can see its percepts or
+move its filters. At start it writes a random secret to a file only this user can read (0600, in a
+0700 folder of the user's runtime directory, `secret_path`) and removes it when it stops. A hello
+with the secret makes its sender (the ZeroMQ routing id) the session's owner, with a fresh policy;
+the owner starts its next episode with another hello and ends the session with a bye. Every other
+request - a frame, a clock or a bye from anyone else, a hello without the secret, a hello with it
+while the owner is active - is refused and counted; the server logs it. A hello with the secret from
+another client takes over only once the owner has been silent for `TAKEOVER_AFTER` s (a controller
+killed without its bye), so a live run cannot be taken over. Each `RemoteForcing` picks a random
+routing id and keeps it across its reconnects, so a reconnect stays the owner.
+
+Threat model: the secret keeps out other users' processes (they cannot read the file) and clients
+without it (a stray program, a tool pointed at the wrong port). Any process of the same user can
+read the file, as it can press `lwr stop` or replace the weights; it still cannot take a running
+session over, only one whose controller has gone silent. The secret travels in the clear, over the
+loopback or an ipc socket, which only root can watch. So the endpoint stays loopback-only: ZeroMQ's
+CURVE (which this pyzmq has) would encrypt it for the thesis' two computers, at the price of key
+files on both and an authenticator thread; not done here.
+
 Every request has a timeout (zmq poll). A timed-out REQ socket cannot be used again, so it is closed
-and a new one opened ("lazy pirate"). A timeout makes `perceive` return None (no answer this frame:
-the perception ages and the gate's watchdog stops the arm once it is older than its limit), and
-after one the client holds the last forcing terms without asking again until the next frame's
-request has been answered, so a dead server costs one timeout per camera frame, not one per tick.
-Forcing terms held longer than `max_hold` raise, so a server that answers frames but not the clock
-cannot leave the arm on stale terms either.
+and a new one opened ("lazy pirate"); its requests carry an id (ZMQ_REQ_CORRELATE), so a late reply
+to the abandoned request is dropped, not taken for the next one's. A timeout makes `perceive` return
+None (no answer this frame: the perception ages and the gate's watchdog stops the arm once it is
+older than its limit), and after one the client holds the last forcing terms without asking again
+until the next frame's request has been answered, so a dead server costs one timeout per camera
+frame, not one per tick. Forcing terms held longer than `max_hold` raise, so a server that answers
+frames but not the clock cannot leave the arm on stale terms either.
 """
 from __future__ import annotations
 
 import contextlib
+import errno
+import hashlib
+import hmac
 import ipaddress
 import json
 import math
+import os
+import secrets
+import stat
 import struct
+import tempfile
+import time
 from collections.abc import Callable
+from pathlib import Path
 from urllib.parse import urlsplit
 
 import numpy as np
@@ -40,6 +72,9 @@ DEFAULT_ENDPOINT = "tcp://127.0.0.1:5557"
 DEFAULT_TIMEOUT = 0.1   # s per request: half the watchdog's 0.2 s, a few hundred times a frame's round trip
 CONNECT_TIMEOUT = 1.0   # s the start-up check waits for a server
 POLL_MS = 100           # how often the server looks at its stop flag
+TAKEOVER_AFTER = 3.0    # s an owner may be silent before another controller with the secret takes over
+SECRET_BYTES = 32       # random bytes of a session secret, stored as hex
+MAX_PART = 64 << 20     # bytes of one message part the server accepts (a 4K RGB frame is 25 MB)
 _PERCEPT = struct.Struct("<3d")
 _CLOCK = struct.Struct("<2d")
 
@@ -77,6 +112,61 @@ def check_endpoint(endpoint: str) -> str:
     return f"tcp://{host}:{port}"
 
 
+def secret_path(endpoint: str) -> Path:
+    """The file holding the secret of the server at `endpoint`: in $XDG_RUNTIME_DIR/lwr-perception,
+    else <tmp>/lwr-perception-<uid> (as the stop button's socket folder), one file per endpoint."""
+    runtime = os.environ.get("XDG_RUNTIME_DIR")
+    if runtime and os.path.isdir(runtime) and os.access(runtime, os.W_OK):
+        folder = Path(runtime) / "lwr-perception"
+    else:
+        folder = Path(tempfile.gettempdir()) / f"lwr-perception-{os.getuid()}"
+    return folder / f"{hashlib.sha256(check_endpoint(endpoint).encode()).hexdigest()[:16]}.secret"
+
+
+def _check_folder(folder: Path) -> None:
+    info = folder.lstat()
+    if not stat.S_ISDIR(info.st_mode) or info.st_uid != os.getuid() or info.st_mode & 0o077:
+        raise ValueError(f"perception secret folder {folder} must be a directory of this user with mode 0700 "
+                         "(not a link)")
+
+
+def write_secret(path: Path) -> bytes:
+    """A fresh secret, written to `path` (0600) in its 0700 folder; a file left there is replaced."""
+    try:
+        path.parent.mkdir(mode=0o700, exist_ok=True)
+        _check_folder(path.parent)
+        secret = secrets.token_hex(SECRET_BYTES).encode()
+        path.unlink(missing_ok=True)  # left by a server that was killed: this one holds the endpoint now
+        with os.fdopen(os.open(path, os.O_WRONLY | os.O_CREAT | os.O_EXCL | os.O_NOFOLLOW, 0o600), "wb") as f:
+            f.write(secret)
+    except OSError as exc:
+        raise ValueError(f"perception secret {path}: cannot write it ({exc.strerror})") from None
+    return secret
+
+
+def read_secret(endpoint: str) -> bytes:
+    """The secret of the server at `endpoint`, from a file of this user's that no one else can read."""
+    path = secret_path(endpoint)
+    try:
+        _check_folder(path.parent)
+        fd = os.open(path, os.O_RDONLY | os.O_NOFOLLOW)
+    except FileNotFoundError:
+        raise RemotePerceptionError(f"no perception server runs at {endpoint} for this user ({path} is missing); "
+                                    f"start one with 'lwr perception-server --endpoint {endpoint}'") from None
+    except OSError as exc:
+        why = "it is a symbolic link" if exc.errno == errno.ELOOP else exc.strerror
+        raise ValueError(f"perception secret {path}: cannot read it ({why})") from None
+    with os.fdopen(fd, "rb") as f:
+        info = os.fstat(f.fileno())
+        if not stat.S_ISREG(info.st_mode) or info.st_uid != os.getuid() or info.st_mode & 0o077:
+            raise ValueError(f"perception secret {path} must be a file of this user with mode 0600, "
+                             f"not {stat.filemode(info.st_mode)}")
+        secret = f.read(2 * SECRET_BYTES + 1)
+    if len(secret) != 2 * SECRET_BYTES:
+        raise ValueError(f"perception secret {path}: {len(secret)} bytes, not the {2 * SECRET_BYTES} a server writes")
+    return secret
+
+
 def encode_frame(image: np.ndarray) -> list[bytes]:
     """A camera frame as [header, pixels]: the header gives shape and dtype, the pixels are raw bytes."""
     image = np.ascontiguousarray(image)
@@ -99,30 +189,43 @@ def decode_frame(header: bytes, data: bytes) -> np.ndarray:
 
 
 class PerceptionServer:
-    """Answers frame, clock and hello requests with a camera-driven policy made by `make_policy()`.
+    """Answers the hello, frame, clock and bye requests of one controller with a camera-driven policy
+    made by `make_policy()`; refuses everyone else (see the module docstring).
 
     `make_policy` is called at start (so a missing weights file fails at once) and again at every
     hello, so each episode starts with fresh filters. At start the policy also sees one blank frame
     of `warm_up_shape`: a process's first inference pays torch's lazy set-up (~0.1 s here), longer
-    than a request's timeout.
+    than a request's timeout. The secret file (`secret_path`) is written once the endpoint is bound,
+    and removed by `close`.
     """
 
-    def __init__(self, endpoint: str, make_policy: Callable[[], object], warm_up_shape=(480, 640, 3)):
+    def __init__(self, endpoint: str, make_policy: Callable[[], object], warm_up_shape=(480, 640, 3),
+                 takeover_after: float = TAKEOVER_AFTER):
         self.endpoint = check_endpoint(endpoint)
         self.make_policy = make_policy
+        self.takeover_after = takeover_after
         # a blank frame may well be "object lost": only the set-up cost matters here
         with contextlib.suppress(Exception):
             self._new_policy().perceive(np.zeros(warm_up_shape, dtype=np.uint8))
         self.policy = self._new_policy()
         self.image = None
-        self.counts = {"episodes": 0, "frames": 0, "forcing": 0, "errors": 0}
-        self._socket = zmq.Context.instance().socket(zmq.REP)
+        self.owner, self._owner_seen = None, 0.0  # the routing id of the session's controller, its last request
+        self.counts = {"episodes": 0, "frames": 0, "forcing": 0, "errors": 0, "refused": 0}
+        self._socket = zmq.Context.instance().socket(zmq.ROUTER)
         self._socket.setsockopt(zmq.LINGER, 0)
+        self._socket.setsockopt(zmq.ROUTER_HANDOVER, 1)  # a reconnected client (same id) replaces its old pipe
+        self._socket.setsockopt(zmq.MAXMSGSIZE, MAX_PART)  # a larger part disconnects its sender
         try:
             self._socket.bind(self.endpoint)
         except zmq.ZMQError as exc:
             self._socket.close()
             raise ValueError(f"perception server cannot listen on {self.endpoint}: {exc}") from None
+        self.secret_path = secret_path(self.endpoint)
+        try:
+            self._secret = write_secret(self.secret_path)
+        except ValueError:
+            self._socket.close()
+            raise
 
     def _new_policy(self):
         policy = self.make_policy()
@@ -131,10 +234,31 @@ class PerceptionServer:
                              "hosts camera-driven policies")
         return policy
 
-    def handle(self, request: list[bytes]) -> list[bytes]:
-        """One reply; whatever the policy or the request does wrong comes back as an error message."""
+    def _refuse(self, reason: str) -> list[bytes]:
+        self.counts["refused"] += 1
+        return [b"error", f"refused: {reason}".encode()]
+
+    def _hello(self, client: bytes, request: list[bytes]) -> list[bytes]:
+        if len(request) != 3 or not hmac.compare_digest(request[2], self._secret):
+            return self._refuse("wrong or missing secret")
+        silent = time.monotonic() - self._owner_seen
+        if self.owner not in (None, client) and silent <= self.takeover_after:
+            return self._refuse(f"busy: serving another controller (its last request {silent:.1f} s ago)")
+        self.policy, self.image = self._new_policy(), None
+        self.owner, self._owner_seen = client, time.monotonic()
+        self.counts["episodes"] += 1
+        return [b"ok", json.dumps({"policy": self.policy.name}).encode()]
+
+    def handle(self, client: bytes, request: list[bytes]) -> list[bytes]:
+        """The reply to `client` (a routing id); whatever the policy or the request does wrong comes
+        back as an error message."""
         try:
-            kind = request[0]
+            kind = request[0] if request else b""
+            if kind == b"hello":
+                return self._hello(client, request)
+            if client != self.owner:
+                return self._refuse("not this session's controller (a hello with the secret comes first)")
+            self._owner_seen = time.monotonic()
             if kind == b"forcing" and len(request) == 2:
                 t, s = _CLOCK.unpack(request[1])
                 self.counts["forcing"] += 1
@@ -150,39 +274,56 @@ class PerceptionServer:
                     return [b"none"]
                 u, v = (float(x) for x in percept.position)
                 return [b"percept", _PERCEPT.pack(u, v, float(percept.confidence))]
-            if kind == b"hello" and len(request) == 2:
-                self.policy, self.image = self._new_policy(), None
-                self.counts["episodes"] += 1
-                return [b"ok", json.dumps({"policy": self.policy.name}).encode()]
+            if kind == b"bye" and len(request) == 1:
+                self.owner = None
+                return [b"bye"]
             raise ValueError(f"unknown request {[part[:16] for part in request]}")
         except Exception as exc:  # the server outlives a bad request; the client stops its arm
             self.counts["errors"] += 1
             return [b"error", f"{type(exc).__name__}: {exc}".encode()]
 
+    def summary(self) -> str:
+        c = self.counts
+        return (f"{c['episodes']} episodes, {c['frames']} frames, {c['forcing']} forcing requests, "
+                f"{c['errors']} errors, {c['refused']} refused")
+
     def serve(self, should_stop: Callable[[], bool] = lambda: False, log: Callable[[str], None] | None = None,
               every: int = 300) -> None:
-        """Answer requests until `should_stop()`; `log` gets a line per hello and per `every` frames."""
+        """Answer requests until `should_stop()`; `log` gets a line per hello and per `every` frames,
+        and one per refusal (but only every `every`th of a run of the same client's same refused request)."""
+        refused_last = None
         while not should_stop():
             if not self._socket.poll(POLL_MS, zmq.POLLIN):
                 continue
-            request = self._socket.recv_multipart()
-            reply = self.handle(request)
-            self._socket.send_multipart(reply)
-            if log is not None and (request[0] == b"hello" or
-                                    (request[0] == b"frame" and self.counts["frames"] % every == 0)):
-                c = self.counts
-                log(f"{c['episodes']} episodes, {c['frames']} frames, {c['forcing']} forcing requests, "
-                    f"{c['errors']} errors")
+            message = self._socket.recv_multipart()  # [routing id, (request id,) b"", request...]
+            try:
+                split = message.index(b"", 1) + 1
+            except ValueError:
+                continue  # no envelope: not a REQ socket's request, nothing to answer
+            client, request = message[0], message[split:]
+            reply = self.handle(client, request)
+            self._socket.send_multipart(message[:split] + reply)
+            if log is None:
+                continue
+            if reply[0] == b"error" and reply[1].startswith(b"refused: "):
+                if (client, request[:1]) != refused_last or self.counts["refused"] % every == 0:
+                    log(f"refused client {client.hex()[:16]}: {reply[1][9:].decode()} "
+                        f"({self.counts['refused']} refused so far)")
+                refused_last = client, request[:1]
+            elif request[:1] == [b"hello"] or (request[:1] == [b"frame"] and self.counts["frames"] % every == 0):
+                log(self.summary())
 
     def close(self) -> None:
         self._socket.close()
+        self.secret_path.unlink(missing_ok=True)
 
 
 class RemoteForcing:
     """The policy interface of a policy hosted by a perception server at `endpoint`.
 
-    Construction is the start-up check: a hello that must be answered within `connect_timeout`
-    by a server hosting `policy`.
+    Construction is the start-up check: the server's secret file must be there (`read_secret`), and
+    a hello with it must be answered within `connect_timeout` by a server hosting `policy` that
+    makes this client its session's controller; `close` ends the session.
     """
 
     needs_images = True
@@ -193,6 +334,7 @@ class RemoteForcing:
         for field, value in (("timeout", timeout), ("connect_timeout", connect_timeout), ("max_hold", max_hold)):
             if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
                 raise ValueError(f"RemoteForcing {field} must be a positive number of seconds, got {value!r}")
+        secret = read_secret(self.endpoint)
         self.name = f"{policy} (remote)"
         self.timeout, self.max_hold = float(timeout), float(max_hold)
         self.timeouts = 0  # requests that went unanswered
@@ -201,9 +343,13 @@ class RemoteForcing:
         self._down = False  # a request timed out: hold F, retry at the next frame
         self._held_since = None
         self._socket = None
-        reply = self._request([b"hello", policy.encode()], connect_timeout)
+        self._id = secrets.token_hex(8).encode()  # the routing id the server knows its controller by
+        try:
+            reply = self._request([b"hello", policy.encode(), secret], connect_timeout)
+        except RemotePerceptionError:  # refused: no session to end
+            self._drop()
+            raise
         if reply is None:
-            self.close()
             raise RemotePerceptionError(
                 f"no perception server answered at {self.endpoint} within {connect_timeout:g} s; start one with "
                 f"'lwr perception-server --endpoint {self.endpoint} --policy {policy}'")
@@ -218,6 +364,8 @@ class RemoteForcing:
         if self._socket is None:
             self._socket = zmq.Context.instance().socket(zmq.REQ)
             self._socket.setsockopt(zmq.LINGER, 0)
+            self._socket.setsockopt(zmq.ROUTING_ID, self._id)  # a reconnect stays the session's controller
+            self._socket.setsockopt(zmq.REQ_CORRELATE, 1)  # a late reply to an abandoned request is dropped
             self._socket.connect(self.endpoint)
         try:
             self._socket.send_multipart(frames, flags=zmq.NOBLOCK)
@@ -226,7 +374,7 @@ class RemoteForcing:
             answered = False
         if not answered:
             self.timeouts += 1
-            self.close()  # a REQ socket waiting for a reply accepts no new request: start a fresh one
+            self._drop()  # a REQ socket waiting for a reply accepts no new request: start a fresh one
             return None
         reply = self._socket.recv_multipart()
         if reply[0] == b"error":
@@ -262,6 +410,14 @@ class RemoteForcing:
         return self.F
 
     def close(self) -> None:
+        """End the session with a bye (the next controller need not wait `TAKEOVER_AFTER`), if the
+        server was still answering, and close the socket."""
+        if self._socket is not None:
+            with contextlib.suppress(RemotePerceptionError):
+                self._request([b"bye"], self.timeout)
+        self._drop()
+
+    def _drop(self) -> None:
         if self._socket is not None:
             self._socket.close()
             self._socket = None

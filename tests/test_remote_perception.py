@@ -8,16 +8,24 @@ import time
 
 import numpy as np
 import pytest
+import zmq
 
 from lwr_control.cli import main
 from lwr_control.config import EpisodeConfig
 from lwr_control.episode import DEFAULT_WEIGHTS, Stack
 from lwr_control.loop import run_episode
 from lwr_control.policies import Observation
-from lwr_control.remote_perception import PerceptionServer, RemoteForcing, RemotePerceptionError, check_endpoint
+from lwr_control.remote_perception import (PerceptionServer, RemoteForcing, RemotePerceptionError, check_endpoint,
+                                          encode_frame, read_secret, secret_path, write_secret)
 from lwr_control.vision_policy import CNNForcing
 
 SHORT = EpisodeConfig(duration=2.0, video=False)
+
+
+@pytest.fixture(autouse=True)
+def runtime_dir(tmp_path, monkeypatch):
+    """Secret files go to this test's folder (the servers started as processes inherit it)."""
+    monkeypatch.setenv("XDG_RUNTIME_DIR", str(tmp_path))
 
 
 @pytest.fixture(scope="module")
@@ -28,12 +36,14 @@ def stack():
 
 
 class ThreadedServer(PerceptionServer):
-    """A perception server hosting the shipped cnn, answering from a thread of this process."""
+    """A perception server hosting the shipped cnn, answering from a thread of this process; its log lines
+    in `log`."""
 
-    def __init__(self, endpoint):
-        super().__init__(endpoint, lambda: CNNForcing(DEFAULT_WEIGHTS))
+    def __init__(self, endpoint, make_policy=lambda: CNNForcing(DEFAULT_WEIGHTS), **kwargs):
+        super().__init__(endpoint, make_policy, **kwargs)
+        self.log = []
         self._done = threading.Event()
-        self._thread = threading.Thread(target=self.serve, args=(self._done.is_set,), daemon=True)
+        self._thread = threading.Thread(target=self.serve, args=(self._done.is_set, self.log.append), daemon=True)
         self._thread.start()
 
     def silence(self):
@@ -45,6 +55,14 @@ class ThreadedServer(PerceptionServer):
 @pytest.fixture
 def server(tmp_path):
     srv = ThreadedServer(f"ipc://{tmp_path}/perception")
+    yield srv
+    srv.silence()
+    srv.close()
+
+
+@pytest.fixture
+def server_quick_takeover(tmp_path):
+    srv = ThreadedServer(f"ipc://{tmp_path}/perception", takeover_after=1.0)
     yield srv
     srv.silence()
     srv.close()
@@ -82,6 +100,200 @@ def test_a_remote_episode_is_the_local_one(stack, server):
     assert server.counts["frames"] == 59 and server.counts["errors"] == 0
 
 
+def patient_client(endpoint):
+    """A RemoteForcing for tests of who is served, not how fast: a hello builds the server's policy
+    afresh (~0.5 s on a loaded machine), a new policy's first inference takes a while too."""
+    return RemoteForcing(endpoint, "cnn", timeout=5.0, connect_timeout=10.0)
+
+
+class Intruder:
+    """A second perception client of this user: a REQ socket of its own, sending what it is given."""
+
+    def __init__(self, endpoint):
+        self.socket = zmq.Context.instance().socket(zmq.REQ)
+        self.socket.setsockopt(zmq.LINGER, 0)
+        self.socket.connect(endpoint)
+        self.replies = []
+
+    def send(self, *frames):
+        self.socket.send_multipart(frames)
+        assert self.socket.poll(5000), "the server did not answer"
+        self.replies.append(self.socket.recv_multipart())
+        return self.replies[-1]
+
+    def close(self):
+        self.socket.close()
+
+
+def test_an_intruder_is_refused_and_the_run_goes_on_unchanged(stack, server):
+    """Two clients push frames of the trash elsewhere during a remote run, one of them with the
+    secret: every request is refused, logged, and the run's percepts are the undisturbed run's."""
+    world = stack.world("marker")
+    world.reset(stack.q_home, stack.layout.region_point(0.9, 0.1))
+    decoy = encode_frame(world.render())
+    start = stack.layout.region_point(0.4, 0.6)
+
+    def run(intruders):
+        def intrude(obs, F):
+            tick = round(obs.t / SHORT.control_dt)
+            if intruders and tick == 100:  # the same user's process, with the secret, says hello mid-run
+                intruders[1].send(b"hello", b"cnn", read_secret(server.endpoint))
+            if intruders and tick % 10 == 0:  # 20 ms: faster than the 30 Hz camera
+                intruders[tick // 10 % 2].send(b"frame", *decoy)
+
+        remote = patient_client(server.endpoint)
+        summary = run_episode(stack.world("marker"), stack.ik, stack.gate(), remote, SHORT, stack.q_home, start,
+                              on_tick=intrude)
+        remote.close()
+        assert summary["stop_reason"] is None and summary["violations"] == 0, summary
+        return summary
+
+    alone = run([])
+    frames_alone = server.counts["frames"]
+    intruders = [Intruder(server.endpoint), Intruder(server.endpoint)]
+    disturbed = run(intruders)
+    for intruder in intruders:
+        intruder.close()
+    print(f"\npixel error of a {SHORT.duration:g} s remote cnn run: alone {alone['pixel_error']}, "
+          f"with two intruders {disturbed['pixel_error']}")
+    replies = intruders[0].replies + intruders[1].replies
+    assert len(replies) == server.counts["refused"] == SHORT.n_ticks // 10 + 1
+    assert all(reply[0] == b"error" and reply[1].startswith(b"refused: ") for reply in replies), replies
+    assert intruders[1].replies[5][1].startswith(b"refused: busy: serving another controller"), intruders[1].replies
+    assert disturbed["pixel_error"] == alone["pixel_error"]
+    assert server.counts["frames"] == 2 * frames_alone and server.counts["errors"] == 0
+    refusals = [line for line in server.log if line.startswith("refused client")]
+    assert len(refusals) == len(replies), server.log  # two clients taking turns: a line each time
+    assert "not this session's controller" in refusals[0], refusals[0]
+
+
+def test_a_client_without_the_secret_gets_no_percept(stack, server):
+    world = stack.world("marker")
+    world.reset(stack.q_home, stack.layout.region_point(0.5, 0.5))
+    frame = encode_frame(world.render())
+    stranger = Intruder(server.endpoint)
+
+    def all_refused():
+        assert stranger.send(b"frame", *frame) == [b"error", b"refused: not this session's controller "
+                                                             b"(a hello with the secret comes first)"]
+        assert stranger.send(b"forcing", bytes(16))[1].startswith(b"refused: not this session's controller")
+        for hello in ([b"hello", b"cnn"], [b"hello", b"cnn", b"0" * 64], [b"hello", b"cnn", b""]):
+            assert stranger.send(*hello) == [b"error", b"refused: wrong or missing secret"]
+
+    all_refused()  # no session yet
+    owner = patient_client(server.endpoint)
+    all_refused()  # another's session
+    assert owner.perceive(world.render()) is not None  # the owner is served throughout
+    owner.close()
+    stranger.close()
+    assert server.counts["refused"] == 10 and server.counts["frames"] == 1 and server.counts["forcing"] == 0
+    assert "refused client" in server.log[0] and "(1 refused so far)" in server.log[0], server.log
+
+
+def test_the_secret_file_is_private_and_removed_at_stop(tmp_path):
+    srv = ThreadedServer(f"ipc://{tmp_path}/perception")
+    path = secret_path(srv.endpoint)
+    assert path.parent == tmp_path / "lwr-perception" and path.is_file()
+    for p, mode in ((path.parent, 0o700), (path, 0o600)):
+        info = p.lstat()
+        assert (info.st_mode & 0o777, info.st_uid) == (mode, os.getuid()), (p, oct(info.st_mode))
+    assert read_secret(srv.endpoint) == path.read_bytes() and len(path.read_bytes()) == 64
+    srv.silence()
+    srv.close()
+    assert not path.exists()
+
+
+def test_a_bad_secret_file_is_one_line(tmp_path, capsys):
+    endpoint = f"ipc://{tmp_path}/perception"
+    path = secret_path(endpoint)
+    with pytest.raises(RemotePerceptionError, match=r"no perception server runs at .* \(.*\.secret is missing\); "
+                                                    r"start one with 'lwr perception-server --endpoint"):
+        read_secret(endpoint)
+    write_secret(path)
+    path.chmod(0o644)
+    with pytest.raises(ValueError, match=r"\.secret must be a file of this user with mode 0600, not -rw-r--r--"):
+        read_secret(endpoint)
+    path.chmod(0o600)
+    path.parent.chmod(0o755)
+    with pytest.raises(ValueError, match=r"folder .*lwr-perception must be a directory of this user with mode 0700"):
+        read_secret(endpoint)
+    path.parent.chmod(0o700)
+    other = tmp_path / "elsewhere"
+    path.rename(other)
+    path.symlink_to(other)
+    with pytest.raises(ValueError, match=r"\.secret: cannot read it \(it is a symbolic link\)"):
+        read_secret(endpoint)
+    path.unlink()
+    path.write_bytes(b"short")
+    path.chmod(0o600)
+    with pytest.raises(ValueError, match=r"\.secret: 5 bytes, not the 64 a server writes"):
+        read_secret(endpoint)
+    path.chmod(0o640)
+    out = tmp_path / "run"
+    assert main(["run", "--remote-perception", endpoint, "--no-video", "--duration", "1", "--out", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("lwr run: error: perception secret ") and err.count("\n") == 1, err
+    assert not out.exists()
+
+
+def test_a_silent_owner_is_taken_over_and_a_bye_frees_the_session_at_once(stack, server_quick_takeover):
+    server = server_quick_takeover
+    world = stack.world("marker")
+    world.reset(stack.q_home, stack.layout.region_point(0.5, 0.5))
+    image = world.render()
+    first = patient_client(server.endpoint)
+    with pytest.raises(RemotePerceptionError, match=r"refused: busy: serving another controller \(its last "
+                                                    r"request 0\.\d s ago\)"):
+        patient_client(server.endpoint)
+    first.close()  # its bye
+    second = patient_client(server.endpoint)  # at once
+    assert second.perceive(image) is not None
+    time.sleep(server.takeover_after + 0.1)  # the second falls silent
+    third = patient_client(server.endpoint)
+    with pytest.raises(RemotePerceptionError, match="refused: not this session's controller"):
+        second.perceive(image)
+    assert third.perceive(image) is not None
+    second.close()
+    third.close()
+    assert server.counts["episodes"] == 3 and server.counts["refused"] == 3  # busy, a frame, a bye
+
+
+class SlowFirstFrame(CNNForcing):
+    """The shipped cnn, taking 0.6 s longer over an episode's first frame."""
+
+    def __init__(self):
+        super().__init__(DEFAULT_WEIGHTS)
+        self.delay = 0.6
+
+    def perceive(self, image):
+        time.sleep(self.delay)
+        self.delay = 0.0
+        return super().perceive(image)
+
+
+def test_a_reconnected_client_stays_the_owner_and_never_takes_a_late_reply(stack, tmp_path):
+    world = stack.world("marker")
+    images = []
+    for where in ((0.2, 0.2), (0.8, 0.8)):
+        world.reset(stack.q_home, stack.layout.region_point(*where))
+        images.append(world.render())
+    server = ThreadedServer(f"ipc://{tmp_path}/perception", SlowFirstFrame)
+    remote = patient_client(server.endpoint)
+    remote.timeout = 0.2
+    assert remote.perceive(images[0]) is None and remote.timeouts == 1  # its reply comes 0.4 s late
+    remote.timeout = 5.0
+    percept = remote.perceive(images[1])  # a new socket, the same routing id
+    remote.close()
+    server.silence()
+    server.close()
+    local = CNNForcing(DEFAULT_WEIGHTS)  # the server's policy has seen both frames
+    local.perceive(images[0])
+    expected = local.perceive(images[1])
+    np.testing.assert_array_equal(percept.position, expected.position)
+    assert percept.confidence == expected.confidence  # the first frame's differs (its position may be held)
+    assert remote.timeouts == 1 and server.counts["refused"] == 0 and server.counts["frames"] == 2
+
+
 def test_a_silent_server_costs_one_timeout_per_frame_then_the_held_terms_run_out(stack, server):
     world = stack.world("marker")
     world.reset(stack.q_home, stack.layout.region_point(0.5, 0.5))
@@ -113,15 +325,19 @@ def test_a_server_side_error_comes_back_as_an_error(stack, server):
 
 def test_no_server_fails_at_start_up_naming_the_endpoint_and_the_command(tmp_path, capsys):
     endpoint = f"ipc://{tmp_path}/nobody"
+    with pytest.raises(RemotePerceptionError, match=r"no perception server runs at .*nobody for this user \(.* is "
+                                                    r"missing\); start one with 'lwr perception-server --endpoint"):
+        RemoteForcing(endpoint, "cnn")
+    out = tmp_path / "run"
+    assert main(["run", "--remote-perception", endpoint, "--no-video", "--duration", "1", "--out", str(out)]) == 2
+    assert "lwr perception-server --endpoint" in capsys.readouterr().err
+    assert not out.exists()
+    write_secret(secret_path(endpoint))  # left by a server that was killed
     t0 = time.perf_counter()
     with pytest.raises(RemotePerceptionError, match="no perception server answered at .*nobody within 1 s; "
                                                     "start one with 'lwr perception-server --endpoint"):
         RemoteForcing(endpoint, "cnn")
     assert time.perf_counter() - t0 < 3.0
-    out = tmp_path / "run"
-    assert main(["run", "--remote-perception", endpoint, "--no-video", "--duration", "1", "--out", str(out)]) == 2
-    assert "lwr perception-server --endpoint" in capsys.readouterr().err
-    assert not out.exists()
 
 
 def test_the_server_hosting_another_policy_is_named(server):
@@ -160,17 +376,20 @@ def test_killing_the_server_mid_motion_ends_in_a_controlled_stop(tmp_path):
     assert after_kill < 5.0, after_kill
 
 
-def test_the_server_stops_cleanly_on_sigterm(tmp_path):
+def test_the_server_stops_cleanly_on_sigterm_and_removes_its_secret(tmp_path):
     endpoint = f"ipc://{tmp_path}/perception"
     proc = subprocess.Popen([sys.executable, "-m", "lwr_control.cli", "perception-server", "--endpoint", endpoint],
                             stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
     try:
-        assert f"listening on {endpoint}" in proc.stdout.readline()
-        RemoteForcing(endpoint, "cnn").close()  # one episode's hello
+        line = proc.stdout.readline()
+        assert f"listening on {endpoint}; secret in {secret_path(endpoint)};" in line, line
+        assert secret_path(endpoint).stat().st_mode & 0o777 == 0o600
+        RemoteForcing(endpoint, "cnn").close()  # one episode's hello and bye
         proc.send_signal(signal.SIGTERM)
         out, _ = proc.communicate(timeout=10)
     finally:
         proc.kill()
         proc.wait()
     assert proc.returncode == 0, out
-    assert "stopped (SIGTERM): 1 episodes, 0 frames, 0 forcing requests, 0 errors" in out, out
+    assert "stopped (SIGTERM): 1 episodes, 0 frames, 0 forcing requests, 0 errors, 0 refused" in out, out
+    assert not secret_path(endpoint).exists()

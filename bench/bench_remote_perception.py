@@ -27,8 +27,8 @@ os.environ.setdefault("MUJOCO_GL", "egl")
 from lwr_control.config import EpisodeConfig  # noqa: E402
 from lwr_control.episode import DEFAULT_WEIGHTS, Stack  # noqa: E402
 from lwr_control.policies import Observation  # noqa: E402
-from lwr_control.remote_perception import RemoteForcing  # noqa: E402
-from lwr_control.vision_policy import CNNForcing  # noqa: E402
+from lwr_control.policies.remote import RemoteForcing  # noqa: E402
+from lwr_control.policies.cnn import CNNForcing  # noqa: E402
 
 
 def stats(ns: list[int], scale: float) -> dict:

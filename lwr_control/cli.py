@@ -25,7 +25,7 @@ def _add_trash_options(p: argparse.ArgumentParser) -> None:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    from .remote_perception import DEFAULT_ENDPOINT
+    from .policies.remote import DEFAULT_ENDPOINT
 
     parser = argparse.ArgumentParser(
         prog="lwr", epilog=EPILOG,
@@ -245,9 +245,9 @@ def cmd_run(args) -> int:
     from .config import EpisodeConfig
     from .episode import DEFAULT_TEACHER, Stack, default_weights
     from .world.trash import trash_spec
-    from .events import Disturbance, Fault
-    from .recorder import OUTPUTS as RUN_OUTPUTS
-    from .task import trash_start
+    from .episode.events import Disturbance, Fault
+    from .episode.recorder import OUTPUTS as RUN_OUTPUTS
+    from .episode.task import trash_start
     from .world import Layout
 
     config = (EpisodeConfig.from_toml(args.config, duration=args.duration) if args.config
@@ -301,7 +301,7 @@ def cmd_stop(args) -> int:
 
 def cmd_teach(args) -> int:
     from .episode import DEFAULT_TEACHER
-    from .teaching import teach
+    from .tools.teaching import teach
 
     bar, progress = _progress_bar(args.grid ** 2, "demonstrations", "demo", args.json)
     try:
@@ -316,7 +316,7 @@ def cmd_teach(args) -> int:
 
 def cmd_eval(args) -> int:
     from .episode import DEFAULT_TEACHER
-    from .evaluation import evaluate
+    from .tools.evaluation import evaluate
     from .world.trash import trash_spec
 
     objects = [o.strip() for o in args.objects.split(",") if o.strip()]
@@ -346,7 +346,7 @@ def cmd_ik(args) -> int:
 
     from .ik import IK
     from .robot import LWR_URDF
-    from .task import NOMINAL_SEED
+    from .episode.task import NOMINAL_SEED
 
     urdf = args.urdf or LWR_URDF
     ik = IK.from_urdf(urdf, args.frame)
@@ -375,7 +375,7 @@ def cmd_dataset(args) -> int:
     import time
 
     from .config import EpisodeConfig
-    from .datasets import DATASET_POLICY, generate
+    from .tools.datasets import DATASET_POLICY, generate
     from .episode import DEFAULT_TEACHER, require_policy_files
 
     teacher = args.teacher or DEFAULT_TEACHER
@@ -400,7 +400,7 @@ def cmd_dataset(args) -> int:
 
 def cmd_replay(args) -> int:
     from .episode import Stack
-    from .replay import replay
+    from .tools.replay import replay
 
     stack = Stack()
     try:
@@ -477,7 +477,7 @@ def _train_convrnn(args) -> int:
 
 
 def cmd_bench(args) -> int:
-    from .bench import run_benchmarks
+    from .tools.bench import run_benchmarks
 
     result = run_benchmarks()
     if args.json:
@@ -504,7 +504,7 @@ def cmd_perception_server(args) -> int:
     from perception.shipped import shipped_weights
 
     from .episode import Stack, default_weights
-    from .remote_perception import PerceptionServer
+    from .policies.remote import PerceptionServer
 
     if args.report_every < 1:
         raise ValueError(f"--report-every must be at least 1, got {args.report_every}")
@@ -560,7 +560,7 @@ def cmd_perceive(args) -> int:
     from perception.inference import to_px200
 
     from .episode import Stack
-    from .task import trash_start
+    from .episode.task import trash_start
     from .world.trash import trash_spec
 
     trash_spec(args.object)
@@ -608,7 +608,7 @@ def main(argv=None) -> int:
         print(f"lwr {args.command}: interrupted" + (f" ({exc})" if str(exc) else ""), file=sys.stderr)
         return 128 + getattr(exc, "signum", signal.SIGINT)
     except RuntimeError as exc:
-        from .parallel import WorkerDied
+        from .tools.parallel import WorkerDied
 
         if not isinstance(exc, WorkerDied):
             raise

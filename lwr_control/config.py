@@ -39,7 +39,7 @@ class EpisodeConfig:
     dmp_alpha: float = 5.0       # canonical decay: s = exp(-alpha t / tau)
     perception_timeout: float = 0.2  # s: an older perception result stops the arm (6 camera frames)
     video: bool = True           # write episode.mp4
-    # perceive each frame at the next camera tick, rendered meanwhile (lwr_control/frame_pipeline.py)
+    # perceive each frame at the next camera tick, rendered meanwhile (lwr_control/episode/frame_pipeline.py)
     pipelined_frames: bool = True
     gate: GateConfig = field(default_factory=GateConfig)
 

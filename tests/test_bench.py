@@ -1,6 +1,6 @@
 """`lwr bench`'s bookkeeping: the multiply-adds it compares perception with, and its target verdicts."""
 
-from lwr_control.bench import TARGETS, conv_multiply_adds, targets_met
+from lwr_control.tools.bench import TARGETS, conv_multiply_adds, targets_met
 
 
 def test_conv_multiply_adds_of_the_thesis_cnn():
@@ -21,7 +21,7 @@ def test_targets_are_judged_against_their_limits():
 
 
 def test_the_control_tick_is_timed_over_a_whole_episode_without_camera():
-    from lwr_control.bench import bench_control_tick
+    from lwr_control.tools.bench import bench_control_tick
     from lwr_control.config import EpisodeConfig
     from lwr_control.episode import Stack
 

@@ -4,7 +4,7 @@ import pytest
 import torch
 
 from lwr_control.config import EpisodeConfig
-from lwr_control.convrnn_policy import ConvRNNForcing
+from lwr_control.policies.convrnn import ConvRNNForcing
 from lwr_control.episode import DEFAULT_CONVRNN_WEIGHTS, DEFAULT_WEIGHTS, Stack
 from lwr_control.policies import Observation
 from perception.models import ConvRNN

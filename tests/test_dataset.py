@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from lwr_control.config import EpisodeConfig
-from lwr_control.datasets import generate
+from lwr_control.tools.datasets import generate
 from perception.dataset import COLUMNS, DatasetError, MotionWriter, read_dataset, read_motion
 
 

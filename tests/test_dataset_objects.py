@@ -3,7 +3,7 @@ import numpy as np
 import pytest
 
 from lwr_control.config import EpisodeConfig
-from lwr_control.datasets import generate, motion_objects
+from lwr_control.tools.datasets import generate, motion_objects
 from perception.dataset import read_dataset
 
 

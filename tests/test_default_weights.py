@@ -3,7 +3,7 @@ import pytest
 
 from lwr_control.config import EpisodeConfig
 from lwr_control.episode import DEFAULT_CONVRNN_WEIGHTS, Stack, default_weights
-from lwr_control.evaluation import evaluate
+from lwr_control.tools.evaluation import evaluate
 from lwr_control.world.trash import OBJECTS
 from perception import ThesisCNN, load_npz, shipped_weights
 

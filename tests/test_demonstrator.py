@@ -4,10 +4,10 @@ import pytest
 
 from dmp import wrap
 from lwr_control.config import EpisodeConfig
-from lwr_control.demonstrator import DemoTiming, sweep_demonstration, via_point
+from lwr_control.policies.demonstrator import DemoTiming, sweep_demonstration, via_point
 from lwr_control.episode import Stack
 from lwr_control.ik import tool_pose
-from lwr_control.task import home_configuration
+from lwr_control.episode.task import home_configuration
 from lwr_control.world import Layout
 
 DT = 0.002

@@ -3,8 +3,8 @@ import pytest
 
 from lwr_control.config import EpisodeConfig
 from lwr_control.episode import Stack
-from lwr_control.evaluation import draw_episodes, evaluate
-from lwr_control.replay import replay
+from lwr_control.tools.evaluation import draw_episodes, evaluate
+from lwr_control.tools.replay import replay
 from lwr_control.world import Layout
 
 

@@ -4,7 +4,7 @@ import mujoco
 import numpy as np
 import pytest
 
-from lwr_control.frame_pipeline import FramePipeline
+from lwr_control.episode.frame_pipeline import FramePipeline
 from lwr_control.world import SweepWorld
 
 

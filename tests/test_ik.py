@@ -4,7 +4,7 @@ import pinocchio as pin
 import pytest
 
 from lwr_control.ik import IK, planar_pose, tool_pose
-from lwr_control.task import NOMINAL_SEED, home_configuration
+from lwr_control.episode.task import NOMINAL_SEED, home_configuration
 from lwr_control.world.layout import Layout
 
 

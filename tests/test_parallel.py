@@ -13,7 +13,7 @@ from pathlib import Path
 import pytest
 
 from lwr_control.config import EpisodeConfig
-from lwr_control.parallel import WorkerDied, map_on_stacks
+from lwr_control.tools.parallel import WorkerDied, map_on_stacks
 from perception.dataset import read_dataset, read_motion
 
 

@@ -15,9 +15,9 @@ from lwr_control.config import EpisodeConfig
 from lwr_control.episode import DEFAULT_WEIGHTS, Stack
 from lwr_control.episode import run_episode
 from lwr_control.policies import Observation
-from lwr_control.remote_perception import (PerceptionServer, RemoteForcing, RemotePerceptionError, check_endpoint,
+from lwr_control.policies.remote import (PerceptionServer, RemoteForcing, RemotePerceptionError, check_endpoint,
                                           encode_frame, read_secret, secret_path, write_secret)
-from lwr_control.vision_policy import CNNForcing
+from lwr_control.policies.cnn import CNNForcing
 
 SHORT = EpisodeConfig(duration=2.0, video=False)
 

@@ -3,7 +3,7 @@ import numpy as np
 
 from lwr_control.config import EpisodeConfig
 from lwr_control.episode import Stack
-from lwr_control.teaching import demo_starts, fit_teacher, record_demonstration
+from lwr_control.tools.teaching import demo_starts, fit_teacher, record_demonstration
 from lwr_control.world import Layout
 
 

@@ -6,7 +6,7 @@ import torch
 from lwr_control.config import EpisodeConfig
 from lwr_control.episode import DEFAULT_WEIGHTS, Stack
 from lwr_control.policies import Observation
-from lwr_control.vision_policy import CNNForcing
+from lwr_control.policies.cnn import CNNForcing
 
 
 def test_the_shipped_cnn_sweeps_the_marker_into_the_dustpan():

@@ -5,7 +5,7 @@ import pytest
 
 from lwr_control.config import EpisodeConfig
 from lwr_control.episode import Stack
-from lwr_control.task import OUTSIDE_SPAN, home_configuration, trash_start
+from lwr_control.episode.task import OUTSIDE_SPAN, home_configuration, trash_start
 from lwr_control.world import Layout, SweepWorld
 from lwr_control.world.camera import Camera
 from perception.coords import CROP_LEFT, CROP_SIZE

@@ -3,9 +3,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from .ik import IK, tool_pose
-from .loop import Episode, Hook
-from .world.layout import Layout
+from ..ik import IK, tool_pose
+from ..world.layout import Layout
+from .stepper import Episode, Hook
 
 
 class SweepTask(Hook):

@@ -28,10 +28,10 @@ import ruckig
 
 from safety import lwr4plus_limits
 
-from .config import EpisodeConfig
-from .episode import Stack
-from .hooks import latency_stats
-from .ik import tool_pose
+from ..config import EpisodeConfig
+from ..episode import Stack
+from ..episode.hooks import latency_stats
+from ..ik import tool_pose
 
 POLICY = "cnn"
 TARGETS = {  # issue #6 (tick, real-time factor) and issue #5 (perception at 200x200), on this machine

@@ -18,7 +18,7 @@ import numpy as np
 
 from dmp import wrap
 
-from .world.layout import Layout
+from ..world.layout import Layout
 
 
 @dataclass(frozen=True)

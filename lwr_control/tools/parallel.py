@@ -20,8 +20,8 @@ from concurrent.futures import ProcessPoolExecutor
 from concurrent.futures.process import BrokenProcessPool
 from contextlib import contextmanager
 
-from .config import EpisodeConfig
-from .episode import DEFAULT_TEACHER, DEFAULT_WEIGHTS, Stack
+from ..config import EpisodeConfig
+from ..episode import DEFAULT_TEACHER, DEFAULT_WEIGHTS, Stack
 
 _STACK: Stack | None = None
 _FUNC = None

@@ -14,7 +14,7 @@ import numpy as np
 
 from perception import FilterConfig, load_model
 
-from .policies import Observation, Percept, Policy
+from .base import Observation, Percept, Policy
 
 
 class CNNForcing(Policy):

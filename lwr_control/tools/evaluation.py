@@ -11,12 +11,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .config import EpisodeConfig
-from .events import Disturbance
-from .episode import DEFAULT_TEACHER, POLICIES, Stack, default_weights, require_policy_files
+from ..config import EpisodeConfig
+from ..episode import DEFAULT_TEACHER, POLICIES, Stack, default_weights, require_policy_files
+from ..episode.events import Disturbance
+from ..episode.task import sample_relative
+from ..world import Layout
 from .parallel import map_on_stacks
-from .task import sample_relative
-from .world import Layout
 
 
 # --disturb-rate: pushes while the blade approaches (the thesis' hand moved the sponge then), each

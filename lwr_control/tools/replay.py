@@ -15,7 +15,7 @@ import numpy as np
 
 from perception.dataset import DatasetError, read_motion
 
-from .episode import Stack
+from ..episode import Stack
 
 
 def load_joint_path(path: str | Path) -> tuple[np.ndarray, np.ndarray, np.ndarray, float]:

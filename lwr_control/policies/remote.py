@@ -66,7 +66,7 @@ from urllib.parse import urlsplit
 import numpy as np
 import zmq
 
-from .policies import Observation, Percept, Policy
+from .base import Observation, Percept, Policy
 
 DEFAULT_ENDPOINT = "tcp://127.0.0.1:5557"
 DEFAULT_TIMEOUT = 0.1   # s per request: half the watchdog's 0.2 s, a few hundred times a frame's round trip

@@ -30,12 +30,12 @@ import numpy as np
 from perception.dataset import N_COLUMNS, MotionWriter
 from perception.outputs import prepare_folder
 
-from .config import EpisodeConfig
-from .episode import DEFAULT_TEACHER, Stack
+from ..config import EpisodeConfig
+from ..episode import DEFAULT_TEACHER, Stack
+from ..episode.task import sample_relative
+from ..world import Layout
+from ..world.trash import trash_spec
 from .parallel import map_on_stacks
-from .task import sample_relative
-from .world import Layout
-from .world.trash import trash_spec
 
 DATASET_POLICY = "teacher"
 MANIFEST = "dataset.json"

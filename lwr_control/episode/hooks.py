@@ -8,10 +8,10 @@ import numpy as np
 from perception import from_normalized, to_normalized
 from perception.coords import PIXELS_200_PER_UNIT
 
+from ..ik import planar_pose
+from ..policies import Observation, Policy
 from .events import BLOCKED_JOINT, TARGET_JUMP, Disturbance, Fault, FaultKind
-from .ik import planar_pose
-from .loop import Episode, Hook, Tick
-from .policies import Observation, Policy
+from .stepper import Episode, Hook, Tick
 
 EXTRA_COLUMNS = (["t", "x_ref", "y_ref", "yaw_ref", "tool_yaw"] + [f"q{i}_cmd" for i in range(1, 8)]
                  + ["status", "F1_teacher", "F2_teacher", "F3_teacher"])
@@ -65,7 +65,7 @@ class Pushes(Hook):
 
 
 class Recording(Hook):
-    """Feeds a recorder (`frame(image, marks)`, `row(values)`, `wants_frames`: recorder.py, datasets.py)
+    """Feeds a recorder (`frame(image, marks)`, `row(values)`, `wants_frames`: recorder.py, tools/datasets.py)
     with every frame, the predicted position circled, and a log row per tick (EXTRA_COLUMNS after the
     thesis' ones). Attach it after the pushes (the row shows the state the frame shows) and after
     the teacher comparison (whose forcing the row carries)."""

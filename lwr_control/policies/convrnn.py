@@ -27,7 +27,7 @@ from perception.preprocess import preprocess
 from perception.softargmax import DEFAULT_WINDOW
 from perception.training_convrnn import load_probe, probe_path
 
-from .policies import Observation, Percept, Policy
+from .base import Observation, Percept, Policy
 
 
 class ConvRNNForcing(Policy):

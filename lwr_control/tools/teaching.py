@@ -20,10 +20,10 @@ import numpy as np
 from dmp import TaskParameterizedGMR
 from perception.outputs import atomic_write, prepare_file
 
-from .config import EpisodeConfig
-from .episode import Stack
+from ..config import EpisodeConfig
+from ..episode import Stack
+from ..world import Layout
 from .parallel import map_on_stacks
-from .world import Layout
 
 DEMO_OBJECT = "marker"
 

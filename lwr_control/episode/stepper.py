@@ -1,7 +1,7 @@
 """The episode as a stepper: clock -> forcing -> DMP -> tool pose -> IK -> safety -> sim, one tick a step.
 
 As in dm_control's composer, a task owns what the episode means (its start, when it ends, what
-its summary says: lwr_control/task.py), the `Episode` runs one control tick per `step()`, and
+its summary says: task.py), the `Episode` runs one control tick per `step()`, and
 everything else attaches as a hook (hooks.py): faults, pushes, the recorder, timers, the teacher
 comparison. Per tick (500 Hz):
 
@@ -24,12 +24,12 @@ import numpy as np
 from dmp import DMP
 from safety import Command, audit_commands
 
-from .config import EpisodeConfig
+from ..config import EpisodeConfig
+from ..ik import IK, tool_pose
+from ..policies import Observation, Percept, Policy
+from ..world import SweepWorld
 from .events import FaultKind, PerceptionCrash
 from .frame_pipeline import Frame, FramePipeline
-from .ik import IK, tool_pose
-from .policies import Observation, Percept, Policy
-from .world import SweepWorld
 
 
 def make_dmp(config: EpisodeConfig) -> DMP:

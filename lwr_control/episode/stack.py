@@ -9,19 +9,19 @@ from dmp import TaskParameterizedGMR
 from perception.shipped import MARKER, SHIPPED_CONVRNN, shipped_weights
 from safety import SafetyGate, WorkspaceBox, WorkspaceCheck, lwr4plus_limits
 
-from .config import EpisodeConfig
-from .demonstrator import sweep_demonstration
-from .ik import IK
+from ..config import EpisodeConfig
+from ..ik import IK
+from ..policies import DemoForcing, Policy, TeacherForcing, ZeroForcing
+from ..policies.demonstrator import sweep_demonstration
+from ..robot import LWR_URDF
+from ..world import Layout, SweepWorld
 from .hooks import EXTRA_COLUMNS, Faults, PerceptionScore, Pushes, Recording, TeacherComparison, TickObserver, Timer
-from .loop import Episode, make_dmp
 from .plots import plot_forcing
-from .policies import DemoForcing, Policy, TeacherForcing, ZeroForcing
 from .recorder import EpisodeRecorder
-from .robot import LWR_URDF
+from .stepper import Episode, make_dmp
 from .task import SweepTask, home_configuration
-from .world import Layout, SweepWorld
 
-DATA_DIR = Path(__file__).resolve().parent / "data"
+DATA_DIR = Path(__file__).resolve().parents[1] / "data"
 DEFAULT_TEACHER = DATA_DIR / "teacher.npz"
 DEFAULT_WEIGHTS = shipped_weights("marker")
 DEFAULT_CONVRNN_WEIGHTS = SHIPPED_CONVRNN
@@ -113,7 +113,7 @@ class Stack:
 
     def policy(self, name: str, trash_start, object_name: str = MARKER):
         if self.remote is not None:  # the policy runs in the perception server; this checks it answers
-            from .remote_perception import RemoteForcing
+            from ..policies.remote import RemoteForcing
 
             return RemoteForcing(self.remote, name, max_hold=self.config.perception_timeout)
         if name == "straight":
@@ -124,11 +124,11 @@ class Stack:
         if name == "teacher":
             return TeacherForcing(self.teacher())
         if name == "cnn":  # guided by the camera alone; torch is imported only for it
-            from .vision_policy import CNNForcing
+            from ..policies.cnn import CNNForcing
 
             return CNNForcing(self.weights_for("cnn", object_name))
         if name == "convrnn":  # the thesis' first network (Fig. 2.6), camera alone
-            from .convrnn_policy import ConvRNNForcing
+            from ..policies.convrnn import ConvRNNForcing
 
             return ConvRNNForcing(self.weights_for("convrnn"))
         raise ValueError(f"unknown policy {name!r}; known: {', '.join(POLICIES)}")

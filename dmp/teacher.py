@@ -16,6 +16,8 @@ invertible, so task parameters spanning a line or all of 2-D both work.
 """
 
 import math
+import zipfile
+import zlib
 
 import numpy as np
 
@@ -158,18 +160,35 @@ class TaskParameterizedGMR:
 
     @classmethod
     def load(cls, path) -> "TaskParameterizedGMR":
-        """Read a model written by `save`."""
-        with np.load(path, allow_pickle=False) as f:
-            if str(f["format"]) != _FORMAT:
-                raise ValueError(f"{path} is not a {_FORMAT} file")
-            teacher = cls(
-                int(f["n_components"]),
-                seed=int(f["seed"]),
-                reg_covar=float(f["reg_covar"]),
-                max_iter=int(f["max_iter"]),
-            )
-            teacher._set(
-                mean=f["mean"], scale=f["scale"], weights=f["weights"],
-                means=f["means"], covariances=f["covariances"],
-            )
+        """Read a model written by `save`; a ValueError names the file of anything else."""
+        try:
+            archive = np.load(path, allow_pickle=False)
+            if not hasattr(archive, "files"):  # a single .npy array
+                raise ValueError("an .npy array, not an .npz archive")
+            with archive as f:
+                if "format" not in f.files or str(f["format"]) != _FORMAT:
+                    raise ValueError(f"not a {_FORMAT} file (written by 'lwr teach')")
+                teacher = cls(
+                    int(f["n_components"]),
+                    seed=int(f["seed"]),
+                    reg_covar=float(f["reg_covar"]),
+                    max_iter=int(f["max_iter"]),
+                )
+                arrays = {name: np.asarray(f[name], dtype=float)
+                          for name in ("mean", "scale", "weights", "means", "covariances")}
+            k, n = teacher.n_components, arrays["mean"].size
+            for name, shape in (("mean", (n,)), ("scale", (n,)), ("weights", (k,)), ("means", (k, n)),
+                                ("covariances", (k, n, n))):
+                finite_array(arrays[name], name, shape)
+            if n < 4:
+                raise ValueError(f"{n} coordinates; the teacher's are s, Tx, Ty and at least one forcing term")
+            if not (np.all(arrays["scale"] > 0) and np.all(arrays["weights"] > 0)):
+                raise ValueError("scale and weights must be positive")
+            teacher._set(**arrays)
+        # a truncated or foreign file fails in numpy's zip reader (a damaged header can claim an
+        # unsupported zip version), a missing entry, a cast or the Cholesky factorisation of a
+        # covariance (LinAlgError is a ValueError)
+        except (OSError, EOFError, KeyError, TypeError, ValueError, NotImplementedError, zipfile.BadZipFile,
+                zlib.error) as exc:
+            raise ValueError(f"teacher file {path}: {' '.join(str(exc).split())}") from None
         return teacher

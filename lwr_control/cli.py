@@ -3,6 +3,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import signal
 import sys
 from dataclasses import replace
@@ -11,15 +12,106 @@ from pathlib import Path
 
 import numpy as np
 
+from .events import Disturbance, Fault
+
 EPILOG = "Run 'lwr COMMAND --help' for the options of a command."
 POLICY_CHOICES = ["cnn", "convrnn", "teacher", "demo", "straight"]
+MAX_DURATION_S = 3600.0  # an hour of simulated time: far past any sweep, and it still ends
+
+
+# Option types: argparse reports their ArgumentTypeError as "argument --OPTION: message", exit 2.
+def _integer(minimum: int, maximum: int | None = None):
+    def parse(text: str) -> int:
+        try:
+            value = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{text!r} is not an integer") from None
+        if value < minimum or (maximum is not None and value > maximum):
+            bound = f"in {minimum}..{maximum}" if maximum is not None else f">= {minimum}"
+            raise argparse.ArgumentTypeError(f"must be an integer {bound}, got {value}")
+        return value
+    return parse
+
+
+def _number(minimum: float | None = None, above: float | None = None, maximum: float | None = None):
+    def parse(text: str) -> float:
+        try:
+            value = float(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
+        if not math.isfinite(value):
+            raise argparse.ArgumentTypeError(f"must be finite, got {text!r}")
+        if minimum is not None and value < minimum:
+            raise argparse.ArgumentTypeError(f"must be >= {minimum:g}, got {text}")
+        if above is not None and value <= above:
+            raise argparse.ArgumentTypeError(f"must be > {above:g}, got {text}")
+        if maximum is not None and value > maximum:
+            raise argparse.ArgumentTypeError(f"must be at most {maximum:g}, got {text}")
+        return value
+    return parse
+
+
+positive_int, non_negative_int = _integer(1), _integer(0)
+seed_int = _integer(0, 2**32 - 1)  # the range numpy's and scikit-learn's seeds share
+finite_float, non_negative_float, positive_float = _number(), _number(minimum=0.0), _number(above=0.0)
+duration_s = _number(above=0.0, maximum=MAX_DURATION_S)
+
+
+def _parsed_by(parse):
+    """An option type from a parser that raises ValueError (its message becomes argparse's)."""
+    def option(text: str):
+        try:
+            return parse(text)
+        except ValueError as exc:
+            raise argparse.ArgumentTypeError(str(exc)) from None
+    return option
+
+
+def object_names(text: str) -> list[str]:
+    """Comma-separated names, at least one."""
+    names = [name.strip() for name in text.split(",") if name.strip()]
+    if not names:
+        raise argparse.ArgumentTypeError(f"no object name in {text!r}")
+    return names
+
+
+def torch_device(text: str) -> str:
+    """A torch device this machine has: cpu, or cuda[:N] where CUDA is available."""
+    import torch
+
+    try:
+        device = torch.device(text)
+    except (RuntimeError, TypeError, ValueError):
+        raise argparse.ArgumentTypeError(f"{text!r} is not a device (cpu, cuda or cuda:N)") from None
+    if device.type not in ("cpu", "cuda"):
+        raise argparse.ArgumentTypeError(f"{text!r}: training runs on cpu or cuda")
+    if device.type == "cuda" and not torch.cuda.is_available():
+        raise argparse.ArgumentTypeError(f"{text!r}: CUDA is not available on this machine")
+    if device.type == "cuda" and (device.index or 0) >= torch.cuda.device_count():
+        raise argparse.ArgumentTypeError(f"{text!r}: this machine has {torch.cuda.device_count()} CUDA device(s)")
+    return text
+
+
+def print_json(obj, **kwargs) -> None:
+    """Print obj as JSON that any parser reads: NaN and infinities become null (JSON has neither)."""
+    print(json.dumps(_finite(obj), allow_nan=False, **kwargs))
+
+
+def _finite(obj):
+    if isinstance(obj, float):
+        return obj if math.isfinite(obj) else None
+    if isinstance(obj, dict):
+        return {k: _finite(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [_finite(v) for v in obj]
+    return obj
 
 
 def _add_trash_options(p: argparse.ArgumentParser) -> None:
     g = p.add_mutually_exclusive_group()
-    g.add_argument("--trash-xy", nargs=2, type=float, metavar=("X", "Y"),
+    g.add_argument("--trash-xy", nargs=2, type=finite_float, metavar=("X", "Y"),
                    help="start position of the trash on the table, metres in the robot's base frame")
-    g.add_argument("--trash-rel", nargs=2, type=float, metavar=("A", "B"),
+    g.add_argument("--trash-rel", nargs=2, type=finite_float, metavar=("A", "B"),
                    help="start position relative to the start region: (0,0) and (1,1) are its corners, "
                         "values outside [0, 1] lie outside it")
 
@@ -45,13 +137,14 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--teacher", type=Path, help="teacher file (default: the one shipped in the package)")
     run.add_argument("--object", default="marker", help="trash object: marker, sponge, paper_ball, bottle_cap, cardboard")
     _add_trash_options(run)
-    run.add_argument("--seed", type=int, default=0, help="seed of every random choice (default 0)")
+    run.add_argument("--seed", type=seed_int, default=0, help="seed of every random choice (default 0)")
     run.add_argument("--out", type=Path, help="output folder (default runs/<timestamp>/)")
     run.add_argument("--config", type=Path, help="TOML file with an [episode] table (see lwr_control/config.py)")
-    run.add_argument("--duration", type=float, help="simulated seconds (default 10)")
+    run.add_argument("--duration", type=duration_s, help="simulated seconds (default 10)")
     run.add_argument("--disturb", action="append", default=[], metavar="T:DX:DY",
+                     type=_parsed_by(Disturbance.parse),
                      help="move the trash by DX, DY metres at T seconds, like a person's hand (repeatable)")
-    run.add_argument("--fault", action="append", default=[], metavar="KIND@T",
+    run.add_argument("--fault", action="append", default=[], metavar="KIND@T", type=_parsed_by(Fault.parse),
                      help="inject a fault at T seconds: camera-freeze, perception-nan, perception-crash, "
                           "target-jump or stop-button (repeatable); each ends in a controlled stop")
     run.add_argument("--realtime", action="store_true",
@@ -85,8 +178,9 @@ def build_parser() -> argparse.ArgumentParser:
                                     "(R = Rz(yaw) Ry(pitch) Rx(roll)) and print the joint angles and the solver info.")
     ik.add_argument("--urdf", type=Path, help="robot description (default: the project's LWR 4+ with sweeper)")
     ik.add_argument("--frame", default="tool", help="frame to place (default tool)")
-    ik.add_argument("--target", nargs=6, type=float, required=True, metavar=("X", "Y", "Z", "ROLL", "PITCH", "YAW"))
-    ik.add_argument("--seed-q", nargs="+", type=float, help="joint angles to start from (default: the LWR's "
+    ik.add_argument("--target", nargs=6, type=finite_float, required=True,
+                    metavar=("X", "Y", "Z", "ROLL", "PITCH", "YAW"))
+    ik.add_argument("--seed-q", nargs="+", type=finite_float, help="joint angles to start from (default: the LWR's "
                                                              "elbow-up seed, or mid-range for other robots)")
     ik.add_argument("--json", action="store_true", help="print one JSON object")
 
@@ -94,28 +188,30 @@ def build_parser() -> argparse.ArgumentParser:
                            description="Run demonstrations on a grid of trash starts over the region (both cores) "
                                        "and fit the task-parameterized GMR F(s, T); writes an .npz file.")
     teach.add_argument("--out", type=Path, help="teacher file to write (default: the package's teacher.npz)")
-    teach.add_argument("--grid", type=int, default=5, help="demonstrations per side of the grid (default 5: 25 demos)")
-    teach.add_argument("--components", type=int, default=20, help="Gaussian components (default 20)")
-    teach.add_argument("--seed", type=int, default=0, help="seed of the EM initialisation")
-    teach.add_argument("--workers", type=int, default=2, help="processes (default 2)")
+    teach.add_argument("--grid", type=positive_int, default=5,
+                       help="demonstrations per side of the grid (default 5: 25 demos)")
+    teach.add_argument("--components", type=positive_int, default=20, help="Gaussian components (default 20)")
+    teach.add_argument("--seed", type=seed_int, default=0, help="seed of the EM initialisation")
+    teach.add_argument("--workers", type=positive_int, default=2, help="processes (default 2)")
     teach.add_argument("--json", action="store_true", help="print one JSON object")
 
     ev = sub.add_parser("eval", help="evaluate a policy over many seeded episodes",
                         description="Run N episodes drawn from --seed (start positions, objects) on both cores "
                                     "and print the success rate, per-episode results, safety counts and timing.")
     ev.add_argument("--policy", default="teacher", choices=POLICY_CHOICES)
-    ev.add_argument("--episodes", type=int, default=20)
-    ev.add_argument("--seed", type=int, default=0)
-    ev.add_argument("--objects", default="marker", help="comma-separated object names (drawn per episode)")
+    ev.add_argument("--episodes", type=positive_int, default=20)
+    ev.add_argument("--seed", type=seed_int, default=0)
+    ev.add_argument("--objects", default=["marker"], type=object_names,
+                    help="comma-separated object names (drawn per episode)")
     ev.add_argument("--region", default="inside", choices=["inside", "outside", "all"],
                     help="where the starts are drawn: inside the region, in a ring around it, or both")
-    ev.add_argument("--disturb-rate", type=float, default=0.0, metavar="R",
+    ev.add_argument("--disturb-rate", type=non_negative_float, default=0.0, metavar="R",
                     help="pushes of the trash per second while the arm approaches it (0.5-3 s; each 3-6 cm in a "
                          "random direction, drawn from the seed); default 0: none")
     ev.add_argument("--teacher", type=Path, help="teacher file (default: the one shipped in the package)")
     ev.add_argument("--weights", type=Path, help="cnn or convrnn weights (default: the policy's model shipped "
                                                  "for each episode's object)")
-    ev.add_argument("--workers", type=int, default=2, help="processes (default 2)")
+    ev.add_argument("--workers", type=positive_int, default=2, help="processes (default 2)")
     ev.add_argument("--json", action="store_true", help="print one JSON object")
 
     ds = sub.add_parser("dataset", help="record datasets in the thesis' layout",
@@ -125,18 +221,18 @@ def build_parser() -> argparse.ArgumentParser:
                             description="Run the GMR teacher (true trash position) for --motions episodes with starts "
                                         "drawn from --seed, and record every camera frame with its data.txt row. "
                                         "Motions already complete in --out are kept (an interrupted run continues).")
-    gen.add_argument("--motions", type=int, default=50, help="number of motions (default 50)")
+    gen.add_argument("--motions", type=positive_int, default=50, help="number of motions (default 50)")
     objs = gen.add_mutually_exclusive_group()
     objs.add_argument("--object", help="trash object (default marker)")
-    objs.add_argument("--objects", help="comma-separated trash objects, one per motion, balanced and shuffled "
+    objs.add_argument("--objects", type=object_names, help="comma-separated trash objects, one per motion, balanced and shuffled "
                                         "with --seed (e.g. sponge,paper_ball,bottle_cap,cardboard)")
     gen.add_argument("--out", type=Path, required=True, help="dataset folder")
-    gen.add_argument("--seed", type=int, default=0, help="seed of the start positions (default 0)")
+    gen.add_argument("--seed", type=seed_int, default=0, help="seed of the start positions (default 0)")
     gen.add_argument("--region", default="inside", choices=["inside", "outside", "all"])
     gen.add_argument("--backgrounds", action="store_true",
                      help="also render every frame without the trash (DIR/<motion>/backgrounds/), for augmentation")
     gen.add_argument("--teacher", type=Path, help="teacher file (default: the one shipped in the package)")
-    gen.add_argument("--workers", type=int, default=2, help="processes (default 2)")
+    gen.add_argument("--workers", type=positive_int, default=2, help="processes (default 2)")
     gen.add_argument("--json", action="store_true", help="print one JSON object")
 
     rp = sub.add_parser("replay", help="replay a recorded joint path through the safety gate into the simulator",
@@ -162,20 +258,23 @@ def build_parser() -> argparse.ArgumentParser:
                          "the steps position, fc, end_to_end (Table 2.2; cpu: 64x64, every 3rd frame)")
     tr.add_argument("--stages", help="comma-separated stages to run (default: all of the model's: cnn "
                                      "fc,conv,end_to_end; convrnn position,fc,end_to_end)")
-    tr.add_argument("--position-epochs", type=int, help="convrnn: override the position step's epochs")
-    for flag, kind in (("--input-size", int), ("--batch-size", int), ("--fc-epochs", int), ("--fc-lr-every", int),
-                       ("--conv-epochs", int),
-                       ("--end-to-end-epochs", int), ("--frame-stride", int), ("--n-validation", int),
-                       ("--seed", int), ("--threads", int), ("--device", str)):
+    tr.add_argument("--position-epochs", type=non_negative_int, help="convrnn: override the position step's epochs")
+    for flag, kind in (("--input-size", positive_int), ("--batch-size", positive_int),
+                       ("--fc-epochs", non_negative_int), ("--fc-lr-every", positive_int),
+                       ("--conv-epochs", non_negative_int),
+                       ("--end-to-end-epochs", non_negative_int), ("--frame-stride", positive_int),
+                       ("--n-validation", positive_int), ("--seed", seed_int), ("--threads", positive_int),
+                       ("--device", torch_device)):
         tr.add_argument(flag, type=kind, help="override the configuration's value")
     tr.add_argument("--augment", choices=["none", "paste"],
                     help="none: the recorded frames as they are (default); paste: object crops cut from the "
                          "dataset pasted on its background frames (needs 'lwr dataset generate --backgrounds')")
-    tr.add_argument("--heatmap-weight", type=float,
+    tr.add_argument("--heatmap-weight", type=non_negative_float,
                     help="cnn: weight of a heatmap term in the conv stage (cross-entropy of the soft-argmax "
                          "distribution against a Gaussian at the label; cpu default 0.01, 0 is the thesis' loss)")
-    tr.add_argument("--heatmap-sigma-px", type=float, help="cnn: that Gaussian's sigma, pixels of a 200x200 frame")
-    tr.add_argument("--e2e-position-weight", dest="end_to_end_position_weight", type=float,
+    tr.add_argument("--heatmap-sigma-px", type=positive_float,
+                    help="cnn: that Gaussian's sigma, pixels of a 200x200 frame")
+    tr.add_argument("--e2e-position-weight", dest="end_to_end_position_weight", type=non_negative_float,
                     help="cnn: weight of a position MSE term kept in the end-to-end stage (cpu default 10, 0 is the "
                          "thesis' loss)")
     tr.add_argument("--json", action="store_true", help="print the report as one JSON object")
@@ -190,8 +289,8 @@ def build_parser() -> argparse.ArgumentParser:
     sc.add_argument("--weights", type=Path, help="weights file (default: the shipped model for the dataset's object)")
     sc.add_argument("--validation-only", action="store_true",
                     help="score every motion as validation (a dataset the model never saw)")
-    sc.add_argument("--n-validation", type=int, default=5, help="validation motions of the split (default 5)")
-    sc.add_argument("--frame-stride", type=int, default=1, help="score every k-th frame (default 1: all)")
+    sc.add_argument("--n-validation", type=positive_int, default=5, help="validation motions of the split (default 5)")
+    sc.add_argument("--frame-stride", type=positive_int, default=1, help="score every k-th frame (default 1: all)")
     sc.add_argument("--out", type=Path, help="folder for the plots (default runs/score-<timestamp>/)")
     sc.add_argument("--json", action="store_true", help="print only the JSON object")
 
@@ -200,7 +299,7 @@ def build_parser() -> argparse.ArgumentParser:
                                     "predicted position (pixels of a 200x200 frame, u horizontal) and the confidence.")
     pc.add_argument("--object", default="marker", help="trash object (default marker)")
     _add_trash_options(pc)
-    pc.add_argument("--seed", type=int, default=0, help="seed of the start when no position is given")
+    pc.add_argument("--seed", type=seed_int, default=0, help="seed of the start when no position is given")
     pc.add_argument("--weights", type=Path, help="weights file (default: the shipped model for the object)")
     pc.add_argument("--json", action="store_true", help="print one JSON object")
 
@@ -233,18 +332,25 @@ def cmd_run(args) -> int:
     from .config import EpisodeConfig
     from .episode import DEFAULT_TEACHER, Stack, default_weights
     from .world.trash import trash_spec
-    from .events import Disturbance, Fault
+    from .events import after_end
     from .task import trash_start
     from .world import Layout
 
     config = (EpisodeConfig.from_toml(args.config, duration=args.duration) if args.config
-              else EpisodeConfig(**({"duration": args.duration} if args.duration else {})))
+              else EpisodeConfig(**({"duration": args.duration} if args.duration is not None else {})))
+    if config.duration > MAX_DURATION_S:
+        raise ValueError(f"config file {args.config}: field 'duration' must be at most {MAX_DURATION_S:g} s, "
+                         f"got {config.duration:g}")
     if args.no_video:
         config = replace(config, video=False)
     start = trash_start(Layout(), np.random.default_rng(args.seed), trash_xy=args.trash_xy, trash_rel=args.trash_rel)
     out = args.out or Path("runs") / datetime.now().strftime("%Y%m%d-%H%M%S")
-    disturbances = [Disturbance.parse(d) for d in args.disturb]
-    faults = [Fault.parse(f) for f in args.fault]
+    disturbances, faults = args.disturb, args.fault
+    for option, events in (("--disturb", disturbances), ("--fault", faults)):
+        late = [e for e in events if after_end(e.t, config)]
+        if late:
+            raise ValueError(f"{option}: time {late[0].t:g} s is after the episode's last control tick "
+                             f"(duration {config.duration:g} s)")
     trash_spec(args.object)  # an unknown object is named before its weights are looked for
     stack = Stack(config, teacher_path=args.teacher or DEFAULT_TEACHER,
                   weights_path=args.weights or default_weights(args.policy, args.object), remote=args.remote_perception)
@@ -269,7 +375,7 @@ def cmd_run(args) -> int:
         bar.close()
         stack.close()
     if args.json:
-        print(json.dumps(summary))
+        print_json(summary)
     else:
         verdict = "trash in the dustpan" if summary["success"] else "trash NOT in the dustpan"
         stopped = f"; controlled stop: {summary['stop_reason']}" if summary["stop_reason"] else ""
@@ -297,8 +403,11 @@ def cmd_teach(args) -> int:
                        seed=args.seed, workers=args.workers, progress=progress)
     finally:
         bar.close()
-    print(json.dumps(report) if args.json else
-          f"teacher fitted on {report['successful']}/{report['demonstrations']} demonstrations: {report['teacher']}")
+    if args.json:
+        print_json(report)
+    else:
+        print(f"teacher fitted on {report['successful']}/{report['demonstrations']} demonstrations: "
+              f"{report['teacher']}")
     return 0
 
 
@@ -307,7 +416,7 @@ def cmd_eval(args) -> int:
     from .evaluation import evaluate
     from .world.trash import trash_spec
 
-    objects = [o.strip() for o in args.objects.split(",") if o.strip()]
+    objects = args.objects
     for name in objects:
         trash_spec(name)
     bar, progress = _progress_bar(args.episodes, f"eval {args.policy}", "episode", args.json)
@@ -318,7 +427,7 @@ def cmd_eval(args) -> int:
     finally:
         bar.close()
     if args.json:
-        print(json.dumps(result))
+        print_json(result)
     else:
         s = result["safety"]
         print(f"{args.policy}: {result['successes']}/{len(result['episodes'])} episodes succeeded "
@@ -343,6 +452,8 @@ def cmd_ik(args) -> int:
     T[:3, :3] = pin.rpy.rpyToMatrix(roll, pitch, yaw)
     T[:3, 3] = (x, y, z)
     if args.seed_q is not None:
+        if len(args.seed_q) != ik.nq:
+            raise ValueError(f"--seed-q: {len(args.seed_q)} joint angles given, the robot has {ik.nq} joints")
         seed = np.array(args.seed_q)
     elif Path(urdf).resolve() == LWR_URDF.resolve():
         seed = NOMINAL_SEED
@@ -351,7 +462,7 @@ def cmd_ik(args) -> int:
     q, info = ik.solve(T, seed)
     result = {"q": q.tolist(), "info": info.as_dict(), "frame": args.frame, "urdf": str(urdf)}
     if args.json:
-        print(json.dumps(result))
+        print_json(result)
     else:
         print("q =", " ".join(f"{v:.6f}" for v in q))
         print(f"converged={info.converged} position_error={info.position_error:.3g} m "
@@ -371,8 +482,7 @@ def cmd_dataset(args) -> int:
     bar, progress = _progress_bar(args.motions, "motions", "motion", args.json)
     t0 = time.perf_counter()
     try:
-        objects = ([o.strip() for o in args.objects.split(",") if o.strip()] if args.objects
-                   else args.object or "marker")
+        objects = args.objects or args.object or "marker"
         report = generate(args.out, args.motions, objects, args.seed, region=args.region,
                           backgrounds=args.backgrounds,
                           config=EpisodeConfig(video=False), workers=args.workers, teacher_path=teacher,
@@ -380,9 +490,11 @@ def cmd_dataset(args) -> int:
     finally:
         bar.close()
     report["wall_time_s"] = time.perf_counter() - t0
-    print(json.dumps(report) if args.json else
-          f"{report['recorded']} motions recorded ({report['successful']} swept in), {report['kept']} kept, "
-          f"{report['frames']} frames, in {report['wall_time_s']:.0f} s: {args.out}/")
+    if args.json:
+        print_json(report)
+    else:
+        print(f"{report['recorded']} motions recorded ({report['successful']} swept in), {report['kept']} kept, "
+              f"{report['frames']} frames, in {report['wall_time_s']:.0f} s: {args.out}/")
     return 0
 
 
@@ -396,7 +508,7 @@ def cmd_replay(args) -> int:
     finally:
         stack.close()
     if args.json:
-        print(json.dumps(report))
+        print_json(report)
     else:
         j, c = report["joint_error_rad"], report["tool_error_m"]
         print(f"replayed {report['duration_s']:.2f} s: joint error max {j['max']:.4f} rad (rms {j['rms']:.4f}), "
@@ -434,7 +546,7 @@ def cmd_train(args) -> int:
              "heatmap_sigma_px", "end_to_end_position_weight")
     report = _run_training(args, train, TrainConfig, STAGES, names, "cnn")
     if args.json:
-        print(json.dumps(report, default=str))
+        print_json(report, default=str)
     else:
         m = report["metrics"]
         times = ", ".join(f"{k} {v['seconds']:.0f} s" for k, v in report["stages"].items())
@@ -455,7 +567,7 @@ def _train_convrnn(args) -> int:
              "n_validation", "seed", "threads", "device")
     report = _run_training(args, train, ConvRNNTrainConfig, STAGES, names, "convrnn")
     if args.json:
-        print(json.dumps(report, default=str))
+        print_json(report, default=str)
     else:
         times = ", ".join(f"{k} {v['seconds']:.0f} s" for k, v in report["stages"].items())
         accuracy = ", ".join(f"{a:.1f}" for a in report["forcing_accuracy"]["validation"] or [])
@@ -469,7 +581,7 @@ def cmd_bench(args) -> int:
 
     result = run_benchmarks()
     if args.json:
-        print(json.dumps(result))
+        print_json(result)
         return 0
     compared = result["perception_vs_matmul"]
     rows = dict(result, perception_locate_ms=compared["perception_ms"], matmul_same_multiply_adds_ms=compared["matmul_ms"])
@@ -540,7 +652,7 @@ def cmd_score(args) -> int:
         raise ValueError(str(exc)) from None
     finally:
         bar.close()
-    print(json.dumps(result) if args.json else json.dumps(result, indent=2))
+    print_json(result, indent=None if args.json else 2)
     print(f"plots in {out}/", file=sys.stderr)
     return 0
 
@@ -568,7 +680,7 @@ def cmd_perceive(args) -> int:
     out = model.predict(frame, 1.0)
     result = {"true_px": true_px.tolist(), "pred_px": out.uv_px.tolist(), "confidence": out.confidence}
     if args.json:
-        print(json.dumps(result))
+        print_json(result)
     else:
         err = np.abs(out.uv_px - true_px)
         print(f"{args.object} at {start[0]:.3f}, {start[1]:.3f} m: true ({true_px[0]:.1f}, {true_px[1]:.1f}) px, "
@@ -594,6 +706,9 @@ def main(argv=None) -> int:
     except ValueError as exc:  # user-facing mistakes: one clear line, no traceback
         print(f"lwr {args.command}: error: {exc}", file=sys.stderr)
         return 2
+    except OSError as exc:  # the system refused a file or socket (e.g. no space, no permission): one line
+        print(f"lwr {args.command}: error: {exc}", file=sys.stderr)
+        return 1
     except KeyboardInterrupt:
         print(f"lwr {args.command}: interrupted", file=sys.stderr)
         return 130

@@ -56,9 +56,21 @@ class EpisodeConfig:
             table = tomllib.loads(path.read_text()).get("episode", {})
         except (OSError, tomllib.TOMLDecodeError) as exc:
             raise ValueError(f"config file {path}: {exc}") from None
+        except UnicodeDecodeError:
+            raise ValueError(f"config file {path}: not a UTF-8 text file") from None
+        if not isinstance(table, dict):
+            raise ValueError(f"config file {path}: 'episode' must be a table ([episode])")
         known = {f.name for f in fields(cls)}
         unknown = set(table) - known
         if unknown:
             raise ValueError(f"config file {path}: unknown field(s) {sorted(unknown)} in [episode]; "
                              f"known: {sorted(known)}")
-        return replace(cls(**table), **{k: v for k, v in overrides.items() if v is not None})
+        for f in fields(cls):  # __post_init__ checks the numbers, where true would pass as 1
+            if f.name in table and (f.type == "bool") != isinstance(table[f.name], bool):
+                what = "true or false" if f.type == "bool" else "a number"
+                raise ValueError(f"config file {path}: field {f.name!r} must be {what}, got {table[f.name]!r}")
+        try:
+            config = cls(**table)
+        except ValueError as exc:
+            raise ValueError(f"config file {path}: {exc}") from None
+        return replace(config, **{k: v for k, v in overrides.items() if v is not None})

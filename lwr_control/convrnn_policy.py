@@ -50,6 +50,9 @@ class ConvRNNForcing:
         self.size = int(model.input_size)
         # the window covers on the conv3 map what the CNN's 41 pixels cover on a 200x200 map
         map_size = (self.size - 2 - 5) // 2 + 1 - model.conv3.kernel_size[0] + 1
+        if map_size < 1:
+            raise ValueError(f"{weights}: recorded input size {self.size} is too small for the ConvRNN's "
+                             "convolutions (they leave no feature map)")
         self._window = max(3, round(DEFAULT_WINDOW * map_size / 200) | 1)
         w1 = model.fc1.weight.detach().double().numpy()
         n_enc = 2 * ConvRNN.HIDDEN

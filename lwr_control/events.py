@@ -57,5 +57,11 @@ class Fault:
         return cls(kind, t)
 
 
+def after_end(t: float, config) -> bool:
+    """Whether an event at t seconds falls after the last control tick of an episode of `config`
+    (an EpisodeConfig): the loop acts at the first tick at or after t, so it would never happen."""
+    return math.ceil(t / config.control_dt - 1e-9) >= config.n_ticks
+
+
 class PerceptionCrash(RuntimeError):
     """Raised by the (injected) perception failure `perception-crash`."""

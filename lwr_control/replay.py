@@ -9,6 +9,7 @@ recording had it at the start, and the report gives how closely the simulated ar
 from __future__ import annotations
 
 import csv
+import math
 from pathlib import Path
 
 import numpy as np
@@ -16,6 +17,8 @@ import numpy as np
 from perception.dataset import DatasetError, read_motion
 
 from .episode import Stack
+
+MAX_SPAN_S = 3600.0  # s: as `lwr run --duration`; a longer time column is not a run's log
 
 
 def load_joint_path(path: str | Path) -> tuple[np.ndarray, np.ndarray, np.ndarray, float]:
@@ -25,25 +28,50 @@ def load_joint_path(path: str | Path) -> tuple[np.ndarray, np.ndarray, np.ndarra
         motion = read_motion(path, check_images=False)
         fps = float((motion.sidecar or {}).get("camera_fps", 30.0))
         q = motion.data[:, 1:8]
+        if len(q) < 2:
+            raise ValueError(f"{path / 'data.txt'}: fewer than two rows")
+        if (len(q) - 1) / fps > MAX_SPAN_S:
+            raise ValueError(f"{path / 'motion.json'}: {len(q)} frames at camera_fps {fps:g} span more "
+                             f"than {MAX_SPAN_S:g} s")
         return np.arange(len(q)) / fps, q, motion.data[0, 10:12], fps
     if not path.is_file():
         raise ValueError(f"{path}: neither a recorded motion folder nor a log file")
-    with open(path, newline="") as f:
-        reader = csv.DictReader(f)
-        needed = ["t"] + [f"q{i}_cmd" for i in range(1, 8)] + ["trash_x", "trash_y"]
-        missing = [c for c in needed if c not in (reader.fieldnames or [])]
-        if missing:
-            raise ValueError(f"{path}: not a run log (missing columns {', '.join(missing)})")
-        rows = []
-        for line, row in enumerate(reader, start=2):
-            try:
-                rows.append([float(row[c]) for c in needed])
-            except (TypeError, ValueError):
-                raise ValueError(f"{path}, line {line}: malformed row") from None
+    try:
+        with open(path, newline="") as f:
+            rows = _log_rows(path, csv.DictReader(f))
+    except OSError as exc:
+        raise ValueError(f"{path}: cannot be read ({exc.strerror or exc})") from None
+    except (UnicodeDecodeError, csv.Error):
+        raise ValueError(f"{path}: not a text log file") from None
     if len(rows) < 2:
         raise ValueError(f"{path}: fewer than two rows")
     a = np.array(rows)
     return a[:, 0], a[:, 1:8], a[0, 8:10], 1.0 / float(np.median(np.diff(a[:, 0])))
+
+
+def _log_rows(path: Path, reader: csv.DictReader) -> list[list[float]]:
+    """The rows (t, q1_cmd..q7_cmd, trash_x, trash_y) of a run log; a bad one is named by its line."""
+    needed = ["t"] + [f"q{i}_cmd" for i in range(1, 8)] + ["trash_x", "trash_y"]
+    missing = [c for c in needed if c not in (reader.fieldnames or [])]
+    if missing:
+        raise ValueError(f"{path}: not a run log (missing columns {', '.join(missing)})")
+    rows = []
+    for row in reader:
+        line = reader.line_num
+        try:
+            values = [float(row[c]) for c in needed]
+        except (TypeError, ValueError):
+            raise ValueError(f"{path}, line {line}: malformed row") from None
+        if not all(math.isfinite(v) for v in values):
+            raise ValueError(f"{path}, line {line}: non-finite value")
+        t = values[0]
+        if t < 0 or t > MAX_SPAN_S:
+            raise ValueError(f"{path}, line {line}: time {t:g} s outside 0..{MAX_SPAN_S:g} s")
+        if rows and t <= rows[-1][0]:
+            raise ValueError(f"{path}, line {line}: time {t:g} s does not follow {rows[-1][0]:g} s "
+                             "(the time column must increase)")
+        rows.append(values)
+    return rows
 
 
 def _cubic(t_rec: np.ndarray, q_rec: np.ndarray, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -67,7 +95,9 @@ def replay(stack: Stack, path: str | Path, object_name: str = "marker", progress
     except DatasetError as exc:
         raise ValueError(str(exc)) from None
     dt = stack.config.control_dt
-    t = np.arange(int(round(t_rec[-1] / dt)) + 1) * dt
+    t = t_rec[0] + np.arange(int(round((t_rec[-1] - t_rec[0]) / dt)) + 1) * dt
+    if len(t) < 2:
+        raise ValueError(f"{path}: the recording spans {t_rec[-1] - t_rec[0]:g} s, less than one control tick")
     q_ref, v_ref = _cubic(t_rec, q_rec, t)
     world = stack.world(object_name)
     world.reset(q_rec[0], trash_start)
@@ -84,7 +114,7 @@ def replay(stack: Stack, path: str | Path, object_name: str = "marker", progress
             progress(k + 1, len(t))
     errors = np.array(errors)
     return {
-        "recording": str(path), "samples": len(t_rec), "recording_rate_hz": rate, "duration_s": float(t[-1]),
+        "recording": str(path), "samples": len(t_rec), "recording_rate_hz": rate, "duration_s": float(t[-1] - t[0]),
         "joint_error_rad": {"max": float(errors.max()), "rms": float(np.sqrt(np.mean(errors ** 2)))},
         "tool_error_m": {"max": float(np.max(tool_errors)), "rms": float(np.sqrt(np.mean(np.square(tool_errors))))},
         "statuses": statuses, "stop_reason": gate.last_stop.reason if gate.last_stop else None,

@@ -143,7 +143,7 @@ def read_motion(path: str | Path, check_images: bool = True) -> Motion:
     if not data_file.is_file():
         raise DatasetError(f"{data_file}: missing (every motion folder holds a data.txt)")
     rows = []
-    for line_no, line in enumerate(data_file.read_text().splitlines(), start=1):
+    for line_no, line in enumerate(_read_text(data_file).splitlines(), start=1):
         if not line.strip():
             continue
         fields = line.split(",")
@@ -166,11 +166,41 @@ def read_motion(path: str | Path, check_images: bool = True) -> Motion:
                 raise DatasetError(f"{path / 'imgs' / f'{i}.png'}: missing image for line {i + 1} of {data_file}")
     sidecar = None
     if (path / SIDECAR).is_file():
-        try:
-            sidecar = json.loads((path / SIDECAR).read_text())
-        except json.JSONDecodeError as exc:
-            raise DatasetError(f"{path / SIDECAR}: not valid JSON ({exc})") from None
+        sidecar = _read_sidecar(path / SIDECAR, len(rows))
     return Motion(path, data, sidecar)
+
+
+def _read_text(path: Path) -> str:
+    try:
+        return path.read_text()
+    except OSError as exc:
+        raise DatasetError(f"{path}: cannot be read ({exc.strerror or exc})") from None
+    except UnicodeDecodeError:
+        raise DatasetError(f"{path}: not a text file") from None
+
+
+def _read_sidecar(path: Path, n_frames: int) -> dict:
+    """motion.json, with the fields this package reads checked: a field that is wrong is named."""
+    try:
+        sidecar = json.loads(_read_text(path))
+    except json.JSONDecodeError as exc:
+        raise DatasetError(f"{path}: not valid JSON ({exc})") from None
+    if not isinstance(sidecar, dict):
+        raise DatasetError(f"{path}: not a JSON object")
+    fps = sidecar.get("camera_fps", 30.0)
+    if isinstance(fps, bool) or not isinstance(fps, (int, float)) or not 0 < fps < float("inf"):
+        raise DatasetError(f"{path}: field 'camera_fps' must be a positive number, got {fps!r}")
+    if not isinstance(sidecar.get("object", ""), str):
+        raise DatasetError(f"{path}: field 'object' must be a string, got {sidecar['object']!r}")
+    if "trash_pixels" in sidecar:
+        try:
+            pixels = np.asarray(sidecar["trash_pixels"], dtype=float)
+        except (TypeError, ValueError):
+            pixels = None
+        if pixels is None or pixels.shape != (n_frames, 2) or not np.all(np.isfinite(pixels)):
+            raise DatasetError(f"{path}: field 'trash_pixels' must hold one finite (u, v) pair per frame "
+                               f"({n_frames} frames in data.txt)")
+    return sidecar
 
 
 def read_dataset(root: str | Path, check_images: bool = True) -> list[Motion]:

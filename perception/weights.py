@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import json
 import zipfile
+import zlib
 from pathlib import Path
 
 import numpy as np
@@ -16,6 +17,9 @@ from .models import ConvRNN, ThesisCNN
 
 MODELS = {cls.__name__: cls for cls in (ThesisCNN, ConvRNN)}
 META_KEY = "__model__"
+# the camera's 480x480 crop is resized to the input size: far past it only costs memory (a 2048x2048
+# map of the CNN's 32 channels is half a gigabyte)
+MAX_INPUT_SIZE = 2048
 
 
 class WeightsError(ValueError):
@@ -37,18 +41,32 @@ def load_npz(path) -> torch.nn.Module:
     """Rebuild the model written by save_npz and load its weights."""
     path = Path(path)
     try:
-        with np.load(path, allow_pickle=False) as archive:
+        archive = np.load(path, allow_pickle=False)
+        if not hasattr(archive, "files"):  # a single .npy array
+            raise WeightsError(f"{path}: an .npy array, not an .npz archive written by save_npz")
+        with archive:
             if META_KEY not in archive:
                 raise WeightsError(f"{path}: no {META_KEY} entry; not written by save_npz")
             meta = json.loads(str(archive[META_KEY]))
-            if meta.get("class") not in MODELS:
-                raise WeightsError(f"{path}: unknown model class {meta.get('class')!r}; known: {sorted(MODELS)}")
-            model = MODELS[meta["class"]](**meta["config"])
+            if not isinstance(meta, dict) or meta.get("class") not in MODELS:
+                name = meta.get("class") if isinstance(meta, dict) else None
+                raise WeightsError(f"{path}: unknown model class {name!r}; known: {sorted(MODELS)}")
+            config = meta.get("config")
+            size = config.get("input_size") if isinstance(config, dict) else None
+            if not isinstance(size, int) or isinstance(size, bool) or not 1 <= size <= MAX_INPUT_SIZE:
+                raise WeightsError(f"{path}: recorded input size {size!r} is not an integer in 1..{MAX_INPUT_SIZE}")
+            model = MODELS[meta["class"]](**config)
             state = {key: torch.from_numpy(archive[key]) for key in archive.files if key != META_KEY}
+        bad = [key for key, value in state.items() if value.is_floating_point() and not torch.isfinite(value).all()]
+        if bad:
+            raise WeightsError(f"{path}: non-finite values in {', '.join(bad)}")
         model.load_state_dict(state)
     except WeightsError:
         raise
-    # a truncated or foreign file fails in numpy's zip reader, json or load_state_dict
-    except (OSError, EOFError, KeyError, TypeError, ValueError, RuntimeError, zipfile.BadZipFile) as exc:
-        raise ValueError(f"{path}: not a readable weights file ({type(exc).__name__}: {exc})") from exc
+    # a truncated or foreign file fails in numpy's zip reader (a damaged header can claim an
+    # unsupported zip version), json or load_state_dict (whose message spans lines: one line here)
+    except (OSError, EOFError, KeyError, TypeError, ValueError, RuntimeError, NotImplementedError,
+            zipfile.BadZipFile, zlib.error) as exc:
+        detail = " ".join(str(exc).split())
+        raise ValueError(f"{path}: not a readable weights file ({type(exc).__name__}: {detail})") from exc
     return model

@@ -37,7 +37,7 @@ def test_ik_reports_an_unreachable_target_without_failing_loudly():
 
 @pytest.mark.parametrize("args, message", [
     (["ik", "--urdf", "/nonexistent.urdf", "--target", "0", "0", "0", "0", "0", "0"], "URDF not found"),
-    (["ik", "--target", "nan", "0", "0.1", "0", "0", "0"], "non-finite"),
+    (["ik", "--target", "nan", "0", "0.1", "0", "0", "0"], "argument --target: must be finite"),
     (["ik", "--frame", "hand", "--target", "0.5", "0", "0.1", "0", "0", "0"], "frame 'hand'"),
     (["run", "--object", "banana", "--no-video"], "unknown object 'banana'"),
     (["run", "--trash-xy", "3", "0", "--no-video"], "off the table"),

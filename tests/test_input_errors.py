@@ -1,0 +1,216 @@
+"""Every input mistake is one line naming the option, file, field or line, and exit 2; --json is strict JSON."""
+import json
+
+import numpy as np
+import pytest
+import torch
+
+from dmp import TaskParameterizedGMR
+from lwr_control import cli
+from lwr_control.config import EpisodeConfig
+from lwr_control.events import after_end
+from lwr_control.episode import DEFAULT_TEACHER
+from lwr_control.replay import load_joint_path
+from perception.dataset import read_motion
+from perception.models import ConvRNN, ThesisCNN
+from perception.shipped import SHIPPED_CONVRNN, shipped_weights
+from perception.weights import load_npz, save_npz
+
+LOG_HEADER = "t," + ",".join(f"q{i}_cmd" for i in range(1, 8)) + ",trash_x,trash_y"
+
+
+def error_line(capsys, *argv) -> str:
+    """Run `lwr ARGV` in this process; it must exit 2 with one error line on stderr."""
+    try:
+        rc = cli.main(list(argv))
+    except SystemExit as exc:  # argparse's errors
+        rc = exc.code
+    err = capsys.readouterr().err.strip()
+    assert rc == 2, err
+    return err.splitlines()[-1]
+
+
+@pytest.mark.parametrize("argv, named", [
+    (["run", "--seed", "-1"], "argument --seed"),
+    (["run", "--seed", "1e3"], "argument --seed"),
+    (["run", "--duration", "0"], "argument --duration"),
+    (["run", "--duration", "nan"], "argument --duration"),
+    (["run", "--duration", "1e9"], "argument --duration"),
+    (["run", "--trash-xy", "inf", "0"], "argument --trash-xy"),
+    (["run", "--fault", "laser@1"], "argument --fault"),
+    (["run", "--fault", "camera-freeze@nan"], "argument --fault"),
+    (["run", "--disturb", "1:0"], "argument --disturb"),
+    (["ik", "--target", "0", "0", "0", "0", "0", "-inf"], "argument --target"),
+    (["teach", "--workers", "0"], "argument --workers"),
+    (["teach", "--grid", "-2"], "argument --grid"),
+    (["eval", "--workers", "0"], "argument --workers"),
+    (["eval", "--episodes", "0"], "argument --episodes"),
+    (["eval", "--disturb-rate", "-0.5"], "argument --disturb-rate"),
+    (["dataset", "generate", "--out", "x", "--motions", "0"], "argument --motions"),
+    (["train", "--data", "x", "--out", "y", "--input-size", "0"], "argument --input-size"),
+    (["train", "--data", "x", "--out", "y", "--fc-epochs", "-1"], "argument --fc-epochs"),
+    (["train", "--data", "x", "--out", "y", "--heatmap-sigma-px", "0"], "argument --heatmap-sigma-px"),
+    (["train", "--data", "x", "--out", "y", "--device", "cuda:99"], "argument --device"),
+    (["train", "--data", "x", "--out", "y", "--device", "toaster"], "argument --device"),
+    (["score", "--data", "x", "--frame-stride", "0"], "argument --frame-stride"),
+    (["perceive", "--seed", ""], "argument --seed"),
+])
+def test_a_bad_option_value_is_one_line_naming_the_option(capsys, argv, named):
+    assert named in error_line(capsys, *argv)
+
+
+def test_training_on_cuda_without_cuda_is_refused(capsys, monkeypatch):
+    monkeypatch.setattr(torch.cuda, "is_available", lambda: False)
+    line = error_line(capsys, "train", "--data", "x", "--out", "y", "--device", "cuda")
+    assert "argument --device" in line and "CUDA is not available" in line
+
+
+@pytest.mark.parametrize("option, spec", [("--fault", "camera-freeze@2"), ("--disturb", "2.5:0.01:0")])
+def test_an_event_after_the_episode_is_refused_naming_its_option(capsys, option, spec):
+    line = error_line(capsys, "run", "--duration", "2", "--no-video", option, spec)
+    assert option in line and "after the episode's last control tick" in line
+
+
+def test_an_event_counts_as_in_the_episode_up_to_its_last_tick():
+    config = EpisodeConfig(duration=2.0)  # ticks at 0, 0.002, ..., 1.998 s
+    assert not after_end(1.998, config) and after_end(1.9985, config) and after_end(2.0, config)
+
+
+def test_a_config_file_is_named_with_its_field(tmp_path, capsys):
+    cases = {"[episode]\nduration = true\n": "'duration' must be a number",
+             "[episode]\nvideo = 1\n": "'video' must be true or false",
+             "episode = 3\n": "must be a table",
+             "[episode]\ncamera_fps = 0\n": "'camera_fps' must be a positive number"}
+    for k, (text, message) in enumerate(cases.items()):
+        path = tmp_path / f"c{k}.toml"
+        path.write_text(text)
+        with pytest.raises(ValueError, match=message) as info:
+            EpisodeConfig.from_toml(path)
+        assert str(path) in str(info.value)
+    path = tmp_path / "binary.toml"
+    path.write_bytes(b"\xff\xfe\x00[")
+    with pytest.raises(ValueError, match="not a UTF-8 text file"):
+        EpisodeConfig.from_toml(path)
+    long = tmp_path / "long.toml"
+    long.write_text("[episode]\nduration = 1e9\n")
+    assert "'duration' must be at most" in error_line(capsys, "run", "--config", str(long))
+
+
+def test_a_bad_teacher_file_is_named(tmp_path, capsys):
+    empty = tmp_path / "empty.npz"
+    empty.write_bytes(b"")
+    weights = shipped_weights("marker")
+    array = tmp_path / "array.npy"
+    np.save(array, np.zeros(3))
+    with np.load(DEFAULT_TEACHER) as f:
+        arrays = dict(f)
+    broken = tmp_path / "nan.npz"
+    np.savez(broken, **dict(arrays, covariances=np.full_like(arrays["covariances"], np.nan)))
+    for path, message in ((empty, "No data left"), (weights, "not a dmp.TaskParameterizedGMR/1 file"),
+                          (tmp_path, "Is a directory"), (array, "not an .npz archive"),
+                          (broken, "covariances must be finite")):
+        with pytest.raises(ValueError, match=message) as info:
+            TaskParameterizedGMR.load(path)
+        assert str(info.value).startswith(f"teacher file {path}:")
+    line = error_line(capsys, "run", "--policy", "teacher", "--teacher", str(empty), "--no-video")
+    assert f"teacher file {empty}" in line
+
+
+@pytest.mark.parametrize("model, message", [
+    (ThesisCNN(input_size=0), "recorded input size 0 is not an integer"),
+    (ThesisCNN(input_size=-3), "recorded input size -3 is not an integer"),
+    (ConvRNN(input_size=0), "recorded input size 0 is not an integer"),
+])
+def test_weights_with_no_input_size_are_refused(tmp_path, model, message):
+    path = tmp_path / "w.npz"
+    save_npz(model, path)
+    with pytest.raises(ValueError, match=message):
+        load_npz(path)
+
+
+def test_weights_with_non_finite_values_or_a_too_small_convrnn_are_refused(tmp_path):
+    with np.load(shipped_weights("marker")) as f:
+        arrays = dict(f)
+    path = tmp_path / "nan.npz"
+    np.savez(path, **dict(arrays, **{"fc1.weight": np.full_like(arrays["fc1.weight"], np.nan)}))
+    with pytest.raises(ValueError, match="non-finite values in fc1.weight"):
+        load_npz(path)
+    from lwr_control.convrnn_policy import ConvRNNForcing
+
+    small = tmp_path / "small.npz"
+    save_npz(ConvRNN(input_size=10), small)
+    (tmp_path / "small.probe.npz").write_bytes(SHIPPED_CONVRNN.with_suffix(".probe.npz").read_bytes())
+    with pytest.raises(ValueError, match="input size 10 is too small"):
+        ConvRNNForcing(small)
+
+
+def write_motion(folder, sidecar=None, rows=5):
+    folder.mkdir()
+    data = np.zeros((rows, 15))
+    data[:, 0] = np.linspace(1.0, 0.9, rows)
+    np.savetxt(folder / "data.txt", data, delimiter=",")
+    if sidecar is not None:
+        (folder / "motion.json").write_text(sidecar)
+    return folder
+
+
+@pytest.mark.parametrize("sidecar, message", [
+    ('{"camera_fps": 0}', "field 'camera_fps' must be a positive number"),
+    ('{"camera_fps": "fast"}', "field 'camera_fps' must be a positive number"),
+    ('{"trash_pixels": [[1, 2], [3, 4]]}', "field 'trash_pixels' must hold one finite"),
+    ('{"trash_pixels": [[1, 2, 3]]}', "field 'trash_pixels' must hold one finite"),
+    ('{"trash_pixels": "none"}', "field 'trash_pixels' must hold one finite"),
+    ('{"object": 3}', "field 'object' must be a string"),
+    ('[1, 2]', "not a JSON object"),
+    ('{"camera_fps": 30', "not valid JSON"),
+])
+def test_a_bad_motion_json_is_named_with_its_field(tmp_path, sidecar, message):
+    motion = write_motion(tmp_path / "m", sidecar)
+    with pytest.raises(ValueError, match=message) as info:
+        read_motion(motion, check_images=False)
+    assert str(motion / "motion.json") in str(info.value)
+
+
+def test_a_data_txt_that_is_not_text_is_named(tmp_path):
+    motion = write_motion(tmp_path / "m")
+    (motion / "data.txt").write_bytes(b"\x80\x81\xff")
+    with pytest.raises(ValueError, match="data.txt: not a text file"):
+        read_motion(motion, check_images=False)
+
+
+@pytest.mark.parametrize("times, message", [
+    ([0.0, 0.0, 0.0], "line 3: time 0 s does not follow 0 s"),
+    ([0.0, 0.1, 0.05], "line 4: time 0.05 s does not follow 0.1 s"),
+    ([-1.0, 0.0, 0.1], "line 2: time -1 s outside"),
+    ([0.0, 0.1, 1e12], "line 4: time 1e\\+12 s outside"),
+    ([0.0, float("nan"), 0.2], "line 3: non-finite value"),
+])
+def test_a_log_with_a_bad_time_column_is_named_by_its_line(tmp_path, times, message):
+    path = tmp_path / "log.csv"
+    path.write_text(LOG_HEADER + "\n" + "".join(f"{t},0,0,0,0,0,0,0,0.6,0\n" for t in times))
+    with pytest.raises(ValueError, match=message):
+        load_joint_path(path)
+
+
+def test_replay_of_a_motion_with_a_zero_frame_rate_is_one_line(tmp_path, capsys):
+    motion = write_motion(tmp_path / "m", '{"camera_fps": 0}')
+    assert "field 'camera_fps'" in error_line(capsys, "replay", str(motion))
+
+
+def test_json_output_turns_non_finite_numbers_into_null(capsys):
+    cli.print_json({"a": float("nan"), "b": [1.5, float("inf"), (float("-inf"),)], "c": "nan"})
+
+    def refuse(constant):
+        raise AssertionError(f"{constant} is not JSON")
+
+    assert json.loads(capsys.readouterr().out, parse_constant=refuse) == {"a": None, "b": [1.5, None, [None]],
+                                                                          "c": "nan"}
+
+
+def test_a_refused_file_operation_is_one_line(capsys, monkeypatch):
+    def refuse(args):
+        raise PermissionError(13, "Permission denied", "/somewhere/log.csv")
+
+    monkeypatch.setitem(cli.COMMANDS, "stop", refuse)
+    assert cli.main(["stop"]) == 1
+    assert capsys.readouterr().err.strip() == "lwr stop: error: [Errno 13] Permission denied: '/somewhere/log.csv'"

@@ -224,8 +224,9 @@ def build_parser() -> argparse.ArgumentParser:
     gen.add_argument("--motions", type=positive_int, default=50, help="number of motions (default 50)")
     objs = gen.add_mutually_exclusive_group()
     objs.add_argument("--object", help="trash object (default marker)")
-    objs.add_argument("--objects", type=object_names, help="comma-separated trash objects, one per motion, balanced and shuffled "
-                                        "with --seed (e.g. sponge,paper_ball,bottle_cap,cardboard)")
+    objs.add_argument("--objects", type=object_names,
+                      help="comma-separated trash objects, one per motion, balanced and shuffled "
+                           "with --seed (e.g. sponge,paper_ball,bottle_cap,cardboard)")
     gen.add_argument("--out", type=Path, required=True, help="dataset folder")
     gen.add_argument("--seed", type=seed_int, default=0, help="seed of the start positions (default 0)")
     gen.add_argument("--region", default="inside", choices=["inside", "outside", "all"])

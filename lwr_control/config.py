@@ -46,7 +46,8 @@ class EpisodeConfig:
     def __post_init__(self):
         for f in fields(self):
             value = getattr(self, f.name)
-            if f.type == "float" and not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
+            if f.type == "float" and (isinstance(value, bool) or not (isinstance(value, (int, float))
+                                                                  and math.isfinite(value) and value > 0)):
                 raise ValueError(f"config field {f.name!r} must be a positive number, got {value!r}")
             if f.type == "bool" and not isinstance(value, bool):
                 raise ValueError(f"config field {f.name!r} must be true or false, got {value!r}")
@@ -84,6 +85,8 @@ class EpisodeConfig:
             document = tomllib.loads(path.read_text())
         except (OSError, tomllib.TOMLDecodeError) as exc:
             raise ValueError(f"config file {path}: {exc}") from None
+        except UnicodeDecodeError:
+            raise ValueError(f"config file {path}: not a UTF-8 text file") from None
         unknown_tables = set(document) - {"episode", "gate"}
         if unknown_tables:
             raise ValueError(f"config file {path}: unknown table(s) {sorted(unknown_tables)}; known: episode, gate")

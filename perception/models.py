@@ -173,20 +173,44 @@ class ConvRNN(nn.Module):
     def config(self) -> dict:
         return dict(self._config)
 
-    def feature_points(self, images: torch.Tensor) -> torch.Tensor:
-        """(N, 3, H, W) -> (N, 16, 2) soft-argmax points of the conv3 maps."""
+    @staticmethod
+    def map_size_for(input_size: int, conv3_kernel: int) -> int:
+        """The side of the conv3 maps for an input_size x input_size image: conv1 3x3 and conv2 5x5
+        stride 2 and conv3 k x k, all VALID (the thesis' 198, 97, 95 for 200 and k = 3)."""
+        return (input_size - 2 - 5) // 2 + 1 - conv3_kernel + 1
+
+    @staticmethod
+    def smallest_input(conv3_kernel: int) -> int:
+        """The least input side whose conv3 maps are at least 1 pixel (map_size_for's inverse at 1)."""
+        return 2 * (conv3_kernel - 1) + 5 + 2
+
+    @property
+    def map_size(self) -> int:
+        """The side of the conv3 maps at the trained input size."""
+        return self.map_size_for(self.input_size, self.conv3.kernel_size[0])
+
+    def feature_maps(self, images: torch.Tensor) -> torch.Tensor:
+        """(N, 3, H, W) -> the 16 conv3 maps (N, 16, h, w) that the soft-argmax reads."""
         x = torch.relu(self.conv1(images))
         x = torch.relu(self.conv2(x))
-        x = torch.relu(self.conv3(x))
-        return self.softargmax(x)[0]
+        return torch.relu(self.conv3(x))
 
-    def encode(self, images: torch.Tensor) -> torch.Tensor:
-        """(N, 3, H, W) -> (N, 32): forward LSTM's last output, backward LSTM's last (t = 0) output."""
-        outputs, _ = self.lstm(self.feature_points(images))
+    def feature_points(self, images: torch.Tensor) -> torch.Tensor:
+        """(N, 3, H, W) -> (N, 16, 2) soft-argmax points of the conv3 maps."""
+        return self.softargmax(self.feature_maps(images))[0]
+
+    def encode_maps(self, maps: torch.Tensor) -> torch.Tensor:
+        """conv3 maps (N, 16, h, w) -> (N, 32): forward LSTM's last output, backward LSTM's last (t = 0) output."""
+        outputs, _ = self.lstm(self.softargmax(maps)[0])
         return torch.cat([outputs[:, -1, :self.HIDDEN], outputs[:, 0, self.HIDDEN:]], dim=1)
 
-    def forward(self, images: torch.Tensor, s: torch.Tensor, robot: torch.Tensor | None = None) -> torch.Tensor:
-        parts = [self.encode(images), _column(s)]
+    def encode(self, images: torch.Tensor) -> torch.Tensor:
+        """(N, 3, H, W) -> the LSTM outputs (N, 32), as encode_maps."""
+        return self.encode_maps(self.feature_maps(images))
+
+    def head(self, encoding: torch.Tensor, s: torch.Tensor, robot: torch.Tensor | None = None) -> torch.Tensor:
+        """The FC layers alone: LSTM outputs (N, 32), clock (N,) or (N, 1) (and robot inputs) -> F (N, 3)."""
+        parts = [encoding, _column(s)]
         if self.n_robot:
             if robot is None or robot.shape[-1] != self.n_robot:
                 raise ValueError(f"ConvRNN: expected robot inputs of width {self.n_robot}, "
@@ -195,6 +219,9 @@ class ConvRNN(nn.Module):
         x = torch.tanh(self.fc1(torch.cat(parts, dim=1)))
         x = torch.tanh(self.fc2(x))
         return self.out(x)
+
+    def forward(self, images: torch.Tensor, s: torch.Tensor, robot: torch.Tensor | None = None) -> torch.Tensor:
+        return self.head(self.encode(images), s, robot)
 
     def parameter_count(self) -> int:
         """PyTorch's trainable parameters (LSTM with bias_ih and bias_hh, the temperature if learned)."""

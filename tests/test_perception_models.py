@@ -133,6 +133,30 @@ def test_conv_rnn_backward_half_is_the_backward_lstm_at_step_zero():
         assert torch.allclose(model.encode(images)[:, 16:], out[:, -1], atol=1e-6)
 
 
+def test_conv_rnn_map_size_is_the_conv3_maps_side():
+    # the thesis' 198, 97, 95 for a 200x200 input and a 3x3 conv3
+    assert ConvRNN(input_size=200).map_size == 95
+    for size, kernel in ((24, 3), (64, 3), (31, 5)):
+        model = ConvRNN(conv3_kernel=kernel, input_size=size)
+        with torch.no_grad():
+            maps = model.feature_maps(torch.zeros(1, 3, size, size))
+        assert maps.shape == (1, 16, model.map_size, model.map_size)
+    for kernel in (1, 3, 5):
+        smallest = ConvRNN.smallest_input(kernel)
+        assert ConvRNN.map_size_for(smallest, kernel) == 1 and ConvRNN.map_size_for(smallest - 1, kernel) < 1
+
+
+def test_conv_rnn_head_needs_its_robot_inputs_and_maps_the_encoding():
+    model = ConvRNN(n_robot=2, seed=1)
+    encoding, s, robot = torch.randn(4, 32), torch.rand(4), torch.randn(4, 2)
+    with torch.no_grad():
+        out = model.head(encoding, s, robot)
+        assert out.shape == (4, 3)
+        assert not torch.allclose(out, model.head(encoding, s, robot + 1.0))
+    with pytest.raises(ValueError, match="robot inputs of width 2"):
+        model.head(encoding, s)
+
+
 @pytest.mark.parametrize("make", [lambda: ThesisCNN(input_size=64, inverse_temperature=2.0, seed=5),
                                   lambda: ThesisCNN(learn_temperature=False, conv3_init="xavier"),
                                   lambda: ConvRNN(n_robot=3, conv3_kernel=5, seed=2)])

@@ -433,7 +433,8 @@ def _run_training(args, train, config_class, all_stages, names, model: str) -> d
 
 
 def cmd_train(args) -> int:
-    from perception.training import STAGES, TrainConfig, train
+    from perception.training.cnn import train
+    from perception.training.cnn_config import STAGES, TrainConfig
 
     if args.model == "convrnn":
         return _train_convrnn(args)
@@ -453,7 +454,8 @@ def cmd_train(args) -> int:
 
 
 def _train_convrnn(args) -> int:
-    from perception.training_convrnn import STAGES, ConvRNNTrainConfig, train
+    from perception.training.convrnn import train
+    from perception.training.convrnn_config import STAGES, ConvRNNTrainConfig
 
     for flag, value in (("--conv-epochs", args.conv_epochs), ("--fc-lr-every", args.fc_lr_every),
                         ("--augment", args.augment), ("--heatmap-weight", args.heatmap_weight),

@@ -25,7 +25,7 @@ import torch
 from perception import ConvRNN, load_npz
 from perception.preprocess import preprocess
 from perception.softargmax import DEFAULT_WINDOW
-from perception.training_convrnn import load_probe, probe_path
+from perception.training.probe import load_probe, probe_path
 
 from .policies import Observation, Percept, Policy
 
@@ -49,8 +49,7 @@ class ConvRNNForcing(Policy):
         self.model = model.eval()
         self.size = int(model.input_size)
         # the window covers on the conv3 map what the CNN's 41 pixels cover on a 200x200 map
-        map_size = (self.size - 2 - 5) // 2 + 1 - model.conv3.kernel_size[0] + 1
-        self._window = max(3, round(DEFAULT_WINDOW * map_size / 200) | 1)
+        self._window = max(3, round(DEFAULT_WINDOW * model.map_size / 200) | 1)
         w1 = model.fc1.weight.detach().double().numpy()
         n_enc = 2 * ConvRNN.HIDDEN
         self._w1_encoding, self._w1_s = w1[:, :n_enc], w1[:, n_enc]
@@ -67,12 +66,9 @@ class ConvRNNForcing(Policy):
         x = torch.from_numpy(preprocess(image, self.size))[None]
         m = self.model
         with torch.no_grad():
-            maps = torch.relu(m.conv3(torch.relu(m.conv2(torch.relu(m.conv1(x))))))
-            points = m.softargmax(maps)[0]
+            maps = m.feature_maps(x)
             _, confidence = m.softargmax.windowed(maps, self._window)
-            outputs, _ = m.lstm(points)
-        h = ConvRNN.HIDDEN  # as ConvRNN.encode: forward's last output, backward's output at t = 0
-        encoding = torch.cat([outputs[0, -1, :h], outputs[0, 0, h:]]).double().numpy()
+            encoding = m.encode_maps(maps)[0].double().numpy()
         if not np.all(np.isfinite(encoding)):
             raise ValueError("non-finite LSTM outputs")
         weight, bias = self._probe

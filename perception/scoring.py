@@ -28,7 +28,7 @@ from .inference import Predictor, load_model
 from .outputs import prepare_folder
 from .preprocess import preprocess
 from .shipped import shipped_weights
-from .training import validation_split
+from .training.data import validation_split
 
 FRAME_PX = 200.0  # the reference of eq. (3.1)
 # the plots `score` writes into plots_dir, temporary names included (perception.score_plots)

@@ -9,7 +9,7 @@ from lwr_control.episode import DEFAULT_CONVRNN_WEIGHTS, DEFAULT_WEIGHTS, Stack
 from lwr_control.policies import Observation
 from perception.models import ConvRNN
 from perception.preprocess import preprocess
-from perception.training_convrnn import make_probe, probe_path, save_probe
+from perception.training.probe import make_probe, probe_path, save_probe
 from perception.weights import save_npz
 
 

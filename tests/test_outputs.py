@@ -9,9 +9,10 @@ from lwr_control.cli import main
 from perception import ThesisCNN, save_npz
 from perception.dataset import MotionWriter
 from perception.outputs import prepare_file, prepare_folder
-from perception.training import TrainConfig, train
-from perception.training_convrnn import ConvRNNTrainConfig
-from perception.training_convrnn import train as train_convrnn
+from perception.training.cnn import train
+from perception.training.cnn_config import TrainConfig
+from perception.training.convrnn import train as train_convrnn
+from perception.training.convrnn_config import ConvRNNTrainConfig
 
 OWNED = ("state.json", "part_*")
 

@@ -1,4 +1,4 @@
-"""perception.training: config, split, resumable three-stage training on a tiny synthetic set."""
+"""perception.training.cnn: config, split, resumable three-stage training on a tiny synthetic set."""
 import json
 
 import numpy as np
@@ -8,14 +8,9 @@ import torch
 from perception.coords import to_normalized
 from perception.dataset import MotionWriter, read_dataset
 from perception.grid import coordinate_grid
-from perception.training import (
-    STAGES,
-    FrameDataset,
-    TrainConfig,
-    heatmap_loss,
-    train,
-    validation_split,
-)
+from perception.training.cnn import heatmap_loss, train
+from perception.training.cnn_config import STAGES, TrainConfig
+from perception.training.data import FrameDataset, validation_split
 from perception.weights import load_npz
 
 N_MOTIONS, N_FRAMES, SQUARE = 6, 8, 40

@@ -8,7 +8,10 @@ import torch
 from perception.coords import to_normalized
 from perception.dataset import MotionWriter, read_dataset
 from perception.grid import normalized_to_map
-from perception.training import FrameDataset, PasteAugmentation, TrainConfig, train
+from perception.training.cnn import train
+from perception.training.cnn_config import TrainConfig
+from perception.training.data import FrameDataset
+from perception.training.paste import PasteAugmentation
 
 SIZE, SQUARE = 32, 40
 TINY = {"input_size": SIZE, "batch_size": 8, "fc_epochs": 1, "conv_epochs": 1, "end_to_end_epochs": 1,

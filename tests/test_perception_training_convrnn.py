@@ -1,4 +1,4 @@
-"""perception.training_convrnn: the thesis' three CONVRNN steps on a tiny synthetic set, resumable."""
+"""perception.training.convrnn: the thesis' three CONVRNN steps on a tiny synthetic set, resumable."""
 import json
 
 import numpy as np
@@ -8,7 +8,8 @@ import torch
 from perception.coords import to_normalized
 from perception.dataset import MotionWriter
 from perception.models import ConvRNN
-from perception.training_convrnn import STAGES, ConvRNNTrainConfig, head, train
+from perception.training.convrnn import train
+from perception.training.convrnn_config import STAGES, ConvRNNTrainConfig
 from perception.weights import load_npz
 
 N_MOTIONS, N_FRAMES, SQUARE = 5, 6, 48
@@ -67,13 +68,6 @@ def test_config_defaults_and_the_thesis_schedules():
 def test_config_validation_names_the_field(name, value):
     with pytest.raises(ValueError, match=f"ConvRNNTrainConfig.{name}"):
         ConvRNNTrainConfig(**{name: value})
-
-
-def test_head_is_the_network_after_the_encoder():
-    model = ConvRNN(input_size=24, seed=2)
-    images, s = torch.randn(3, 3, 24, 24), torch.tensor([0.1, 0.5, 0.9])
-    with torch.no_grad():
-        torch.testing.assert_close(head(model, model.encode(images), s), model(images, s))
 
 
 def test_one_epoch_per_step_writes_every_file_and_reports_the_scores(data_dir, tmp_path):
@@ -146,7 +140,7 @@ def test_lwr_train_model_convrnn(data_dir, tmp_path, capsys):
 
 
 def test_the_probe_file_round_trips_and_a_wrong_one_is_named(tmp_path):
-    from perception.training_convrnn import load_probe, make_probe, probe_path, save_probe
+    from perception.training.probe import load_probe, make_probe, probe_path, save_probe
 
     assert probe_path(tmp_path / "weights.npz") == tmp_path / "weights.probe.npz"
     probe = make_probe(0)

@@ -1,0 +1,61 @@
+"""A training step's checkpoint: the modules, the optimizer, the epochs done, the RNG states and the
+history, written every epoch; what resumes it, and what passes its weights on when it is not run."""
+from __future__ import annotations
+
+from collections.abc import Callable
+from pathlib import Path
+
+import torch
+from torch import nn
+
+from ..outputs import atomic_write
+
+CHECKPOINTS = "checkpoints"
+
+
+def checkpoint_path(out_dir: Path, stage: str) -> Path:
+    return out_dir / CHECKPOINTS / f"{stage}.pt"
+
+
+def resume_stage(ckpt_path: Path, identity: dict, parent, modules: dict[str, nn.Module], optimizer,
+                 generator: torch.Generator, seed: int, stage: str,
+                 log: Callable[[str], None]) -> tuple[list[dict], int]:
+    """Load a stage's checkpoint into `modules` (by checkpoint key), the optimizer and the RNGs, and
+    return its (history, epochs done); a fresh stage is seeded instead. A checkpoint of other
+    settings is an error; one whose earlier stage has changed since (`parent`) restarts the stage."""
+    generator.manual_seed(seed)
+    if ckpt_path.is_file():
+        ckpt = torch.load(ckpt_path, map_location="cpu", weights_only=True)
+        if ckpt["config"] != identity:
+            raise ValueError(f"{ckpt_path}: written with other settings ({ckpt['config']}); "
+                             "use another output folder or remove it")
+        if ckpt["parent"] == parent:
+            for key, module in modules.items():
+                module.load_state_dict(ckpt[key])
+            optimizer.load_state_dict(ckpt["optimizer"])
+            generator.set_state(ckpt["generator"])
+            torch.set_rng_state(ckpt["torch_rng"])
+            if ckpt["epoch"]:
+                return ckpt["history"], ckpt["epoch"]
+        else:
+            log(f"{stage}: the previous stage changed since this checkpoint; restarting {stage}")
+    torch.manual_seed(seed)
+    return [], 0
+
+
+def save_checkpoint(ckpt_path: Path, stage: str, epoch: int, modules: dict[str, nn.Module], optimizer,
+                    generator: torch.Generator, history: list[dict], parent: dict, identity: dict) -> None:
+    """The state after `epoch` epochs of `stage` (modules on the CPU), written atomically."""
+    state = {"stage": stage, "epoch": epoch,
+             **{key: {k: v.detach().cpu() for k, v in module.state_dict().items()} for key, module in modules.items()},
+             "optimizer": optimizer.state_dict(), "generator": generator.get_state(),
+             "torch_rng": torch.get_rng_state(), "history": history, "parent": parent, "config": identity}
+    atomic_write(ckpt_path, lambda p: torch.save(state, p))
+
+
+def pass_on(ckpt_path: Path, modules: dict[str, nn.Module]) -> list[dict]:
+    """Load a finished checkpoint's weights into `modules` (a stage not run this call); its history."""
+    ckpt = torch.load(ckpt_path, map_location="cpu", weights_only=True)
+    for key, module in modules.items():
+        module.load_state_dict(ckpt[key])
+    return ckpt["history"]

@@ -1,0 +1,172 @@
+"""What a training reads: the motions split by motion, their frames in memory, the data's identity.
+
+The split is by motion (thesis 2.3.1): `validation_split` orders motions by their forcing-term
+curves and takes evenly spaced ones, so the validation motions cover the range of shapes.
+"""
+from __future__ import annotations
+
+import hashlib
+import json
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+import torch
+
+from ..coords import to_normalized
+from ..dataset import Motion
+from ..preprocess import Cover, preprocess
+
+LabelFn = Callable[[Motion], np.ndarray]
+
+
+def forcing_summary(forcing: np.ndarray) -> np.ndarray:
+    """A motion's forcing-term curves (N, 3) -> its summary: mean and spread of each term."""
+    forcing = np.asarray(forcing, dtype=float)
+    return np.concatenate([forcing.mean(axis=0), forcing.std(axis=0)])
+
+
+def validation_split(forcing_curves: Sequence[np.ndarray], n_validation: int) -> list[int]:
+    """Indices of validation motions, evenly spread over the range of forcing-term shapes.
+
+    Each motion is summarised by the mean and spread of F1..F3; the summaries are standardised
+    and projected on their first principal component (sign fixed so the largest loading is
+    positive), motions are ordered along it (ties by index), and the motions at the centres of
+    n_validation equal parts of that order are taken: for 50 motions and 5, ranks 5, 15, ..., 45.
+    Deterministic, and no extreme shape is left out of training.
+    """
+    n = len(forcing_curves)
+    if not 1 <= n_validation < n:
+        raise ValueError(f"validation_split: need 1 <= n_validation < number of motions ({n}), got {n_validation}")
+    summary = np.stack([forcing_summary(f) for f in forcing_curves])
+    scale = summary.std(axis=0)
+    z = (summary - summary.mean(axis=0)) / np.where(scale > 1e-12, scale, 1.0)
+    _, _, vt = np.linalg.svd(z, full_matrices=False)
+    component = vt[0] * np.sign(vt[0][np.argmax(np.abs(vt[0]))] or 1.0)
+    score = np.round(z @ component, 12)
+    order = np.lexsort((np.arange(n), score))
+    ranks = [int((i + 0.5) * n / n_validation) for i in range(n_validation)]
+    return sorted(int(order[r]) for r in ranks)
+
+
+def data_identity(motions: Sequence[Motion]) -> dict:
+    """What a training folder records of its data: the motion count and a digest of every motion's
+    name, data.txt rows and sidecar (the frames follow from them in a generated dataset)."""
+    digest = hashlib.sha256()
+    for m in motions:
+        digest.update(m.name.encode())
+        digest.update(np.ascontiguousarray(m.data, dtype=np.float64).tobytes())
+        digest.update(json.dumps(m.sidecar, sort_keys=True).encode())
+    return {"motions": len(motions), "sha256": digest.hexdigest()[:16]}
+
+
+class FrameDataset:
+    """Preprocessed frames of some motions in memory, with their labels.
+
+    images   (N, 3, S, S) uint8: preprocess()'s output before its normalisation (exact), so
+             `batch()` gives exactly preprocess()'s floats at a quarter of the memory
+    s        (N,) clock; position (N, 2) normalized trash position; forcing (N, 3); motion (N,) index
+    Labels come from the sidecar's "trash_pixels" (simulation); for recordings without one pass
+    `labels`, a function motion -> (N, 2) full-frame trash pixels (e.g. a marker detector).
+    With `backgrounds`, also `backgrounds` (N, 3, S, S) uint8: the same frames without the trash.
+    """
+
+    def __init__(self, motions: Sequence[Motion], input_size: int, frame_stride: int = 1,
+                 cover: Cover | None = None, labels: LabelFn | None = None, progress: bool = False,
+                 backgrounds: bool = False):
+        if backgrounds:
+            missing = [m.name for m in motions if not m.has_backgrounds]
+            if missing:
+                raise ValueError(f"{motions[0].path.parent}: motions without background frames ({', '.join(missing)}); "
+                                 "record them with 'lwr dataset generate --backgrounds'")
+        images, backs, s, position, forcing, owner = [], [], [], [], [], []
+        frames = [(k, i) for k, m in enumerate(motions) for i in range(0, len(m), frame_stride)]
+        pixels = {k: _labels(m, labels) for k, m in enumerate(motions)}
+        iterator = frames
+        if progress:
+            from tqdm import tqdm
+            iterator = tqdm(frames, desc="loading frames", unit="frame", leave=False)
+        for k, i in iterator:
+            m = motions[k]
+            images.append(_as_stored(preprocess(m.image(i), input_size, cover)))
+            if backgrounds:
+                backs.append(_as_stored(preprocess(m.background(i), input_size, cover)))
+            s.append(m.s[i])
+            position.append(pixels[k][i])
+            forcing.append(m.forcing[i])
+            owner.append(k)
+        self.names = [m.name for m in motions]
+        self.input_size = input_size
+        empty = torch.zeros((0, 3, input_size, input_size), dtype=torch.uint8)
+        self.images = torch.from_numpy(np.stack(images)) if images else empty
+        self.backgrounds = (torch.from_numpy(np.stack(backs)) if backs else empty) if backgrounds else None
+        self.s = torch.tensor(np.asarray(s, dtype=np.float32))
+        self.position = torch.tensor(np.asarray(position, dtype=np.float32).reshape(-1, 2))
+        self.forcing = torch.tensor(np.asarray(forcing, dtype=np.float32).reshape(-1, 3))
+        self.motion = torch.tensor(np.asarray(owner, dtype=np.int64))
+
+    def __len__(self) -> int:
+        return self.s.shape[0]
+
+    def batch(self, index: torch.Tensor, device: torch.device | str = "cpu", images: bool = True) -> dict:
+        """Samples `index` as float tensors on `device`; images normalised with eq. (2.16)."""
+        out = {"s": self.s[index].to(device), "position": self.position[index].to(device),
+               "forcing": self.forcing[index].to(device)}
+        if images:
+            out["images"] = normalise(self.images[index].to(device))
+        return out
+
+
+def _labels(m: Motion, labels: LabelFn | None) -> np.ndarray:
+    """A motion's normalized trash positions (N, 2), from its sidecar or `labels`."""
+    uv = labels(m) if labels is not None else m.trash_pixels
+    if uv is None:
+        raise ValueError(f"{m.path}: no trash pixel labels (its motion.json has no 'trash_pixels'); "
+                         "real recordings need labels: pass labels=<function motion -> (N, 2) pixels>")
+    uv = np.asarray(uv, dtype=float)
+    if uv.shape != (len(m), 2):
+        raise ValueError(f"{m.path}: trash pixel labels have shape {uv.shape}, expected ({len(m)}, 2)")
+    return to_normalized(uv)
+
+
+def _as_stored(x: np.ndarray) -> np.ndarray:
+    """preprocess()'s floats -> the uint8 they came from (exact: they are (k - 128) / 128)."""
+    return np.rint(x * 128.0 + 128.0).astype(np.uint8)
+
+
+def normalise(images: torch.Tensor) -> torch.Tensor:
+    """Stored uint8 maps -> network input, eq. (2.16): (x - 128) / 128."""
+    return (images.float() - 128.0) / 128.0
+
+
+@dataclass
+class Sets:
+    """A training's data: the split motions and their frames."""
+    train_motions: list[Motion]
+    val_motions: list[Motion]
+    train: FrameDataset
+    val: FrameDataset
+    load_seconds: float
+
+    @classmethod
+    def load(cls, motions: Sequence[Motion], config, labels: LabelFn | None, progress: bool,
+             backgrounds: bool = False) -> Sets:
+        """Split `motions` (config.n_validation) and load their frames (config.input_size,
+        frame_stride, cover); `backgrounds` loads the training frames' backgrounds too."""
+        val_index = validation_split([m.forcing for m in motions], config.n_validation)
+        train_motions = [m for i, m in enumerate(motions) if i not in val_index]
+        val_motions = [motions[i] for i in val_index]
+        t_load = time.perf_counter()
+        train = FrameDataset(train_motions, config.input_size, config.frame_stride, config.cover, labels, progress,
+                             backgrounds=backgrounds)
+        val = FrameDataset(val_motions, config.input_size, config.frame_stride, config.cover, labels, progress)
+        return cls(train_motions, val_motions, train, val, time.perf_counter() - t_load)
+
+    def summary(self) -> str:
+        return (f"{len(self.train)} training frames from {len(self.train_motions)} motions, {len(self.val)} "
+                f"validation frames from {len(self.val_motions)} ({', '.join(m.name for m in self.val_motions)}); "
+                f"loaded in {self.load_seconds:.1f} s")
+
+    def split(self) -> dict:
+        return {"train": [m.name for m in self.train_motions], "validation": [m.name for m in self.val_motions]}

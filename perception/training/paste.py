@@ -1,0 +1,38 @@
+"""The CNN training's "paste" augmentation (thesis 2.3.3 "Data augmentation"): object crops cut from
+the training frames, pasted on their backgrounds (perception/augment.py does the cutting and pasting)."""
+from __future__ import annotations
+
+import numpy as np
+import torch
+
+from ..augment import Paster, collect_crops
+from .cnn_config import STAGES, TrainConfig
+from .data import FrameDataset, normalise
+
+
+class PasteAugmentation:
+    """The "paste" augmentation of a training set: crops cut from it, pasted on its backgrounds."""
+
+    def __init__(self, data: FrameDataset, config: TrainConfig):
+        if data.backgrounds is None:
+            raise ValueError("PasteAugmentation: the training set was loaded without background frames")
+        crops = collect_crops(data.images.numpy(), data.backgrounds.numpy(), data.position.numpy(),
+                              config.crop_radius_px, config.crop_threshold,
+                              [f"{data.names[int(k)]}:{i}" for i, k in enumerate(data.motion.tolist())])
+        self.data, self.seed = data, config.seed
+        self.paster = Paster(crops, data.input_size, config.paste_margin)
+
+    def __len__(self) -> int:
+        return len(self.paster.crops)
+
+    def rng(self, stage: str, epoch: int) -> np.random.Generator:
+        """One stream per stage and epoch, so a resumed run pastes what an uninterrupted one would."""
+        return np.random.default_rng([self.seed, STAGES.index(stage), epoch])
+
+    def apply(self, b: dict, index: torch.Tensor, stage: str, rng: np.random.Generator, device) -> dict:
+        """Replace the batch's images (and, for "conv", positions) by composites."""
+        at = None if stage == "conv" else b["position"].cpu().numpy()
+        images, labels = self.paster.batch(self.data.backgrounds[index].numpy(), rng, at)
+        b["images"] = normalise(torch.from_numpy(images).to(device))
+        b["position"] = torch.as_tensor(labels, dtype=torch.float32, device=device)
+        return b

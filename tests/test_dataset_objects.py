@@ -41,7 +41,7 @@ def test_the_command_line_takes_several_objects_or_one():
     from lwr_control.cli import build_parser
 
     args = build_parser().parse_args(["dataset", "generate", "--out", "d", "--objects", "sponge,cardboard"])
-    assert args.objects == "sponge,cardboard"
+    assert args.objects == ["sponge", "cardboard"]
     with pytest.raises(SystemExit):
         build_parser().parse_args(["dataset", "generate", "--out", "d", "--object", "marker", "--objects", "sponge"])
     assert build_parser().parse_args(["train", "--data", "d", "--out", "o", "--augment", "paste"]).augment == "paste"

@@ -1,0 +1,53 @@
+"""`lwr`: the command-line launcher of the sweeping stack; one module per command (add, run)."""
+from __future__ import annotations
+
+import argparse
+import signal
+import sys
+
+from . import bench, dataset, evaluate, ik, perceive, perception_server, replay, run, score, stop, teach, train
+from .common import EPILOG
+
+COMMANDS = {"run": run, "perception-server": perception_server, "stop": stop, "ik": ik, "teach": teach,
+            "eval": evaluate, "dataset": dataset, "replay": replay, "train": train, "score": score,
+            "perceive": perceive, "bench": bench}
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="lwr", epilog=EPILOG,
+        description="Vision-guided DMP sweeping with a simulated KUKA LWR 4+: run episodes, solve IK, benchmark.")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND")
+    for command in COMMANDS.values():
+        command.add(sub)
+    return parser
+
+
+def main(argv=None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    if args.command is None:
+        parser.print_help()
+        return 2
+    try:
+        return COMMANDS[args.command].run(args)
+    except ValueError as exc:  # user-facing mistakes: one clear line, no traceback
+        print(f"lwr {args.command}: error: {exc}", file=sys.stderr)
+        return 2
+    except OSError as exc:  # the system refused a file or socket (e.g. no space, no permission): one line
+        print(f"lwr {args.command}: error: {exc}", file=sys.stderr)
+        return 1
+    except KeyboardInterrupt as exc:  # Ctrl-C, or SIGTERM where parallel.Interrupted carries it (its signum)
+        print(f"lwr {args.command}: interrupted" + (f" ({exc})" if str(exc) else ""), file=sys.stderr)
+        return 128 + getattr(exc, "signum", signal.SIGINT)
+    except RuntimeError as exc:
+        from ..tools.parallel import WorkerDied
+
+        if not isinstance(exc, WorkerDied):
+            raise
+        print(f"lwr {args.command}: error: {exc}", file=sys.stderr)
+        return 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())

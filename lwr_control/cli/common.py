@@ -1,0 +1,123 @@
+"""What the commands share: option types, the JSON printer, the progress bar, the trash options."""
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+
+EPILOG = "Run 'lwr COMMAND --help' for the options of a command."
+POLICY_CHOICES = ["cnn", "convrnn", "teacher", "demo", "straight"]
+MAX_DURATION_S = 3600.0  # an hour of simulated time: far past any sweep, and it still ends
+
+
+# Option types: argparse reports their ArgumentTypeError as "argument --OPTION: message", exit 2.
+def _integer(minimum: int, maximum: int | None = None):
+    def parse(text: str) -> int:
+        try:
+            value = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{text!r} is not an integer") from None
+        if value < minimum or (maximum is not None and value > maximum):
+            bound = f"in {minimum}..{maximum}" if maximum is not None else f">= {minimum}"
+            raise argparse.ArgumentTypeError(f"must be an integer {bound}, got {value}")
+        return value
+    return parse
+
+
+def _number(minimum: float | None = None, above: float | None = None, maximum: float | None = None):
+    def parse(text: str) -> float:
+        try:
+            value = float(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
+        if not math.isfinite(value):
+            raise argparse.ArgumentTypeError(f"must be finite, got {text!r}")
+        if minimum is not None and value < minimum:
+            raise argparse.ArgumentTypeError(f"must be >= {minimum:g}, got {text}")
+        if above is not None and value <= above:
+            raise argparse.ArgumentTypeError(f"must be > {above:g}, got {text}")
+        if maximum is not None and value > maximum:
+            raise argparse.ArgumentTypeError(f"must be at most {maximum:g}, got {text}")
+        return value
+    return parse
+
+
+positive_int, non_negative_int = _integer(1), _integer(0)
+seed_int = _integer(0, 2**32 - 1)  # the range numpy's and scikit-learn's seeds share
+finite_float, non_negative_float, positive_float = _number(), _number(minimum=0.0), _number(above=0.0)
+duration_s = _number(above=0.0, maximum=MAX_DURATION_S)
+
+
+def parsed_by(parse):
+    """An option type from a parser that raises ValueError (its message becomes argparse's)."""
+    def option(text: str):
+        try:
+            return parse(text)
+        except ValueError as exc:
+            raise argparse.ArgumentTypeError(str(exc)) from None
+    return option
+
+
+def object_names(text: str) -> list[str]:
+    """Comma-separated names, at least one."""
+    names = [name.strip() for name in text.split(",") if name.strip()]
+    if not names:
+        raise argparse.ArgumentTypeError(f"no object name in {text!r}")
+    return names
+
+
+def torch_device(text: str) -> str:
+    """A torch device this machine has: cpu, or cuda[:N] where CUDA is available."""
+    import torch
+
+    try:
+        device = torch.device(text)
+    except (RuntimeError, TypeError, ValueError):
+        raise argparse.ArgumentTypeError(f"{text!r} is not a device (cpu, cuda or cuda:N)") from None
+    if device.type not in ("cpu", "cuda"):
+        raise argparse.ArgumentTypeError(f"{text!r}: training runs on cpu or cuda")
+    if device.type == "cuda" and not torch.cuda.is_available():
+        raise argparse.ArgumentTypeError(f"{text!r}: CUDA is not available on this machine")
+    if device.type == "cuda" and (device.index or 0) >= torch.cuda.device_count():
+        raise argparse.ArgumentTypeError(f"{text!r}: this machine has {torch.cuda.device_count()} CUDA device(s)")
+    return text
+
+
+def print_json(obj, **kwargs) -> None:
+    """Print obj as JSON that any parser reads: NaN and infinities become null (JSON has neither)."""
+    print(json.dumps(_finite(obj), allow_nan=False, **kwargs))
+
+
+def _finite(obj):
+    if isinstance(obj, float):
+        return obj if math.isfinite(obj) else None
+    if isinstance(obj, dict):
+        return {k: _finite(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [_finite(v) for v in obj]
+    return obj
+
+
+def add_trash_options(p: argparse.ArgumentParser) -> None:
+    g = p.add_mutually_exclusive_group()
+    g.add_argument("--trash-xy", nargs=2, type=finite_float, metavar=("X", "Y"),
+                   help="start position of the trash on the table, metres in the robot's base frame")
+    g.add_argument("--trash-rel", nargs=2, type=finite_float, metavar=("A", "B"),
+                   help="start position relative to the start region: (0,0) and (1,1) are its corners, "
+                        "values outside [0, 1] lie outside it")
+
+
+
+def progress_bar(total: int, desc: str, unit: str, quiet: bool, every: int = 1):
+    from tqdm import tqdm
+
+    bar = tqdm(total=total, unit=unit, desc=desc, disable=quiet, leave=False, mininterval=0.5, file=sys.stderr)
+
+    def progress(k, n):
+        if k % every == 0 or k == n:
+            bar.update(k - bar.n)
+
+    return bar, progress
+
+

@@ -1,0 +1,54 @@
+"""`lwr eval`: a policy over many seeded episodes."""
+from __future__ import annotations
+
+from pathlib import Path
+
+from .common import POLICY_CHOICES, non_negative_float, object_names, positive_int, print_json, progress_bar, seed_int
+
+
+def add(sub) -> None:
+    ev = sub.add_parser("eval", help="evaluate a policy over many seeded episodes",
+                        description="Run N episodes drawn from --seed (start positions, objects) on both cores "
+                                    "and print the success rate, per-episode results, safety counts and timing.")
+    ev.add_argument("--policy", default="teacher", choices=POLICY_CHOICES)
+    ev.add_argument("--episodes", type=positive_int, default=20)
+    ev.add_argument("--seed", type=seed_int, default=0)
+    ev.add_argument("--objects", default=["marker"], type=object_names,
+                    help="comma-separated object names (drawn per episode)")
+    ev.add_argument("--region", default="inside", choices=["inside", "outside", "all"],
+                    help="where the starts are drawn: inside the region, in a ring around it, or both")
+    ev.add_argument("--disturb-rate", type=non_negative_float, default=0.0, metavar="R",
+                    help="pushes of the trash per second while the arm approaches it (0.5-3 s; each 3-6 cm in a "
+                         "random direction, drawn from the seed); default 0: none")
+    ev.add_argument("--teacher", type=Path, help="teacher file (default: the one shipped in the package)")
+    ev.add_argument("--weights", type=Path, help="cnn or convrnn weights (default: the policy's model shipped "
+                                                 "for each episode's object)")
+    ev.add_argument("--workers", type=positive_int, default=2, help="processes (default 2)")
+    ev.add_argument("--json", action="store_true", help="print one JSON object")
+
+
+def run(args) -> int:
+    from ..episode import DEFAULT_TEACHER
+    from ..tools.evaluation import evaluate
+    from ..world.trash import trash_spec
+
+    objects = args.objects
+    for name in objects:
+        trash_spec(name)
+    bar, progress = progress_bar(args.episodes, f"eval {args.policy}", "episode", args.json)
+    try:
+        result = evaluate(args.policy, args.episodes, args.seed, objects, region=args.region,
+                          workers=args.workers, teacher_path=args.teacher or DEFAULT_TEACHER, progress=progress,
+                          weights_path=args.weights, disturb_rate=args.disturb_rate)
+    finally:
+        bar.close()
+    if args.json:
+        print_json(result)
+    else:
+        s = result["safety"]
+        print(f"{args.policy}: {result['successes']}/{len(result['episodes'])} episodes succeeded "
+              f"({100 * result['success_rate']:.1f} %), region {args.region}; safety violations {s['violations']}, "
+              f"stops {s['stops']}; {result['timing']['wall_time_s']:.0f} s")
+        if result["disturbed_episodes"]:
+            print(f"{result['disturbed_episodes']} episodes had the trash pushed (rate {args.disturb_rate}/s)")
+    return 0

@@ -1,0 +1,108 @@
+"""`lwr run`: one simulated sweep with its video, log, plot and summary."""
+from __future__ import annotations
+
+import signal
+from dataclasses import replace
+from datetime import datetime
+from pathlib import Path
+
+import numpy as np
+
+from ..episode.events import Disturbance, Fault
+from .common import (MAX_DURATION_S, POLICY_CHOICES, add_trash_options, duration_s, parsed_by, print_json, progress_bar,
+                     seed_int)
+
+
+def add(sub) -> None:
+    from ..policies.remote import DEFAULT_ENDPOINT
+
+    run = sub.add_parser("run", help="run one simulated sweeping episode (video, log, summary)",
+                         description="Run one episode in the simulator and write episode.mp4, log.csv and "
+                                     "summary.json into --out.")
+    run.add_argument("--policy", default="cnn", choices=POLICY_CHOICES,
+                     help="what shapes the motion: cnn = the thesis' CNN on the camera image (default); "
+                          "convrnn = the thesis' first network (CONVRNN, Fig. 2.6) on the camera image; "
+                          "teacher = the GMR teacher fed with the true trash position; demo = the scripted "
+                          "demonstration for the true start; straight = zero forcing (the straight line H -> G)")
+    run.add_argument("--weights", type=Path, help="cnn or convrnn weights (default: the policy's model shipped "
+                                                  "for --object: cnn marker or real-objects, convrnn marker)")
+    run.add_argument("--teacher", type=Path, help="teacher file (default: the one shipped in the package)")
+    run.add_argument("--object", default="marker", help="trash object: marker, sponge, paper_ball, bottle_cap, cardboard")
+    add_trash_options(run)
+    run.add_argument("--seed", type=seed_int, default=0, help="seed of every random choice (default 0)")
+    run.add_argument("--out", type=Path, help="output folder (default runs/<timestamp>/)")
+    run.add_argument("--overwrite", action="store_true", help="replace an earlier run's files in --out")
+    run.add_argument("--config", type=Path, help="TOML file with an [episode] table (see lwr_control/config.py)")
+    run.add_argument("--duration", type=duration_s, help="simulated seconds (default 10)")
+    run.add_argument("--disturb", action="append", default=[], metavar="T:DX:DY",
+                     type=parsed_by(Disturbance.parse),
+                     help="move the trash by DX, DY metres at T seconds, like a person's hand (repeatable)")
+    run.add_argument("--fault", action="append", default=[], metavar="KIND@T", type=parsed_by(Fault.parse),
+                     help="inject a fault at T seconds: camera-freeze, perception-nan, perception-crash, "
+                          "target-jump, stop-button or arm-blocked (A1 seized: the arm cannot follow; the "
+                          "following-error supervision stops it) (repeatable); each ends in a controlled stop")
+    run.add_argument("--realtime", action="store_true",
+                     help="pace the episode to the wall clock, so a person can press 'lwr stop' in time")
+    run.add_argument("--no-video", action="store_true", help="skip episode.mp4 (faster)")
+    run.add_argument("--json", action="store_true", help="print the summary as one JSON object")
+    run.add_argument("--remote-perception", nargs="?", const=DEFAULT_ENDPOINT, metavar="ENDPOINT",
+                     help="run the camera-driven policy in a perception server ('lwr perception-server') "
+                          f"at ENDPOINT (default {DEFAULT_ENDPOINT}; loopback tcp or ipc://PATH)")
+
+
+def run(args) -> int:
+    from perception.outputs import prepare_folder
+    from safety import StopServer
+
+    from ..config import EpisodeConfig
+    from ..episode import DEFAULT_TEACHER, Stack, default_weights
+    from ..world.trash import trash_spec
+    from ..episode.events import after_end
+    from ..episode.recorder import OUTPUTS as RUN_OUTPUTS
+    from ..episode.task import trash_start
+    from ..world import Layout
+
+    config = (EpisodeConfig.from_toml(args.config, duration=args.duration) if args.config
+              else EpisodeConfig(**({"duration": args.duration} if args.duration is not None else {})))
+    if config.duration > MAX_DURATION_S:
+        raise ValueError(f"config file {args.config}: field 'duration' must be at most {MAX_DURATION_S:g} s, "
+                         f"got {config.duration:g}")
+    if args.no_video:
+        config = replace(config, video=False)
+    start = trash_start(Layout(), np.random.default_rng(args.seed), trash_xy=args.trash_xy, trash_rel=args.trash_rel)
+    out = args.out or Path("runs") / datetime.now().strftime("%Y%m%d-%H%M%S")
+    disturbances, faults = args.disturb, args.fault
+    for option, events in (("--disturb", disturbances), ("--fault", faults)):
+        late = [e for e in events if after_end(e.t, config)]
+        if late:
+            raise ValueError(f"{option}: time {late[0].t:g} s is after the episode's last control tick "
+                             f"(duration {config.duration:g} s)")
+    trash_spec(args.object)  # an unknown object is named before its weights are looked for
+    stack = Stack(config, teacher_path=args.teacher or DEFAULT_TEACHER,
+                  weights_path=args.weights or default_weights(args.policy, args.object), remote=args.remote_perception)
+    # fail on a missing teacher or weights file, or on no perception server, before anything is written
+    stack.policy(args.policy, start).close()
+    prepare_folder(out, RUN_OUTPUTS, args.overwrite, "run")
+    bar, progress = progress_bar(config.n_ticks, "episode", "tick", args.json, every=250)
+
+    def on_signal(signum, frame):  # a controlled stop, a complete log, then exit
+        stack.stop(f"signal {signal.Signals(signum).name}")
+
+    handlers = {sig: signal.signal(sig, on_signal) for sig in (signal.SIGINT, signal.SIGTERM)}
+    try:
+        with StopServer(on_stop=stack.stop):
+            summary = stack.run(args.policy, args.object, start, out_dir=out, progress=progress,
+                                meta={"seed": args.seed}, disturbances=disturbances, faults=faults,
+                                realtime=args.realtime)
+    finally:
+        for sig, handler in handlers.items():
+            signal.signal(sig, handler)
+        bar.close()
+        stack.close()
+    if args.json:
+        print_json(summary)
+    else:
+        verdict = "trash in the dustpan" if summary["success"] else "trash NOT in the dustpan"
+        stopped = f"; controlled stop: {summary['stop_reason']}" if summary["stop_reason"] else ""
+        print(f"{summary['policy']} policy, {summary['object']}: {verdict}{stopped}; outputs in {out}/")
+    return 0

@@ -1,0 +1,38 @@
+"""`lwr teach`: scripted demonstrations and the GMR teacher fitted on them."""
+from __future__ import annotations
+
+from pathlib import Path
+
+from .common import positive_int, print_json, progress_bar, seed_int
+
+
+def add(sub) -> None:
+    teach = sub.add_parser("teach", help="record scripted demonstrations and fit the GMR teacher",
+                           description="Run demonstrations on a grid of trash starts over the region (both cores) "
+                                       "and fit the task-parameterized GMR F(s, T); writes an .npz file.")
+    teach.add_argument("--out", type=Path, help="teacher file to write (default: the package's teacher.npz)")
+    teach.add_argument("--overwrite", action="store_true", help="replace an existing --out file")
+    teach.add_argument("--grid", type=positive_int, default=5,
+                       help="demonstrations per side of the grid (default 5: 25 demos)")
+    teach.add_argument("--components", type=positive_int, default=20, help="Gaussian components (default 20)")
+    teach.add_argument("--seed", type=seed_int, default=0, help="seed of the EM initialisation")
+    teach.add_argument("--workers", type=positive_int, default=2, help="processes (default 2)")
+    teach.add_argument("--json", action="store_true", help="print one JSON object")
+
+
+def run(args) -> int:
+    from ..episode import DEFAULT_TEACHER
+    from ..tools.teaching import teach
+
+    bar, progress = progress_bar(args.grid ** 2, "demonstrations", "demo", args.json)
+    try:
+        report = teach(args.out or DEFAULT_TEACHER, per_side=args.grid, n_components=args.components,
+                       seed=args.seed, workers=args.workers, progress=progress, overwrite=args.overwrite)
+    finally:
+        bar.close()
+    if args.json:
+        print_json(report)
+    else:
+        print(f"teacher fitted on {report['successful']}/{report['demonstrations']} demonstrations: "
+              f"{report['teacher']}")
+    return 0

@@ -19,7 +19,7 @@ ThesisCNN
         softmax, inverse temperature 1.0 (the default). A start of 7.4 saturates the softmax and
         training stalls (measured on the tiny overfit problem of the tests; 3.0 stalls too).
       "xavier": Xavier-uniform weights, zero-mean; pair with an inverse temperature of about 7.4
-        (shared/facts.md's CPU experiment, which trained in minutes).
+        (an early CPU experiment with it trained in minutes).
 
 ConvRNN
     conv 3x3/64, 5x5/64 stride 2, k x k/16 (VALID, ReLU) -> 16 soft-argmax points as a sequence

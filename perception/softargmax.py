@@ -26,7 +26,7 @@ from torch import nn
 
 from .grid import coordinate_grid, map_to_normalized
 
-DEFAULT_INVERSE_TEMPERATURE = math.exp(2.0)  # 7.4, a start that trained well (shared/facts.md)
+DEFAULT_INVERSE_TEMPERATURE = math.exp(2.0)  # 7.4, a start that trained well in an early CPU experiment
 DEFAULT_WINDOW = 41
 
 

@@ -50,8 +50,8 @@ class JointLimits:
 def lwr4plus_limits() -> JointLimits:
     """Limits for a KUKA LWR 4+ sweeping a table (joints A1, A2, E1, A3, A4, A5, A6).
 
-    Position and velocity limits are the vendor's data-sheet values (see
-    shared/lwr4plus.md): +-170/120/170/120/170/120/170 deg and
+    Position and velocity limits are the vendor's data-sheet values (the
+    URDF in urdf/ carries them too): +-170/120/170/120/170/120/170 deg and
     110/110/128/128/204/184/184 deg/s.
 
     No public acceleration or jerk limits exist, so these are choices:

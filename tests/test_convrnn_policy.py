@@ -36,11 +36,11 @@ def test_forcing_is_the_network_at_the_current_clock(weights, frame):
     assert percept.position.shape == (2,) and 0.0 <= percept.confidence <= 1.0
     x = torch.from_numpy(preprocess(frame, 32))[None]
     with torch.no_grad():
-        np.testing.assert_allclose(policy.encoding, policy.model.encode(x)[0].numpy(), atol=1e-6)
+        np.testing.assert_allclose(policy.predictor.encoding, policy.predictor.model.encode(x)[0].numpy(), atol=1e-6)
         for s in (1.0, 0.4, 0.0):
             F = policy.forcing(Observation(0.0, s, frame, np.zeros(2)))
             assert F.shape == (3,)
-            np.testing.assert_allclose(F, policy.model(x, torch.tensor([s]))[0].numpy(), atol=1e-5)
+            np.testing.assert_allclose(F, policy.predictor.model(x, torch.tensor([s]))[0].numpy(), atol=1e-5)
 
 
 def test_same_weights_and_frame_give_the_same_forcing(weights, frame):
@@ -50,9 +50,9 @@ def test_same_weights_and_frame_give_the_same_forcing(weights, frame):
     obs = Observation(0.1, 0.8, frame, np.zeros(2))
     assert np.array_equal(a.forcing(obs), b.forcing(obs))
     # ticks between frames reuse the frame's encoding: only the clock changes F
-    encoding = a.encoding.copy()
+    encoding = a.predictor.encoding.copy()
     assert not np.array_equal(a.forcing(obs), a.forcing(Observation(0.102, 0.79, frame, np.zeros(2))))
-    assert np.array_equal(a.encoding, encoding)
+    assert np.array_equal(a.predictor.encoding, encoding)
 
 
 def test_forcing_before_any_frame_is_refused(weights):

@@ -7,6 +7,7 @@ import torch
 
 from dmp import TaskParameterizedGMR
 from lwr_control import cli
+from lwr_control.cli.common import print_json
 from lwr_control.config import EpisodeConfig
 from lwr_control.episode.events import after_end
 from lwr_control.episode import DEFAULT_TEACHER
@@ -77,7 +78,7 @@ def test_an_event_counts_as_in_the_episode_up_to_its_last_tick():
 
 
 def test_a_config_file_is_named_with_its_field(tmp_path, capsys):
-    cases = {"[episode]\nduration = true\n": "'duration' must be a number",
+    cases = {"[episode]\nduration = true\n": "'duration' must be a positive number",
              "[episode]\nvideo = 1\n": "'video' must be true or false",
              "episode = 3\n": "must be a table",
              "[episode]\ncamera_fps = 0\n": "'camera_fps' must be a positive number"}
@@ -198,7 +199,7 @@ def test_replay_of_a_motion_with_a_zero_frame_rate_is_one_line(tmp_path, capsys)
 
 
 def test_json_output_turns_non_finite_numbers_into_null(capsys):
-    cli.print_json({"a": float("nan"), "b": [1.5, float("inf"), (float("-inf"),)], "c": "nan"})
+    print_json({"a": float("nan"), "b": [1.5, float("inf"), (float("-inf"),)], "c": "nan"})
 
     def refuse(constant):
         raise AssertionError(f"{constant} is not JSON")
@@ -211,6 +212,6 @@ def test_a_refused_file_operation_is_one_line(capsys, monkeypatch):
     def refuse(args):
         raise PermissionError(13, "Permission denied", "/somewhere/log.csv")
 
-    monkeypatch.setitem(cli.COMMANDS, "stop", refuse)
+    monkeypatch.setattr(cli.COMMANDS["stop"], "run", refuse)
     assert cli.main(["stop"]) == 1
     assert capsys.readouterr().err.strip() == "lwr stop: error: [Errno 13] Permission denied: '/somewhere/log.csv'"

@@ -284,8 +284,8 @@ def test_a_failing_ruckig_ends_in_a_safe_brake(monkeypatch, mode):
 
 
 def test_follows_the_input_on_which_time_synchronised_ruckig_raises():
-    """Ruckig 0.19.4 raises on this moving target with its default time synchronisation (facts.md:
-    pantor/ruckig#24, #160); the gate plans each joint on its own and follows it safely."""
+    """Ruckig 0.19.4 raises on this moving target with its default time synchronisation (upstream
+    issues pantor/ruckig#24, #160); the gate plans each joint on its own and follows it safely."""
     limits = safety.JointLimits(-np.full(2, 5.0), np.full(2, 5.0), [2.0] * 2, [5.0] * 2, [50.0] * 2)
     otg, inp, out = ruckig.Ruckig(2, DT), ruckig.InputParameter(2), ruckig.OutputParameter(2)
     inp.max_velocity, inp.max_acceleration, inp.max_jerk = limits.v_max, limits.a_max, limits.j_max

@@ -2,8 +2,10 @@
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import math
+import signal
 import sys
 
 EPILOG = "Run 'lwr COMMAND --help' for the options of a command."
@@ -82,6 +84,17 @@ def torch_device(text: str) -> str:
     if device.type == "cuda" and (device.index or 0) >= torch.cuda.device_count():
         raise argparse.ArgumentTypeError(f"{text!r}: this machine has {torch.cuda.device_count()} CUDA device(s)")
     return text
+
+
+@contextlib.contextmanager
+def signals_call(handler):
+    """SIGINT and SIGTERM call handler(signum, frame) while the block runs; the old handlers after."""
+    old = {sig: signal.signal(sig, handler) for sig in (signal.SIGINT, signal.SIGTERM)}
+    try:
+        yield
+    finally:
+        for sig, previous in old.items():
+            signal.signal(sig, previous)
 
 
 def print_json(obj, **kwargs) -> None:

@@ -4,7 +4,7 @@ from __future__ import annotations
 import signal
 from pathlib import Path
 
-from .common import POLICY_CHOICES
+from .common import POLICY_CHOICES, signals_call
 
 
 def add(sub) -> None:
@@ -43,15 +43,13 @@ def run(args) -> int:
     def on_signal(signum, frame):  # finish the request in hand, then close the socket
         signals.append(signal.Signals(signum).name)
 
-    handlers = {sig: signal.signal(sig, on_signal) for sig in (signal.SIGINT, signal.SIGTERM)}
     print(f"perception server: {args.policy} policy ({weights}) listening on {server.endpoint}; "
           f"secret in {server.secret_path}; Ctrl-C to stop", flush=True)
     try:
-        server.serve(lambda: bool(signals), log=lambda line: print(f"perception server: {line}", flush=True),
-                     every=args.report_every)
+        with signals_call(on_signal):
+            server.serve(lambda: bool(signals), log=lambda line: print(f"perception server: {line}", flush=True),
+                         every=args.report_every)
     finally:
-        for sig, handler in handlers.items():
-            signal.signal(sig, handler)
         server.close()
         stack.close()
     print(f"perception server stopped ({', '.join(signals)}): {server.summary()}", flush=True)

@@ -10,7 +10,7 @@ import numpy as np
 
 from ..episode.events import Disturbance, Fault
 from .common import (MAX_DURATION_S, POLICY_CHOICES, add_trash_options, duration_s, parsed_by, print_json, progress_bar,
-                     seed_int)
+                     seed_int, signals_call)
 
 
 def add(sub) -> None:
@@ -88,15 +88,12 @@ def run(args) -> int:
     def on_signal(signum, frame):  # a controlled stop, a complete log, then exit
         stack.stop(f"signal {signal.Signals(signum).name}")
 
-    handlers = {sig: signal.signal(sig, on_signal) for sig in (signal.SIGINT, signal.SIGTERM)}
     try:
-        with StopServer(on_stop=stack.stop):
+        with signals_call(on_signal), StopServer(on_stop=stack.stop):
             summary = stack.run(args.policy, args.object, start, out_dir=out, progress=progress,
                                 meta={"seed": args.seed}, disturbances=disturbances, faults=faults,
                                 realtime=args.realtime)
     finally:
-        for sig, handler in handlers.items():
-            signal.signal(sig, handler)
         bar.close()
         stack.close()
     if args.json:

@@ -40,10 +40,10 @@ class Faults(Hook):
             elif f.kind is FaultKind.ARM_BLOCKED:
                 episode.world.block_joint(BLOCKED_JOINT)
 
-    def before_command(self, episode: Episode, q_target: np.ndarray) -> np.ndarray:
+    def before_command(self, episode: Episode, q_target: np.ndarray, v_target: np.ndarray):
         if any(f.kind is FaultKind.TARGET_JUMP for f in self._at.get(episode.k, ())):
-            return q_target + np.eye(len(q_target))[0] * TARGET_JUMP
-        return q_target
+            return q_target + np.eye(len(q_target))[0] * TARGET_JUMP, v_target
+        return q_target, v_target
 
     def summary(self, episode: Episode) -> dict:
         return {"faults": [f"{f.kind}@{f.t:g}" for f in self.faults]}

@@ -68,9 +68,11 @@ class Hook:
     def before_step(self, episode: "Episode", k: int) -> None:
         """At the start of tick k, before the camera and the control."""
 
-    def before_command(self, episode: "Episode", q_target: np.ndarray) -> np.ndarray:
-        """The joint target about to enter the gate; a hook may return another (a fault does)."""
-        return q_target
+    def before_command(self, episode: "Episode", q_target: np.ndarray,
+                       v_target: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The joint target and its velocity about to enter the gate; a hook may return others (a
+        fault does, a replay gives the recorded ones)."""
+        return q_target, v_target
 
     def after_frame(self, episode: "Episode", frame: Frame, percept: Percept | None) -> None:
         """After a camera frame was perceived (percept None: no answer this frame)."""
@@ -83,6 +85,19 @@ class Hook:
         return {}
 
 
+class Task(Hook):
+    """What an episode means: it sets the world up (initialize_episode), says when the episode is
+    over and gives the summary its account. The first hook of every episode."""
+
+    trash_start: np.ndarray
+    tool_height: float
+    commands_joints: bool = False
+    """True: the task gives the joint targets itself (before_command); policy, DMP and IK rest."""
+
+    def should_terminate(self, episode: "Episode") -> bool:
+        raise NotImplementedError
+
+
 class Episode:
     """One episode of the sweeping stack, stepped tick by tick.
 
@@ -92,7 +107,7 @@ class Episode:
     """
 
     def __init__(self, world: SweepWorld, ik: IK, gate, policy: Policy, config: EpisodeConfig, q_home: np.ndarray,
-                 task, hooks=(), realtime: bool = False):
+                 task: Task, hooks=(), realtime: bool = False):
         self.world, self.ik, self.gate, self.policy, self.config = world, ik, gate, policy, config
         self.q_home, self.task, self.realtime = q_home, task, realtime
         self.hooks = (task, *hooks)  # the task first: it sets the world up and starts the summary
@@ -132,15 +147,14 @@ class Episode:
         render_ns = perception_ns = None
         if camera_tick and FaultKind.CAMERA_FREEZE not in self.faults:
             render_ns, perception_ns = self._camera(t, trash)
-        s = float(self.dmp.s)
+        s = math.nan if self.task.commands_joints else float(self.dmp.s)
         q_prev = self.q_ik
         t_control = time.perf_counter_ns()
-        obs = None if self.gate.latched else self._control(t)
-        q_target = self.q_ik
+        obs = None if self.gate.latched or self.task.commands_joints else self._control(t)
+        q_target, v_target = self.q_ik, (self.q_ik - q_prev) / dt
         for hook in self.hooks:
-            q_target = hook.before_command(self, q_target)
-        cmd = self.gate.step(q_target, (self.q_ik - q_prev) / dt, ages={"perception": t - self.frame_t},
-                             measured=self.world.q)
+            q_target, v_target = hook.before_command(self, q_target, v_target)
+        cmd = self.gate.step(q_target, v_target, ages={"perception": t - self.frame_t}, measured=self.world.q)
         t_physics = time.perf_counter_ns()
         self.world.step(cmd.q, cmd.v)
         tick = Tick(k, t, s, trash, obs, self.F, cmd, camera_tick, t_physics - t_control,

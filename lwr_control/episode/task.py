@@ -5,10 +5,10 @@ import numpy as np
 
 from ..ik import IK, tool_pose
 from ..world.layout import Layout
-from .stepper import Episode, Hook
+from .stepper import Episode, Task
 
 
-class SweepTask(Hook):
+class SweepTask(Task):
     """One piece of trash, from its start into the dustpan: the arm starts at rest at H and the DMP
     runs from H to G; the episode ends early at a controlled stop's standstill; success is the
     trash inside the dustpan, as the physics judges it."""

@@ -10,13 +10,15 @@ from __future__ import annotations
 
 import csv
 import math
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
 
 from perception.dataset import DatasetError, read_motion
 
-from ..episode import Stack
+from ..episode import Episode, Stack, Task
+from ..policies import ZeroForcing
 
 MAX_SPAN_S = 3600.0  # s: as `lwr run --duration`; a longer time column is not a run's log
 
@@ -88,6 +90,40 @@ def _cubic(t_rec: np.ndarray, q_rec: np.ndarray, t: np.ndarray) -> tuple[np.ndar
     return q, dq
 
 
+class ReplayTask(Task):
+    """The recorded joint path as the gate's target, tick by tick, from rest at its first sample;
+    its account is how closely the arm followed (joints and tool, at every next tick's reference)."""
+
+    commands_joints = True
+
+    def __init__(self, q_ref: np.ndarray, v_ref: np.ndarray, trash_start, tool_position):
+        self.q_ref, self.v_ref = q_ref, v_ref
+        self.trash_start = np.asarray(trash_start, dtype=float)
+        self.tool_position = tool_position
+
+    def initialize_episode(self, episode: Episode) -> None:
+        episode.world.reset(episode.q_home, self.trash_start)
+        self.errors, self.tool_errors = [], []
+
+    def before_command(self, episode: Episode, q_target, v_target):
+        return self.q_ref[episode.k], self.v_ref[episode.k]
+
+    def after_step(self, episode: Episode, tick) -> None:
+        k = tick.k
+        if k + 1 < len(self.q_ref):  # the state reached at t[k+1] against the reference there
+            self.errors.append(np.abs(episode.world.q - self.q_ref[k + 1]))
+            self.tool_errors.append(np.linalg.norm(episode.world.tool_pose()[:3, 3] - self.tool_position(self.q_ref[k + 1])))
+
+    def should_terminate(self, episode: Episode) -> bool:
+        return False  # the path plays to its end; a stop holds the arm meanwhile
+
+    def summary(self, episode: Episode) -> dict:
+        errors, tool = np.array(self.errors), np.array(self.tool_errors)
+        return {"joint_error_rad": {"max": float(errors.max()), "rms": float(np.sqrt(np.mean(errors ** 2)))},
+                "tool_error_m": {"max": float(tool.max()), "rms": float(np.sqrt(np.mean(tool ** 2)))},
+                "trash_in_dustpan": bool(episode.world.trash_in_dustpan())}
+
+
 def replay(stack: Stack, path: str | Path, object_name: str = "marker", progress=None) -> dict:
     """Play the recording through the gate into the simulator; tracking errors of joints and tool."""
     try:
@@ -99,24 +135,12 @@ def replay(stack: Stack, path: str | Path, object_name: str = "marker", progress
     if len(t) < 2:
         raise ValueError(f"{path}: the recording spans {t_rec[-1] - t_rec[0]:g} s, less than one control tick")
     q_ref, v_ref = _cubic(t_rec, q_rec, t)
-    world = stack.world(object_name)
-    world.reset(q_rec[0], trash_start)
-    gate = stack.gate_at(q_rec[0])
-    errors, tool_errors, statuses = [], [], {}
-    for k in range(len(t)):
-        cmd = gate.step(q_ref[k], v_ref[k], ages={"perception": 0.0}, measured=world.q)
-        world.step(cmd.q, cmd.v)
-        statuses[cmd.status] = statuses.get(cmd.status, 0) + 1
-        if k + 1 < len(t):  # the state reached at t[k+1] against the reference there
-            errors.append(np.abs(world.q - q_ref[k + 1]))
-            tool_errors.append(np.linalg.norm(world.tool_pose()[:3, 3] - stack.ik.position(q_ref[k + 1])))
-        if progress:
-            progress(k + 1, len(t))
-    errors = np.array(errors)
+    task = ReplayTask(q_ref, v_ref, trash_start, stack.ik.position)
+    config = replace(stack.config, duration=len(t) * dt)
+    episode = Episode(stack.world(object_name), stack.ik, stack.gate_at(q_rec[0]), ZeroForcing(), config, q_rec[0],
+                      task)
+    summary = episode.run(progress)
     return {
         "recording": str(path), "samples": len(t_rec), "recording_rate_hz": rate, "duration_s": float(t[-1] - t[0]),
-        "joint_error_rad": {"max": float(errors.max()), "rms": float(np.sqrt(np.mean(errors ** 2)))},
-        "tool_error_m": {"max": float(np.max(tool_errors)), "rms": float(np.sqrt(np.mean(np.square(tool_errors))))},
-        "statuses": statuses, "stop_reason": gate.last_stop.reason if gate.last_stop else None,
-        "trash_in_dustpan": bool(world.trash_in_dustpan()),
+        **{k: summary[k] for k in ("joint_error_rad", "tool_error_m", "statuses", "stop_reason", "trash_in_dustpan")},
     }

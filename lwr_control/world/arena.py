@@ -1,7 +1,7 @@
 """The room: floor, the table (its top is the plane z = 0 of the robot's base frame), lights, camera.
 
 Lights cast no shadows and the shadow map is off: with Mesa's software renderer shadows cost
-~8x the frame time (shared/facts.md), and the camera model does not need them.
+~8x the frame time (measured on these machines), and the camera model does not need them.
 """
 from __future__ import annotations
 

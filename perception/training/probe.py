@@ -1,6 +1,6 @@
 """The ConvRNN's probe: the position step's linear readout R^32 -> R^2 of the LSTM outputs (the
 normalized trash position), trained with the encoder (perception/training/convrnn.py) and kept
-beside the weights as plain arrays for the convrnn policy (lwr_control/convrnn_policy.py)."""
+beside the weights as plain arrays for the convrnn policy (lwr_control/policies/convrnn.py)."""
 from __future__ import annotations
 
 from pathlib import Path

@@ -24,7 +24,7 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 os.environ.setdefault("MUJOCO_GL", "egl")
 
-from lwr_control.config import EpisodeConfig  # noqa: E402
+from lwr_control.config import SweepConfig  # noqa: E402
 from lwr_control.episode import DEFAULT_WEIGHTS, Stack  # noqa: E402
 from lwr_control.policies import Observation  # noqa: E402
 from lwr_control.policies.remote import RemoteForcing  # noqa: E402
@@ -87,7 +87,7 @@ def main() -> None:
     parser.add_argument("--json", action="store_true", help="print one JSON object")
     args = parser.parse_args()
 
-    stack = Stack(EpisodeConfig(video=False))
+    stack = Stack(SweepConfig(video=False))
     world = stack.world("marker")
     world.reset(stack.q_home, stack.layout.region_point(0.5, 0.5))
     image = world.render()

@@ -1,4 +1,9 @@
-"""Typed configuration of an episode, validated in one place; loadable from a TOML file."""
+"""The one configuration of the stack, typed and validated in one place; loadable from a TOML file.
+
+`SweepConfig` holds the episode's own settings (the [episode] table: duration, rates, DMP, the
+perception's watchdog, video) and composes the gate's ([gate]), the IK's ([ik]), the perception
+filters' ([filter]) and the scene's ([scene]: the table, H, the region, the dustpan) settings.
+"""
 from __future__ import annotations
 
 import math
@@ -6,7 +11,15 @@ import tomllib
 from dataclasses import dataclass, field, fields, replace
 from pathlib import Path
 
+from perception import FilterConfig
 from safety.bounds import bounded
+
+from .ik import IKConfig
+from .world.layout import Layout
+
+# the filters' protections stay on: without them a frame that does not show the trash, or a jump
+# no object makes, would steer the arm
+MIN_CONFIDENCE = 0.1  # a flat map's window mass is 0.042 (perception/filters.py)
 
 
 @dataclass(frozen=True)
@@ -29,7 +42,7 @@ class GateConfig:
 
 
 @dataclass(frozen=True)
-class EpisodeConfig:
+class SweepConfig:
     duration: float = 10.0       # s of simulated time
     control_dt: float = 0.002    # s, 500 Hz control
     physics_dt: float = 0.002    # s, MuJoCo step
@@ -42,6 +55,9 @@ class EpisodeConfig:
     # perceive each frame at the next camera tick, rendered meanwhile (lwr_control/episode/frame_pipeline.py)
     pipelined_frames: bool = True
     gate: GateConfig = field(default_factory=GateConfig)
+    ik: IKConfig = field(default_factory=IKConfig)
+    filter: FilterConfig = field(default_factory=FilterConfig)
+    scene: Layout = field(default_factory=Layout)
 
     def __post_init__(self):
         for f in fields(self):
@@ -52,13 +68,31 @@ class EpisodeConfig:
             if f.type == "bool" and not isinstance(value, bool):
                 raise ValueError(f"config field {f.name!r} must be true or false, got {value!r}")
         bounded("max_age", self.perception_timeout, "config field 'perception_timeout'")
-        if not isinstance(self.gate, GateConfig):
-            raise ValueError(f"config field 'gate' must be a GateConfig, got {self.gate!r}")
+        for name, kind in (("gate", GateConfig), ("ik", IKConfig), ("filter", FilterConfig), ("scene", Layout)):
+            if not isinstance(getattr(self, name), kind):
+                raise ValueError(f"config field {name!r} must be a {kind.__name__}, got {getattr(self, name)!r}")
+        self._check_rates()
+        self._check_filters()
+
+    def _check_rates(self) -> None:
         rate = 1.0 / self.control_dt
         if abs(rate - round(rate)) > 1e-6:
             raise ValueError(f"config field 'control_dt' ({self.control_dt}) must give a whole rate in Hz")
         if self.camera_fps > rate:
             raise ValueError(f"config field 'camera_fps' ({self.camera_fps}) exceeds the control rate ({rate:g} Hz)")
+        substeps = self.control_dt / self.physics_dt
+        if abs(substeps - round(substeps)) > 1e-9 or round(substeps) < 1:
+            raise ValueError(f"config field 'control_dt' ({self.control_dt}) must be a whole multiple of "
+                             f"'physics_dt' ({self.physics_dt})")
+
+    def _check_filters(self) -> None:
+        for name in ("confidence_gate", "jump_rejection"):
+            if getattr(self.filter, name) is not True:
+                raise ValueError(f"config field 'filter.{name}' cannot be switched off: it keeps frames that do "
+                                 "not show the trash from steering the arm")
+        if not self.filter.min_confidence >= MIN_CONFIDENCE:
+            raise ValueError(f"config field 'filter.min_confidence' = {self.filter.min_confidence!r} is outside its "
+                             f"hard bound [{MIN_CONFIDENCE}, 1]: a lower gate passes frames without the trash")
 
     @property
     def control_rate(self) -> int:
@@ -77,7 +111,7 @@ class EpisodeConfig:
         return int(round(self.duration / self.control_dt))
 
     @classmethod
-    def from_toml(cls, path: str | Path, **overrides) -> "EpisodeConfig":
+    def from_toml(cls, path: str | Path, **overrides) -> "SweepConfig":
         """Read the [episode] and [gate] tables of a TOML file; keyword overrides of episode fields win
         (e.g. from the command line)."""
         path = Path(path)
@@ -87,16 +121,25 @@ class EpisodeConfig:
             raise ValueError(f"config file {path}: {exc}") from None
         except UnicodeDecodeError:
             raise ValueError(f"config file {path}: not a UTF-8 text file") from None
-        unknown_tables = set(document) - {"episode", "gate"}
+        unknown_tables = set(document) - {"episode", *PARTS}
         if unknown_tables:
-            raise ValueError(f"config file {path}: unknown table(s) {sorted(unknown_tables)}; known: episode, gate")
-        episode = _table(path, document, "episode", cls, exclude={"gate"})
-        gate = _table(path, document, "gate", GateConfig)
+            raise ValueError(f"config file {path}: unknown table(s) {sorted(unknown_tables)}; "
+                             f"known: episode, {', '.join(PARTS)}")
+        episode = _table(path, document, "episode", cls, exclude=set(PARTS))
         try:
-            config = cls(**episode, gate=GateConfig(**gate))
-        except ValueError as exc:
+            parts = {name: kind(**_tuples(_table(path, document, name, kind))) for name, kind in PARTS.items()}
+            config = cls(**episode, **parts)
+        except (TypeError, ValueError) as exc:
             raise ValueError(f"config file {path}: {exc}") from None
         return replace(config, **{k: v for k, v in overrides.items() if v is not None})
+
+
+PARTS = {"gate": GateConfig, "ik": IKConfig, "filter": FilterConfig, "scene": Layout}
+
+
+def _tuples(table: dict) -> dict:
+    """TOML arrays as the tuples the frozen configurations hold."""
+    return {k: tuple(v) if isinstance(v, list) else v for k, v in table.items()}
 
 
 def _table(path: Path, document: dict, name: str, config_class, exclude=frozenset()) -> dict:

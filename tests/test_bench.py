@@ -22,10 +22,10 @@ def test_targets_are_judged_against_their_limits():
 
 def test_the_control_tick_is_timed_over_a_whole_episode_without_camera():
     from lwr_control.tools.bench import bench_control_tick
-    from lwr_control.config import EpisodeConfig
+    from lwr_control.config import SweepConfig
     from lwr_control.episode import Stack
 
-    stack = Stack(EpisodeConfig(duration=0.2, video=False))
+    stack = Stack(SweepConfig(duration=0.2, video=False))
     try:
         tick = bench_control_tick(stack)
     finally:

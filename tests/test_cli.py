@@ -161,10 +161,10 @@ def test_dataset_generate_and_replay_from_the_command_line(tmp_path):
 
 
 def test_train_runs_the_stages_from_the_command_line_and_resumes(tmp_path):
-    from lwr_control.config import EpisodeConfig
+    from lwr_control.config import SweepConfig
     from lwr_control.tools.datasets import generate
 
-    generate(tmp_path / "ds", 3, "marker", seed=1, config=EpisodeConfig(duration=0.3, video=False), workers=1)
+    generate(tmp_path / "ds", 3, "marker", seed=1, config=SweepConfig(duration=0.3, video=False), workers=1)
     args = ["train", "--data", str(tmp_path / "ds"), "--out", str(tmp_path / "tr"), "--input-size", "16",
             "--fc-epochs", "1", "--conv-epochs", "1", "--end-to-end-epochs", "1", "--n-validation", "1", "--json"]
     r = lwr(*args)

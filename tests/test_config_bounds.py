@@ -6,7 +6,7 @@ from dataclasses import fields
 import numpy as np
 import pytest
 
-from lwr_control.config import EpisodeConfig, GateConfig
+from lwr_control.config import SweepConfig, GateConfig
 from lwr_control.episode import Stack
 from safety import SafetyGate, lwr4plus_limits
 from safety.bounds import BOUNDS
@@ -14,7 +14,7 @@ from safety.bounds import BOUNDS
 
 def test_a_watchdog_age_of_1e9_s_is_refused_naming_the_field_and_its_bound():
     with pytest.raises(ValueError) as error:
-        EpisodeConfig(perception_timeout=1e9)
+        SweepConfig(perception_timeout=1e9)
     print("\n" + str(error.value))
     assert "config field 'perception_timeout'" in str(error.value) and "(0, 0.5] s" in str(error.value)
 
@@ -31,7 +31,7 @@ def test_a_gate_setting_outside_its_bound_is_refused(name, value):
 def test_every_gate_setting_has_a_bound_and_the_defaults_lie_within():
     for f in fields(GateConfig):
         assert BOUNDS[f.name].admits(getattr(GateConfig(), f.name)), f.name
-    assert BOUNDS["max_age"].admits(EpisodeConfig().perception_timeout)
+    assert BOUNDS["max_age"].admits(SweepConfig().perception_timeout)
 
 
 def test_the_gate_itself_refuses_ages_and_rate_bounds_that_switch_its_checks_off():
@@ -43,7 +43,7 @@ def test_the_gate_itself_refuses_ages_and_rate_bounds_that_switch_its_checks_off
 
 
 def test_the_stack_builds_its_gate_from_the_gate_table():
-    stack = Stack(EpisodeConfig(video=False, gate=GateConfig(following_error=0.03, max_target_step=0.1)))
+    stack = Stack(SweepConfig(video=False, gate=GateConfig(following_error=0.03, max_target_step=0.1)))
     gate = stack.gate()
     assert [c.name for c in gate.measurement_checks] == ["following-error", "measured-workspace"]
     assert gate.measurement_checks[0].bound == 0.03 and gate.measurement_checks[0].ticks == 5
@@ -53,11 +53,11 @@ def test_the_stack_builds_its_gate_from_the_gate_table():
 def test_toml_with_only_an_episode_table_loads_unchanged_and_a_gate_table_is_read(tmp_path):
     old = tmp_path / "old.toml"
     old.write_text("[episode]\nduration = 4.0\nperception_timeout = 0.3\n")
-    config = EpisodeConfig.from_toml(old)
+    config = SweepConfig.from_toml(old)
     assert config.duration == 4.0 and config.perception_timeout == 0.3 and config.gate == GateConfig()
     new = tmp_path / "new.toml"
     new.write_text("[episode]\nduration = 4.0\n[gate]\nfollowing_error = 0.08\n")
-    assert EpisodeConfig.from_toml(new).gate.following_error == 0.08
+    assert SweepConfig.from_toml(new).gate.following_error == 0.08
 
 
 @pytest.mark.parametrize("text, message", [
@@ -76,3 +76,30 @@ def test_a_bad_config_file_is_one_line_and_exit_2(tmp_path, text, message):
     assert r.returncode == 2, r.stderr
     assert r.stderr.count("\n") == 1 and message in r.stderr and "Traceback" not in r.stderr, r.stderr
     assert not (tmp_path / "out").exists()
+
+
+def test_one_configuration_composes_the_gate_ik_filter_and_scene_tables(tmp_path):
+    path = tmp_path / "all.toml"
+    path.write_text("[episode]\nduration = 3.0\n[gate]\nmargin = 0.03\n[ik]\nmax_iterations = 50\n"
+                    "[filter]\nalpha = 0.5\n[scene]\nregion_min = [0.51, -0.09]\n")
+    config = SweepConfig.from_toml(path)
+    assert (config.duration, config.gate.margin, config.ik.max_iterations, config.filter.alpha) == (3.0, 0.03, 50, 0.5)
+    assert config.scene.region_min == (0.51, -0.09)
+    stack = Stack(config)
+    assert stack.layout is config.scene and stack.ik.config.max_iterations == 50
+
+
+@pytest.mark.parametrize("text, message", [
+    ("[filter]\nconfidence_gate = false\n", "'filter.confidence_gate' cannot be switched off"),
+    ("[filter]\njump_rejection = false\n", "'filter.jump_rejection' cannot be switched off"),
+    ("[filter]\nmin_confidence = 0.0\n", "'filter.min_confidence' = 0.0 is outside its hard bound"),
+    ("[episode]\nphysics_dt = 0.003\n", "must be a whole multiple of 'physics_dt'"),
+    ("[scene]\nhome = [5.0, 5.0, 0.0]\n", "must lie on the table"),
+    ("[ik]\nmax_iterations = 0\n", "max_iterations must be a positive integer"),
+])
+def test_a_part_that_would_switch_a_protection_off_or_break_the_rates_is_refused(tmp_path, text, message):
+    path = tmp_path / "bad.toml"
+    path.write_text(text)
+    with pytest.raises(ValueError, match=message) as error:
+        SweepConfig.from_toml(path)
+    assert str(path) in str(error.value)

@@ -3,7 +3,7 @@ import numpy as np
 import pytest
 import torch
 
-from lwr_control.config import EpisodeConfig
+from lwr_control.config import SweepConfig
 from lwr_control.policies.convrnn import ConvRNNForcing
 from lwr_control.episode import DEFAULT_CONVRNN_WEIGHTS, DEFAULT_WEIGHTS, Stack
 from lwr_control.policies import Observation
@@ -72,7 +72,7 @@ def test_wrong_or_incomplete_weights_are_named(weights, tmp_path):
 
 
 def test_a_short_closed_loop_episode_with_the_shipped_weights():
-    stack = Stack(EpisodeConfig(video=False, duration=1.5))
+    stack = Stack(SweepConfig(video=False, duration=1.5))
     try:
         summary = stack.run("convrnn", "marker", stack.layout.region_point(0.5, 0.5))
     finally:

@@ -4,7 +4,7 @@ import json
 import numpy as np
 import pytest
 
-from lwr_control.config import EpisodeConfig
+from lwr_control.config import SweepConfig
 from lwr_control.tools.datasets import generate
 from perception.dataset import COLUMNS, DatasetError, MotionWriter, read_dataset, read_motion
 
@@ -72,7 +72,7 @@ def test_a_killed_writers_folder_is_ignored_then_replaced(tmp_path):
 
 
 def test_generation_records_the_teacher_with_true_pixel_labels(tmp_path):
-    config = EpisodeConfig(duration=1.0, video=False)
+    config = SweepConfig(duration=1.0, video=False)
     report = generate(tmp_path, 2, "sponge", seed=4, config=config, workers=1)
     assert report["recorded"] == 2 and report["frames"] == 60
     motions = read_dataset(tmp_path)
@@ -90,7 +90,7 @@ def test_generation_records_the_teacher_with_true_pixel_labels(tmp_path):
 
 
 def test_backgrounds_show_the_scene_without_the_trash(tmp_path):
-    generate(tmp_path, 1, "marker", seed=1, config=EpisodeConfig(duration=0.2, video=False), workers=1,
+    generate(tmp_path, 1, "marker", seed=1, config=SweepConfig(duration=0.2, video=False), workers=1,
              backgrounds=True)
     motion = read_dataset(tmp_path)[0]
     assert motion.has_backgrounds and motion.sidecar["backgrounds"] is True

@@ -2,7 +2,7 @@
 import numpy as np
 import pytest
 
-from lwr_control.config import EpisodeConfig
+from lwr_control.config import SweepConfig
 from lwr_control.tools.datasets import generate, motion_objects
 from perception.dataset import read_dataset
 
@@ -16,7 +16,7 @@ def test_objects_are_balanced_and_follow_the_seed():
 
 
 def test_generation_records_each_motion_with_its_object_and_the_same_starts(tmp_path):
-    config = EpisodeConfig(duration=0.2, video=False)
+    config = SweepConfig(duration=0.2, video=False)
     report = generate(tmp_path / "mixed", 2, ["paper_ball", "bottle_cap"], seed=2, config=config, workers=1,
                       backgrounds=True)
     assert report["objects"] == {"paper_ball": 1, "bottle_cap": 1}

@@ -1,7 +1,7 @@
 """Shipped weights by object: the marker model for the marker, the real-objects model for the rest."""
 import pytest
 
-from lwr_control.config import EpisodeConfig
+from lwr_control.config import SweepConfig
 from lwr_control.episode import DEFAULT_CONVRNN_WEIGHTS, Stack, default_weights
 from lwr_control.tools.evaluation import evaluate
 from lwr_control.world.trash import OBJECTS
@@ -29,18 +29,18 @@ def test_the_real_objects_model_ships_and_loads():
 
 
 def test_a_stack_picks_weights_by_object_unless_given(tmp_path):
-    stack = Stack(EpisodeConfig(video=False))
+    stack = Stack(SweepConfig(video=False))
     try:
         assert stack.weights_for("cnn", "paper_ball") == default_weights("cnn", "paper_ball")
         assert stack.weights_for("cnn", "marker") == default_weights("cnn", "marker")
     finally:
         stack.close()
     given = tmp_path / "mine.npz"
-    assert Stack(EpisodeConfig(video=False), weights_path=given).weights_for("cnn", "sponge") == given
+    assert Stack(SweepConfig(video=False), weights_path=given).weights_for("cnn", "sponge") == given
 
 
 def test_eval_runs_each_episode_with_its_objects_model_or_the_given_file(tmp_path):
-    config = EpisodeConfig(duration=0.2, video=False)
+    config = SweepConfig(duration=0.2, video=False)
     result = evaluate("cnn", 2, 0, ["bottle_cap", "marker"], config=config, workers=1)
     assert len(result["episodes"]) == 2
     with pytest.raises(ValueError, match="weights file not found"):

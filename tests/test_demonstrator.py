@@ -3,7 +3,7 @@ import numpy as np
 import pytest
 
 from dmp import wrap
-from lwr_control.config import EpisodeConfig
+from lwr_control.config import SweepConfig
 from lwr_control.policies.demonstrator import DemoTiming, sweep_demonstration, via_point
 from lwr_control.episode import Stack
 from lwr_control.ik import tool_pose
@@ -46,7 +46,7 @@ def test_the_demonstration_needs_to_fit_the_duration():
 
 @pytest.mark.parametrize("rel", [(0.1, 0.9), (0.9, 0.1)])
 def test_the_demonstration_sweeps_the_trash_into_the_dustpan(rel):
-    stack = Stack(EpisodeConfig(video=False))
+    stack = Stack(SweepConfig(video=False))
     summary = stack.run("demo", "marker", stack.layout.region_point(*rel))
     assert summary["success"] and summary["violations"] == 0 and summary["stop_reason"] is None
 

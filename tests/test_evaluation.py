@@ -1,7 +1,7 @@
 """`lwr eval` and `lwr replay` as functions: seeded episodes, the JSON shape, tracking of a replay."""
 import pytest
 
-from lwr_control.config import EpisodeConfig
+from lwr_control.config import SweepConfig
 from lwr_control.episode import Stack
 from lwr_control.tools.evaluation import draw_episodes, evaluate
 from lwr_control.tools.replay import replay
@@ -17,7 +17,7 @@ def test_the_seed_alone_fixes_the_episodes():
 
 
 def test_evaluation_reports_success_safety_and_timing():
-    result = evaluate("teacher", 2, seed=1, objects=["marker"], config=EpisodeConfig(video=False), workers=1)
+    result = evaluate("teacher", 2, seed=1, objects=["marker"], config=SweepConfig(video=False), workers=1)
     assert result["success_rate"] == 1.0 and len(result["episodes"]) == 2
     safety = result["safety"]
     assert {k: safety[k] for k in ("violations", "stops", "limit_interventions", "following_error_stops")} == {
@@ -42,7 +42,7 @@ def test_pushes_are_drawn_from_the_seed_without_changing_the_starts():
 
 
 def test_a_pushed_episode_reports_its_pushes_and_the_teacher_follows():
-    result = evaluate("teacher", 1, seed=2, objects=["marker"], config=EpisodeConfig(video=False), workers=1,
+    result = evaluate("teacher", 1, seed=2, objects=["marker"], config=SweepConfig(video=False), workers=1,
                       disturb_rate=0.8)
     episode = result["episodes"][0]
     assert result["disturbed_episodes"] == 1 and episode["disturbances"], episode
@@ -51,7 +51,7 @@ def test_a_pushed_episode_reports_its_pushes_and_the_teacher_follows():
 
 
 def test_straight_fails_where_the_teacher_succeeds():
-    result = evaluate("straight", 2, seed=1, objects=["marker"], config=EpisodeConfig(video=False), workers=1)
+    result = evaluate("straight", 2, seed=1, objects=["marker"], config=SweepConfig(video=False), workers=1)
     assert result["success_rate"] == 0.0
 
 
@@ -63,7 +63,7 @@ def test_unknown_policy_and_missing_teacher_are_reported(tmp_path):
 
 
 def test_a_run_log_replays_through_the_gate_within_millimetres(tmp_path):
-    stack = Stack(EpisodeConfig(duration=4.0, video=False))
+    stack = Stack(SweepConfig(duration=4.0, video=False))
     stack.run("teacher", "marker", stack.layout.region_point(0.33, 0.55), out_dir=tmp_path / "run")
     report = replay(stack, tmp_path / "run" / "log.csv")
     assert report["tool_error_m"]["max"] < 0.005 and report["stop_reason"] is None

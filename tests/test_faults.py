@@ -1,14 +1,14 @@
 """Injected faults and disturbances in the closed loop: each fault ends in a controlled stop."""
 import pytest
 
-from lwr_control.config import EpisodeConfig
+from lwr_control.config import SweepConfig
 from lwr_control.episode import Stack
 from lwr_control.episode.events import Disturbance, Fault
 
 
 @pytest.fixture(scope="module")
 def stack():
-    s = Stack(EpisodeConfig(video=False))
+    s = Stack(SweepConfig(video=False))
     yield s
     s.close()
 
@@ -44,7 +44,7 @@ def test_a_disturbance_moves_the_trash_and_the_policy_follows_it(stack, policy):
 @pytest.mark.parametrize("policy", ["straight", "demo", "teacher", "cnn", "convrnn"])
 def test_a_short_episode_of_every_policy_runs_clean(policy):
     duration = 8.0 if policy == "demo" else 1.5   # the scripted demonstration needs its whole motion
-    short = Stack(EpisodeConfig(duration=duration, video=False))
+    short = Stack(SweepConfig(duration=duration, video=False))
     summary = short.run(policy, "marker", short.layout.region_point(0.5, 0.5))
     assert summary["stop_reason"] is None and summary["violations"] == 0 and summary["sim_time_s"] == duration
     assert summary["policy"] == policy

@@ -4,7 +4,7 @@ import csv
 import numpy as np
 import pytest
 
-from lwr_control.config import EpisodeConfig
+from lwr_control.config import SweepConfig
 from lwr_control.episode import Stack
 from lwr_control.episode.events import Fault
 from safety import SafetyGate, WorkspaceBox, WorkspaceCheck, fault, lwr4plus_limits
@@ -75,7 +75,7 @@ def _lags(log_path):
 
 
 def test_commands_the_arm_cannot_follow_request_a_stop_within_0_1_s(tmp_path):
-    stack = Stack(EpisodeConfig(video=False, duration=3.0))
+    stack = Stack(SweepConfig(video=False, duration=3.0))
     try:
         summary = stack.run("teacher", "marker", stack.layout.region_point(0.5, 0.5), out_dir=tmp_path,
                             faults=[Fault("arm-blocked", 1.0)])
@@ -94,7 +94,7 @@ def test_commands_the_arm_cannot_follow_request_a_stop_within_0_1_s(tmp_path):
 
 
 def test_nominal_tracking_stays_far_below_the_bound():
-    stack = Stack(EpisodeConfig(video=False, duration=4.0))
+    stack = Stack(SweepConfig(video=False, duration=4.0))
     try:
         summary = stack.run("teacher", "marker", stack.layout.region_point(0.2, 0.8))
     finally:

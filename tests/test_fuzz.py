@@ -13,7 +13,7 @@ import pytest
 
 from dmp import TaskParameterizedGMR
 from lwr_control.cli import build_parser
-from lwr_control.config import EpisodeConfig
+from lwr_control.config import SweepConfig
 from lwr_control.episode import DEFAULT_TEACHER
 from lwr_control.tools.replay import load_joint_path
 from perception.dataset import read_motion
@@ -77,7 +77,7 @@ def test_readers_refuse_corrupt_bytes_with_one_line(tmp_path):
     readers = [
         ("weights.npz", shipped_weights("marker").read_bytes(), load_npz),
         ("teacher.npz", DEFAULT_TEACHER.read_bytes(), TaskParameterizedGMR.load),
-        ("config.toml", TOML.encode(), EpisodeConfig.from_toml),
+        ("config.toml", TOML.encode(), SweepConfig.from_toml),
         ("log.csv", sample_log().encode(), load_joint_path),
         ("data.txt", (motion / "data.txt").read_bytes(), None),
         ("motion.json", (motion / "motion.json").read_bytes(), None),

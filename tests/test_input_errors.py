@@ -8,7 +8,7 @@ import torch
 from dmp import TaskParameterizedGMR
 from lwr_control import cli
 from lwr_control.cli.common import print_json
-from lwr_control.config import EpisodeConfig
+from lwr_control.config import SweepConfig
 from lwr_control.episode.events import after_end
 from lwr_control.episode import DEFAULT_TEACHER
 from lwr_control.tools.replay import load_joint_path
@@ -73,7 +73,7 @@ def test_an_event_after_the_episode_is_refused_naming_its_option(capsys, option,
 
 
 def test_an_event_counts_as_in_the_episode_up_to_its_last_tick():
-    config = EpisodeConfig(duration=2.0)  # ticks at 0, 0.002, ..., 1.998 s
+    config = SweepConfig(duration=2.0)  # ticks at 0, 0.002, ..., 1.998 s
     assert not after_end(1.998, config) and after_end(1.9985, config) and after_end(2.0, config)
 
 
@@ -86,12 +86,12 @@ def test_a_config_file_is_named_with_its_field(tmp_path, capsys):
         path = tmp_path / f"c{k}.toml"
         path.write_text(text)
         with pytest.raises(ValueError, match=message) as info:
-            EpisodeConfig.from_toml(path)
+            SweepConfig.from_toml(path)
         assert str(path) in str(info.value)
     path = tmp_path / "binary.toml"
     path.write_bytes(b"\xff\xfe\x00[")
     with pytest.raises(ValueError, match="not a UTF-8 text file"):
-        EpisodeConfig.from_toml(path)
+        SweepConfig.from_toml(path)
     long = tmp_path / "long.toml"
     long.write_text("[episode]\nduration = 1e9\n")
     assert "'duration' must be at most" in error_line(capsys, "run", "--config", str(long))

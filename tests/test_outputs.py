@@ -129,7 +129,7 @@ def short_episodes(monkeypatch):
     """`lwr dataset generate` with 0.2 s motions (the command has no duration option)."""
     from lwr_control import config
 
-    monkeypatch.setattr(config, "EpisodeConfig", partial(config.EpisodeConfig, duration=0.2))
+    monkeypatch.setattr(config, "SweepConfig", partial(config.SweepConfig, duration=0.2))
 
 
 def test_lwr_dataset_generate_continues_refuses_and_overwrites(tmp_path, capsys, short_episodes):

@@ -12,7 +12,7 @@ from pathlib import Path
 
 import pytest
 
-from lwr_control.config import EpisodeConfig
+from lwr_control.config import SweepConfig
 from lwr_control.tools.parallel import WorkerDied, map_on_stacks
 from perception.dataset import read_dataset, read_motion
 
@@ -28,12 +28,12 @@ def _die_on_one(stack, job):
 
 
 def test_results_come_back_in_job_order():
-    assert map_on_stacks(_square, [3, 1, 2, 5], EpisodeConfig(video=False), workers=2) == [9, 1, 4, 25]
+    assert map_on_stacks(_square, [3, 1, 2, 5], SweepConfig(video=False), workers=2) == [9, 1, 4, 25]
 
 
 def test_a_worker_that_dies_is_an_error_not_a_hang():
     with pytest.raises(WorkerDied, match="a worker process died"):
-        map_on_stacks(_die_on_one, [0, 1, 2, 3], EpisodeConfig(video=False), workers=2)
+        map_on_stacks(_die_on_one, [0, 1, 2, 3], SweepConfig(video=False), workers=2)
 
 
 class Started:

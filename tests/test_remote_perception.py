@@ -11,7 +11,7 @@ import pytest
 import zmq
 
 from lwr_control.cli import main
-from lwr_control.config import EpisodeConfig
+from lwr_control.config import SweepConfig
 from lwr_control.episode import DEFAULT_WEIGHTS, Stack
 from lwr_control.episode import run_episode
 from lwr_control.policies import Observation
@@ -19,7 +19,7 @@ from lwr_control.policies.remote import (PerceptionServer, RemoteForcing, Remote
                                           encode_frame, read_secret, secret_path, write_secret)
 from lwr_control.policies.cnn import CNNForcing
 
-SHORT = EpisodeConfig(duration=2.0, video=False)
+SHORT = SweepConfig(duration=2.0, video=False)
 
 
 @pytest.fixture(autouse=True)

@@ -1,7 +1,7 @@
 """The task-parameterized teacher: demonstrations on a grid, GMR over (s, T) -> F, the oracle policy."""
 import numpy as np
 
-from lwr_control.config import EpisodeConfig
+from lwr_control.config import SweepConfig
 from lwr_control.episode import Stack
 from lwr_control.tools.teaching import demo_starts, fit_teacher, record_demonstration
 from lwr_control.world import Layout
@@ -16,7 +16,7 @@ def test_demo_starts_cover_the_region_and_a_margin_around_it():
 
 
 def test_the_shipped_teacher_reproduces_a_demonstration_it_was_fitted_on():
-    stack = Stack(EpisodeConfig(video=False))
+    stack = Stack(SweepConfig(video=False))
     start = demo_starts(stack.layout)[12]  # the grid's centre
     demo = record_demonstration(stack, start)
     F_teacher = stack.teacher().predict(demo.s, demo.trash)
@@ -26,7 +26,7 @@ def test_the_shipped_teacher_reproduces_a_demonstration_it_was_fitted_on():
 
 
 def test_the_teacher_sweeps_trash_it_has_not_seen_into_the_dustpan():
-    stack = Stack(EpisodeConfig(video=False))
+    stack = Stack(SweepConfig(video=False))
     rng = np.random.default_rng(11)
     for ab in rng.uniform(0, 1, size=(2, 2)):
         summary = stack.run("teacher", "marker", stack.layout.region_point(*ab))
@@ -34,7 +34,7 @@ def test_the_teacher_sweeps_trash_it_has_not_seen_into_the_dustpan():
 
 
 def test_fitting_needs_successful_demonstrations():
-    stack = Stack(EpisodeConfig(duration=10.0, video=False))
+    stack = Stack(SweepConfig(duration=10.0, video=False))
     demo = record_demonstration(stack, Layout().region_point(0.5, 0.5))
     demo.success = False
     try:

@@ -3,20 +3,20 @@ import numpy as np
 import pytest
 import torch
 
-from lwr_control.config import EpisodeConfig
+from lwr_control.config import SweepConfig
 from lwr_control.episode import DEFAULT_WEIGHTS, Stack
 from lwr_control.policies import Observation
 from lwr_control.policies.cnn import CNNForcing
 
 
 def test_the_shipped_cnn_sweeps_the_marker_into_the_dustpan():
-    stack = Stack(EpisodeConfig(video=False))
+    stack = Stack(SweepConfig(video=False))
     summary = stack.run("cnn", "marker", stack.layout.region_point(0.4, 0.6))
     assert summary["success"] and summary["violations"] == 0 and summary["stop_reason"] is None, summary
 
 
 def test_the_policy_perceives_a_frame_then_forces_with_the_network_head_every_tick():
-    stack = Stack(EpisodeConfig(video=False))
+    stack = Stack(SweepConfig(video=False))
     world = stack.world("marker")
     world.reset(stack.q_home, stack.layout.region_point(0.5, 0.5))
     policy = CNNForcing(DEFAULT_WEIGHTS)
@@ -40,7 +40,7 @@ def test_missing_weights_are_named(tmp_path):
 
 
 def test_a_frame_without_the_trash_is_no_answer_and_keeps_the_last_position():
-    stack = Stack(EpisodeConfig(video=False))
+    stack = Stack(SweepConfig(video=False))
     world = stack.world("marker")
     world.reset(stack.q_home, stack.layout.region_point(0.5, 0.5))
     policy = CNNForcing(DEFAULT_WEIGHTS)
@@ -67,7 +67,7 @@ class _HidingCNN(CNNForcing):
 def test_a_lost_object_stops_the_arm_after_the_perception_timeout_a_moment_hidden_does_not(hidden, stops):
     from lwr_control.episode import run_episode
 
-    stack = Stack(EpisodeConfig(video=False, duration=3.0))
+    stack = Stack(SweepConfig(video=False, duration=3.0))
     world = stack.world("marker")
     # perception k sees the frame taken at (k - 1) / 30 s (pipelined): the last confident one is 28/30 s
     policy = _HidingCNN(world, 30, 30 + hidden - 1)

@@ -3,7 +3,7 @@ import mujoco
 import numpy as np
 import pytest
 
-from lwr_control.config import EpisodeConfig
+from lwr_control.config import SweepConfig
 from lwr_control.episode import Stack
 from lwr_control.episode.task import OUTSIDE_SPAN, home_configuration, trash_start
 from lwr_control.world import Layout, SweepWorld
@@ -139,7 +139,7 @@ def test_the_straight_line_misses_the_start_region():
     assert max(hx, gx) + blade_half_width < nearest_trash_edge
 
 
-SHORT = EpisodeConfig(duration=10.0, video=False)
+SHORT = SweepConfig(duration=10.0, video=False)
 
 
 def test_the_blade_pushes_trash_on_its_path_into_the_dustpan():
@@ -155,7 +155,7 @@ def test_trash_off_the_straight_path_stays_where_it_was():
 
 
 def test_the_same_episode_twice_is_identical_bit_for_bit(tmp_path):
-    stack = Stack(EpisodeConfig(duration=2.0, video=False))
+    stack = Stack(SweepConfig(duration=2.0, video=False))
     a = stack.run("teacher", "sponge", stack.layout.region_point(0.33, 0.68), out_dir=tmp_path / "a")
     b = stack.run("teacher", "sponge", stack.layout.region_point(0.33, 0.68), out_dir=tmp_path / "b")
     assert (tmp_path / "a" / "log.csv").read_bytes() == (tmp_path / "b" / "log.csv").read_bytes()

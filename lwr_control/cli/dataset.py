@@ -36,7 +36,7 @@ def add(sub) -> None:
 def run(args) -> int:
     import time
 
-    from ..config import EpisodeConfig
+    from ..config import SweepConfig
     from ..tools.datasets import DATASET_POLICY, generate
     from ..episode import DEFAULT_TEACHER, require_policy_files
 
@@ -48,7 +48,7 @@ def run(args) -> int:
         objects = args.objects or args.object or "marker"
         report = generate(args.out, args.motions, objects, args.seed, region=args.region,
                           backgrounds=args.backgrounds,
-                          config=EpisodeConfig(video=False), workers=args.workers, teacher_path=teacher,
+                          config=SweepConfig(video=False), workers=args.workers, teacher_path=teacher,
                           progress=progress, overwrite=args.overwrite)
     finally:
         bar.close()

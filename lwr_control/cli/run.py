@@ -54,22 +54,21 @@ def run(args) -> int:
     from perception.outputs import prepare_folder
     from safety import StopServer
 
-    from ..config import EpisodeConfig
+    from ..config import SweepConfig
     from ..episode import DEFAULT_TEACHER, Stack, default_weights
     from ..world.trash import trash_spec
     from ..episode.events import after_end
     from ..episode.recorder import OUTPUTS as RUN_OUTPUTS
     from ..episode.task import trash_start
-    from ..world import Layout
 
-    config = (EpisodeConfig.from_toml(args.config, duration=args.duration) if args.config
-              else EpisodeConfig(**({"duration": args.duration} if args.duration is not None else {})))
+    config = (SweepConfig.from_toml(args.config, duration=args.duration) if args.config
+              else SweepConfig(**({"duration": args.duration} if args.duration is not None else {})))
     if config.duration > MAX_DURATION_S:
         raise ValueError(f"config file {args.config}: field 'duration' must be at most {MAX_DURATION_S:g} s, "
                          f"got {config.duration:g}")
     if args.no_video:
         config = replace(config, video=False)
-    start = trash_start(Layout(), np.random.default_rng(args.seed), trash_xy=args.trash_xy, trash_rel=args.trash_rel)
+    start = trash_start(config.scene, np.random.default_rng(args.seed), trash_xy=args.trash_xy, trash_rel=args.trash_rel)
     out = args.out or Path("runs") / datetime.now().strftime("%Y%m%d-%H%M%S")
     disturbances, faults = args.disturb, args.fault
     for option, events in (("--disturb", disturbances), ("--fault", faults)):

@@ -76,7 +76,7 @@ class Fault:
 
 def after_end(t: float, config) -> bool:
     """Whether an event at t seconds falls after the last control tick of an episode of `config`
-    (an EpisodeConfig): the loop acts at the first tick at or after t, so it would never happen."""
+    (an SweepConfig): the loop acts at the first tick at or after t, so it would never happen."""
     return math.ceil(t / config.control_dt - 1e-9) >= config.n_ticks
 
 

@@ -9,12 +9,12 @@ from dmp import TaskParameterizedGMR
 from perception.shipped import MARKER, SHIPPED_CONVRNN, shipped_weights
 from safety import SafetyGate, WorkspaceBox, WorkspaceCheck, lwr4plus_limits
 
-from ..config import EpisodeConfig
+from ..config import SweepConfig
 from ..ik import IK
 from ..policies import DemoForcing, Policy, TeacherForcing, ZeroForcing
 from ..policies.demonstrator import sweep_demonstration
 from ..robot import LWR_URDF
-from ..world import Layout, SweepWorld
+from ..world import SweepWorld
 from .hooks import EXTRA_COLUMNS, Faults, PerceptionScore, Pushes, Recording, TeacherComparison, TickObserver, Timer
 from .plots import plot_forcing
 from .recorder import EpisodeRecorder
@@ -48,7 +48,7 @@ def require_policy_files(policy: str, teacher_path, weights_path) -> None:
         raise ValueError(f"weights file not found: {weights_path} (train one with 'lwr train{model}')")
 
 
-def run_episode(world: SweepWorld, ik: IK, gate: SafetyGate, policy: Policy, config: EpisodeConfig, q_home: np.ndarray,
+def run_episode(world: SweepWorld, ik: IK, gate: SafetyGate, policy: Policy, config: SweepConfig, q_home: np.ndarray,
                 trash_xy, *, recorder=None, progress=None, on_tick=None, disturbances=(), faults=(),
                 realtime: bool = False, timing: dict | None = None, reference: Policy | None = None) -> dict:
     """One sweep from the home configuration with the usual hooks; returns its summary.
@@ -74,16 +74,15 @@ def run_episode(world: SweepWorld, ik: IK, gate: SafetyGate, policy: Policy, con
 class Stack:
     """IK, home pose, a world per object and the teacher, for any number of episodes."""
 
-    def __init__(self, config: EpisodeConfig = EpisodeConfig(), layout: Layout = Layout(),
-                 teacher_path: str | Path = DEFAULT_TEACHER, weights_path: str | Path | None = None,
+    def __init__(self, config: SweepConfig = SweepConfig(), teacher_path: str | Path = DEFAULT_TEACHER, weights_path: str | Path | None = None,
                  remote: str | None = None):
         """`remote`: the endpoint of a perception server (`lwr perception-server`) that hosts the
         camera-driven policy; None runs it in this process. `weights_path` None: each camera-driven
         policy's shipped weights (default_weights)."""
-        self.config, self.layout = config, layout
+        self.config, self.layout = config, config.scene
         self.remote = remote
-        self.ik = IK.from_urdf(LWR_URDF, "tool")
-        self.q_home = home_configuration(self.ik, layout)
+        self.ik = IK.from_urdf(LWR_URDF, "tool", config.ik)
+        self.q_home = home_configuration(self.ik, self.layout)
         self.ik.posture = self.q_home
         self.teacher_path = Path(teacher_path)
         self.weights_path = None if weights_path is None else Path(weights_path)
@@ -126,7 +125,7 @@ class Stack:
         if name == "cnn":  # guided by the camera alone; torch is imported only for it
             from ..policies.cnn import CNNForcing
 
-            return CNNForcing(self.weights_for("cnn", object_name))
+            return CNNForcing(self.weights_for("cnn", object_name), self.config.filter)
         if name == "convrnn":  # the thesis' first network (Fig. 2.6), camera alone
             from ..policies.convrnn import ConvRNNForcing
 

@@ -24,7 +24,7 @@ import numpy as np
 from dmp import DMP
 from safety import Command, audit_commands
 
-from ..config import EpisodeConfig
+from ..config import SweepConfig
 from ..ik import IK, tool_pose
 from ..policies import Observation, Percept, Policy
 from ..world import SweepWorld
@@ -32,7 +32,7 @@ from .events import FaultKind, PerceptionCrash
 from .frame_pipeline import Frame, FramePipeline
 
 
-def make_dmp(config: EpisodeConfig) -> DMP:
+def make_dmp(config: SweepConfig) -> DMP:
     return DMP(n_dims=3, K=config.dmp_K, tau=config.dmp_tau, alpha=config.dmp_alpha,
                angular=[False, False, True])
 
@@ -106,7 +106,7 @@ class Episode:
     standstill); `summary()` is the task's account, the gate's and the hooks'. `run()` does all.
     """
 
-    def __init__(self, world: SweepWorld, ik: IK, gate, policy: Policy, config: EpisodeConfig, q_home: np.ndarray,
+    def __init__(self, world: SweepWorld, ik: IK, gate, policy: Policy, config: SweepConfig, q_home: np.ndarray,
                  task: Task, hooks=(), realtime: bool = False):
         self.world, self.ik, self.gate, self.policy, self.config = world, ik, gate, policy, config
         self.q_home, self.task, self.realtime = q_home, task, realtime

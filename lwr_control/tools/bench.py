@@ -28,7 +28,7 @@ import ruckig
 
 from safety import lwr4plus_limits
 
-from ..config import EpisodeConfig
+from ..config import SweepConfig
 from ..episode import Stack
 from ..episode.hooks import latency_stats
 from ..ik import tool_pose
@@ -186,7 +186,7 @@ def run_episode_benchmark(stack: Stack, policy: str = POLICY) -> dict:
 def run_benchmarks() -> dict:
     logging.disable(logging.WARNING)
     load_start = os.getloadavg()
-    stack = Stack(EpisodeConfig(video=True))
+    stack = Stack(SweepConfig(video=True))
     result = {"ik_step_us": bench_ik_step(stack), "baseline_ruckig_plus_pinocchio_us": bench_baseline(stack),
               "tick_us": bench_control_tick(stack)}
     result.update(run_episode_benchmark(stack))

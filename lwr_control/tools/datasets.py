@@ -30,10 +30,9 @@ import numpy as np
 from perception.dataset import N_COLUMNS, MotionWriter
 from perception.outputs import prepare_folder
 
-from ..config import EpisodeConfig
+from ..config import SweepConfig
 from ..episode import DEFAULT_TEACHER, Stack
 from ..episode.task import sample_relative
-from ..world import Layout
 from ..world.trash import trash_spec
 from .parallel import map_on_stacks
 
@@ -100,7 +99,7 @@ def motion_objects(objects: Sequence[str], motions: int, rng: np.random.Generato
 
 
 def dataset_settings(motions: int, objects: Sequence[str], seed: int, region: str, backgrounds: bool,
-                     config: EpisodeConfig, teacher_path) -> dict:
+                     config: SweepConfig, teacher_path) -> dict:
     """What defines a generated dataset (its dataset.json): the options, the teacher file's digest
     and the episode settings that shape the frames and rows."""
     episode = {k: v for k, v in asdict(config).items() if k not in ("video", "pipelined_frames")}
@@ -109,7 +108,7 @@ def dataset_settings(motions: int, objects: Sequence[str], seed: int, region: st
 
 
 def generate(out: str | Path, motions: int, objects: str | Sequence[str], seed: int, region: str = "inside",
-             backgrounds: bool = False, config: EpisodeConfig = EpisodeConfig(video=False), workers: int = 2,
+             backgrounds: bool = False, config: SweepConfig = SweepConfig(video=False), workers: int = 2,
              teacher_path=DEFAULT_TEACHER, progress=None, overwrite: bool = False) -> dict:
     """Record `motions` teacher episodes with starts (and, for several objects, objects) drawn from `seed`;
     `overwrite` removes a dataset of other settings from `out` first (else it is refused)."""
@@ -124,7 +123,7 @@ def generate(out: str | Path, motions: int, objects: str | Sequence[str], seed: 
     prepare_folder(out, OUTPUTS, overwrite, "dataset", MANIFEST,
                    dataset_settings(motions, objects, seed, region, backgrounds, config, teacher_path))
     rng = np.random.default_rng(seed)
-    layout = Layout()
+    layout = config.scene
     starts = [layout.region_point(*sample_relative(rng, region)) for _ in range(motions)]
     chosen = motion_objects(objects, motions, rng)
     jobs = [(str(out), i, start, chosen[i], seed, backgrounds) for i, start in enumerate(starts)]

@@ -11,7 +11,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..config import EpisodeConfig
+from ..config import SweepConfig
 from ..episode import DEFAULT_TEACHER, POLICIES, Stack, default_weights, require_policy_files
 from ..episode.events import Disturbance
 from ..episode.task import sample_relative
@@ -90,7 +90,7 @@ def _run_one(stack: Stack, job) -> dict:
 
 
 def evaluate(policy: str, episodes: int, seed: int, objects: list[str], region: str = "inside",
-             config: EpisodeConfig = EpisodeConfig(video=False), workers: int = 2, teacher_path=DEFAULT_TEACHER,
+             config: SweepConfig = SweepConfig(video=False), workers: int = 2, teacher_path=DEFAULT_TEACHER,
              progress=None, weights_path=None, disturb_rate: float = 0.0) -> dict:
     """Run the episodes (in `workers` processes) and summarise them; `disturb_rate` pushes per second
     (see draw_pushes) move the trash while the arm approaches it. `weights_path` None: every
@@ -101,7 +101,7 @@ def evaluate(policy: str, episodes: int, seed: int, objects: list[str], region: 
         raise ValueError(f"unknown policy {policy!r}; known: {', '.join(POLICIES)}")
     for name in objects:
         require_policy_files(policy, teacher_path, weights_path or default_weights(policy, name))
-    specs = draw_episodes(episodes, seed, objects, region, Layout(), disturb_rate)
+    specs = draw_episodes(episodes, seed, objects, region, config.scene, disturb_rate)
     t0 = time.perf_counter()
     results = map_on_stacks(_run_one, [(policy, spec) for spec in specs], config, workers=workers,
                             teacher_path=teacher_path, progress=progress, weights_path=weights_path)

@@ -20,7 +20,7 @@ from concurrent.futures import ProcessPoolExecutor
 from concurrent.futures.process import BrokenProcessPool
 from contextlib import contextmanager
 
-from ..config import EpisodeConfig
+from ..config import SweepConfig
 from ..episode import DEFAULT_TEACHER, DEFAULT_WEIGHTS, Stack
 
 _STACK: Stack | None = None
@@ -29,7 +29,7 @@ _PR_SET_PDEATHSIG = 1   # linux/prctl.h
 STOP_GRACE_S = 2.0      # a worker's SIGTERM unwinds within one control tick; SIGKILL after this
 
 
-def _init(config: EpisodeConfig, paths: dict, func) -> None:
+def _init(config: SweepConfig, paths: dict, func) -> None:
     global _STACK, _FUNC
     # one core per worker: OpenMP threads (torch's) spinning beside the other worker and the
     # software renderer made some episodes 7x slower
@@ -37,7 +37,7 @@ def _init(config: EpisodeConfig, paths: dict, func) -> None:
     _STACK, _FUNC = Stack(config, **paths), func
 
 
-def _init_worker(parent_pid: int, config: EpisodeConfig, paths: dict, func) -> None:
+def _init_worker(parent_pid: int, config: SweepConfig, paths: dict, func) -> None:
     _die_with_parent(parent_pid)
     _init(config, paths, func)
     # only now: a SIGTERM while the stack is built ends the worker by the default action, silently
@@ -103,7 +103,7 @@ def _stop(pool: ProcessPoolExecutor) -> None:
     pool.shutdown(wait=True)
 
 
-def map_on_stacks(func, jobs: list, config: EpisodeConfig, workers: int = 2, teacher_path=DEFAULT_TEACHER,
+def map_on_stacks(func, jobs: list, config: SweepConfig, workers: int = 2, teacher_path=DEFAULT_TEACHER,
                   progress=None, weights_path=DEFAULT_WEIGHTS) -> list:
     """[func(stack, job) for job in jobs], in job order; func must be a module-level function.
 

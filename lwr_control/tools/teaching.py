@@ -20,7 +20,7 @@ import numpy as np
 from dmp import TaskParameterizedGMR
 from perception.outputs import atomic_write, prepare_file
 
-from ..config import EpisodeConfig
+from ..config import SweepConfig
 from ..episode import Stack
 from ..world import Layout
 from .parallel import map_on_stacks
@@ -67,11 +67,11 @@ def fit_teacher(demos: list[Demonstration], n_components: int = 20, seed: int = 
                        [d.F[::every] for d in good])
 
 
-def teach(out: str | Path, config: EpisodeConfig = EpisodeConfig(video=False), per_side: int = 5,
+def teach(out: str | Path, config: SweepConfig = SweepConfig(video=False), per_side: int = 5,
           n_components: int = 20, seed: int = 0, workers: int = 2, progress=None, overwrite: bool = False) -> dict:
     """Record the demonstrations, fit the teacher, write it to `out` (atomically); a report.
     An existing `out` is refused before any demonstration, unless `overwrite`."""
-    starts = demo_starts(Layout(), per_side)
+    starts = demo_starts(config.scene, per_side)
     out = prepare_file(out, overwrite)
     demos = map_on_stacks(record_demonstration, list(starts), config, workers=workers, progress=progress)
     teacher = fit_teacher(demos, n_components=n_components, seed=seed)

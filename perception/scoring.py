@@ -75,6 +75,11 @@ def predict_motion(predictor: Predictor, motion: Motion, frame_stride: int = 1, 
                             np.concatenate(confidences))
 
 
+def forcing_accuracy(mae: Sequence[float], denominators: Sequence[float]) -> list[float]:
+    """Eq. (3.2) per term: 100 * (1 - MAE_j / D_j), D_j the mean |F_j| of the training set."""
+    return [100.0 * (1.0 - float(e) / float(d)) for e, d in zip(mae, denominators)]
+
+
 def score_set(predictions: Sequence[MotionPrediction], denominator: np.ndarray) -> dict:
     """Tables 3.1 / 3.2 for one set of motions."""
     forcing_error = np.mean(np.concatenate([np.abs(p.forcing - p.true_forcing) for p in predictions]), axis=0)
@@ -82,7 +87,7 @@ def score_set(predictions: Sequence[MotionPrediction], denominator: np.ndarray) 
               "frames": int(sum(len(p.frames) for p in predictions)),
               "position_px": None, "position_accuracy": None,
               "forcing_error": forcing_error.tolist(),
-              "forcing_accuracy": ((1.0 - forcing_error / denominator) * 100.0).tolist(),
+              "forcing_accuracy": forcing_accuracy(forcing_error, denominator),
               "forcing_denominator": denominator.tolist(),
               "confidence": _quantiles(np.concatenate([p.confidence for p in predictions]))}
     if all(p.true_position is not None for p in predictions):

@@ -176,3 +176,12 @@ def test_train_runs_the_stages_from_the_command_line_and_resumes(tmp_path):
     assert all(stage["epochs_run"] == 0 for stage in again["stages"].values()), again["stages"]
     bad = lwr("train", "--data", str(tmp_path / "ds"), "--out", str(tmp_path / "x"), "--stages", "warmup")
     assert bad.returncode == 2 and "unknown stage" in bad.stderr
+
+
+def test_help_shows_every_default_once():
+    r = lwr("eval", "--help")
+    assert r.returncode == 0
+    text = " ".join(r.stdout.split())
+    assert "number of episodes (default: 20)" in text and "(default: 0)" in text
+    assert "processes (default 2)" in text and "(default 2) (default" not in text
+    assert "{cnn,convrnn,teacher,demo,straight}" in text  # the choices are the policies the stack knows

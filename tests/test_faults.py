@@ -3,7 +3,7 @@ import pytest
 
 from lwr_control.config import SweepConfig
 from lwr_control.episode import Stack
-from lwr_control.episode.events import Disturbance, Fault
+from lwr_control.events import Disturbance, Fault
 
 
 @pytest.fixture(scope="module")

@@ -6,7 +6,7 @@ import pytest
 
 from lwr_control.config import SweepConfig
 from lwr_control.episode import Stack
-from lwr_control.episode.events import Fault
+from lwr_control.events import Fault
 from safety import SafetyGate, WorkspaceBox, WorkspaceCheck, fault, lwr4plus_limits
 from safety.checks import FollowingErrorCheck
 

@@ -9,7 +9,7 @@ from dmp import TaskParameterizedGMR
 from lwr_control import cli
 from lwr_control.cli.common import print_json
 from lwr_control.config import SweepConfig
-from lwr_control.episode.events import after_end
+from lwr_control.events import after_end
 from lwr_control.episode import DEFAULT_TEACHER
 from lwr_control.tools.replay import load_joint_path
 from perception.dataset import read_motion

@@ -6,7 +6,7 @@ import signal
 import sys
 
 from . import bench, dataset, evaluate, ik, perceive, perception_server, replay, run, score, stop, teach, train
-from .common import EPILOG
+from .common import EPILOG, Parser
 
 COMMANDS = {"run": run, "perception-server": perception_server, "stop": stop, "ik": ik, "teach": teach,
             "eval": evaluate, "dataset": dataset, "replay": replay, "train": train, "score": score,
@@ -17,7 +17,7 @@ def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="lwr", epilog=EPILOG,
         description="Vision-guided DMP sweeping with a simulated KUKA LWR 4+: run episodes, solve IK, benchmark.")
-    sub = parser.add_subparsers(dest="command", metavar="COMMAND")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=Parser)
     for command in COMMANDS.values():
         command.add(sub)
     return parser

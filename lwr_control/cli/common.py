@@ -8,9 +8,30 @@ import math
 import signal
 import sys
 
+from ..policies import POLICIES
+
 EPILOG = "Run 'lwr COMMAND --help' for the options of a command."
-POLICY_CHOICES = ["cnn", "convrnn", "teacher", "demo", "straight"]
+POLICY_CHOICES = list(POLICIES)
 MAX_DURATION_S = 3600.0  # an hour of simulated time: far past any sweep, and it still ends
+
+
+class DefaultsFormatter(argparse.HelpFormatter):
+    """Shows an option's default after its help, unless the help already says it."""
+
+    def _get_help_string(self, action):
+        text = action.help or ""
+        unset = action.default is None or action.default is False or action.default == argparse.SUPPRESS
+        if not action.option_strings or unset or "default" in text:
+            return text
+        return text + " (default: %(default)s)"
+
+
+class Parser(argparse.ArgumentParser):
+    """Every command's parser: defaults shown in --help."""
+
+    def __init__(self, *args, **kwargs):
+        kwargs.setdefault("formatter_class", DefaultsFormatter)
+        super().__init__(*args, **kwargs)
 
 
 # Option types: argparse reports their ArgumentTypeError as "argument --OPTION: message", exit 2.

@@ -25,7 +25,8 @@ def add(sub) -> None:
     gen.add_argument("--overwrite", action="store_true",
                      help="replace the dataset in --out (else one of other settings is refused)")
     gen.add_argument("--seed", type=seed_int, default=0, help="seed of the start positions (default 0)")
-    gen.add_argument("--region", default="inside", choices=["inside", "outside", "all"])
+    gen.add_argument("--region", default="inside", choices=["inside", "outside", "all"],
+                     help="where the starts are drawn: inside the region, in a ring around it, or both")
     gen.add_argument("--backgrounds", action="store_true",
                      help="also render every frame without the trash (DIR/<motion>/backgrounds/), for augmentation")
     gen.add_argument("--teacher", type=Path, help="teacher file (default: the one shipped in the package)")

@@ -10,11 +10,11 @@ def add(sub) -> None:
     ev = sub.add_parser("eval", help="evaluate a policy over many seeded episodes",
                         description="Run N episodes drawn from --seed (start positions, objects) on both cores "
                                     "and print the success rate, per-episode results, safety counts and timing.")
-    ev.add_argument("--policy", default="teacher", choices=POLICY_CHOICES)
-    ev.add_argument("--episodes", type=positive_int, default=20)
-    ev.add_argument("--seed", type=seed_int, default=0)
+    ev.add_argument("--policy", default="teacher", choices=POLICY_CHOICES, help="the policy to evaluate")
+    ev.add_argument("--episodes", type=positive_int, default=20, help="number of episodes")
+    ev.add_argument("--seed", type=seed_int, default=0, help="seed of the starts, objects and pushes")
     ev.add_argument("--objects", default=["marker"], type=object_names,
-                    help="comma-separated object names (drawn per episode)")
+                    help="comma-separated object names, one drawn per episode (default marker)")
     ev.add_argument("--region", default="inside", choices=["inside", "outside", "all"],
                     help="where the starts are drawn: inside the region, in a ring around it, or both")
     ev.add_argument("--disturb-rate", type=non_negative_float, default=0.0, metavar="R",

@@ -8,7 +8,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..episode.events import Disturbance, Fault
+from ..events import Disturbance, Fault
 from .common import (MAX_DURATION_S, POLICY_CHOICES, add_trash_options, duration_s, parsed_by, print_json, progress_bar,
                      seed_int, signals_call)
 
@@ -57,7 +57,7 @@ def run(args) -> int:
     from ..config import SweepConfig
     from ..episode import DEFAULT_TEACHER, Stack, default_weights
     from ..world.trash import trash_spec
-    from ..episode.events import after_end
+    from ..events import after_end
     from ..episode.recorder import OUTPUTS as RUN_OUTPUTS
     from ..episode.task import trash_start
 

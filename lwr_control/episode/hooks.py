@@ -8,9 +8,9 @@ import numpy as np
 from perception import from_normalized, to_normalized
 from perception.coords import PIXELS_200_PER_UNIT
 
+from ..events import BLOCKED_JOINT, TARGET_JUMP, Disturbance, Fault, FaultKind
 from ..ik import planar_pose
 from ..policies import Observation, Policy
-from .events import BLOCKED_JOINT, TARGET_JUMP, Disturbance, Fault, FaultKind
 from .stepper import Episode, Hook, Tick
 
 EXTRA_COLUMNS = (["t", "x_ref", "y_ref", "yaw_ref", "tool_yaw"] + [f"q{i}_cmd" for i in range(1, 8)]
@@ -72,7 +72,7 @@ class Recording(Hook):
 
     def __init__(self, recorder):
         self.recorder = recorder
-        self.wants_frames = bool(getattr(recorder, "wants_frames", False))
+        self.wants_frames = recorder.wants_frames
 
     def before_step(self, episode: Episode, k: int) -> None:
         self._q, self._T = episode.world.q, episode.world.tool_pose()  # before this tick's command

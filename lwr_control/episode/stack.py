@@ -11,7 +11,7 @@ from safety import SafetyGate, WorkspaceBox, WorkspaceCheck, lwr4plus_limits
 
 from ..config import SweepConfig
 from ..ik import IK
-from ..policies import DemoForcing, Policy, TeacherForcing, ZeroForcing
+from ..policies import POLICIES, DemoForcing, Policy, TeacherForcing, ZeroForcing
 from ..policies.demonstrator import sweep_demonstration
 from ..robot import LWR_URDF
 from ..world import SweepWorld
@@ -25,7 +25,6 @@ DATA_DIR = Path(__file__).resolve().parents[1] / "data"
 DEFAULT_TEACHER = DATA_DIR / "teacher.npz"
 DEFAULT_WEIGHTS = shipped_weights("marker")
 DEFAULT_CONVRNN_WEIGHTS = SHIPPED_CONVRNN
-POLICIES = ("straight", "demo", "teacher", "cnn", "convrnn")
 
 
 def default_weights(policy: str, object_name: str = MARKER) -> Path | None:

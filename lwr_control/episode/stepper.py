@@ -25,10 +25,10 @@ from dmp import DMP
 from safety import Command, audit_commands
 
 from ..config import SweepConfig
+from ..events import FaultKind, PerceptionCrash
 from ..ik import IK, tool_pose
 from ..policies import Observation, Percept, Policy
 from ..world import SweepWorld
-from .events import FaultKind, PerceptionCrash
 from .frame_pipeline import Frame, FramePipeline
 
 

@@ -4,4 +4,7 @@ are imported where they are made."""
 from .base import Observation, Percept, Policy
 from .oracle import DemoForcing, TeacherForcing, ZeroForcing
 
-__all__ = ["DemoForcing", "Observation", "Percept", "Policy", "TeacherForcing", "ZeroForcing"]
+POLICIES = ("cnn", "convrnn", "teacher", "demo", "straight")
+"""Every policy by the name the command line and the Stack know it by, the camera-driven ones first."""
+
+__all__ = ["POLICIES", "DemoForcing", "Observation", "Percept", "Policy", "TeacherForcing", "ZeroForcing"]

@@ -13,8 +13,8 @@ import numpy as np
 
 from ..config import SweepConfig
 from ..episode import DEFAULT_TEACHER, POLICIES, Stack, default_weights, require_policy_files
-from ..episode.events import Disturbance
 from ..episode.task import sample_relative
+from ..events import Disturbance
 from ..world import Layout
 from .parallel import map_on_stacks
 

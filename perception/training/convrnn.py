@@ -42,6 +42,7 @@ from torch import nn
 from ..coords import PIXELS_200_PER_UNIT
 from ..models import ConvRNN
 from ..outputs import atomic_write, write_json
+from ..scoring import forcing_accuracy
 from ..weights import save_npz
 from .checkpoints import checkpoint_path
 from .convrnn_config import STAGES, ConvRNNTrainConfig
@@ -86,9 +87,9 @@ def evaluate(model: ConvRNN, probe: nn.Linear, data: FrameDataset, batch_size: i
             "forcing_mae_F3": float(f_err[2])}
 
 
-def forcing_accuracy(metrics: dict, denominators: Sequence[float]) -> list[float]:
-    """Eq. (3.2) per term: 100 * (1 - MAE_j / D_j), D_j the mean |F_j| of the training set."""
-    return [100.0 * (1.0 - metrics[f"forcing_mae_F{j + 1}"] / d) for j, d in enumerate(denominators)]
+def term_accuracy(metrics: dict, denominators: Sequence[float]) -> list[float]:
+    """Eq. (3.2) of the metrics' forcing errors (perception/scoring.py)."""
+    return forcing_accuracy([metrics[f"forcing_mae_F{j + 1}"] for j in range(len(denominators))], denominators)
 
 
 class ConvRNNStages:
@@ -194,8 +195,8 @@ def _report(model: ConvRNN, probe: nn.Linear, config: ConvRNNTrainConfig, sets: 
         "metrics": val_metrics,
         "training_metrics": train_metrics,
         "forcing_accuracy": {"denominators": denominators,
-                             "training": forcing_accuracy(train_metrics, denominators) if train_metrics else None,
-                             "validation": forcing_accuracy(val_metrics, denominators) if val_metrics else None},
+                             "training": term_accuracy(train_metrics, denominators) if train_metrics else None,
+                             "validation": term_accuracy(val_metrics, denominators) if val_metrics else None},
         "split": sets.split(),
         "samples": {"train": len(sets.train), "validation": len(sets.val), "load_seconds": sets.load_seconds},
         "seconds_this_run": time.perf_counter() - t_total,

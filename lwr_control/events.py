@@ -11,7 +11,7 @@ from enum import StrEnum
 
 
 class FaultKind(StrEnum):
-    """What an injected fault breaks (hooks.py Faults switches it on)."""
+    """What an injected fault breaks (episode/hooks.py: Faults switches it on)."""
 
     CAMERA_FREEZE = "camera-freeze"        # no new frame: the perception ages until the watchdog stops
     PERCEPTION_NAN = "perception-nan"      # the perception gives NaN

@@ -19,7 +19,13 @@ from .world.layout import Layout
 
 # the filters' protections stay on: without them a frame that does not show the trash, or a jump
 # no object makes, would steer the arm
-MIN_CONFIDENCE = 0.1  # a flat map's window mass is 0.042 (perception/filters.py)
+FILTER_BOUNDS = {
+    "min_confidence": (0.1, 1.0),   # a flat map's window mass is 0.042 (perception/filters.py)
+    "max_jump_px": (0.5, 50.0),     # pixels of a 200x200 frame: a larger bound rejects no jump
+    "confirm_frames": (2, 30),      # one frame would confirm any jump at once
+    "max_rejections": (2, 60),      # two seconds of 30 Hz frames at most before a new fix is taken
+}
+MAX_TABLE_M = 1.5  # the table's corners, from the base: the LWR 4+ reaches less than 1 m
 
 
 @dataclass(frozen=True)
@@ -46,7 +52,7 @@ class SweepConfig:
     duration: float = 10.0       # s of simulated time
     control_dt: float = 0.002    # s, 500 Hz control
     physics_dt: float = 0.002    # s, MuJoCo step
-    camera_fps: float = 30.0     # camera frames per second (must divide the control rate)
+    camera_fps: float = 30.0     # camera frames per second, at most the control rate
     dmp_K: float = 300.0         # DMP stiffness; D is critical
     dmp_tau: float = 6.0         # s, DMP temporal scale
     dmp_alpha: float = 5.0       # canonical decay: s = exp(-alpha t / tau)
@@ -73,6 +79,7 @@ class SweepConfig:
                 raise ValueError(f"config field {name!r} must be a {kind.__name__}, got {getattr(self, name)!r}")
         self._check_rates()
         self._check_filters()
+        self._check_scene()
 
     def _check_rates(self) -> None:
         rate = 1.0 / self.control_dt
@@ -80,6 +87,14 @@ class SweepConfig:
             raise ValueError(f"config field 'control_dt' ({self.control_dt}) must give a whole rate in Hz")
         if self.camera_fps > rate:
             raise ValueError(f"config field 'camera_fps' ({self.camera_fps}) exceeds the control rate ({rate:g} Hz)")
+        ticks = round(self.gate.following_time / self.control_dt)
+        if ticks < 1 or ticks * self.control_dt > 0.1:
+            raise ValueError(f"config field 'gate.following_time' ({self.gate.following_time}) must span 1 to "
+                             f"{int(0.1 / self.control_dt)} control ticks")
+        frame_age = (2.0 if self.pipelined_frames else 1.0) / self.camera_fps  # the oldest a fresh frame is
+        if self.perception_timeout <= frame_age:
+            raise ValueError(f"config field 'perception_timeout' ({self.perception_timeout}) must exceed the age of "
+                             f"a frame at {self.camera_fps:g} Hz ({frame_age:.3f} s): every run would stop")
         substeps = self.control_dt / self.physics_dt
         if abs(substeps - round(substeps)) > 1e-9 or round(substeps) < 1:
             raise ValueError(f"config field 'control_dt' ({self.control_dt}) must be a whole multiple of "
@@ -90,9 +105,17 @@ class SweepConfig:
             if getattr(self.filter, name) is not True:
                 raise ValueError(f"config field 'filter.{name}' cannot be switched off: it keeps frames that do "
                                  "not show the trash from steering the arm")
-        if not self.filter.min_confidence >= MIN_CONFIDENCE:
-            raise ValueError(f"config field 'filter.min_confidence' = {self.filter.min_confidence!r} is outside its "
-                             f"hard bound [{MIN_CONFIDENCE}, 1]: a lower gate passes frames without the trash")
+        for name, (lower, upper) in FILTER_BOUNDS.items():
+            value = getattr(self.filter, name)
+            if not lower <= value <= upper:
+                raise ValueError(f"config field 'filter.{name}' = {value!r} is outside its hard bound "
+                                 f"[{lower:g}, {upper:g}]: beyond it a jump or a frame without the trash steers the arm")
+
+    def _check_scene(self) -> None:
+        for name in ("table_min", "table_max"):
+            if not all(math.isfinite(v) and abs(v) <= MAX_TABLE_M for v in getattr(self.scene, name)):
+                raise ValueError(f"config field 'scene.{name}' must lie within {MAX_TABLE_M} m of the base: the "
+                                 "table bounds the workspace box")
 
     @property
     def control_rate(self) -> int:
@@ -112,8 +135,8 @@ class SweepConfig:
 
     @classmethod
     def from_toml(cls, path: str | Path, **overrides) -> "SweepConfig":
-        """Read the [episode] and [gate] tables of a TOML file; keyword overrides of episode fields win
-        (e.g. from the command line)."""
+        """Read the [episode], [gate], [ik], [filter] and [scene] tables of a TOML file; keyword overrides
+        of episode fields win (e.g. from the command line)."""
         path = Path(path)
         try:
             document = tomllib.loads(path.read_text())

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import logging
 import math
-import threading
+from collections import deque
 from collections.abc import Mapping
 from dataclasses import dataclass
 
@@ -143,8 +143,9 @@ class SafetyGate:
         self._v_goal_last = self._zeros
         self._state = JointState(q0, self._zeros, self._zeros)
         self._ticks = 0
-        self._lock = threading.Lock()
-        self._request: str | None = None
+        # stop requests from any thread or a signal handler: a deque's append and popleft need no
+        # lock, and a lock here could deadlock a handler that interrupts the loop inside step
+        self._requests: deque[str] = deque()
         self._stop: _Stop | None = None
         self._reasons: tuple[str, ...] = ()
         self.last_stop: StopRecord | None = None
@@ -172,9 +173,7 @@ class SafetyGate:
 
     def stop(self, reason: str = "stop button") -> None:
         """Request a controlled stop (IEC 60204-1 category 2), latched until ``reset()``."""
-        with self._lock:
-            if self._request is None:
-                self._request = str(reason)
+        self._requests.append(str(reason))
         logger.warning("safety gate: stop requested (%s)", reason)
 
     def reset(self) -> bool:
@@ -184,13 +183,12 @@ class SafetyGate:
         was latched). The rate check then measures the next target from the
         standstill position.
         """
-        with self._lock:
-            if self._request is not None or (self._stop is not None and self._stop.record is None):
-                logger.warning("safety gate: reset refused, the arm is not at standstill")
-                return False
-            if self._stop is None:
-                return True
-            self._stop = None
+        if self._requests or (self._stop is not None and self._stop.record is None):
+            logger.warning("safety gate: reset refused, the arm is not at standstill")
+            return False
+        if self._stop is None:
+            return True
+        self._stop = None
         for check in (*self.target_checks, *self.measurement_checks):
             check.rearm(self._state.q)
         logger.info("safety gate: reset, following targets again")
@@ -217,8 +215,10 @@ class SafetyGate:
             return self._stop_tick()
 
     def _step(self, q_target, v_target, ages, measured) -> Command:
-        with self._lock:
-            request, self._request = self._request, None
+        request = None
+        while self._requests:  # the first request names the stop; later ones find it latched
+            reason = self._requests.popleft()
+            request = reason if request is None else request
         if self._stop is None and request is not None:
             self._latch("stop", request, None)
         t = self.time + self.dt

@@ -103,3 +103,18 @@ def test_a_part_that_would_switch_a_protection_off_or_break_the_rates_is_refused
     with pytest.raises(ValueError, match=message) as error:
         SweepConfig.from_toml(path)
     assert str(path) in str(error.value)
+
+
+@pytest.mark.parametrize("text, message", [
+    ("[filter]\nconfirm_frames = 1\n", "'filter.confirm_frames' = 1 is outside its hard bound"),
+    ("[filter]\nmax_rejections = 1\n", "'filter.max_rejections' = 1 is outside its hard bound"),
+    ("[filter]\nmax_jump_px = 1e9\n", "'filter.max_jump_px' = 1000000000.0 is outside its hard bound"),
+    ("[scene]\ntable_min = [-1e9, -0.75]\n", "'scene.table_min' must lie within 1.5 m"),
+    ("[episode]\nperception_timeout = 0.05\n", "must exceed the age of a frame"),
+    ("[episode]\ncontrol_dt = 0.05\nphysics_dt = 0.05\ncamera_fps = 10.0\n", "'gate.following_time'"),
+])
+def test_no_filter_scene_or_rate_setting_opens_a_protection(tmp_path, text, message):
+    path = tmp_path / "bad.toml"
+    path.write_text(text)
+    with pytest.raises(ValueError, match=message):
+        SweepConfig.from_toml(path)

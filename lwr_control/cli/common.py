@@ -12,6 +12,7 @@ from ..policies import POLICIES
 
 EPILOG = "Run 'lwr COMMAND --help' for the options of a command."
 POLICY_CHOICES = list(POLICIES)
+CAMERA_POLICIES = ["cnn", "convrnn"]  # the ones a perception server can host
 MAX_DURATION_S = 3600.0  # an hour of simulated time: far past any sweep, and it still ends
 
 

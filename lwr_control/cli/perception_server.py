@@ -4,7 +4,7 @@ from __future__ import annotations
 import signal
 from pathlib import Path
 
-from .common import POLICY_CHOICES, signals_call
+from .common import CAMERA_POLICIES, signals_call
 
 
 def add(sub) -> None:
@@ -19,7 +19,7 @@ def add(sub) -> None:
                                     "Runs until Ctrl-C or SIGTERM.")
     ps.add_argument("--endpoint", default=DEFAULT_ENDPOINT,
                     help=f"where to listen: tcp://127.0.0.1:PORT or ipc://PATH (default {DEFAULT_ENDPOINT})")
-    ps.add_argument("--policy", default="cnn", choices=POLICY_CHOICES, help="the camera-driven policy (default cnn)")
+    ps.add_argument("--policy", default="cnn", choices=CAMERA_POLICIES, help="the camera-driven policy (default cnn)")
     ps.add_argument("--weights", type=Path, help="network weights (default: the model shipped for --object)")
     ps.add_argument("--object", default="marker", help="trash object whose shipped weights to use (default marker)")
     ps.add_argument("--report-every", type=int, default=300, metavar="N",

@@ -1,4 +1,4 @@
-"""What attaches to an episode (loop.Hook): faults, pushes, the recorder, timers, comparisons, observers."""
+"""What attaches to an episode (stepper.Hook): faults, pushes, the recorder, timers, comparisons, observers."""
 from __future__ import annotations
 
 import time

@@ -88,6 +88,7 @@ class Stack:
         self._teacher = None
         self._worlds: dict[str, SweepWorld] = {}
         self._gate: SafetyGate | None = None
+        self._pending_stop: str | None = None
 
     def world(self, object_name: str) -> SweepWorld:
         if object_name not in self._worlds:
@@ -147,10 +148,13 @@ class Stack:
                           following_ticks=max(1, round(c.following_time / dt)))
 
     def stop(self, reason: str) -> None:
-        """The stop button of the running episode (any thread); ignored between episodes."""
+        """The stop button (any thread, a signal handler too): the running episode stops; pressed
+        before one runs, the next one stops at its first tick."""
         gate = self._gate
         if gate is not None:
             gate.stop(reason)
+        else:
+            self._pending_stop = self._pending_stop or reason
 
     def run(self, policy: str, object_name: str, trash_start, out_dir: str | Path | None = None,
             progress=None, on_tick=None, meta: dict | None = None, disturbances=(), faults=(),
@@ -162,20 +166,26 @@ class Stack:
         world = self.world(object_name)
         start = np.asarray(trash_start, dtype=float)
         world.place_trash(start)  # validates the start before any output is written
-        pol = self.policy(policy, start, object_name)
+        self._gate = gate = self.gate()  # from here a press reaches this episode
+        if self._pending_stop is not None:
+            gate.stop(self._pending_stop)
+            self._pending_stop = None
         own = recorder is None and out_dir is not None
-        if own:
-            recorder = EpisodeRecorder(out_dir, EXTRA_COLUMNS, fps=self.config.camera_fps, video=self.config.video)
-        self._gate = self.gate()
         timing = {} if timing is None else timing
+        pol = None
         try:
+            pol = self.policy(policy, start, object_name)
+            if own:
+                recorder = EpisodeRecorder(out_dir, EXTRA_COLUMNS, fps=self.config.camera_fps,
+                                           video=self.config.video)
             summary = run_episode(world, self.ik, self._gate, pol, self.config, self.q_home, start,
                                   recorder=recorder, progress=progress, on_tick=on_tick,
                                   disturbances=tuple(disturbances), faults=tuple(faults), realtime=realtime,
                                   timing=timing, reference=self.reference())
         finally:
             self._gate = None
-            pol.close()
+            if pol is not None:
+                pol.close()
         summary.update(meta or {})
         if own:
             recorder.close(summary)

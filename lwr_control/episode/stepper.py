@@ -126,6 +126,7 @@ class Episode:
         self.seen_xy = np.asarray(self.task.trash_start, dtype=float)
         self.F = np.zeros(3)
         self.faults.clear()
+        self._failed = set()  # the hooks and stages that raised: each stopped the arm once
         self.commands.clear()
         self.statuses.clear()
         self.max_lag = 0.0  # rad, the largest |measured - commanded| after a physics step
@@ -141,7 +142,7 @@ class Episode:
         k, dt = self.k, self.config.control_dt
         t = k * dt
         for hook in self.hooks:
-            hook.before_step(self, k)
+            self._guarded(hook, hook.before_step, self, k)
         trash = self.world.trash_position()
         camera_tick = self.config.is_camera_tick(k)
         render_ns = perception_ns = None
@@ -150,10 +151,11 @@ class Episode:
         s = math.nan if self.task.commands_joints else float(self.dmp.s)
         q_prev = self.q_ik
         t_control = time.perf_counter_ns()
-        obs = None if self.gate.latched or self.task.commands_joints else self._control(t)
+        obs = None if self.gate.latched or self.task.commands_joints else self._guarded(self, self._control, t)
         q_target, v_target = self.q_ik, (self.q_ik - q_prev) / dt
         for hook in self.hooks:
-            q_target, v_target = hook.before_command(self, q_target, v_target)
+            target = self._guarded(hook, hook.before_command, self, q_target, v_target)
+            q_target, v_target = target if target is not None else (q_target, v_target)
         cmd = self.gate.step(q_target, v_target, ages={"perception": t - self.frame_t}, measured=self.world.q)
         t_physics = time.perf_counter_ns()
         self.world.step(cmd.q, cmd.v)
@@ -163,9 +165,20 @@ class Episode:
         self.statuses[cmd.status] = self.statuses.get(cmd.status, 0) + 1
         self.max_lag = max(self.max_lag, float(np.max(np.abs(self.world.q - cmd.q))))
         for hook in self.hooks:
-            hook.after_step(self, tick)
+            self._guarded(hook, hook.after_step, self, tick)
         self.k = k + 1
         return tick
+
+    def _guarded(self, owner, call, *args):
+        """call(*args); if it raises, the arm stops under control (once per failing owner) and the
+        episode goes on to standstill: no stage may end an episode in motion."""
+        try:
+            return call(*args)
+        except Exception as exc:
+            if owner not in self._failed:
+                self._failed.add(owner)
+                self.gate.stop(f"{type(owner).__name__} failed: {exc}")
+            return None
 
     def _camera(self, t: float, trash: np.ndarray) -> tuple[int | None, int | None]:
         """A camera tick: take the frame, let the policy perceive it (or the oracle see the truth).

@@ -390,6 +390,8 @@ class RemoteForcing(Policy):
         if reply[0] != b"percept" or len(reply) != 2:
             raise RemotePerceptionError(f"perception server at {self.endpoint}: unexpected reply {reply[0]!r}")
         u, v, confidence = _PERCEPT.unpack(reply[1])
+        if not all(math.isfinite(x) for x in (u, v, confidence)):
+            raise RemotePerceptionError(f"perception server at {self.endpoint}: non-finite percept {(u, v, confidence)}")
         self.position, self.confidence = np.array([u, v]), confidence
         return Percept(self.position, confidence)
 

@@ -37,6 +37,14 @@ def _init(config: SweepConfig, paths: dict, func) -> None:
     _STACK, _FUNC = Stack(config, **paths), func
 
 
+def _close_stack() -> None:
+    """The stack of an in-process run: its worlds' renderers are freed, not left to the interpreter."""
+    global _STACK
+    if _STACK is not None:
+        _STACK.close()
+        _STACK = None
+
+
 def _init_worker(parent_pid: int, config: SweepConfig, paths: dict, func) -> None:
     _die_with_parent(parent_pid)
     _init(config, paths, func)
@@ -122,6 +130,8 @@ def map_on_stacks(func, jobs: list, config: SweepConfig, workers: int = 2, teach
                         progress(len(results), len(jobs))
             except KeyboardInterrupt as exc:
                 raise _interrupted(exc, len(results), len(jobs)) from None
+            finally:
+                _close_stack()
             return results
         ctx = mp.get_context("spawn")  # a fresh interpreter: no renderer or EGL context inherited
         # an executor, not a Pool: a Pool replaces a worker that died and waits for its job for ever

@@ -36,8 +36,6 @@ class FollowingErrorCheck(MeasurementCheck):
             raise ValueError(f"following error: need bound > 0 and ticks >= 1, got {bound} and {ticks}")
         self.bound, self.ticks = float(bound), int(ticks)
         self._over = 0
-        self.max_error = 0.0
-        """The largest lag seen (rad), for the episode's account."""
 
     def fault(self, q_measured: np.ndarray, commanded: JointState, t: float) -> str | None:
         if q_measured.shape != commanded.q.shape or q_measured.dtype != np.float64:
@@ -45,7 +43,6 @@ class FollowingErrorCheck(MeasurementCheck):
         worst = _worst_lag(q_measured, commanded.q)
         if worst == math.inf:
             return f"unreadable joint measurement {q_measured}"
-        self.max_error = max(self.max_error, worst)
         self._over = self._over + 1 if worst > self.bound else 0
         if self._over < self.ticks:
             return None

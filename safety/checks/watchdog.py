@@ -27,7 +27,8 @@ class Watchdog(TargetCheck):
     def fault(self, target: Target, t: float) -> str | None:
         for source, age in target.ages.items():
             if source in self._stamp:
-                self._stamp[source] = t - age if math.isfinite(age) else -math.inf
+                # a negative age (a stamp from the future) is as unreadable as a NaN: stale
+                self._stamp[source] = t - age if math.isfinite(age) and age >= 0.0 else -math.inf
         for source, limit in self.max_age.items():
             age = t - self._stamp[source]
             if age > limit:

@@ -16,7 +16,7 @@ from lwr_control.episode import DEFAULT_WEIGHTS, Stack
 from lwr_control.episode import run_episode
 from lwr_control.policies import Observation
 from lwr_control.policies.remote import (PerceptionServer, RemoteForcing, RemotePerceptionError, check_endpoint,
-                                          encode_frame, read_secret, secret_path, write_secret)
+                                          encode_frame, proof, read_secret, secret_path, write_secret)
 from lwr_control.policies.cnn import CNNForcing
 
 SHORT = SweepConfig(duration=2.0, video=False)
@@ -137,7 +137,8 @@ def test_an_intruder_is_refused_and_the_run_goes_on_unchanged(stack, server):
         def intrude(obs, F):
             tick = round(obs.t / SHORT.control_dt)
             if intruders and tick == 100:  # the same user's process, with the secret, says hello mid-run
-                intruders[1].send(b"hello", b"cnn", read_secret(server.endpoint))
+                nonce = b"1" * 32
+                intruders[1].send(b"hello", b"cnn", nonce, proof(read_secret(server.endpoint), b"controller", nonce))
             if intruders and tick % 10 == 0:  # 20 ms: faster than the 30 Hz camera
                 intruders[tick // 10 % 2].send(b"frame", *decoy)
 
@@ -177,7 +178,8 @@ def test_a_client_without_the_secret_gets_no_percept(stack, server):
         assert stranger.send(b"frame", *frame) == [b"error", b"refused: not this session's controller "
                                                              b"(a hello with the secret comes first)"]
         assert stranger.send(b"forcing", bytes(16))[1].startswith(b"refused: not this session's controller")
-        for hello in ([b"hello", b"cnn"], [b"hello", b"cnn", b"0" * 64], [b"hello", b"cnn", b""]):
+        for hello in ([b"hello", b"cnn"], [b"hello", b"cnn", b"0" * 32, b"0" * 64], [b"hello", b"cnn", b"", b""],
+                      [b"hello", b"cnn", read_secret(server.endpoint)]):  # the secret itself is no proof
             assert stranger.send(*hello) == [b"error", b"refused: wrong or missing secret"]
 
     all_refused()  # no session yet
@@ -186,7 +188,7 @@ def test_a_client_without_the_secret_gets_no_percept(stack, server):
     assert owner.perceive(world.render()) is not None  # the owner is served throughout
     owner.close()
     stranger.close()
-    assert server.counts["refused"] == 10 and server.counts["frames"] == 1 and server.counts["forcing"] == 0
+    assert server.counts["refused"] == 12 and server.counts["frames"] == 1 and server.counts["forcing"] == 0
     assert "refused client" in server.log[0] and "(1 refused so far)" in server.log[0], server.log
 
 
@@ -393,3 +395,30 @@ def test_the_server_stops_cleanly_on_sigterm_and_removes_its_secret(tmp_path):
     assert proc.returncode == 0, out
     assert "stopped (SIGTERM): 1 episodes, 0 frames, 0 forcing requests, 0 errors, 0 refused" in out, out
     assert not secret_path(endpoint).exists()
+
+
+def test_a_server_planted_on_a_stale_secret_is_refused_and_learns_nothing(tmp_path):
+    """The real server died and left its secret file; another process answers on the endpoint."""
+    endpoint = f"ipc://{tmp_path}/perception"
+    secret = write_secret(secret_path(endpoint))
+    planted = zmq.Context.instance().socket(zmq.ROUTER)
+    planted.setsockopt(zmq.LINGER, 0)
+    planted.bind(endpoint)
+    seen = []
+
+    def answer_like_a_server():
+        if planted.poll(5000):
+            message = planted.recv_multipart()
+            envelope = message[:message.index(b"") + 1]  # routing id, request id, delimiter
+            seen.extend(message[len(envelope):])
+            planted.send_multipart([*envelope, b"ok", b'{"policy": "cnn"}', b"0" * 64])
+
+    thread = threading.Thread(target=answer_like_a_server)
+    thread.start()
+    try:
+        with pytest.raises(RemotePerceptionError, match="does not hold the secret"):
+            RemoteForcing(endpoint, "cnn", connect_timeout=5.0)
+    finally:
+        thread.join()
+        planted.close()
+    assert seen[0] == b"hello" and secret not in seen  # the hello proved the secret without sending it

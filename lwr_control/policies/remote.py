@@ -8,7 +8,7 @@ would grab it itself.
 
 Requests and replies are multipart messages of plain bytes (no pickle):
 
-    [b"hello", policy, secret]         -> [b"ok", {"policy": name} as JSON]   a fresh policy (new episode)
+    [b"hello", policy, nonce, proof]   -> [b"ok", {"policy": name} as JSON, proof]  a fresh policy (new episode)
     [b"frame", {"shape", "dtype"} as JSON, raw uint8 pixels]
                                        -> [b"percept", <3d u, v, confidence] or [b"none"]
     [b"forcing", <2d t, s]             -> [b"forcing", <3d F]
@@ -30,10 +30,13 @@ routing id and keeps it across its reconnects, so a reconnect stays the owner.
 Threat model: the secret keeps out other users' processes (they cannot read the file) and clients
 without it (a stray program, a tool pointed at the wrong port). Any process of the same user can
 read the file, as it can press `lwr stop` or replace the weights; it still cannot take a running
-session over, only one whose controller has gone silent. The secret travels in the clear, over the
-loopback or an ipc socket, which only root can watch. So the endpoint stays loopback-only: ZeroMQ's
-CURVE (which this pyzmq has) would encrypt it for the thesis' two computers, at the price of key
-files on both and an authenticator thread; not done here.
+session over, only one whose controller has gone silent. The secret itself never travels: each side
+of a hello proves it holds it with an HMAC over a fresh nonce (`proof`), so a server planted on the
+endpoint after the real one died (its secret file left behind) is refused by the controller and
+learns nothing. Percepts and forcing terms travel unencrypted, over the loopback or an ipc socket,
+which only root can watch. So the endpoint stays loopback-only: ZeroMQ's CURVE (which this pyzmq
+has) would encrypt them for the thesis' two computers, at the price of key files on both and an
+authenticator thread; not done here.
 
 Every request has a timeout (zmq poll). A timed-out REQ socket cannot be used again, so it is closed
 and a new one opened ("lazy pirate"); its requests carry an id (ZMQ_REQ_CORRELATE), so a late reply
@@ -144,6 +147,12 @@ def write_secret(path: Path) -> bytes:
     return secret
 
 
+def proof(secret: bytes, role: bytes, nonce: bytes) -> bytes:
+    """That the sender holds the secret, for this nonce and role, without sending the secret: each
+    side of a hello proves it to the other (a planted server or client learns nothing)."""
+    return hmac.new(secret, role + b":" + nonce, hashlib.sha256).hexdigest().encode()
+
+
 def read_secret(endpoint: str) -> bytes:
     """The secret of the server at `endpoint`, from a file of this user's that no one else can read."""
     path = secret_path(endpoint)
@@ -239,7 +248,8 @@ class PerceptionServer:
         return [b"error", f"refused: {reason}".encode()]
 
     def _hello(self, client: bytes, request: list[bytes]) -> list[bytes]:
-        if len(request) != 3 or not hmac.compare_digest(request[2], self._secret):
+        if len(request) != 4 or not 16 <= len(request[2]) <= 64 or \
+                not hmac.compare_digest(request[3], proof(self._secret, b"controller", request[2])):
             return self._refuse("wrong or missing secret")
         silent = time.monotonic() - self._owner_seen
         if self.owner not in (None, client) and silent <= self.takeover_after:
@@ -247,7 +257,7 @@ class PerceptionServer:
         self.policy, self.image = self._new_policy(), None
         self.owner, self._owner_seen = client, time.monotonic()
         self.counts["episodes"] += 1
-        return [b"ok", json.dumps({"policy": self.policy.name}).encode()]
+        return [b"ok", json.dumps({"policy": self.policy.name}).encode(), proof(self._secret, b"server", request[2])]
 
     def handle(self, client: bytes, request: list[bytes]) -> list[bytes]:
         """The reply to `client` (a routing id); whatever the policy or the request does wrong comes
@@ -344,8 +354,10 @@ class RemoteForcing(Policy):
         self._held_since = None
         self._socket = None
         self._id = secrets.token_hex(8).encode()  # the routing id the server knows its controller by
+        nonce = secrets.token_hex(16).encode()
         try:
-            reply = self._request([b"hello", policy.encode(), secret], connect_timeout)
+            reply = self._request([b"hello", policy.encode(), nonce, proof(secret, b"controller", nonce)],
+                                  connect_timeout)
         except RemotePerceptionError:  # refused: no session to end
             self._drop()
             raise
@@ -353,6 +365,10 @@ class RemoteForcing(Policy):
             raise RemotePerceptionError(
                 f"no perception server answered at {self.endpoint} within {connect_timeout:g} s; start one with "
                 f"'lwr perception-server --endpoint {self.endpoint} --policy {policy}'")
+        if len(reply) != 3 or not hmac.compare_digest(reply[2], proof(secret, b"server", nonce)):
+            self._drop()
+            raise RemotePerceptionError(f"the process answering at {self.endpoint} does not hold the secret: it is "
+                                        "not the perception server that wrote it (a stale secret, a planted server?)")
         hosted = json.loads(reply[1])["policy"]
         if hosted != policy:
             self.close()

@@ -10,6 +10,7 @@ traceback per worker. A worker whose parent dies, even by SIGKILL, gets SIGTERM.
 from __future__ import annotations
 
 import ctypes
+import logging
 import multiprocessing as mp
 import os
 import signal
@@ -73,6 +74,10 @@ def _exit_on_sigterm(signum, frame):
     # once: the executor terminates every worker again when it sees the first one gone, and a
     # second SystemExit would cut the job's cleanup short
     signal.signal(signum, signal.SIG_IGN)
+    # the job is abandoned and its output removed: a stage the exit interrupts may fail on the way out
+    # (seen: inside a compiled kernel's call, which the gate then reports as an internal error), and
+    # that is not news to print
+    logging.disable(logging.CRITICAL)
     raise SystemExit(128 + signum)
 
 

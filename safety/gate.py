@@ -119,22 +119,7 @@ class SafetyGate:
             )
         self.limits = limits
         self.dt = float(dt)
-        self.target_checks: list[TargetCheck] = [FiniteCheck(n)]
-        if max_target_step is not None:
-            for step in np.ravel(max_target_step):
-                bounded("max_target_step", float(step))
-            self.target_checks.append(RateCheck(max_target_step, q0))
-        if max_age:
-            self.target_checks.append(Watchdog(max_age))
-        self.command_checks: list[CommandCheck] = [PositionLimitCheck(self.lower, self.upper)]
-        self.measurement_checks: list[MeasurementCheck] = []
-        if following_error is not None:
-            bounded("following_time", following_ticks * self.dt, "following_ticks * dt")
-            self.measurement_checks.append(FollowingErrorCheck(bounded("following_error", following_error),
-                                                               following_ticks))
-        if workspace is not None:
-            self.command_checks.append(workspace)
-            self.measurement_checks.append(MeasuredWorkspaceCheck(workspace))
+        self._compose_checks(q0, max_target_step, max_age, workspace, following_error, following_ticks)
         self._planner = RuckigPlanner(limits, dt)
         self._tracker = JerkTracker(limits, dt)
         self._v_max, self._a_max, self._j_max = (np.array(x, dtype=float) for x in (limits.v_max, limits.a_max,
@@ -150,6 +135,26 @@ class SafetyGate:
         self._reasons: tuple[str, ...] = ()
         self.last_stop: StopRecord | None = None
         """Account of the latest stop that reached standstill."""
+
+    def _compose_checks(self, q0, max_target_step, max_age, workspace, following_error, following_ticks) -> None:
+        """The three kinds of check (safety/checks/base.py) from the constructor's settings, each held
+        within its hard bound (safety/bounds.py)."""
+        self.target_checks: list[TargetCheck] = [FiniteCheck(q0.size)]
+        if max_target_step is not None:
+            for step in np.ravel(max_target_step):
+                bounded("max_target_step", float(step))
+            self.target_checks.append(RateCheck(max_target_step, q0))
+        if max_age:
+            self.target_checks.append(Watchdog(max_age))
+        self.command_checks: list[CommandCheck] = [PositionLimitCheck(self.lower, self.upper)]
+        self.measurement_checks: list[MeasurementCheck] = []
+        if following_error is not None:
+            bounded("following_time", following_ticks * self.dt, "following_ticks * dt")
+            self.measurement_checks.append(FollowingErrorCheck(bounded("following_error", following_error),
+                                                               following_ticks))
+        if workspace is not None:
+            self.command_checks.append(workspace)
+            self.measurement_checks.append(MeasuredWorkspaceCheck(workspace))
 
     @property
     def state(self) -> JointState:

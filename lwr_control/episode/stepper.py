@@ -15,6 +15,7 @@ comparison. Per tick (500 Hz):
 """
 from __future__ import annotations
 
+import abc
 import math
 import time
 from dataclasses import dataclass
@@ -85,7 +86,7 @@ class Hook:
         return {}
 
 
-class Task(Hook):
+class Task(Hook, abc.ABC):
     """What an episode means: it sets the world up (initialize_episode), says when the episode is
     over and gives the summary its account. The first hook of every episode."""
 
@@ -94,8 +95,9 @@ class Task(Hook):
     commands_joints: bool = False
     """True: the task gives the joint targets itself (before_command); policy, DMP and IK rest."""
 
+    @abc.abstractmethod
     def should_terminate(self, episode: "Episode") -> bool:
-        raise NotImplementedError
+        """Whether the episode is over before its time limit."""
 
 
 class Episode:

@@ -8,6 +8,7 @@ ages the perception for the watchdog, and an exception stops the arm.
 """
 from __future__ import annotations
 
+import abc
 from dataclasses import dataclass
 
 import numpy as np
@@ -31,18 +32,20 @@ class Percept:
     confidence: float
 
 
-class Policy:
+class Policy(abc.ABC):
     """The interface every policy has; the oracle ones use only `name` and `forcing`."""
 
     name: str
     uses_camera: bool = False
     """True: `perceive` is called with every new camera frame (and frames are rendered for it)."""
 
+    @abc.abstractmethod
     def forcing(self, obs: Observation) -> np.ndarray:
-        raise NotImplementedError
+        """The forcing terms F (3,) for this tick."""
 
     def perceive(self, image: np.ndarray) -> Percept | None:
-        raise NotImplementedError(f"the {self.name} policy does not look at the camera")
+        """A new camera frame; called only for a policy that `uses_camera` (which overrides it)."""
+        raise TypeError(f"the {self.name} policy does not look at the camera")
 
     def close(self) -> None:
         """Release what the policy holds (a socket, for a remote one)."""

@@ -143,6 +143,13 @@ def add_trash_options(p: argparse.ArgumentParser) -> None:
                         "values outside [0, 1] lie outside it")
 
 
+def add_push_style_option(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--push-style", default="teleport", choices=["teleport", "hand"],
+                   help="how a push moves the trash: teleport = it is put at its new place between two ticks, "
+                        "unseen; hand = a person's hand and forearm come into view, push it through contact "
+                        "(DX, DY: the stroke) and leave; a push whose hand would come near the arm is skipped "
+                        "and counted (pushes_skipped)")
+
 
 def progress_bar(total: int, desc: str, unit: str, quiet: bool, every: int = 1):
     from tqdm import tqdm

@@ -3,7 +3,8 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from .common import POLICY_CHOICES, non_negative_float, object_names, positive_int, print_json, progress_bar, seed_int
+from .common import (POLICY_CHOICES, add_push_style_option, non_negative_float, object_names, positive_int, print_json,
+                     progress_bar, seed_int)
 
 
 def add(sub) -> None:
@@ -20,6 +21,7 @@ def add(sub) -> None:
     ev.add_argument("--disturb-rate", type=non_negative_float, default=0.0, metavar="R",
                     help="pushes of the trash per second while the arm approaches it (0.5-3 s; each 3-6 cm in a "
                          "random direction, drawn from the seed); default 0: none")
+    add_push_style_option(ev)
     ev.add_argument("--teacher", type=Path, help="teacher file (default: the one shipped in the package)")
     ev.add_argument("--weights", type=Path, help="cnn or convrnn weights (default: the policy's model shipped "
                                                  "for each episode's object)")
@@ -39,7 +41,7 @@ def run(args) -> int:
     try:
         result = evaluate(args.policy, args.episodes, args.seed, objects, region=args.region,
                           workers=args.workers, teacher_path=args.teacher or DEFAULT_TEACHER, progress=progress,
-                          weights_path=args.weights, disturb_rate=args.disturb_rate)
+                          weights_path=args.weights, disturb_rate=args.disturb_rate, push_style=args.push_style)
     finally:
         bar.close()
     if args.json:
@@ -50,5 +52,6 @@ def run(args) -> int:
               f"({100 * result['success_rate']:.1f} %), region {args.region}; safety violations {s['violations']}, "
               f"stops {s['stops']}; {result['timing']['wall_time_s']:.0f} s")
         if result["disturbed_episodes"]:
-            print(f"{result['disturbed_episodes']} episodes had the trash pushed (rate {args.disturb_rate}/s)")
+            print(f"{result['disturbed_episodes']} episodes had the trash pushed (rate {args.disturb_rate}/s, "
+                  f"{args.push_style}); {result['pushes_skipped']} of {result['pushes']} pushes skipped")
     return 0

@@ -9,8 +9,8 @@ from pathlib import Path
 import numpy as np
 
 from ..events import Disturbance, Fault
-from .common import (MAX_DURATION_S, POLICY_CHOICES, add_trash_options, duration_s, parsed_by, print_json, progress_bar,
-                     seed_int, signals_call)
+from .common import (MAX_DURATION_S, POLICY_CHOICES, add_push_style_option, add_trash_options, duration_s, parsed_by,
+                     print_json, progress_bar, seed_int, signals_call)
 
 
 def add(sub) -> None:
@@ -37,6 +37,7 @@ def add(sub) -> None:
     run.add_argument("--disturb", action="append", default=[], metavar="T:DX:DY",
                      type=parsed_by(Disturbance.parse),
                      help="move the trash by DX, DY metres at T seconds, like a person's hand (repeatable)")
+    add_push_style_option(run)
     run.add_argument("--fault", action="append", default=[], metavar="KIND@T", type=parsed_by(Fault.parse),
                      help="inject a fault at T seconds: camera-freeze, perception-nan, perception-crash, "
                           "target-jump, stop-button or arm-blocked (A1 seized: the arm cannot follow; the "
@@ -91,7 +92,7 @@ def run(args) -> int:
         with signals_call(on_signal), StopServer(on_stop=stack.stop):
             summary = stack.run(args.policy, args.object, start, out_dir=out, progress=progress,
                                 meta={"seed": args.seed}, disturbances=disturbances, faults=faults,
-                                realtime=args.realtime)
+                                realtime=args.realtime, push_style=args.push_style)
     finally:
         bar.close()
         stack.close()

@@ -50,7 +50,8 @@ class Faults(Hook):
 
 
 class Pushes(Hook):
-    """A person moving the trash by (dx, dy) at given times."""
+    """A person moving the trash by (dx, dy) at given times, unseen (`--push-style teleport`; the
+    hand that pushes in view: hand_pushes.py)."""
 
     def __init__(self, disturbances: tuple[Disturbance, ...], dt: float):
         self.disturbances = tuple(disturbances)
@@ -61,7 +62,8 @@ class Pushes(Hook):
             episode.world.move_trash(d.dx, d.dy)
 
     def summary(self, episode: Episode) -> dict:
-        return {"disturbances": [[d.t, d.dx, d.dy] for d in self.disturbances]}
+        return {"disturbances": [[d.t, d.dx, d.dy] for d in self.disturbances], "push_style": "teleport",
+                "pushes_skipped": 0}
 
 
 class Recording(Hook):

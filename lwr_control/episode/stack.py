@@ -15,6 +15,7 @@ from ..policies import POLICIES, DemoForcing, Policy, TeacherForcing, ZeroForcin
 from ..policies.demonstrator import sweep_demonstration
 from ..robot import LWR_URDF
 from ..world import SweepWorld
+from .hand_pushes import HandPushes
 from .hooks import EXTRA_COLUMNS, Faults, PerceptionScore, Pushes, Recording, TeacherComparison, TickObserver, Timer
 from .plots import plot_forcing
 from .recorder import EpisodeRecorder
@@ -25,6 +26,7 @@ DATA_DIR = Path(__file__).resolve().parents[1] / "data"
 DEFAULT_TEACHER = DATA_DIR / "teacher.npz"
 DEFAULT_WEIGHTS = shipped_weights("marker")
 DEFAULT_CONVRNN_WEIGHTS = SHIPPED_CONVRNN
+PUSH_STYLES = {"teleport": Pushes, "hand": HandPushes}  # how a push of the trash is made (--push-style)
 
 
 def default_weights(policy: str, object_name: str = MARKER) -> Path | None:
@@ -49,15 +51,19 @@ def require_policy_files(policy: str, teacher_path, weights_path) -> None:
 
 def run_episode(world: SweepWorld, ik: IK, gate: SafetyGate, policy: Policy, config: SweepConfig, q_home: np.ndarray,
                 trash_xy, *, recorder=None, progress=None, on_tick=None, disturbances=(), faults=(),
-                realtime: bool = False, timing: dict | None = None, reference: Policy | None = None) -> dict:
+                realtime: bool = False, timing: dict | None = None, reference: Policy | None = None,
+                push_style: str = "teleport") -> dict:
     """One sweep from the home configuration with the usual hooks; returns its summary.
 
     `recorder` (frame, row) gets every frame and a log row per tick; `on_tick(obs, F)` sees what
     the policy saw and said; `timing`, a dict, receives the per-tick and per-frame durations (ns);
-    `reference` (the teacher) is compared with the policy at each camera tick.
+    `reference` (the teacher) is compared with the policy at each camera tick; `push_style` (a key of
+    PUSH_STYLES) says how the disturbances move the trash.
     """
     dt = config.control_dt
-    hooks = [Faults(faults, dt), Pushes(disturbances, dt), PerceptionScore()]
+    if push_style not in PUSH_STYLES:
+        raise ValueError(f"--push-style must be one of {', '.join(PUSH_STYLES)}, got {push_style!r}")
+    hooks = [Faults(faults, dt), PUSH_STYLES[push_style](disturbances, dt), PerceptionScore()]
     if reference is not None:
         hooks.append(TeacherComparison(reference))
     if recorder is not None:
@@ -158,8 +164,9 @@ class Stack:
 
     def run(self, policy: str, object_name: str, trash_start, out_dir: str | Path | None = None,
             progress=None, on_tick=None, meta: dict | None = None, disturbances=(), faults=(),
-            realtime: bool = False, recorder=None, timing: dict | None = None) -> dict:
-        """One episode; with `out_dir`, also its video, log and summary files (`meta` joins the summary).
+            realtime: bool = False, recorder=None, timing: dict | None = None, push_style: str = "teleport") -> dict:
+        """One episode; with `out_dir`, also its video, log and summary files (`meta` joins the summary);
+        `push_style`: how the disturbances are made (PUSH_STYLES).
 
         A `recorder` of the caller's (frame(image), row(values)) is used instead, and not closed here.
         """
@@ -181,7 +188,7 @@ class Stack:
             summary = run_episode(world, self.ik, self._gate, pol, self.config, self.q_home, start,
                                   recorder=recorder, progress=progress, on_tick=on_tick,
                                   disturbances=tuple(disturbances), faults=tuple(faults), realtime=realtime,
-                                  timing=timing, reference=self.reference())
+                                  timing=timing, reference=self.reference(), push_style=push_style)
         finally:
             self._gate = None
             if pol is not None:

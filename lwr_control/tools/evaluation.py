@@ -13,6 +13,7 @@ import numpy as np
 
 from ..config import SweepConfig
 from ..episode import DEFAULT_TEACHER, POLICIES, Stack, default_weights, require_policy_files
+from ..episode.stack import PUSH_STYLES
 from ..episode.task import sample_relative
 from ..events import Disturbance
 from ..world import Layout
@@ -71,8 +72,9 @@ def draw_episodes(n: int, seed: int, objects: list[str], region: str, layout: La
 
 
 def _run_one(stack: Stack, job) -> dict:
-    policy, spec = job
-    summary = stack.run(policy, spec.object_name, spec.trash_xy, disturbances=spec.disturbances)
+    policy, spec, push_style = job
+    summary = stack.run(policy, spec.object_name, spec.trash_xy, disturbances=spec.disturbances,
+                        push_style=push_style)
     layout = stack.layout
     final = np.array(summary["trash_final"])
     return {
@@ -80,7 +82,8 @@ def _run_one(stack: Stack, job) -> dict:
         "trash_start": list(spec.trash_xy), "inside_region": bool(layout.in_region(*spec.trash_xy)),
         "success": summary["success"],
         "final_distance_m": float(np.hypot(*(final - np.array(layout.dustpan_center)))),
-        "disturbances": summary["disturbances"], "pixel_error": summary["pixel_error"],
+        "disturbances": summary["disturbances"], "pushes_skipped": summary["pushes_skipped"],
+        "pixel_error": summary["pixel_error"],
         "forcing_error": summary["forcing_error"],
         "stop_reason": summary["stop_reason"], "violations": summary["violations"],
         "following_error_max_rad": summary["following_error"]["max_rad"],
@@ -91,9 +94,10 @@ def _run_one(stack: Stack, job) -> dict:
 
 def evaluate(policy: str, episodes: int, seed: int, objects: list[str], region: str = "inside",
              config: SweepConfig = SweepConfig(video=False), workers: int = 2, teacher_path=DEFAULT_TEACHER,
-             progress=None, weights_path=None, disturb_rate: float = 0.0) -> dict:
+             progress=None, weights_path=None, disturb_rate: float = 0.0, push_style: str = "teleport") -> dict:
     """Run the episodes (in `workers` processes) and summarise them; `disturb_rate` pushes per second
-    (see draw_pushes) move the trash while the arm approaches it. `weights_path` None: every
+    (see draw_pushes) move the trash while the arm approaches it, made as `push_style` says
+    (episode.stack.PUSH_STYLES). `weights_path` None: every
     episode's camera-driven policy loads the shipped weights of that episode's object."""
     if episodes < 1:
         raise ValueError(f"--episodes must be at least 1, got {episodes}")
@@ -103,15 +107,20 @@ def evaluate(policy: str, episodes: int, seed: int, objects: list[str], region: 
         require_policy_files(policy, teacher_path, weights_path or default_weights(policy, name))
     specs = draw_episodes(episodes, seed, objects, region, config.scene, disturb_rate)
     t0 = time.perf_counter()
-    results = map_on_stacks(_run_one, [(policy, spec) for spec in specs], config, workers=workers,
+    if push_style not in PUSH_STYLES:
+        raise ValueError(f"--push-style must be one of {', '.join(PUSH_STYLES)}, got {push_style!r}")
+    results = map_on_stacks(_run_one, [(policy, spec, push_style) for spec in specs], config, workers=workers,
                             teacher_path=teacher_path, progress=progress, weights_path=weights_path)
     wall = time.perf_counter() - t0
     n_ok = sum(r["success"] for r in results)
     return {
         "policy": policy, "seed": seed, "region": region, "objects": objects, "disturb_rate": disturb_rate,
+        "push_style": push_style,
         "success_rate": n_ok / len(results),
         "successes": n_ok,
         "disturbed_episodes": int(sum(bool(r["disturbances"]) for r in results)),
+        "pushes": int(sum(len(r["disturbances"]) for r in results)),
+        "pushes_skipped": int(sum(r["pushes_skipped"] for r in results)),
         "pixel_error": _mean_of([r["pixel_error"] for r in results]),
         "forcing_error": _mean_of([r["forcing_error"] for r in results]),
         "episodes": results,

@@ -13,6 +13,7 @@ from .arm import Arm, ArmGains
 from .camera import Camera
 from .dustpan import Dustpan
 from .frames import FrameRenderer
+from .hand import Hand
 from .layout import Layout
 from .trash import Trash, trash_spec
 
@@ -46,6 +47,8 @@ class SweepWorld:
         self.trash = Trash(self.spec)
         frame = root.attach(self.trash.mjcf_model)
         trash_joint = frame.add("freejoint", name="trash")
+        self.hand = Hand()  # a person's hand (--push-style hand), parked out of view until it pushes
+        self.hand.attach_to(root, self.trash.body)
         self.mjcf_model = root
         self.physics = mjcf.Physics.from_mjcf_model(root)
         self._model, self._data = self.physics.model.ptr, self.physics.data.ptr
@@ -62,6 +65,7 @@ class SweepWorld:
         self._trash_rgba = self.physics.model.geom_rgba[self._trash_geoms].copy()
         self._arm_damping = self._model.dof_damping[self._arm_dof].copy()
         self._renderer = None
+        self.hand.bind(self.physics, self.arm)
 
     # --- episode -----------------------------------------------------------------------------
     def reset(self, q0, trash_xy, trash_yaw: float = 0.0) -> None:

@@ -10,9 +10,10 @@ import pytest
 from lwr_control.config import SweepConfig
 from lwr_control.episode import Stack
 from lwr_control.episode.hand_pushes import VANISH_CLEARANCE
-from lwr_control.episode.hand_stroke import outline_reach, plan_stroke
+from lwr_control.episode.hand_stroke import outline_reach, plan_strokes
 from lwr_control.episode.task import home_configuration
 from lwr_control.events import Disturbance
+from lwr_control.tools.evaluation import evaluate
 from lwr_control.world import SweepWorld
 from lwr_control.world.hand import PARK
 
@@ -29,11 +30,13 @@ def q_home(world, lwr_ik):
     return home_configuration(lwr_ik, world.layout)
 
 
-def _stroke_through(world, q_home, xy, stroke, frame_at=None):
-    """Reset with the trash at xy, drive the hand along its planned path while the arm holds its
-    home pose; the trash's displacement, and the frame at `frame_at` s into the path if asked."""
+def _stroke_through(world, q_home, xy, stroke, frame_at=None, choice=0):
+    """Reset with the trash at xy, drive the hand along its planned path (the `choice`-th, cyclic)
+    while the arm holds its home pose; the trash's displacement, and the frame at `frame_at` s
+    into the path if asked."""
     world.reset(q_home, xy)
-    path = plan_stroke(xy, stroke, outline_reach(world.spec, 0.0, stroke), world.layout)
+    paths = plan_strokes(xy, stroke, outline_reach(world.spec, 0.0, stroke), world.layout)
+    path = paths[choice % len(paths)]
     frame = None
     for k in range(int(np.ceil(path.duration / world.control_dt)) + 100):  # and 0.2 s to come to rest
         t = k * world.control_dt
@@ -55,11 +58,11 @@ def test_the_hand_collides_with_the_trash_alone(world):
 
 def test_the_hand_pushes_the_trash_through_contact_by_about_its_stroke(world, q_home):
     rng = np.random.default_rng(5)
-    for _ in range(4):
+    for i in range(4):  # each with another of its paths: side, fingertips or heel, from either side
         xy = world.layout.region_point(*rng.uniform(0, 1, 2))
         angle, length = rng.uniform(0, 2 * np.pi), rng.uniform(0.03, 0.06)
         stroke = length * np.array([np.cos(angle), np.sin(angle)])
-        moved, _ = _stroke_through(world, q_home, xy, stroke)
+        moved, _ = _stroke_through(world, q_home, xy, stroke, choice=i)
         assert abs(np.hypot(*moved) - length) < 0.4 * length, (xy, stroke, moved)
         turn = np.degrees(np.arccos(moved @ stroke / (np.hypot(*moved) * length)))
         assert turn < 30, (xy, stroke, moved)
@@ -67,7 +70,7 @@ def test_the_hand_pushes_the_trash_through_contact_by_about_its_stroke(world, q_
 
 def test_the_hand_is_seen_while_it_strokes_and_not_when_idle(world, q_home):
     xy, stroke = world.layout.region_point(0.5, 0.5), (0.0, -0.05)
-    path = plan_stroke(xy, stroke, outline_reach(world.spec, 0.0, stroke), world.layout)
+    path = plan_strokes(xy, stroke, outline_reach(world.spec, 0.0, stroke), world.layout)[0]
     world.reset(q_home, xy)
     idle = world.render()
     rgba = world.physics.model.geom_rgba
@@ -76,6 +79,10 @@ def test_the_hand_is_seen_while_it_strokes_and_not_when_idle(world, q_home):
     unseen = world.render()
     rgba[world.hand.geoms, 3] = alpha
     assert np.array_equal(idle, unseen)  # parked, the hand is in no pixel
+    for entering in plan_strokes(xy, stroke, outline_reach(world.spec, 0.0, stroke), world.layout):
+        world.hand.set_pose(entering.at(0.0), entering.yaw)  # it comes into view from beyond the table's edge
+        assert np.array_equal(world.render(), idle), entering.side
+    world.hand.park()
     _, stroking = _stroke_through(world, q_home, xy, stroke, frame_at=path.stroke_end - 0.1)
     changed = np.any(stroking != idle, axis=2)
     assert changed.mean() > 0.01
@@ -134,3 +141,13 @@ def test_a_teacher_sweep_with_a_hand_push_succeeds_and_keeps_the_hand_off_the_ar
     assert summary["hand_arm_min_distance_m"] > VANISH_CLEARANCE
     written = json.loads((tmp_path / "r" / "summary.json").read_text())
     assert written["push_style"] == "hand" and written["pushes_skipped"] == 0
+
+
+def test_eval_reports_the_push_style_and_the_skipped_pushes_per_episode_and_in_all():
+    result = evaluate("teacher", 1, seed=2, objects=["marker"], config=SweepConfig(duration=3.5, video=False),
+                      workers=1, disturb_rate=0.8, push_style="hand")
+    (episode,) = result["episodes"]
+    assert result["push_style"] == "hand" and result["pushes"] == len(episode["disturbances"]) > 0
+    assert result["pushes_skipped"] == episode["pushes_skipped"] >= 0
+    with pytest.raises(ValueError, match="--push-style"):
+        evaluate("teacher", 1, seed=2, objects=["marker"], push_style="magic")

@@ -2,7 +2,9 @@
 path (hand_stroke.py), moving the trash through contact, and never touching the arm.
 
 Clearance: before a push starts, the hand is posed along its whole path against the arm as it
-stands; a path within PLAN_CLEARANCE of it is not started (the push is skipped). While the hand
+stands, each of its paths in turn (hand_stroke.plan_strokes: from either side of the table, with
+the hand's side, fingertips or heel); when every path comes within PLAN_CLEARANCE of it, the push
+is skipped. While the hand
 moves, its pose now and LOOKAHEAD_S ahead are checked every tick; within ABORT_CLEARANCE it
 retreats at once, away from the arm's nearest point (the push is aborted, unless its stroke was
 over and the hand was only leaving; `retreated_s` in its record says when), and should the arm
@@ -16,7 +18,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..events import Disturbance
-from .hand_stroke import HandPath, outline_reach, plan_stroke, retreat
+from .hand_stroke import HandPath, outline_reach, plan_strokes, retreat
 from .stepper import Episode, Hook
 
 PLAN_CLEARANCE = 0.08    # m between the arm and any pose along a path, for the push to start
@@ -59,15 +61,20 @@ class HandPushes(Hook):
         trash = world.trash_position()
         R = world.physics.bind(world.trash.body).xmat.reshape(3, 3)
         reach = outline_reach(world.spec, float(np.arctan2(R[1, 0], R[0, 0])), (d.dx, d.dy))
-        path = plan_stroke(trash[:2], (d.dx, d.dy), reach, world.layout)
-        clearance = min(self._distance(world.hand, p, path.yaw, PLAN_CLEARANCE) for p in path.samples(PLAN_STEP_S))
-        if clearance < PLAN_CLEARANCE:
+        clearance = []
+        for path in plan_strokes(trash[:2], (d.dx, d.dy), reach, world.layout):  # the first that clears the arm
+            clearance.append(min(self._distance(world.hand, p, path.yaw, PLAN_CLEARANCE)
+                                 for p in path.samples(PLAN_STEP_S)))
+            if clearance[-1] >= PLAN_CLEARANCE:
+                break
+        else:
             world.hand.park()
-            record.update(outcome="skipped", why=f"the path passes {clearance:.3f} m from the arm")
+            record.update(outcome="skipped", why=f"each of its {len(clearance)} paths passes within "
+                                                 f"{max(clearance):.3f} m of the arm")
             return
         self.path, self.k0, self.retreating, self.record = path, k, False, record
         self.trash0 = trash[:2].copy()
-        record.update(outcome="pushing", started_s=k * self.dt)
+        record.update(outcome="pushing", started_s=k * self.dt, side=path.side)
         self._drive(episode, k)
 
     def _drive(self, episode: Episode, k: int) -> None:
@@ -88,7 +95,7 @@ class HandPushes(Hook):
         made = tau >= self.path.stroke_end  # the arm came while the hand left: the push was made
         self.record.update(outcome="pushing" if made else "aborted", retreated_s=k * self.dt,
                            why=f"the arm came within {min(now, ahead):.3f} m")
-        self.path = retreat(self.path.at(tau), self.path.yaw, nearest[:2] - nearest[3:5], world.layout)
+        self.path = retreat(self.path.at(tau), self.path.yaw, nearest[:2] - nearest[3:5], world.layout, self.path.side)
         self.k0, self.retreating = k, True
 
     def _finish(self, world) -> None:

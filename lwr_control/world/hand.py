@@ -25,7 +25,10 @@ FOREARM_LENGTH = 0.26                # wrist to elbow
 FOREARM_RISE = 0.5                   # rad above the table: it clears the trash the hand pulls
 SKIN = (0.87, 0.67, 0.55, 1.0)       # a light skin tone, matte
 SLEEVE = (0.2, 0.3, 0.55, 1.0)       # the forearm's sleeve beyond mid-forearm
-PARK = (0.3, 0.0, -0.35)             # m: under the table top, which hides it from the camera, away from the trash
+# m: under the table top, which hides it from the camera, away from the trash; and inside the
+# world's bounding box, so the model's extent (which sets the renderer's clip planes) and with it
+# every frame stays as it was before the hand
+PARK = (0.3, 0.0, -0.35)
 
 
 class Hand:
@@ -37,8 +40,8 @@ class Hand:
         body = self.mjcf_model.worldbody
         self.block = body.add("geom", name="block", type="box", pos=[0.0, 0.0, hz], size=[hx, hy, hz],
                               rgba=SKIN, contype=HAND_CONTYPE, conaffinity=HAND_CONAFFINITY,
-                              friction=[0.8, 0.005, 0.0001], solref=[0.005, 1.0], mass=0.5)
-        seen = {"contype": 0, "conaffinity": 0, "mass": 0.0}
+                              friction=[0.8, 0.005, 0.0001], solref=[0.005, 1.0])
+        seen = {"contype": 0, "conaffinity": 0}
         body.add("geom", name="thumb", type="capsule", fromto=[0.03, hy, hz, -0.02, hy + 0.025, hz],
                  size=[0.011], rgba=SKIN, **seen)
         wrist = (hx, 0.0, 2 * hz)
@@ -87,7 +90,7 @@ class Hand:
             self._data.geom_xmat[g] = (R @ mat).ravel()
 
     def park(self) -> None:
-        """Out of the camera's view and out of reach of every object."""
+        """At PARK: out of the camera's view and out of reach of the trash."""
         self.set_pose(PARK, 0.0)
 
     @property
@@ -110,6 +113,7 @@ class Hand:
                 if nearest is not None:
                     nearest[:] = fromto
         return float(d)
+
 
 def _quat_mat(quat) -> np.ndarray:
     mat = np.zeros(9)

@@ -1,17 +1,17 @@
 """`--push-style hand`: each push is made by a person's hand (world/hand.py) along a planned
 path (hand_stroke.py), moving the trash through contact, and never touching the arm.
 
-Clearance: before a push starts, the hand is posed along its whole path against the arm as it
-stands, each of its paths in turn (hand_stroke.plan_strokes: from either side of the table, with
-the hand's side, fingertips or heel); when every path comes within PLAN_CLEARANCE of it, the push
-is skipped. While the hand
-moves, its pose now and LOOKAHEAD_S ahead are checked every tick; within ABORT_CLEARANCE it
-retreats at once, away from the arm's nearest point (the push is aborted, unless its stroke was
-over and the hand was only leaving; `retreated_s` in its record says when), and should the arm
-follow the retreating hand to VANISH_CLEARANCE, the hand is taken out of the scene (parked) at
-once. So the hand never comes nearer the arm than about VANISH_CLEARANCE (the arm moves well
-under a millimetre a tick); `hand_arm_min_distance_m` in the summary is the closest it came. A push due while
-another one runs waits for it to end (`waited_s` in its record).
+Clearance: before a push starts, the hand is posed along each of its paths in turn against the
+arm as it stands (hand_stroke.plan_strokes: from either side of the table, with the hand's side,
+fingertips or heel); the first path that keeps PLAN_CLEARANCE is made, and with none the push is
+skipped. While the hand moves, its pose now and LOOKAHEAD_S ahead are checked every tick; within
+ABORT_CLEARANCE it retreats at once, away from the arm's nearest point (the push is aborted,
+unless its stroke was over and the hand was only leaving; `retreated_s` in its record says
+when), and should the arm follow the retreating hand to VANISH_CLEARANCE, the hand is taken out
+of the scene (parked) at once. So the hand never comes nearer the arm than about
+VANISH_CLEARANCE (the arm moves well under a millimetre a tick); `hand_arm_min_distance_m` in the
+summary is the closest it came (WATCH_M: that far or farther). A push due while another one runs
+waits for it to end (`waited_s` in its record).
 """
 from __future__ import annotations
 
@@ -95,7 +95,8 @@ class HandPushes(Hook):
         made = tau >= self.path.stroke_end  # the arm came while the hand left: the push was made
         self.record.update(outcome="pushing" if made else "aborted", retreated_s=k * self.dt,
                            why=f"the arm came within {min(now, ahead):.3f} m")
-        self.path = retreat(self.path.at(tau), self.path.yaw, nearest[:2] - nearest[3:5], world.layout, self.path.side)
+        away = nearest[:2] - nearest[3:5]  # from the arm's nearest point to the hand's
+        self.path = retreat(self.path.at(tau), self.path.yaw, away, world.layout, self.path.side)
         self.k0, self.retreating = k, True
 
     def _finish(self, world) -> None:

@@ -4,13 +4,39 @@ Pixel convention (used everywhere in this project): (u, v) = (column, row) of a 
 coordinate whose origin is the centre of the top-left pixel; u grows to the right, v downwards.
 The projection uses the renderer's own model (MuJoCo's vertical field of view, square pixels), so
 the projected point lands on the pixel that renders it.
+
+A real camera is never exactly where it was calibrated: `offset` moves it from the calibrated pose
+in its own frame (x image right, y image down, z along the optical axis; metres), then turns it
+by roll, pitch and yaw about those axes (degrees, applied in that order, each about the axis as
+already turned), and `focal_scale` scales the focal length. The calibrated camera is
+`calibrated()`; everything the perception was taught assumes it.
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from functools import cached_property
 
 import numpy as np
+
+
+MAX_SHIFT = 0.10      # m per axis: further, the start region leaves the crop
+MAX_TURN_DEG = 10.0   # deg per axis
+_CV_TO_GL = np.diag([1.0, -1.0, -1.0])  # image down / optical axis <-> image up / backwards
+
+
+def _rx(a):
+    c, s = np.cos(a), np.sin(a)
+    return np.array([[1.0, 0.0, 0.0], [0.0, c, -s], [0.0, s, c]])
+
+
+def _ry(a):
+    c, s = np.cos(a), np.sin(a)
+    return np.array([[c, 0.0, s], [0.0, 1.0, 0.0], [-s, 0.0, c]])
+
+
+def _rz(a):
+    c, s = np.cos(a), np.sin(a)
+    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
 
 
 def _unit(v) -> np.ndarray:
@@ -29,11 +55,38 @@ class Camera:
     fovy: float = 45.0                                      # degrees, vertical (a Kinect's is ~43-46)
     width: int = 640
     height: int = 480
+    offset: tuple[float, float, float, float, float, float] = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+    focal_scale: float = 1.0
+
+    def __post_init__(self):
+        offset = tuple(float(c) for c in self.offset)
+        if len(offset) != 6 or not all(np.isfinite(offset)):
+            raise ValueError(f"camera offset must be six finite numbers (DX DY DZ DROLL DPITCH DYAW), got {self.offset}")
+        if max(abs(c) for c in offset[:3]) > MAX_SHIFT or max(abs(c) for c in offset[3:]) > MAX_TURN_DEG:
+            raise ValueError(f"camera offset {offset} is outside what the camera can be moved by and still see the "
+                             f"table (at most {MAX_SHIFT} m and {MAX_TURN_DEG} deg per axis)")
+        if not (np.isfinite(self.focal_scale) and 0.8 <= self.focal_scale <= 1.2):
+            raise ValueError(f"camera focal_scale must lie in [0.8, 1.2], got {self.focal_scale}")
+        object.__setattr__(self, "offset", offset)
+
+    def calibrated(self) -> "Camera":
+        """The camera where it was calibrated: no offset, the nominal focal length."""
+        return replace(self, offset=(0.0,) * 6, focal_scale=1.0)
 
     @property
     def focal(self) -> float:
         """Focal length in pixels."""
-        return 0.5 * self.height / np.tan(np.radians(self.fovy) / 2)
+        return self.focal_scale * 0.5 * self.height / np.tan(np.radians(self.fovy) / 2)
+
+    @property
+    def rendered_fovy(self) -> float:
+        """The vertical field of view (degrees) of the focal length, as MuJoCo takes it."""
+        return float(np.degrees(2 * np.arctan(0.5 * self.height / self.focal)))
+
+    @cached_property
+    def origin(self) -> np.ndarray:
+        """The optical centre in the world, after the offset."""
+        return np.asarray(self.position, dtype=float) + self._calibrated_cv_rotation @ np.asarray(self.offset[:3])
 
     @property
     def intrinsics(self) -> np.ndarray:
@@ -43,7 +96,18 @@ class Camera:
 
     @cached_property  # a constant of the frozen camera, needed at every frame's projection
     def rotation(self) -> np.ndarray:
-        """Columns: the camera's x (image right), y (image up) and z (backwards) axes in the world.
+        """Columns: the camera's x (image right), y (image up) and z (backwards) axes in the world."""
+        roll, pitch, yaw = np.radians(self.offset[3:])
+        turned = self._calibrated_cv_rotation @ _rx(roll) @ _ry(pitch) @ _rz(yaw)
+        return turned @ _CV_TO_GL
+
+    @cached_property
+    def _calibrated_cv_rotation(self) -> np.ndarray:
+        """The calibrated pose's axes: x image right, y image down, z along the optical axis."""
+        return self._look_at_rotation() @ _CV_TO_GL
+
+    def _look_at_rotation(self) -> np.ndarray:
+        """The calibrated pose's axes, x image right, y image up, z backwards, at the nominal focal length.
 
         A look-at frame F points the optical axis at `aim`; F' = F Q then turns it so that `aim`
         appears at `aim_pixel`, with Q^T = Ry(alpha) Rx(beta) mapping the optical axis (0, 0, -1)
@@ -54,17 +118,14 @@ class Camera:
         F = np.column_stack([right, np.cross(right, forward), -forward])
         rx = self.aim_pixel[0] - (self.width / 2 - 0.5)
         ry = -(self.aim_pixel[1] - (self.height / 2 - 0.5))
-        ray = _unit([rx, ry, -self.focal])
+        ray = _unit([rx, ry, -self.focal / self.focal_scale])
         alpha, beta = np.arctan2(-ray[0], -ray[2]), np.arcsin(ray[1])
-        ca, sa, cb, sb = np.cos(alpha), np.sin(alpha), np.cos(beta), np.sin(beta)
-        Ry = np.array([[ca, 0.0, sa], [0.0, 1.0, 0.0], [-sa, 0.0, ca]])
-        Rx = np.array([[1.0, 0.0, 0.0], [0.0, cb, -sb], [0.0, sb, cb]])
-        return F @ (Ry @ Rx).T
+        return F @ (_ry(alpha) @ _rx(beta)).T
 
     def project(self, point_world) -> np.ndarray:
         """(u, v) pixel coordinates of world points (3,) or (N, 3)."""
         p = np.asarray(point_world, dtype=float)
-        pc = (p - np.asarray(self.position)) @ self.rotation
+        pc = (p - self.origin) @ self.rotation
         depth = -pc[..., 2]
         f = self.focal
         u = self.width / 2 - 0.5 + f * pc[..., 0] / depth
@@ -73,12 +134,13 @@ class Camera:
 
     def mjcf_attributes(self) -> dict:
         R = self.rotation
-        return {"name": self.name, "pos": list(self.position), "fovy": self.fovy,
+        return {"name": self.name, "pos": list(self.origin), "fovy": self.rendered_fovy,
                 "xyaxes": list(R[:, 0]) + list(R[:, 1])}
 
     def as_dict(self) -> dict:
-        return {"name": self.name, "width": self.width, "height": self.height, "fovy_deg": self.fovy,
-                "intrinsics": self.intrinsics.tolist(), "position": list(self.position),
+        return {"name": self.name, "width": self.width, "height": self.height, "fovy_deg": self.rendered_fovy,
+                "intrinsics": self.intrinsics.tolist(), "position": list(self.origin),
+                "offset": list(self.offset), "focal_scale": self.focal_scale,
                 "rotation": self.rotation.tolist(),
                 "pixel_convention": "u column, v row, origin at the centre of the top-left pixel"}
 

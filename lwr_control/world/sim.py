@@ -11,6 +11,7 @@ from ..robot import LWR_URDF
 from .arena import build_arena
 from .arm import Arm, ArmGains
 from .camera import Camera
+from .base_marker import BaseMarker
 from .dustpan import Dustpan
 from .frames import FrameRenderer
 from .layout import Layout
@@ -20,7 +21,7 @@ BLOCKED_DAMPING = 1e5  # N m s / rad: A1's 176 N m drive then turns it at 2 mrad
 
 
 class SweepWorld:
-    """Table, LWR 4+ with sweeper, dustpan, one trash object and the fixed camera.
+    """Table, LWR 4+ with sweeper, dustpan, base marker, one trash object and the fixed camera.
 
     Joint position control: `step(q, v)` sets the PD targets (with velocity feed-forward) and
     advances the physics by one control tick of `control_dt` (an integer number of physics steps).
@@ -43,6 +44,8 @@ class SweepWorld:
         self.arm = Arm(urdf, gains)
         root.attach(self.arm.mjcf_model)
         root.attach(Dustpan(layout).mjcf_model)
+        self.base_marker = BaseMarker()
+        root.attach(self.base_marker.mjcf_model())
         self.trash = Trash(self.spec)
         frame = root.attach(self.trash.mjcf_model)
         trash_joint = frame.add("freejoint", name="trash")

@@ -26,7 +26,7 @@ from .models import ConvRNN
 from .preprocess import preprocess
 from .softargmax import DEFAULT_WINDOW
 from .training.probe import load_probe, probe_path
-from .weights import load_npz
+from .weights import load_npz, weights_cover
 
 
 class ConvRNNPredictor:
@@ -46,6 +46,7 @@ class ConvRNNPredictor:
             raise ValueError(f"{weights}: recorded input size {model.input_size} is too small for the ConvRNN's "
                              "convolutions (they leave no feature map)")
         self._probe = load_probe(probe_path(weights))
+        self.cover = weights_cover(weights)
         torch.set_num_threads(1)  # evaluation runs one episode per core
         self.model = model.eval()
         self.size = int(model.input_size)
@@ -62,7 +63,7 @@ class ConvRNNPredictor:
 
     def locate(self, image: np.ndarray) -> tuple[np.ndarray, float]:
         """One camera frame (HxWx3 uint8 RGB) -> the probe's position (normalized) and the maps' confidence."""
-        x = torch.from_numpy(preprocess(image, self.size))[None]
+        x = torch.from_numpy(preprocess(image, self.size, self.cover))[None]
         m = self.model
         with torch.no_grad():
             maps = m.feature_maps(x)

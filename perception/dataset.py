@@ -74,6 +74,15 @@ class Motion:
         return self.data[:, 12:15]
 
     @property
+    def cover(self):
+        """The rectangle hiding the base marker in every frame (sidecar "cover", a preprocess.Cover), else None."""
+        from .preprocess import cover_from_dict  # lazily: writing a dataset needs no torch
+
+        if self.sidecar is None or "cover" not in self.sidecar:
+            return None
+        return cover_from_dict(self.sidecar["cover"], str(self.path / SIDECAR))
+
+    @property
     def trash_pixels(self) -> np.ndarray | None:
         """True (u, v) of the trash per frame from the sidecar (simulation), else None."""
         if self.sidecar is None or "trash_pixels" not in self.sidecar:
@@ -192,6 +201,10 @@ def _read_sidecar(path: Path, n_frames: int) -> dict:
         raise DatasetError(f"{path}: field 'camera_fps' must be a positive number, got {fps!r}")
     if not isinstance(sidecar.get("object", ""), str):
         raise DatasetError(f"{path}: field 'object' must be a string, got {sidecar['object']!r}")
+    if "cover" in sidecar:
+        from .preprocess import cover_from_dict
+
+        cover_from_dict(sidecar["cover"], str(path))
     if "trash_pixels" in sidecar:
         try:
             pixels = np.asarray(sidecar["trash_pixels"], dtype=float)

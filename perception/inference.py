@@ -27,7 +27,7 @@ from .models import ThesisCNN
 from .preprocess import Cover, preprocess
 from .shipped import MARKER, shipped_weights
 from .softargmax import DEFAULT_WINDOW
-from .weights import load_npz
+from .weights import load_npz, weights_cover
 
 
 
@@ -133,11 +133,12 @@ def _compiled_locate(model: ThesisCNN, size: int, window: int):
 
 def load_model(path: str | Path | None = None, filters: FilterConfig = FilterConfig(),
                object_name: str = MARKER, cover: Cover | None = None) -> Predictor:
-    """A Predictor from a weights file written by `lwr train` (default: the shipped model for the object)."""
+    """A Predictor from a weights file written by `lwr train` (default: the shipped model for the object);
+    `cover` None: the one recorded with the weights, if any."""
     path = shipped_weights(object_name) if path is None else Path(path)
     if not path.is_file():
         raise ValueError(f"weights file not found: {path} (train one with 'lwr train')")
     model = load_npz(path)
     if not isinstance(model, ThesisCNN):
         raise ValueError(f"{path}: holds a {type(model).__name__}, not the ThesisCNN this predictor runs")
-    return Predictor(model, filters, cover)
+    return Predictor(model, filters, cover if cover is not None else weights_cover(path))

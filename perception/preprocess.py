@@ -39,6 +39,28 @@ class Cover:
             raise ValueError(f"Cover: colour must be three values in 0..255, got {self.colour}")
 
 
+def cover_as_dict(cover: Cover) -> dict:
+    return {"left": cover.left, "top": cover.top, "width": cover.width, "height": cover.height,
+            "colour": list(cover.colour)}
+
+
+def cover_from_dict(d, where: str) -> Cover:
+    """A Cover from {"left", "top", "width", "height", "colour"}; `where` names the source in errors."""
+    keys = ("left", "top", "width", "height", "colour")
+    if not isinstance(d, dict) or set(d) != set(keys):
+        raise ValueError(f"{where}: 'cover' must be an object with exactly the keys {', '.join(keys)}")
+    ints = [d[k] for k in keys[:4]]
+    colour = d["colour"]
+    if not all(isinstance(v, int) and not isinstance(v, bool) for v in ints) or not (
+            isinstance(colour, list) and len(colour) == 3
+            and all(isinstance(c, int) and not isinstance(c, bool) for c in colour)):
+        raise ValueError(f"{where}: 'cover' needs integer left, top, width, height and three integer colour values")
+    try:
+        return Cover(*ints, tuple(colour))
+    except ValueError as exc:
+        raise ValueError(f"{where}: {exc}") from None
+
+
 def apply_cover(frame_rgb: np.ndarray, cover: Cover) -> np.ndarray:
     """A copy of the frame with the rectangle filled (clipped to the frame)."""
     out = frame_rgb.copy()

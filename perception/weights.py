@@ -1,7 +1,9 @@
 """Model weights as .npz files without pickle (the thesis saved 'npz' files).
 
 The archive holds every state_dict entry as an array under its own name, plus `__model__`: a JSON
-string {"class": ..., "config": {...}} from which load_npz rebuilds the model before loading.
+string {"class": ..., "config": {...}} from which load_npz rebuilds the model before loading, and
+"cover" where the frames it learned from had one (the base marker's, preprocess.Cover): inference
+must hide the same rectangle.
 """
 from __future__ import annotations
 
@@ -14,6 +16,7 @@ import numpy as np
 import torch
 
 from .models import ConvRNN, ThesisCNN
+from .preprocess import Cover, cover_as_dict, cover_from_dict
 
 MODELS = {cls.__name__: cls for cls in (ThesisCNN, ConvRNN)}
 META_KEY = "__model__"
@@ -26,15 +29,29 @@ class WeightsError(ValueError):
     """A weights file that load_npz cannot use; the message names the file."""
 
 
-def save_npz(model: torch.nn.Module, path) -> None:
-    """Write the model's state and configuration to `path` (.npz)."""
+def save_npz(model: torch.nn.Module, path, cover: Cover | None = None) -> None:
+    """Write the model's state and configuration (and the cover its frames had) to `path` (.npz)."""
     name = type(model).__name__
     if name not in MODELS:
         raise ValueError(f"save_npz: unsupported model class {name}; known: {sorted(MODELS)}")
     arrays = {key: value.detach().cpu().numpy() for key, value in model.state_dict().items()}
-    meta = json.dumps({"class": name, "config": model.config()})
+    meta = {"class": name, "config": model.config()}
+    if cover is not None:
+        meta["cover"] = cover_as_dict(cover)
+    meta = json.dumps(meta)
     with open(path, "wb") as f:
         np.savez(f, **{META_KEY: np.array(meta)}, **arrays)
+
+
+def weights_cover(path) -> Cover | None:
+    """The cover recorded with the weights at `path` (None: the frames had none)."""
+    path = Path(path)
+    try:
+        with np.load(path, allow_pickle=False) as archive:
+            meta = json.loads(str(archive[META_KEY]))
+    except (OSError, EOFError, KeyError, TypeError, ValueError, zipfile.BadZipFile, zlib.error) as exc:
+        raise ValueError(f"{path}: not a readable weights file ({type(exc).__name__})") from exc
+    return cover_from_dict(meta["cover"], str(path)) if isinstance(meta, dict) and "cover" in meta else None
 
 
 def load_npz(path) -> torch.nn.Module:

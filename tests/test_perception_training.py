@@ -20,7 +20,7 @@ def _forcing(s, nu, nv, k):
     return np.array([np.sin(np.pi * s) * (0.5 + nu) + 0.2 * k, s * nv - 0.1 * k, np.cos(s) * (1 + 0.3 * nu)])
 
 
-def _write_dataset(root, n_motions=N_MOTIONS, n_frames=N_FRAMES, seed=0):
+def _write_dataset(root, n_motions=N_MOTIONS, n_frames=N_FRAMES, seed=0, cover=None):
     rng = np.random.default_rng(seed)
     for k in range(n_motions):
         start = np.array([230.0 + 60 * k, 120.0 + 30 * k])
@@ -40,7 +40,7 @@ def _write_dataset(root, n_motions=N_MOTIONS, n_frames=N_FRAMES, seed=0):
             nu, nv = to_normalized(np.array(centre))
             row = np.concatenate([[s], np.zeros(7), [0.5, 0.1, 0.4, 0.2], _forcing(s, nu, nv, k)])
             writer.add(image, row)
-        writer.close({"trash_pixels": pixels})
+        writer.close({"trash_pixels": pixels, **({"cover": cover} if cover else {})})
     return root
 
 
@@ -226,6 +226,31 @@ def test_config_with_cover_resumes(data_dir, tmp_path):
     assert first["samples"]["train"] == (N_MOTIONS - 2) * N_FRAMES // 2
     assert first["config"]["cover"]["colour"] == [60, 60, 60]
     assert train(data_dir, tmp_path, cfg, progress=False)["stages"]["fc"]["epochs_run"] == 0
+
+
+def test_the_datasets_cover_hides_its_rectangle_in_training_and_in_the_weights(tmp_path):
+    from perception.inference import load_model
+    from perception.preprocess import Cover
+    cover = {"left": 170, "top": 20, "width": 60, "height": 50, "colour": [128, 128, 128]}
+    data = _write_dataset(tmp_path / "data", n_motions=3, n_frames=4, cover=cover)
+    cfg = TrainConfig(**{**TINY, "conv_epochs": 0, "end_to_end_epochs": 0, "n_validation": 1})
+    report = train(data, tmp_path / "out", cfg, progress=False)
+    assert report["config"]["cover"] == cover
+    predictor = load_model(tmp_path / "out" / "weights.npz")
+    assert predictor.cover == Cover(170, 20, 60, 50, (128, 128, 128))
+    # a motion with another cover: one network hides one rectangle
+    other = _write_dataset(tmp_path / "other", n_motions=3, n_frames=4, cover=cover)
+    sidecar = other / "motion_01" / "motion.json"
+    sidecar.write_text(sidecar.read_text().replace('"left": 170', '"left": 171'))
+    with pytest.raises(ValueError, match="covers differ"):
+        train(other, tmp_path / "out2", cfg, progress=False)
+
+
+def test_a_malformed_cover_is_named(tmp_path):
+    data = _write_dataset(tmp_path / "data", n_motions=1, n_frames=2,
+                          cover={"left": 1, "top": 2, "width": 0, "height": 5, "colour": [1, 2, 3]})
+    with pytest.raises(ValueError, match="motion_00/motion.json.*width and height must be positive"):
+        read_dataset(data)
 
 
 @pytest.mark.skipif(not torch.cuda.is_available(), reason="needs a CUDA device")

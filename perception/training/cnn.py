@@ -53,7 +53,7 @@ from .checkpoints import checkpoint_path
 from .cnn_config import STAGES, TrainConfig
 from .data import FrameDataset, LabelFn, Sets
 from .paste import PasteAugmentation
-from .trainer import default_log, open_training, torch_threads, train_stages
+from .trainer import default_log, open_training, torch_threads, train_stages, with_dataset_cover
 
 
 def heatmap_loss(logits: torch.Tensor, position: torch.Tensor, sigma: float) -> torch.Tensor:
@@ -162,7 +162,7 @@ class CNNStages:
         return {"val_loss": metrics.pop("loss"), **{f"val_{k}": v for k, v in metrics.items()}}
 
     def export(self, path: Path) -> None:
-        save_npz(self.model, path)
+        save_npz(self.model, path, self.config.cover)
 
 
 def train(data_dir, out_dir, config: TrainConfig | None = None, stages: Sequence[str] = STAGES,
@@ -181,6 +181,7 @@ def train(data_dir, out_dir, config: TrainConfig | None = None, stages: Sequence
     log = default_log(progress, log)
     out_dir = Path(out_dir)
     motions = open_training(data_dir, out_dir, config, STAGES, stages, "ThesisCNN", overwrite)
+    config = with_dataset_cover(config, motions)
     with torch_threads(config.threads):
         paste = config.augment == "paste" and any(s != "fc" for s in stages)
         sets = Sets.load(motions, config, labels, progress, backgrounds=paste)
@@ -190,7 +191,7 @@ def train(data_dir, out_dir, config: TrainConfig | None = None, stages: Sequence
         report_stages, _ = train_stages(CNNStages(model, config, sets, augmentation), config, out_dir, stages,
                                         progress, log)
         weights = out_dir / "weights.npz"
-        atomic_write(weights, lambda p: save_npz(model, p))
+        atomic_write(weights, lambda p: save_npz(model, p, config.cover))
         metrics = evaluate(model, sets.val, "end_to_end", max(config.batch_size, 100), torch.device("cpu"))
         metrics.pop("loss", None)
         report = {

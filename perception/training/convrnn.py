@@ -48,7 +48,7 @@ from .checkpoints import checkpoint_path
 from .convrnn_config import STAGES, ConvRNNTrainConfig
 from .data import FrameDataset, LabelFn, Sets
 from .probe import make_probe, probe_path, save_probe
-from .trainer import default_log, open_training, torch_threads, train_stages
+from .trainer import default_log, open_training, torch_threads, train_stages, with_dataset_cover
 
 
 @torch.no_grad()
@@ -139,7 +139,7 @@ class ConvRNNStages:
         return row | {f"val_{k}": v for k, v in metrics.items() if not k.endswith("_loss")}
 
     def export(self, path: Path) -> None:
-        save_npz(self.model, path)
+        save_npz(self.model, path, self.config.cover)
 
 
 def train(data_dir, out_dir, config: ConvRNNTrainConfig | None = None, stages: Sequence[str] = STAGES,
@@ -159,6 +159,7 @@ def train(data_dir, out_dir, config: ConvRNNTrainConfig | None = None, stages: S
     out_dir = Path(out_dir)
     motions = open_training(data_dir, out_dir, config, STAGES, stages, "ConvRNN", overwrite,
                             "CONVRNN training stage")
+    config = with_dataset_cover(config, motions)
     t_total = time.perf_counter()
     with torch_threads(config.threads):
         sets = Sets.load(motions, config, labels, progress)
@@ -169,7 +170,7 @@ def train(data_dir, out_dir, config: ConvRNNTrainConfig | None = None, stages: S
         report_stages, _ = train_stages(ConvRNNStages(model, probe, config, sets), config, out_dir, stages,
                                         progress, log)
         weights = out_dir / "weights.npz"
-        atomic_write(weights, lambda p: save_npz(model, p))
+        atomic_write(weights, lambda p: save_npz(model, p, config.cover))
         save_probe(probe, probe_path(weights))
         report = _report(model, probe, config, sets, report_stages, out_dir, weights, t_total)
         write_json(out_dir / "report.json", report)

@@ -11,6 +11,7 @@ passes on the weights of its checkpoint, if there is one.
 """
 from __future__ import annotations
 
+import dataclasses
 import time
 from collections.abc import Callable, Iterator, Sequence
 from contextlib import contextmanager
@@ -80,6 +81,19 @@ def open_training(data_dir, out_dir: Path, config, all_stages: tuple[str, ...], 
                    {"model": model_name, "config": config._identity(), "data": data_identity(motions)})
     (out_dir / CHECKPOINTS).mkdir(exist_ok=True)
     return motions
+
+
+def with_dataset_cover(config, motions: Sequence[Motion]):
+    """The config with the cover its motions' frames carry (motion.json "cover"), where it names none:
+    the network learns on frames with the base marker hidden, and its weights record the rectangle."""
+    if config.cover is not None:
+        return config
+    covers = {m.name: m.cover for m in motions}
+    distinct = set(covers.values())
+    if len(distinct) > 1:
+        names = ", ".join(f"{name}: {cover}" for name, cover in covers.items())
+        raise ValueError(f"the motions' covers differ (one network hides one rectangle): {names}")
+    return dataclasses.replace(config, cover=distinct.pop()) if distinct else config
 
 
 @contextmanager

@@ -7,6 +7,7 @@ import json
 import math
 import signal
 import sys
+from pathlib import Path
 
 from ..policies import POLICIES
 
@@ -142,6 +143,43 @@ def add_trash_options(p: argparse.ArgumentParser) -> None:
                    help="start position relative to the start region: (0,0) and (1,1) are its corners, "
                         "values outside [0, 1] lie outside it")
 
+
+def _scene_seed(allow_random: bool):
+    def parse(text: str):
+        if text == "random":
+            if not allow_random:
+                raise argparse.ArgumentTypeError("'random' is for lwr eval and lwr dataset generate; give an integer")
+            return None
+        return seed_int(text)
+    return parse
+
+
+def add_scene_options(p: argparse.ArgumentParser, allow_random: bool) -> None:
+    """The scene's look (lwr_control/world/scenery.py); `allow_random`: --scene-seed random draws a
+    new scene per episode or motion from the run's --seed."""
+    g = p.add_argument_group("scene")
+    g.add_argument("--scene-seed", type=_scene_seed(allow_random), default=0, metavar="K",
+                   help="draw the table texture, lights, camera offset and image effects from seed K; 0 is the "
+                        "default scene" + ("; 'random': a new scene per episode or motion, from --seed" if allow_random else ""))
+    g.add_argument("--table-texture", type=Path, metavar="PATH",
+                   help="an RGB image (PNG or JPEG, e.g. a photograph of a desk) stretched over the table top")
+    g.add_argument("--camera-offset", nargs=6, type=finite_float, metavar=("DX", "DY", "DZ", "DROLL", "DPITCH", "DYAW"),
+                   help="camera offset from the calibrated pose in its own frame (x image right, y image down, "
+                        "z along the optical axis; m, deg; roll, then pitch, then yaw)")
+    g.add_argument("--distractors", type=_integer(-2**31), default=0, metavar="N",  # 0..4: SceneOptions' one-line check
+                   help="objects that are not trash (cup, pen, tape, phone) on the table off the sweep's path, 0-4")
+
+
+def scene_options(args):
+    """The checked scene options of a command's arguments (world.scenery.SceneOptions)."""
+    from ..world.scenery import SceneOptions
+
+    return SceneOptions(args.scene_seed, args.table_texture, args.camera_offset, args.distractors)
+
+
+def scenery_from_args(args, layout, seed: int = 0, index: int = 0):
+    """The scenery of episode `index` of a run seeded `seed` (the same for all but with --scene-seed random)."""
+    return scene_options(args).scenery(layout, seed, index)
 
 
 def progress_bar(total: int, desc: str, unit: str, quiet: bool, every: int = 1):

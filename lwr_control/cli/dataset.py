@@ -3,7 +3,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from .common import object_names, positive_int, print_json, progress_bar, seed_int
+from .common import add_scene_options, object_names, positive_int, print_json, progress_bar, scene_options, seed_int
 
 
 def add(sub) -> None:
@@ -29,6 +29,7 @@ def add(sub) -> None:
                      help="where the starts are drawn: inside the region, in a ring around it, or both")
     gen.add_argument("--backgrounds", action="store_true",
                      help="also render every frame without the trash (DIR/<motion>/backgrounds/), for augmentation")
+    add_scene_options(gen, allow_random=True)
     gen.add_argument("--teacher", type=Path, help="teacher file (default: the one shipped in the package)")
     gen.add_argument("--workers", type=positive_int, default=2, help="processes (default 2)")
     gen.add_argument("--json", action="store_true", help="print one JSON object")
@@ -43,6 +44,7 @@ def run(args) -> int:
 
     teacher = args.teacher or DEFAULT_TEACHER
     require_policy_files(DATASET_POLICY, teacher, None)
+    scene = scene_options(args)
     bar, progress = progress_bar(args.motions, "motions", "motion", args.json)
     t0 = time.perf_counter()
     try:
@@ -50,7 +52,7 @@ def run(args) -> int:
         report = generate(args.out, args.motions, objects, args.seed, region=args.region,
                           backgrounds=args.backgrounds,
                           config=SweepConfig(video=False), workers=args.workers, teacher_path=teacher,
-                          progress=progress, overwrite=args.overwrite)
+                          progress=progress, overwrite=args.overwrite, scene=scene)
     finally:
         bar.close()
     report["wall_time_s"] = time.perf_counter() - t0

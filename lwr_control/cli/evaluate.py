@@ -3,7 +3,8 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from .common import POLICY_CHOICES, non_negative_float, object_names, positive_int, print_json, progress_bar, seed_int
+from .common import (POLICY_CHOICES, add_scene_options, non_negative_float, object_names, positive_int, print_json,
+                     progress_bar, scene_options, seed_int)
 
 
 def add(sub) -> None:
@@ -20,6 +21,7 @@ def add(sub) -> None:
     ev.add_argument("--disturb-rate", type=non_negative_float, default=0.0, metavar="R",
                     help="pushes of the trash per second while the arm approaches it (0.5-3 s; each 3-6 cm in a "
                          "random direction, drawn from the seed); default 0: none")
+    add_scene_options(ev, allow_random=True)
     ev.add_argument("--teacher", type=Path, help="teacher file (default: the one shipped in the package)")
     ev.add_argument("--weights", type=Path, help="cnn or convrnn weights (default: the policy's model shipped "
                                                  "for each episode's object)")
@@ -35,11 +37,12 @@ def run(args) -> int:
     objects = args.objects
     for name in objects:
         trash_spec(name)
+    scene = scene_options(args)
     bar, progress = progress_bar(args.episodes, f"eval {args.policy}", "episode", args.json)
     try:
         result = evaluate(args.policy, args.episodes, args.seed, objects, region=args.region,
                           workers=args.workers, teacher_path=args.teacher or DEFAULT_TEACHER, progress=progress,
-                          weights_path=args.weights, disturb_rate=args.disturb_rate)
+                          weights_path=args.weights, disturb_rate=args.disturb_rate, scene=scene)
     finally:
         bar.close()
     if args.json:

@@ -5,7 +5,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .common import add_trash_options, print_json, seed_int
+from .common import add_scene_options, add_trash_options, print_json, scenery_from_args, seed_int
 
 
 def add(sub) -> None:
@@ -14,6 +14,7 @@ def add(sub) -> None:
                                     "predicted position (pixels of a 200x200 frame, u horizontal) and the confidence.")
     pc.add_argument("--object", default="marker", help="trash object (default marker)")
     add_trash_options(pc)
+    add_scene_options(pc, allow_random=False)
     pc.add_argument("--seed", type=seed_int, default=0, help="seed of the start when no position is given")
     pc.add_argument("--weights", type=Path, help="weights file (default: the shipped model for the object)")
     pc.add_argument("--json", action="store_true", help="print one JSON object")
@@ -31,16 +32,18 @@ def run(args) -> int:
     stack = Stack()
     start = trash_start(stack.layout, np.random.default_rng(args.seed), trash_xy=args.trash_xy,
                         trash_rel=args.trash_rel)
+    scenery = scenery_from_args(args, stack.layout, args.seed)
     model = load_model(args.weights, object_name=args.object)
     try:
-        world = stack.world(args.object)
+        world = stack.world(args.object, scenery)
         world.reset(stack.q_home, start)
         frame = world.render()
         true_px = to_px200(to_normalized(world.project(world.trash_position())))
     finally:
         stack.close()
     out = model.predict(frame, 1.0)
-    result = {"true_px": true_px.tolist(), "pred_px": out.uv_px.tolist(), "confidence": out.confidence}
+    result = {"true_px": true_px.tolist(), "pred_px": out.uv_px.tolist(), "confidence": out.confidence,
+              "scenery": scenery.as_dict()}
     if args.json:
         print_json(result)
     else:

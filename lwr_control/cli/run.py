@@ -9,8 +9,8 @@ from pathlib import Path
 import numpy as np
 
 from ..events import Disturbance, Fault
-from .common import (MAX_DURATION_S, POLICY_CHOICES, add_trash_options, duration_s, parsed_by, print_json, progress_bar,
-                     seed_int, signals_call)
+from .common import (MAX_DURATION_S, POLICY_CHOICES, add_scene_options, add_trash_options, duration_s, parsed_by,
+                     print_json, progress_bar, scenery_from_args, seed_int, signals_call)
 
 
 def add(sub) -> None:
@@ -29,6 +29,7 @@ def add(sub) -> None:
     run.add_argument("--teacher", type=Path, help="teacher file (default: the one shipped in the package)")
     run.add_argument("--object", default="marker", help="trash object: marker, sponge, paper_ball, bottle_cap, cardboard")
     add_trash_options(run)
+    add_scene_options(run, allow_random=False)
     run.add_argument("--seed", type=seed_int, default=0, help="seed of every random choice (default 0)")
     run.add_argument("--out", type=Path, help="output folder (default runs/<timestamp>/)")
     run.add_argument("--overwrite", action="store_true", help="replace an earlier run's files in --out")
@@ -77,6 +78,7 @@ def run(args) -> int:
             raise ValueError(f"{option}: time {late[0].t:g} s is after the episode's last control tick "
                              f"(duration {config.duration:g} s)")
     trash_spec(args.object)  # an unknown object is named before its weights are looked for
+    scenery = scenery_from_args(args, config.scene, args.seed)
     stack = Stack(config, teacher_path=args.teacher or DEFAULT_TEACHER,
                   weights_path=args.weights or default_weights(args.policy, args.object), remote=args.remote_perception)
     # fail on a missing teacher or weights file, or on no perception server, before anything is written
@@ -91,7 +93,7 @@ def run(args) -> int:
         with signals_call(on_signal), StopServer(on_stop=stack.stop):
             summary = stack.run(args.policy, args.object, start, out_dir=out, progress=progress,
                                 meta={"seed": args.seed}, disturbances=disturbances, faults=faults,
-                                realtime=args.realtime)
+                                realtime=args.realtime, scenery=scenery)
     finally:
         bar.close()
         stack.close()

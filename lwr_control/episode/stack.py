@@ -15,6 +15,7 @@ from ..policies import POLICIES, DemoForcing, Policy, TeacherForcing, ZeroForcin
 from ..policies.demonstrator import sweep_demonstration
 from ..robot import LWR_URDF
 from ..world import SweepWorld
+from ..world.scenery import Scenery
 from .hooks import EXTRA_COLUMNS, Faults, PerceptionScore, Pushes, Recording, TeacherComparison, TickObserver, Timer
 from .plots import plot_forcing
 from .recorder import EpisodeRecorder
@@ -87,13 +88,19 @@ class Stack:
         self.weights_path = None if weights_path is None else Path(weights_path)
         self._teacher = None
         self._worlds: dict[str, SweepWorld] = {}
+        self.scenery = Scenery()
         self._gate: SafetyGate | None = None
         self._pending_stop: str | None = None
 
-    def world(self, object_name: str) -> SweepWorld:
+    def world(self, object_name: str, scenery: Scenery | None = None) -> SweepWorld:
+        """The world of an object in `scenery` (None: the last one asked for, at first Scenery()).
+        Another scenery than the last closes every world first (renderers and GL contexts with them)."""
+        if scenery is not None and scenery != self.scenery:
+            self.close()
+            self.scenery = scenery
         if object_name not in self._worlds:
             self._worlds[object_name] = SweepWorld(object_name, layout=self.layout, timestep=self.config.physics_dt,
-                                                   control_dt=self.config.control_dt)
+                                                   control_dt=self.config.control_dt, scenery=self.scenery)
         return self._worlds[object_name]
 
     def teacher(self) -> TaskParameterizedGMR:
@@ -158,12 +165,13 @@ class Stack:
 
     def run(self, policy: str, object_name: str, trash_start, out_dir: str | Path | None = None,
             progress=None, on_tick=None, meta: dict | None = None, disturbances=(), faults=(),
-            realtime: bool = False, recorder=None, timing: dict | None = None) -> dict:
-        """One episode; with `out_dir`, also its video, log and summary files (`meta` joins the summary).
+            realtime: bool = False, recorder=None, timing: dict | None = None, scenery: Scenery | None = None) -> dict:
+        """One episode in `scenery` (None: the stack's last, see `world`); with `out_dir`, also its
+        video, log and summary files (`meta` joins the summary, and the scenery's as_dict "scenery").
 
         A `recorder` of the caller's (frame(image), row(values)) is used instead, and not closed here.
         """
-        world = self.world(object_name)
+        world = self.world(object_name, scenery)
         start = np.asarray(trash_start, dtype=float)
         world.place_trash(start)  # validates the start before any output is written
         self._gate = gate = self.gate()  # from here a press reaches this episode
@@ -186,6 +194,7 @@ class Stack:
             self._gate = None
             if pol is not None:
                 pol.close()
+        summary["scenery"] = world.scenery.as_dict()
         summary.update(meta or {})
         if own:
             recorder.close(summary)

@@ -29,10 +29,12 @@ import numpy as np
 
 from perception.dataset import N_COLUMNS, MotionWriter
 from perception.outputs import prepare_folder
+from perception.preprocess import cover_as_dict
 
 from ..config import SweepConfig
 from ..episode import DEFAULT_TEACHER, Stack
 from ..episode.task import sample_relative
+from ..world.scenery import SceneOptions
 from ..world.trash import trash_spec
 from .parallel import map_on_stacks
 
@@ -68,15 +70,15 @@ def motion_name(index: int) -> str:
 
 
 def _record_motion(stack: Stack, job) -> dict:
-    out, index, start, object_name, seed, backgrounds = job
+    out, index, start, object_name, seed, backgrounds, scenery = job
     name = motion_name(index)
     if (Path(out) / name).is_dir():
         return {"motion": name, "skipped": True}
-    world = stack.world(object_name)
+    world = stack.world(object_name, scenery)
     writer = MotionWriter(out, name)
     recorder = MotionRecorder(writer, world, backgrounds)
     try:
-        summary = stack.run(DATASET_POLICY, object_name, start, recorder=recorder)
+        summary = stack.run(DATASET_POLICY, object_name, start, recorder=recorder, scenery=scenery)
     except BaseException:
         writer.abort()
         raise
@@ -88,6 +90,7 @@ def _record_motion(stack: Stack, job) -> dict:
         "dmp": {"K": config.dmp_K, "tau": config.dmp_tau, "alpha": config.dmp_alpha},
         "home": list(stack.layout.home), "goal": list(stack.layout.goal),
         "trash_pixels": recorder.trash_pixels, "backgrounds": backgrounds,
+        "scenery": world.scenery.as_dict(), "cover": cover_as_dict(world.base_marker.cover(world.camera)),
     })
     return {"motion": name, "skipped": False, "success": summary["success"], "frames": writer.count}
 
@@ -99,19 +102,29 @@ def motion_objects(objects: Sequence[str], motions: int, rng: np.random.Generato
 
 
 def dataset_settings(motions: int, objects: Sequence[str], seed: int, region: str, backgrounds: bool,
-                     config: SweepConfig, teacher_path) -> dict:
-    """What defines a generated dataset (its dataset.json): the options, the teacher file's digest
-    and the episode settings that shape the frames and rows."""
+                     config: SweepConfig, teacher_path, scene: SceneOptions = SceneOptions()) -> dict:
+    """What defines a generated dataset (its dataset.json): the options (the scene's too, with the
+    table texture file's digest), the teacher file's digest and the episode settings that shape
+    the frames and rows."""
     episode = {k: v for k, v in asdict(config).items() if k not in ("video", "pipelined_frames")}
+    scene_settings = scene.as_dict()
+    if scene.table_texture is not None:
+        scene_settings["table_texture_sha256"] = _digest(scene.table_texture)
     return {"motions": motions, "objects": list(objects), "seed": seed, "region": region, "backgrounds": backgrounds,
-            "teacher_sha256": hashlib.sha256(Path(teacher_path).read_bytes()).hexdigest()[:16], "episode": episode}
+            "teacher_sha256": _digest(teacher_path), "episode": episode, "scene": scene_settings}
+
+
+def _digest(path) -> str:
+    return hashlib.sha256(Path(path).read_bytes()).hexdigest()[:16]
 
 
 def generate(out: str | Path, motions: int, objects: str | Sequence[str], seed: int, region: str = "inside",
              backgrounds: bool = False, config: SweepConfig = SweepConfig(video=False), workers: int = 2,
-             teacher_path=DEFAULT_TEACHER, progress=None, overwrite: bool = False) -> dict:
-    """Record `motions` teacher episodes with starts (and, for several objects, objects) drawn from `seed`;
-    `overwrite` removes a dataset of other settings from `out` first (else it is refused)."""
+             teacher_path=DEFAULT_TEACHER, progress=None, overwrite: bool = False,
+             scene: SceneOptions = SceneOptions()) -> dict:
+    """Record `motions` teacher episodes with starts (and, for several objects, objects) drawn from `seed`,
+    in the scenes of `scene` (one per motion for its seed None); `overwrite` removes a dataset of other
+    settings from `out` first (else it is refused)."""
     if motions < 1:
         raise ValueError(f"--motions must be at least 1, got {motions}")
     objects = [objects] if isinstance(objects, str) else list(objects)
@@ -121,12 +134,13 @@ def generate(out: str | Path, motions: int, objects: str | Sequence[str], seed: 
         trash_spec(name)
     out = Path(out)
     prepare_folder(out, OUTPUTS, overwrite, "dataset", MANIFEST,
-                   dataset_settings(motions, objects, seed, region, backgrounds, config, teacher_path))
+                   dataset_settings(motions, objects, seed, region, backgrounds, config, teacher_path, scene))
     rng = np.random.default_rng(seed)
     layout = config.scene
     starts = [layout.region_point(*sample_relative(rng, region)) for _ in range(motions)]
     chosen = motion_objects(objects, motions, rng)
-    jobs = [(str(out), i, start, chosen[i], seed, backgrounds) for i, start in enumerate(starts)]
+    jobs = [(str(out), i, start, chosen[i], seed, backgrounds, scene.scenery(layout, seed, i))
+            for i, start in enumerate(starts)]
     # each frame and its data row are of one instant, and the backgrounds are rendered between frames
     config = replace(config, pipelined_frames=False)
     results = map_on_stacks(_record_motion, jobs, config, workers=workers, teacher_path=teacher_path,

@@ -16,6 +16,7 @@ from ..episode import DEFAULT_TEACHER, POLICIES, Stack, default_weights, require
 from ..episode.task import sample_relative
 from ..events import Disturbance
 from ..world import Layout
+from ..world.scenery import SceneOptions, Scenery
 from .parallel import map_on_stacks
 
 
@@ -33,6 +34,7 @@ class EpisodeSpec:
     trash_rel: tuple[float, float]
     trash_xy: tuple[float, float]
     disturbances: tuple[Disturbance, ...] = ()
+    scenery: Scenery = Scenery()
 
 
 def draw_pushes(rng: np.random.Generator, rate: float, trash_rel, layout: Layout) -> tuple[Disturbance, ...]:
@@ -54,9 +56,9 @@ def draw_pushes(rng: np.random.Generator, rate: float, trash_rel, layout: Layout
 
 
 def draw_episodes(n: int, seed: int, objects: list[str], region: str, layout: Layout,
-                  disturb_rate: float = 0.0) -> list[EpisodeSpec]:
-    """Starts and objects from `seed`; pushes from their own stream per episode, so the starts do
-    not depend on the disturbance rate."""
+                  disturb_rate: float = 0.0, scene: SceneOptions = SceneOptions()) -> list[EpisodeSpec]:
+    """Starts and objects from `seed`; pushes and scenes (`scene`, see SceneOptions.scene_seed)
+    from their own streams per episode, so the starts depend on neither."""
     if not (math.isfinite(disturb_rate) and disturb_rate >= 0):
         raise ValueError(f"--disturb-rate must be a finite number >= 0 (pushes per second), got {disturb_rate}")
     rng = np.random.default_rng(seed)
@@ -66,13 +68,14 @@ def draw_episodes(n: int, seed: int, objects: list[str], region: str, layout: La
         xy = layout.region_point(*ab)
         name = objects[int(rng.integers(len(objects)))]
         pushes = draw_pushes(np.random.default_rng([seed, i, 1]), disturb_rate, ab, layout) if disturb_rate else ()
-        specs.append(EpisodeSpec(i, name, tuple(map(float, ab)), tuple(map(float, xy)), pushes))
+        specs.append(EpisodeSpec(i, name, tuple(map(float, ab)), tuple(map(float, xy)), pushes,
+                                 scene.scenery(layout, seed, i)))
     return specs
 
 
 def _run_one(stack: Stack, job) -> dict:
     policy, spec = job
-    summary = stack.run(policy, spec.object_name, spec.trash_xy, disturbances=spec.disturbances)
+    summary = stack.run(policy, spec.object_name, spec.trash_xy, disturbances=spec.disturbances, scenery=spec.scenery)
     layout = stack.layout
     final = np.array(summary["trash_final"])
     return {
@@ -85,15 +88,16 @@ def _run_one(stack: Stack, job) -> dict:
         "stop_reason": summary["stop_reason"], "violations": summary["violations"],
         "following_error_max_rad": summary["following_error"]["max_rad"],
         "limit_interventions": summary["statuses"].get("limited", 0),
-        "wall_time_s": summary["wall_time_s"],
+        "wall_time_s": summary["wall_time_s"], "scenery": summary["scenery"],
     }
 
 
 def evaluate(policy: str, episodes: int, seed: int, objects: list[str], region: str = "inside",
              config: SweepConfig = SweepConfig(video=False), workers: int = 2, teacher_path=DEFAULT_TEACHER,
-             progress=None, weights_path=None, disturb_rate: float = 0.0) -> dict:
+             progress=None, weights_path=None, disturb_rate: float = 0.0, scene: SceneOptions = SceneOptions()) -> dict:
     """Run the episodes (in `workers` processes) and summarise them; `disturb_rate` pushes per second
-    (see draw_pushes) move the trash while the arm approaches it. `weights_path` None: every
+    (see draw_pushes) move the trash while the arm approaches it; `scene` gives each episode's
+    scenery (one for all, or with seed None one per episode). `weights_path` None: every
     episode's camera-driven policy loads the shipped weights of that episode's object."""
     if episodes < 1:
         raise ValueError(f"--episodes must be at least 1, got {episodes}")
@@ -101,7 +105,7 @@ def evaluate(policy: str, episodes: int, seed: int, objects: list[str], region: 
         raise ValueError(f"unknown policy {policy!r}; known: {', '.join(POLICIES)}")
     for name in objects:
         require_policy_files(policy, teacher_path, weights_path or default_weights(policy, name))
-    specs = draw_episodes(episodes, seed, objects, region, config.scene, disturb_rate)
+    specs = draw_episodes(episodes, seed, objects, region, config.scene, disturb_rate, scene)
     t0 = time.perf_counter()
     results = map_on_stacks(_run_one, [(policy, spec) for spec in specs], config, workers=workers,
                             teacher_path=teacher_path, progress=progress, weights_path=weights_path)
@@ -109,6 +113,7 @@ def evaluate(policy: str, episodes: int, seed: int, objects: list[str], region: 
     n_ok = sum(r["success"] for r in results)
     return {
         "policy": policy, "seed": seed, "region": region, "objects": objects, "disturb_rate": disturb_rate,
+        "scene": scene.as_dict(),
         "success_rate": n_ok / len(results),
         "successes": n_ok,
         "disturbed_episodes": int(sum(bool(r["disturbances"]) for r in results)),

@@ -5,16 +5,21 @@ Lights cast no shadows and the shadow map is off: with Mesa's software renderer 
 """
 from __future__ import annotations
 
+import numpy as np
 from dm_control import mjcf
 
 from .camera import Camera
 from .layout import Layout
+from .scenery import FILE, TODAY, Scenery, TableLook
+from .textures import load_image, make_texture, png_bytes
 
 TABLE_THICKNESS = 0.04
 TABLE_TOP_TO_FLOOR = 0.75
+LIGHT_NAMES = ("key", "fill")
 
 
-def build_arena(layout: Layout, camera: Camera, timestep: float) -> mjcf.RootElement:
+def build_arena(layout: Layout, camera: Camera, timestep: float, scenery: Scenery = Scenery()) -> mjcf.RootElement:
+    """The room with the scenery's table look and lights, and `camera` (already moved by the scenery)."""
     root = mjcf.RootElement(model="sweeping")
     root.option.timestep = timestep
     root.option.integrator = "implicitfast"  # the PD actuators' damping is integrated implicitly
@@ -27,20 +32,15 @@ def build_arena(layout: Layout, camera: Camera, timestep: float) -> mjcf.RootEle
     root.visual.quality.offsamples = 0  # multisample resolve dominates software readPixels
     getattr(root.visual, "global").offwidth = max(camera.width, 640)
     getattr(root.visual, "global").offheight = max(camera.height, 480)
-    root.visual.headlight.ambient = [0.35, 0.35, 0.35]
-    root.visual.headlight.diffuse = [0.4, 0.4, 0.4]
+    root.visual.headlight.ambient = [scenery.ambient] * 3
+    root.visual.headlight.diffuse = [scenery.headlight] * 3
 
-    assets = root.asset
-    assets.add("texture", name="tabletop", type="2d", builtin="flat", rgb1=[0.78, 0.74, 0.66],
-               rgb2=[0.78, 0.74, 0.66], mark="random", markrgb=[0.62, 0.58, 0.5], random=0.04,
-               width=128, height=128)
-    assets.add("material", name="tabletop", texture="tabletop", texrepeat=[8, 8], specular=0.05)
+    _table_material(root.asset, scenery.table, layout)
 
     world = root.worldbody
-    world.add("light", name="key", pos=[0.5, 0.3, 2.2], dir=[0.0, -0.1, -1.0], diffuse=[0.6, 0.6, 0.6],
-              castshadow=False)
-    world.add("light", name="fill", pos=[1.6, -0.6, 1.6], dir=[-0.6, 0.3, -0.7], diffuse=[0.3, 0.3, 0.3],
-              castshadow=False)
+    for i, light in enumerate(scenery.lights):
+        world.add("light", name=LIGHT_NAMES[i] if i < len(LIGHT_NAMES) else f"light{i}", pos=list(light.pos),
+                  dir=list(light.dir), diffuse=light.diffuse, castshadow=False)
     world.add("geom", name="floor", type="plane", size=[3, 3, 0.1], pos=[0.4, 0, -TABLE_TOP_TO_FLOOR],
               rgba=[0.3, 0.31, 0.33, 1], contype=0, conaffinity=0)  # untextured: ~1 ms a frame less
     (x0, y0), (x1, y1) = layout.table_min, layout.table_max
@@ -54,3 +54,20 @@ def build_arena(layout: Layout, camera: Camera, timestep: float) -> mjcf.RootEle
                   size=[0.03, 0.03, leg_h / 2], rgba=[0.35, 0.3, 0.25, 1], contype=0, conaffinity=0)
     world.add("camera", **camera.mjcf_attributes())
     return root
+
+
+def _table_material(assets, look: TableLook, layout: Layout) -> None:
+    """The table top's material: the first releases' builtin texture, tiled, or an image stretched once over it."""
+    if look.family == TODAY:
+        assets.add("texture", name="tabletop", type="2d", builtin="flat", rgb1=[0.78, 0.74, 0.66],
+                   rgb2=[0.78, 0.74, 0.66], mark="random", markrgb=[0.62, 0.58, 0.5], random=0.04,
+                   width=128, height=128)
+        assets.add("material", name="tabletop", texture="tabletop", texrepeat=[8, 8], specular=0.05)
+        return
+    if look.family == FILE:
+        image = load_image(look.path)
+    else:
+        extent = max(np.subtract(layout.table_max, layout.table_min))
+        image = make_texture(look.family, look.colour, look.scale, look.seed, extent=float(extent))
+    assets.add("texture", name="tabletop", type="2d", file=mjcf.Asset(png_bytes(image), ".png"))
+    assets.add("material", name="tabletop", texture="tabletop", texrepeat=[1, 1], specular=0.05)

@@ -8,6 +8,7 @@ import numpy as np
 from dm_control import mjcf
 
 from ..robot import LWR_URDF
+from . import distractors, imaging
 from .arena import build_arena
 from .arm import Arm, ArmGains
 from .camera import Camera
@@ -15,13 +16,15 @@ from .base_marker import BaseMarker
 from .dustpan import Dustpan
 from .frames import FrameRenderer
 from .layout import Layout
+from .scenery import Scenery
 from .trash import Trash, trash_spec
 
 BLOCKED_DAMPING = 1e5  # N m s / rad: A1's 176 N m drive then turns it at 2 mrad/s at most
 
 
 class SweepWorld:
-    """Table, LWR 4+ with sweeper, dustpan, base marker, one trash object and the fixed camera.
+    """Table, LWR 4+ with sweeper, dustpan, base marker, one trash object, the fixed camera and the
+    scenery's look (table texture, lights, camera offset, image effects, distractors).
 
     Joint position control: `step(q, v)` sets the PD targets (with velocity feed-forward) and
     advances the physics by one control tick of `control_dt` (an integer number of physics steps).
@@ -29,7 +32,9 @@ class SweepWorld:
 
     def __init__(self, object_name: str = "marker", layout: Layout = Layout(), camera: Camera = Camera(),
                  timestep: float = 0.002, control_dt: float = 0.002, urdf: str | Path = LWR_URDF,
-                 gains: ArmGains = ArmGains()):
+                 gains: ArmGains = ArmGains(), scenery: Scenery = Scenery()):
+        """`camera` is the calibrated camera; the world's (`self.camera`, what the frames show and
+        `project` maps to) is it moved by the scenery's offset and focal scale."""
         if not (timestep > 0 and control_dt > 0):
             raise ValueError(f"timestep and control_dt must be positive, got {timestep} and {control_dt}")
         n_sub = control_dt / timestep
@@ -37,15 +42,17 @@ class SweepWorld:
             raise ValueError(f"control_dt ({control_dt}) must be a whole multiple of timestep ({timestep})")
         self.n_substeps = int(round(n_sub))
         self.control_dt = control_dt
-        self.layout, self.camera = layout, camera
+        self.layout, self.scenery, self.camera = layout, scenery, scenery.camera(camera)
         self.spec = trash_spec(object_name)
 
-        root = build_arena(layout, camera, timestep)
+        root = build_arena(layout, self.camera, timestep, scenery)
         self.arm = Arm(urdf, gains)
         root.attach(self.arm.mjcf_model)
         root.attach(Dustpan(layout).mjcf_model)
         self.base_marker = BaseMarker()
         root.attach(self.base_marker.mjcf_model())
+        if scenery.distractors:
+            root.attach(distractors.mjcf_model(scenery.distractors))
         self.trash = Trash(self.spec)
         frame = root.attach(self.trash.mjcf_model)
         trash_joint = frame.add("freejoint", name="trash")
@@ -60,11 +67,14 @@ class SweepWorld:
         self._trash_dof = int(bind(trash_joint).dofadr)
         self._tool_body = int(bind(self.arm.tool).element_id)
         self._trash_body = int(bind(self.trash.body).element_id)
-        self._camera_id = int(bind(root.find("camera", camera.name)).element_id)
+        self._camera_id = int(bind(root.find("camera", self.camera.name)).element_id)
         self._trash_geoms = np.array(bind(self.trash.body.find_all("geom")).element_id)
         self._trash_rgba = self.physics.model.geom_rgba[self._trash_geoms].copy()
         self._arm_damping = self._model.dof_damping[self._arm_dof].copy()
         self._renderer = None
+        self._effects_rng = self._new_effects_rng()
+        shape = (self.camera.height, self.camera.width, 3)
+        self._noise = imaging.noise_pool(shape, np.random.default_rng([scenery.seed, 31])) if scenery.effects.noise else None
 
     # --- episode -----------------------------------------------------------------------------
     def reset(self, q0, trash_xy, trash_yaw: float = 0.0) -> None:
@@ -73,6 +83,7 @@ class SweepWorld:
         if q0.shape != (len(self._arm_qpos),) or not np.all(np.isfinite(q0)):
             raise ValueError(f"q0 must be {len(self._arm_qpos)} finite joint angles, got {q0!r}")
         self.physics.reset()
+        self._effects_rng = self._new_effects_rng()
         self._model.dof_damping[self._arm_dof] = self._arm_damping  # a joint blocked last episode works again
         self._data.qpos[self._arm_qpos] = q0
         self._data.ctrl[:] = Arm.command(q0, np.zeros_like(q0))
@@ -156,10 +167,14 @@ class SweepWorld:
             rgba[self._trash_geoms] = self._trash_rgba
 
     def collect(self) -> np.ndarray:
-        """The frame of the last `capture`, HxWx3 uint8."""
+        """The frame of the last `capture`, HxWx3 uint8, with the scenery's image effects."""
         if self._renderer is None:
             raise RuntimeError("SweepWorld.collect: no frame captured")
-        return self._renderer.collect()
+        return imaging.apply(self._renderer.collect(), self.scenery.effects, self._effects_rng, self._noise)
+
+    def _new_effects_rng(self) -> np.random.Generator:
+        """The image effects' generator, afresh at every reset: a scenery's episode repeats bit for bit."""
+        return np.random.default_rng([self.scenery.seed, 29])
 
     def project(self, point_world) -> np.ndarray:
         """Exact (u, v) pixel position of world point(s) in the camera frame (see camera.py)."""

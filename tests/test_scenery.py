@@ -1,6 +1,7 @@
 """Scene variation: seed 0 is the first releases' scene, other seeds draw table, lights, camera,
 image effects and clutter, reproducibly; table images from files; the scene options of the CLI."""
 import json
+import pickle
 import subprocess
 import sys
 
@@ -233,3 +234,35 @@ def test_lwr_run_in_a_drawn_scene_writes_the_scenery(tmp_path):
     summary = json.loads((out / "summary.json").read_text())
     assert summary["scenery"] == json.loads(json.dumps(draw_scenery(3, Layout(), distractors=2).as_dict()))
     assert json.loads(r.stdout)["scenery"]["seed"] == 3
+
+
+def test_dataset_motions_record_their_scene_and_cover_and_other_scene_settings_are_refused(tmp_path):
+    from lwr_control.config import SweepConfig
+    from lwr_control.tools.datasets import generate
+
+    config = SweepConfig(duration=0.2, video=False)
+    scene = SceneOptions(seed=None, distractors=1)
+    generate(tmp_path, 2, "marker", seed=5, config=config, workers=1, scene=scene)
+    sidecars = [json.loads((tmp_path / f"motion_00{i}" / "motion.json").read_text()) for i in range(2)]
+    for i, sidecar in enumerate(sidecars):
+        assert sidecar["scenery"] == json.loads(json.dumps(scene.scenery(Layout(), 5, i).as_dict()))
+        assert set(sidecar["cover"]) == {"left", "top", "width", "height", "colour"}
+    assert sidecars[0]["scenery"]["seed"] != sidecars[1]["scenery"]["seed"]
+    assert sidecars[0]["camera"]["offset"] == sidecars[0]["scenery"]["camera_offset"]
+    with pytest.raises(ValueError, match="scene"):
+        generate(tmp_path, 2, "marker", seed=5, config=config, workers=1, scene=SceneOptions(seed=None, distractors=2))
+
+
+def test_eval_episodes_carry_their_scenes_to_the_workers():
+    from lwr_control.config import SweepConfig
+    from lwr_control.tools.evaluation import draw_episodes, evaluate
+
+    scene = SceneOptions(seed=None, camera_offset=(0.01, 0, 0, 0, 0, 1.0))
+    specs = draw_episodes(2, 3, ["marker"], "inside", Layout(), scene=scene)
+    assert pickle.loads(pickle.dumps(specs)) == specs  # what a worker process receives
+    result = evaluate("straight", 2, seed=3, objects=["marker"], config=SweepConfig(duration=0.2, video=False),
+                      workers=1, scene=scene)
+    assert result["scene"]["scene_seed"] == "random"
+    for i, record in enumerate(result["episodes"]):
+        assert record["scenery"] == scene.scenery(Layout(), 3, i).as_dict()
+        assert record["scenery"]["camera_offset"] == [0.01, 0, 0, 0, 0, 1.0]

@@ -105,7 +105,8 @@ class Scenery:
         return replace(base, offset=self.camera_offset, focal_scale=self.focal_scale)
 
     def as_dict(self) -> dict:
-        return asdict(self)
+        """JSON's types (lists, not tuples), so a record compares equal to the file it is written to."""
+        return _lists(asdict(self))
 
     @classmethod
     def from_dict(cls, d: dict) -> "Scenery":
@@ -113,6 +114,14 @@ class Scenery:
                    ambient=d["ambient"], headlight=d["headlight"], camera_offset=tuple(d["camera_offset"]),
                    focal_scale=d["focal_scale"], effects=Effects(**d["effects"]),
                    distractors=tuple(Distractor(**x) for x in d["distractors"]))
+
+
+def _lists(obj):
+    if isinstance(obj, dict):
+        return {k: _lists(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [_lists(v) for v in obj]
+    return obj
 
 
 def kelvin_rgb(kelvin: float) -> tuple[float, float, float]:

@@ -25,18 +25,30 @@ def _smooth_noise(rng: np.random.Generator, size: int, feature_px: float) -> np.
     return field / max(float(field.std()), 1e-6)
 
 
+def _streaks(rng: np.random.Generator, size: int, across_px: float, along_px: float) -> np.ndarray:
+    """A random field stretched along the rows: fibres `along_px` long, `across_px` apart; unit spread."""
+    n_across = max(2, int(round(size / max(across_px, 1.0))) + 1)
+    n_along = max(2, int(round(size / max(along_px, 1.0))) + 1)
+    coarse = rng.standard_normal((n_across, n_along)).astype(np.float32)
+    field = cv2.resize(coarse, (size, size), interpolation=cv2.INTER_CUBIC)
+    return field / max(float(field.std()), 1e-6)
+
+
 def _grain(rng: np.random.Generator, size: int, ring_px: float) -> np.ndarray:
-    """Wood rings seen from the side, running along the image's rows: values in [0, 1]."""
+    """Wood rings seen from the side, running along the image's rows, of uneven spacing: in [0, 1]."""
     rows = np.arange(size, dtype=np.float32)[:, None]
-    warp = 0.8 * ring_px * _smooth_noise(rng, size, 30 * ring_px) + 0.25 * ring_px * _smooth_noise(rng, size, 4 * ring_px)
+    warp = (2.5 * ring_px * _smooth_noise(rng, size, 25 * ring_px)
+            + 0.6 * ring_px * _streaks(rng, size, 3 * ring_px, 12 * ring_px))
     phase = (rows + warp) / ring_px
-    return (0.5 + 0.5 * np.cos(2 * np.pi * phase)) ** 3
+    phase += 0.35 * np.sin(2 * np.pi * phase / 5.3)  # late and early wood: rings of uneven width
+    return (0.5 + 0.5 * np.cos(2 * np.pi * phase)) ** 4
 
 
 def _wood(rng, colour, scale_px):
     rings = _grain(rng, SIZE, scale_px)
-    fine = _smooth_noise(rng, SIZE, scale_px / 6)
-    shade = 1.0 - 0.28 * rings + 0.03 * fine
+    bands = _streaks(rng, SIZE, 4 * scale_px, 40 * scale_px)
+    fibres = _streaks(rng, SIZE, max(scale_px / 8, 1.0), 6 * scale_px)
+    shade = 1.0 - 0.22 * rings + 0.05 * bands + 0.03 * fibres
     return colour[None, None, :] * shade[..., None]
 
 
@@ -44,13 +56,13 @@ def _laminate(rng, colour, scale_px):
     """Planks `scale_px` wide, of random lengths, staggered, each of its own tint, with faint grain and seams."""
     image = np.empty((SIZE, SIZE, 3), dtype=np.float32)
     rows = int(np.ceil(SIZE / scale_px))
-    grain = 1.0 - 0.12 * _grain(rng, SIZE, scale_px / 8)
+    grain = 1.0 - 0.12 * _grain(rng, SIZE, scale_px / 6) + 0.03 * _streaks(rng, SIZE, scale_px / 40, scale_px)
     for r in range(rows):
         top, bottom = int(r * scale_px), min(SIZE, int((r + 1) * scale_px))
         x = -int(rng.uniform(0, 4 * scale_px))
         while x < SIZE:
             length = int(rng.uniform(3, 8) * scale_px)
-            tint = colour * rng.uniform(0.9, 1.1, size=3)
+            tint = colour * rng.uniform(0.88, 1.1) * rng.uniform(0.97, 1.03, size=3)  # lighter or darker, hardly another hue
             left, right = max(0, x), min(SIZE, x + length)
             image[top:bottom, left:right] = tint * grain[top:bottom, left:right, None]
             if left > 0:

@@ -1,5 +1,7 @@
 """The room: floor, the table (its top is the plane z = 0 of the robot's base frame), lights, camera.
 
+The table's look and the lights come from the scenery (world/scenery.py).
+
 Lights cast no shadows and the shadow map is off: with Mesa's software renderer shadows cost
 ~8x the frame time (measured on these machines), and the camera model does not need them.
 """

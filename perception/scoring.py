@@ -11,7 +11,9 @@ score independently). Per set of motions (training and validation, split as `lwr
 
 With `validation_only` every motion is a validation motion (a dataset the model never saw) and
 D_i is taken over that dataset. Position errors need the true image positions, which simulated
-datasets record in motion.json; without them the position entries are None.
+datasets record in motion.json; without them the position entries are None. Where motion.json
+records the scene's look ("scenery"), "conditions" gives the validation motions' position error
+per condition (perception/conditions.py).
 """
 from __future__ import annotations
 
@@ -22,6 +24,7 @@ from pathlib import Path
 import numpy as np
 import torch
 
+from .conditions import tabulate
 from .coords import PIXELS_200_PER_UNIT, to_normalized
 from .dataset import Motion, read_dataset
 from .inference import Predictor, load_model
@@ -32,7 +35,8 @@ from .training.data import validation_split
 
 FRAME_PX = 200.0  # the reference of eq. (3.1)
 # the plots `score` writes into plots_dir, temporary names included (perception.score_plots)
-PLOTS = ("forcing_fit_validation.png", "forcing_fit_training.png", "feature_maps.png", "*.partial.png")
+PLOTS = ("forcing_fit_validation.png", "forcing_fit_training.png", "feature_maps.png", "conditions.png",
+         "*.partial.png")
 
 
 @dataclass
@@ -99,6 +103,15 @@ def score_set(predictions: Sequence[MotionPrediction], denominator: np.ndarray) 
     return result
 
 
+def condition_summary(predictions: list[MotionPrediction]) -> dict:
+    """Motions, frames and mean position error (200x200 px) of some motions' predictions."""
+    scored = [p for p in predictions if p.true_position is not None]
+    err = (np.mean(np.concatenate([np.abs(p.position - p.true_position) for p in scored]), axis=0)
+           * PIXELS_200_PER_UNIT) if scored else None
+    return {"motions": len(predictions), "frames": int(sum(len(p.frames) for p in predictions)),
+            "pixel_error": None if err is None else {"horizontal": float(err[0]), "vertical": float(err[1])}}
+
+
 def _quantiles(x: np.ndarray) -> dict:
     return {"min": float(np.min(x)), "p01": float(np.percentile(x, 1)), "median": float(np.median(x))}
 
@@ -136,6 +149,8 @@ def score(data_dir, weights=None, validation_only: bool = False, n_validation: i
     for part in result.values():
         if part is not None:
             part["weights"] = str(weights)
+    result["conditions"] = tabulate([((p.motion.sidecar or {}).get("scenery"), p) for p in validation],
+                                    condition_summary)
     if plots_dir is not None:
         from .score_plots import plot_feature_maps, plot_forcing_fit
 
@@ -144,4 +159,10 @@ def score(data_dir, weights=None, validation_only: bool = False, n_validation: i
         if training:
             plot_forcing_fit(training[:len(validation)], plots_dir / "forcing_fit_training.png", "training motions")
         plot_feature_maps(predictor, validation[0], plots_dir / "feature_maps.png")
+        if result["conditions"]:
+            from .conditions import plot_conditions
+            from .outputs import atomic_write
+
+            atomic_write(plots_dir / "conditions.png", lambda p: plot_conditions(
+                result["conditions"], p, f"lwr score: position error per condition, {weights.name}"))
     return result

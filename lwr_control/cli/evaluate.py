@@ -24,6 +24,9 @@ def add(sub) -> None:
     ev.add_argument("--weights", type=Path, help="cnn or convrnn weights (default: the policy's model shipped "
                                                  "for each episode's object)")
     ev.add_argument("--workers", type=positive_int, default=2, help="processes (default 2)")
+    ev.add_argument("--plot", type=Path, metavar="PNG",
+                    help="also draw success and pixel error per scene condition (texture, light, camera offset, "
+                         "distractors, noise) into this PNG; refused if it exists")
     ev.add_argument("--json", action="store_true", help="print one JSON object")
 
 
@@ -35,6 +38,9 @@ def run(args) -> int:
     objects = args.objects
     for name in objects:
         trash_spec(name)
+    if args.plot is not None and (args.plot.exists() or not args.plot.parent.is_dir()):
+        raise ValueError(f"--plot {args.plot}: " + ("exists; give a new name" if args.plot.exists()
+                                                     else "its folder does not exist"))
     bar, progress = progress_bar(args.episodes, f"eval {args.policy}", "episode", args.json)
     try:
         result = evaluate(args.policy, args.episodes, args.seed, objects, region=args.region,
@@ -42,6 +48,8 @@ def run(args) -> int:
                           weights_path=args.weights, disturb_rate=args.disturb_rate)
     finally:
         bar.close()
+    if args.plot is not None:
+        _plot(result, args.plot)
     if args.json:
         print_json(result)
     else:
@@ -52,3 +60,11 @@ def run(args) -> int:
         if result["disturbed_episodes"]:
             print(f"{result['disturbed_episodes']} episodes had the trash pushed (rate {args.disturb_rate}/s)")
     return 0
+
+
+def _plot(result: dict, path: Path) -> None:
+    from perception.conditions import plot_conditions
+    from perception.outputs import atomic_write
+
+    title = f"lwr eval --policy {result['policy']}: {result['successes']}/{len(result['episodes'])} episodes"
+    atomic_write(path, lambda p: plot_conditions(result["conditions"], p, title))

@@ -11,6 +11,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from perception.conditions import episode_summary, tabulate
+
 from ..config import SweepConfig
 from ..episode import DEFAULT_TEACHER, POLICIES, Stack, default_weights, require_policy_files
 from ..episode.task import sample_relative
@@ -114,6 +116,7 @@ def evaluate(policy: str, episodes: int, seed: int, objects: list[str], region: 
         "disturbed_episodes": int(sum(bool(r["disturbances"]) for r in results)),
         "pixel_error": _mean_of([r["pixel_error"] for r in results]),
         "forcing_error": _mean_of([r["forcing_error"] for r in results]),
+        "conditions": tabulate([(r.get("scenery"), r) for r in results], episode_summary),
         "episodes": results,
         "safety": {"violations": int(sum(r["violations"] for r in results)),
                    "stops": int(sum(r["stop_reason"] is not None for r in results)),

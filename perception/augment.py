@@ -22,18 +22,22 @@ Everything works on the network's input maps, (3, S, S) uint8 as FrameDataset st
 positions in map pixels (column, row) of perception.grid; so a fresh composite per sample and
 epoch costs a copy and one masked assignment. Cutting from difference images (instead of
 rendering crops) works the same on a real camera's frames with and without the object.
+
+Where a recording has no frame without its object (a real camera's), `remove_objects` paints the
+object out by inpainting over a disc around its labelled position (cv2.inpaint, Telea's method).
 """
 from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
 
+import cv2
 import numpy as np
 
 from .coords import PIXELS_200_PER_UNIT
 from .grid import map_to_normalized, normalized_to_map
 
-AUGMENTATIONS = ("none", "paste")
+AUGMENTATIONS = ("none", "paste", "gallery")
 
 
 @dataclass(frozen=True)
@@ -160,3 +164,22 @@ def collect_crops(frames: np.ndarray, backgrounds: np.ndarray, positions: np.nda
         if crop is not None:
             crops.append(crop)
     return crops
+
+
+def remove_objects(maps: np.ndarray, positions: np.ndarray, radius_px200: float) -> np.ndarray:
+    """Maps (N, 3, S, S) uint8 with the object at each normalized position (N, 2) painted out.
+
+    The disc of `radius_px200` (pixels of a 200x200 frame) around the label, one map pixel wider
+    for the resize's blend of the object's edge, is filled from its surround by cv2.inpaint.
+    """
+    maps = np.asarray(maps)
+    n, _, height, width = maps.shape
+    radius = radius_in_map(radius_px200, width) + 1
+    at = normalized_to_map(np.asarray(positions, dtype=float).reshape(n, 2), width)
+    rows, cols = np.mgrid[0:height, 0:width]
+    out = np.empty_like(maps)
+    for k in range(n):
+        disc = ((cols - at[k, 0]) ** 2 + (rows - at[k, 1]) ** 2 <= radius ** 2).astype(np.uint8)
+        image = np.ascontiguousarray(maps[k].transpose(1, 2, 0))
+        out[k] = cv2.inpaint(image, disc, 3, cv2.INPAINT_TELEA).transpose(2, 0, 1)
+    return out

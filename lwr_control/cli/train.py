@@ -34,9 +34,12 @@ def add(sub) -> None:
                        ("--n-validation", positive_int), ("--seed", seed_int), ("--threads", positive_int),
                        ("--device", torch_device)):
         tr.add_argument(flag, type=kind, help="override the configuration's value")
-    tr.add_argument("--augment", choices=["none", "paste"],
+    tr.add_argument("--augment", choices=["none", "paste", "gallery"],
                     help="none: the recorded frames as they are (default); paste: object crops cut from the "
-                         "dataset pasted on its background frames (needs 'lwr dataset generate --backgrounds')")
+                         "dataset pasted on its background frames (needs 'lwr dataset generate --backgrounds'); "
+                         "gallery: the crops of --gallery pasted on the frames with the marker removed (by their "
+                         "background frames where recorded, else by inpainting)")
+    tr.add_argument("--gallery", type=Path, help="with --augment gallery: the object gallery (lwr gallery make)")
     tr.add_argument("--heatmap-weight", type=non_negative_float,
                     help="cnn: weight of a heatmap term in the conv stage (cross-entropy of the soft-argmax "
                          "distribution against a Gaussian at the label; cpu default 0.01, 0 is the thesis' loss)")
@@ -73,9 +76,14 @@ def run(args) -> int:
         return _train_convrnn(args)
     if args.position_epochs is not None:
         raise ValueError("--position-epochs is a convrnn setting (add --model convrnn)")
+    if (args.augment == "gallery") != (args.gallery is not None):
+        raise ValueError("--augment gallery needs --gallery DIR" if args.gallery is None
+                         else "--gallery is used only with --augment gallery")
+    if args.gallery is not None:
+        args.gallery = str(args.gallery)
     names = ("input_size", "batch_size", "fc_epochs", "fc_lr_every", "conv_epochs", "end_to_end_epochs",
              "frame_stride", "n_validation", "seed", "threads", "device", "augment", "heatmap_weight",
-             "heatmap_sigma_px", "end_to_end_position_weight")
+             "heatmap_sigma_px", "end_to_end_position_weight", "gallery")
     report = _run_training(args, train, TrainConfig, STAGES, names, "cnn")
     if args.json:
         print_json(report, default=str)
@@ -91,7 +99,8 @@ def _train_convrnn(args) -> int:
     from perception.training.convrnn_config import STAGES, ConvRNNTrainConfig
 
     for flag, value in (("--conv-epochs", args.conv_epochs), ("--fc-lr-every", args.fc_lr_every),
-                        ("--augment", args.augment), ("--heatmap-weight", args.heatmap_weight),
+                        ("--augment", args.augment), ("--gallery", args.gallery),
+                        ("--heatmap-weight", args.heatmap_weight),
                         ("--heatmap-sigma-px", args.heatmap_sigma_px),
                         ("--e2e-position-weight", args.end_to_end_position_weight)):
         if value is not None:

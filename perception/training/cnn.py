@@ -32,8 +32,12 @@ place); "paste" trains the image stages on the motions' background frames (rende
 trash) with an object crop pasted on, a fresh composite per sample and epoch: at a random position
 in the central square for "conv" (labels: the pasted position), at the frame's own trash position
 for "end_to_end" (labels: its forcing terms). The crops are cut from the training motions' frames
-by difference against their backgrounds. Validation always uses the recorded frames, so its
-scores are those of real objects in place.
+by difference against their backgrounds. "gallery" (thesis 2.3.3 as the thesis did it, for a
+dataset of the marker only) pastes the crops of a gallery folder (`gallery`, perception/gallery.py)
+in the same two ways on the training frames with the marker removed: their background frames
+where the dataset has them, else the frames inpainted over the marker's label (as for a real
+recording); training.json records the gallery's content, so another gallery is refused on resume.
+Validation always uses the recorded frames, so its scores are those of the objects in place.
 """
 from __future__ import annotations
 
@@ -44,6 +48,7 @@ import torch
 from torch import nn
 
 from ..coords import PIXELS_200_PER_UNIT
+from ..gallery import gallery_identity, read_gallery
 from ..grid import coordinate_grid
 from ..models import ThesisCNN
 from ..outputs import atomic_write, write_json
@@ -52,7 +57,7 @@ from ..weights import save_npz
 from .checkpoints import checkpoint_path
 from .cnn_config import STAGES, TrainConfig
 from .data import FrameDataset, LabelFn, Sets
-from .paste import PasteAugmentation
+from .paste import PasteAugmentation, gallery_augmentation
 from .trainer import default_log, open_training, torch_threads, train_stages
 
 
@@ -165,6 +170,19 @@ class CNNStages:
         save_npz(self.model, path)
 
 
+def _load(motions, config: TrainConfig, stages: Sequence[str], labels: LabelFn | None, progress: bool,
+          gallery) -> tuple[Sets, PasteAugmentation | None]:
+    """The split frames and the augmentation of the image stages, if any (with `gallery`, its crops).
+    "gallery" loads the background frames where every motion has them (else it inpaints)."""
+    images = any(s != "fc" for s in stages)
+    paste, pasting_gallery = images and config.augment == "paste", images and gallery is not None
+    backgrounds = paste or (pasting_gallery and all(m.has_backgrounds for m in motions))
+    sets = Sets.load(motions, config, labels, progress, backgrounds=backgrounds)
+    if paste:
+        return sets, PasteAugmentation(sets.train, config)
+    return sets, gallery_augmentation(sets.train, config, gallery) if pasting_gallery else None
+
+
 def train(data_dir, out_dir, config: TrainConfig | None = None, stages: Sequence[str] = STAGES,
           progress: bool = True, labels: LabelFn | None = None, log: Callable[[str], None] | None = None,
           overwrite: bool = False) -> dict:
@@ -180,11 +198,11 @@ def train(data_dir, out_dir, config: TrainConfig | None = None, stages: Sequence
     config = config or TrainConfig()
     log = default_log(progress, log)
     out_dir = Path(out_dir)
-    motions = open_training(data_dir, out_dir, config, STAGES, stages, "ThesisCNN", overwrite)
+    gallery = read_gallery(config.gallery, config.input_size) if config.augment == "gallery" else None
+    inputs = {"gallery": gallery_identity(config.gallery)} if gallery is not None else None
+    motions = open_training(data_dir, out_dir, config, STAGES, stages, "ThesisCNN", overwrite, inputs=inputs)
     with torch_threads(config.threads):
-        paste = config.augment == "paste" and any(s != "fc" for s in stages)
-        sets = Sets.load(motions, config, labels, progress, backgrounds=paste)
-        augmentation = PasteAugmentation(sets.train, config) if paste else None
+        sets, augmentation = _load(motions, config, stages, labels, progress, gallery)
         log(sets.summary() + (f"; {len(augmentation)} object crops to paste" if augmentation else ""))
         model = ThesisCNN(config.input_size, config.inverse_temperature, True, config.conv3_init, config.seed)
         report_stages, _ = train_stages(CNNStages(model, config, sets, augmentation), config, out_dir, stages,

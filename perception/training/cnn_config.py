@@ -40,7 +40,11 @@ class TrainConfig:
     inverse_temperature: float = 1.0     # ThesisCNN's start (pairs with conv3_init="thesis")
     conv3_init: str = "thesis"
     cover: Cover | None = None           # base-marker cover (thesis Fig. 2.4), if any
-    augment: str = "none"                # "none" or "paste" (see the module docstring)
+    augment: str = "none"                # "none", "paste" or "gallery" (see cnn.py's docstring)
+    gallery: str | None = None           # "gallery": the gallery folder (perception/gallery.py)
+    # "gallery" on frames without a background: the marker is inpainted over this radius around its
+    # label, pixels of a 200x200 frame (the marker cube reaches 6.6 px from its centre's projection)
+    marker_radius_px: float = 9.0
     # random pastes in [margin, 1 - margin] of the map; the thesis' [50, 150] of 200 is 0.25, but our
     # camera sees the dustpan (where every motion ends) at 0.84 of the map's height
     paste_margin: float = 0.1
@@ -75,6 +79,11 @@ class TrainConfig:
               f"<= end_to_end_lr ({self.end_to_end_lr})")
         check(self.conv3_init in ThesisCNN.CONV3_INITS, "conv3_init", f"one of {ThesisCNN.CONV3_INITS}")
         check(self.augment in AUGMENTATIONS, "augment", f"one of {AUGMENTATIONS}")
+        check((self.gallery is not None) == (self.augment == "gallery"), "gallery",
+              "a folder with augment='gallery' and None otherwise")
+        check(self.gallery is None or (isinstance(self.gallery, str) and self.gallery != ""), "gallery",
+              "None or a folder's path (str)")
+        check(is_pos(self.marker_radius_px), "marker_radius_px", "a positive finite number")
         check(isinstance(self.paste_margin, (int, float)) and not isinstance(self.paste_margin, bool)
               and 0.0 <= self.paste_margin < 0.5, "paste_margin", "a number in [0, 0.5)")
         check(is_pos(self.crop_radius_px), "crop_radius_px", "a positive finite number")
@@ -119,9 +128,12 @@ class TrainConfig:
         d = self.to_dict()
         for name in ("fc_epochs", "conv_epochs", "end_to_end_epochs", "threads", "device"):
             d.pop(name)
-        if self.augment == "none":   # the paste settings do not matter then: older checkpoints stay resumable
-            for name in ("augment", "paste_margin", "crop_radius_px", "crop_threshold"):
-                d.pop(name)
+        # settings the augmentation does not use are left out, so older checkpoints stay resumable;
+        # the gallery's path too: training.json records its content (perception/gallery.py's identity)
+        unused = {"none": ("augment", "paste_margin", "crop_radius_px", "crop_threshold"),
+                  "paste": (), "gallery": ("crop_radius_px", "crop_threshold")}[self.augment]
+        for name in unused + ("gallery",) + (("marker_radius_px",) if self.augment != "gallery" else ()):
+            d.pop(name)
         if self.heatmap_weight == 0:
             d.pop("heatmap_weight")
             d.pop("heatmap_sigma_px")

@@ -1,11 +1,15 @@
-"""The CNN training's "paste" augmentation (thesis 2.3.3 "Data augmentation"): object crops cut from
-the training frames, pasted on their backgrounds (perception/augment.py does the cutting and pasting)."""
+"""The CNN training's paste augmentations (thesis 2.3.3 "Data augmentation"; perception/augment.py
+does the cutting and pasting): "paste", object crops cut from the training frames, pasted on their
+backgrounds; "gallery", a gallery's crops (perception/gallery.py) pasted on the training frames
+with their object removed."""
 from __future__ import annotations
+
+from collections.abc import Sequence
 
 import numpy as np
 import torch
 
-from ..augment import Paster, collect_crops
+from ..augment import Crop, Paster, collect_crops, remove_objects
 from .cnn_config import STAGES, TrainConfig
 from .data import FrameDataset, normalise
 
@@ -13,13 +17,17 @@ from .data import FrameDataset, normalise
 class PasteAugmentation:
     """The "paste" augmentation of a training set: crops cut from it, pasted on its backgrounds."""
 
-    def __init__(self, data: FrameDataset, config: TrainConfig):
-        if data.backgrounds is None:
+    def __init__(self, data: FrameDataset, config: TrainConfig, crops: Sequence[Crop] | None = None,
+                 backgrounds: np.ndarray | None = None):
+        """`crops` and `backgrounds` (N, 3, S, S) uint8 default to the ones cut from and stored with `data`."""
+        if backgrounds is None and data.backgrounds is None:
             raise ValueError("PasteAugmentation: the training set was loaded without background frames")
-        crops = collect_crops(data.images.numpy(), data.backgrounds.numpy(), data.position.numpy(),
-                              config.crop_radius_px, config.crop_threshold,
-                              [f"{data.names[int(k)]}:{i}" for i, k in enumerate(data.motion.tolist())])
+        if crops is None:
+            crops = collect_crops(data.images.numpy(), data.backgrounds.numpy(), data.position.numpy(),
+                                  config.crop_radius_px, config.crop_threshold,
+                                  [f"{data.names[int(k)]}:{i}" for i, k in enumerate(data.motion.tolist())])
         self.data, self.seed = data, config.seed
+        self.backgrounds = data.backgrounds.numpy() if backgrounds is None else backgrounds
         self.paster = Paster(crops, data.input_size, config.paste_margin)
 
     def __len__(self) -> int:
@@ -32,7 +40,17 @@ class PasteAugmentation:
     def apply(self, b: dict, index: torch.Tensor, stage: str, rng: np.random.Generator, device) -> dict:
         """Replace the batch's images (and, for "conv", positions) by composites."""
         at = None if stage == "conv" else b["position"].cpu().numpy()
-        images, labels = self.paster.batch(self.data.backgrounds[index].numpy(), rng, at)
+        images, labels = self.paster.batch(self.backgrounds[index.numpy()], rng, at)
         b["images"] = normalise(torch.from_numpy(images).to(device))
         b["position"] = torch.as_tensor(labels, dtype=torch.float32, device=device)
         return b
+
+
+def gallery_augmentation(data: FrameDataset, config: TrainConfig, crops: Sequence[Crop]) -> PasteAugmentation:
+    """The "gallery" augmentation: `crops` pasted on the training frames with their marker removed,
+    by their frames without it where the set has them, else by inpainting over the label."""
+    if data.backgrounds is not None:
+        clean = data.backgrounds.numpy()
+    else:
+        clean = remove_objects(data.images.numpy(), data.position.numpy(), config.marker_radius_px)
+    return PasteAugmentation(data, config, crops, clean)

@@ -68,16 +68,18 @@ def default_log(progress: bool, log: Log | None) -> Log:
 
 
 def open_training(data_dir, out_dir: Path, config, all_stages: tuple[str, ...], stages: Sequence[str],
-                  model_name: str, overwrite: bool, what: str = "training stage") -> list[Motion]:
+                  model_name: str, overwrite: bool, what: str = "training stage",
+                  inputs: dict | None = None) -> list[Motion]:
     """Check `stages`, read the motions and make out_dir ready (perception/outputs.py: other settings
-    or data refused unless `overwrite`) before any work; the motions."""
+    or data refused unless `overwrite`) before any work; the motions. `inputs`: the identities of
+    further inputs (e.g. {"gallery": ...}), recorded and checked like the data's."""
     for stage in stages:
         check_stage(stage, all_stages, what)
     motions = read_dataset(data_dir)
     if config.n_validation >= len(motions):
         raise ValueError(f"{data_dir}: {len(motions)} motions, too few for n_validation={config.n_validation}")
     prepare_folder(out_dir, OUTPUTS, overwrite, "training", MANIFEST,
-                   {"model": model_name, "config": config._identity(), "data": data_identity(motions)})
+                   {"model": model_name, "config": config._identity(), "data": data_identity(motions), **(inputs or {})})
     (out_dir / CHECKPOINTS).mkdir(exist_ok=True)
     return motions
 

@@ -1,0 +1,103 @@
+"""`lwr gallery make`: an object gallery (perception/gallery.py) rendered from the simulated objects.
+
+Each crop is one render of one object at rest at a random place of the start region with a random
+heading, under random lights, as the network's camera sees it: the right 480x480 square of the
+640x480 frame at the camera's resolution (gallery.json's view_pixels 480), the alpha from the
+difference with the same frame rendered without the object, its centre the projection of the
+object's centre (where a recording's labels put it).
+
+The lights: each of the scene's lights at 0.5x to 1.5x its intensity, tinted from warm to cool
+and turned up to ~17 degrees off its direction; the headlight's ambient at 0.6x to 1.4x. The arm
+stands at its zero pose, clear of the start region in the camera's view.
+"""
+from __future__ import annotations
+
+import os
+import shutil
+from collections.abc import Callable, Sequence
+from pathlib import Path
+
+import numpy as np
+
+from perception.coords import CROP_LEFT, CROP_SIZE
+from perception.gallery import GALLERY_JSON, cut_rgba, write_crop, write_manifest
+from perception.outputs import prepare_folder
+
+from ..world.sim import SweepWorld
+from ..world.trash import OBJECTS, trash_spec
+
+PARTIAL = ".gallery.partial"
+WARM, COOL = np.array([1.0, 0.88, 0.75]), np.array([0.82, 0.9, 1.0])   # light tints, RGB
+ATTEMPTS = 20   # draws per crop before giving up (an object hidden or cut by the view's edge)
+
+
+class Lights:
+    """The world's lights, drawn afresh around their built values."""
+
+    def __init__(self, world: SweepWorld):
+        self.model = world.physics.model
+        self.diffuse, self.dir = self.model.light_diffuse.copy(), self.model.light_dir.copy()
+        self.ambient = self.model.vis.headlight.ambient.copy()
+
+    def draw(self, rng: np.random.Generator) -> None:
+        n = len(self.diffuse)
+        gain = rng.uniform(0.5, 1.5, size=(n, 1))
+        tint = WARM + rng.uniform(0.0, 1.0, size=(n, 1)) * (COOL - WARM)
+        self.model.light_diffuse[:] = np.clip(self.diffuse * gain * tint, 0.0, 1.0)
+        turned = self.dir + rng.uniform(-0.3, 0.3, size=self.dir.shape)
+        self.model.light_dir[:] = turned / np.linalg.norm(turned, axis=1, keepdims=True)
+        self.model.vis.headlight.ambient[:] = self.ambient * rng.uniform(0.6, 1.4)
+
+
+def render_crop(world: SweepWorld, lights: Lights, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray] | None:
+    """One random view of the world's object: (RGBA crop, centre) as perception.gallery.cut_rgba, or None."""
+    lights.draw(rng)   # before the reset, whose forward pass turns the lights' world directions
+    world.reset(np.zeros(7), world.layout.region_point(*rng.uniform(0.0, 1.0, size=2)), rng.uniform(0.0, 2 * np.pi))
+    view = slice(CROP_LEFT, CROP_LEFT + CROP_SIZE)
+    frame, background = world.render()[:, view], world.render(with_trash=False)[:, view]
+    centre = world.project(world.trash_position()) - (CROP_LEFT, 0.0)
+    return cut_rgba(frame, background, centre)
+
+
+def make_gallery(out, objects: Sequence[str] = tuple(OBJECTS), per_object: int = 50, seed: int = 0,
+                 overwrite: bool = False, progress: Callable[[int, int], None] | None = None) -> dict:
+    """Render `per_object` crops of each object into `out` (DIR/<object>/<k>.png, DIR/gallery.json).
+
+    An object's draws come from the stream (seed, its index in trash.OBJECTS), so a gallery of fewer
+    objects has the same crops of those it keeps. An earlier gallery in `out` is refused unless
+    `overwrite`; everything is written under DIR/.gallery.partial (one left by an interrupted run is
+    removed) and moved into place at the end. Returns gallery.json's content.
+    """
+    objects = list(objects)
+    for name in objects:
+        trash_spec(name)
+    if not objects or len(set(objects)) != len(objects) or per_object < 1:
+        raise ValueError(f"gallery: give distinct objects and a positive count, got {objects} x {per_object}")
+    out = Path(out)
+    prepare_folder(out, [GALLERY_JSON, *OBJECTS], overwrite, "gallery")
+    tmp = out / PARTIAL
+    if tmp.exists():
+        shutil.rmtree(tmp)
+    centres, done = {}, 0
+    for i, name in enumerate(objects):
+        world = SweepWorld(name)
+        lights, rng = Lights(world), np.random.default_rng([seed, list(OBJECTS).index(name)])
+        try:
+            for k in range(per_object):
+                crop = next((c for c in (render_crop(world, lights, rng) for _ in range(ATTEMPTS)) if c is not None),
+                            None)
+                if crop is None:
+                    raise RuntimeError(f"gallery: no clear view of {name} in {ATTEMPTS} draws")
+                write_crop(tmp / name / f"{k}.png", crop[0])
+                centres[f"{name}/{k}.png"] = crop[1]
+                done += 1
+                if progress is not None:
+                    progress(done, per_object * len(objects))
+        finally:
+            world.close()
+    settings = {"objects": {name: per_object for name in objects}, "seed": seed, "made_by": "lwr gallery make"}
+    write_manifest(tmp, settings, centres)
+    for name in objects + [GALLERY_JSON]:
+        os.replace(tmp / name, out / name)
+    shutil.rmtree(tmp)
+    return {**settings, "view_pixels": CROP_SIZE, "out": str(out)}

@@ -208,3 +208,15 @@ def test_the_gallery_options_go_together(tmp_path, capsys, flags, message):
     assert main(["train", "--data", str(tmp_path), "--out", str(tmp_path / "o"), *flags]) == 2
     err = capsys.readouterr().err
     assert message in err and err.count("\n") == 1 and not (tmp_path / "o").exists()
+
+
+@pytest.mark.parametrize("settings", [{"augment": "gallery"}, {"augment": "paste", "gallery": "g"},
+                                      {"augment": "gallery", "gallery": ""}, {"marker_radius_px": 0.0}])
+def test_the_gallery_settings_are_validated(settings):
+    with pytest.raises(ValueError, match="TrainConfig.(gallery|marker_radius_px)"):
+        TrainConfig(**settings)
+
+
+def test_gallery_make_refuses_an_unknown_object_before_writing(tmp_path, capsys):
+    assert main(["gallery", "make", "--out", str(tmp_path / "g"), "--objects", "sponge,spoon"]) == 2
+    assert "unknown object 'spoon'" in capsys.readouterr().err and not (tmp_path / "g").exists()

@@ -135,6 +135,9 @@ def test_bad_scene_options_get_one_line_and_exit_2(tmp_path, capsys):
     with pytest.raises(SystemExit) as exc:
         main(["run", "--scene-seed", "random"])
     assert exc.value.code == 2 and "'random' is for lwr eval" in capsys.readouterr().err
+    with pytest.raises(SystemExit) as exc:
+        main(["run", "--distractors", "random"])
+    assert exc.value.code == 2 and "--distractors" in capsys.readouterr().err
 
 
 def test_distractors_lie_on_the_table_in_view_and_off_the_path():
@@ -224,6 +227,11 @@ def test_random_scenes_are_one_per_episode_and_reproducible():
     assert options.scenery(Layout(), 7, 2) == draw_scenery(seeds[2], Layout(), distractors=1)
     assert SceneOptions(seed=3).scenery(Layout(), 7, 2) == draw_scenery(3, Layout())
     assert options.as_dict()["scene_seed"] == "random"
+    # --distractors random: 0 to 4 with each scene, drawn from its seed
+    counts = [len(SceneOptions(seed=None, distractors=None).scenery(Layout(), 7, i).distractors) for i in range(12)]
+    assert set(counts) <= set(range(5)) and len(set(counts)) >= 3
+    assert counts == [len(SceneOptions(seed=None, distractors=None).scenery(Layout(), 7, i).distractors) for i in range(12)]
+    assert SceneOptions(distractors=None).as_dict()["distractors"] == "random"
 
 
 def test_lwr_run_in_a_drawn_scene_writes_the_scenery(tmp_path):

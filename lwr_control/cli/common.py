@@ -154,6 +154,16 @@ def _scene_seed(allow_random: bool):
     return parse
 
 
+def _distractors(allow_random: bool):
+    integer = _integer(-2**31)
+
+    def parse(text: str):
+        if text == "random" and allow_random:
+            return None
+        return integer(text)
+    return parse
+
+
 def add_scene_options(p: argparse.ArgumentParser, allow_random: bool) -> None:
     """The scene's look (lwr_control/world/scenery.py); `allow_random`: --scene-seed random draws a
     new scene per episode or motion from the run's --seed."""
@@ -166,8 +176,9 @@ def add_scene_options(p: argparse.ArgumentParser, allow_random: bool) -> None:
     g.add_argument("--camera-offset", nargs=6, type=finite_float, metavar=("DX", "DY", "DZ", "DROLL", "DPITCH", "DYAW"),
                    help="camera offset from the calibrated pose in its own frame (x image right, y image down, "
                         "z along the optical axis; m, deg; roll, then pitch, then yaw)")
-    g.add_argument("--distractors", type=_integer(-2**31), default=0, metavar="N",  # 0..4: SceneOptions' one-line check
-                   help="objects that are not trash (cup, pen, tape, phone) on the table off the sweep's path, 0-4")
+    g.add_argument("--distractors", type=_distractors(allow_random), default=0, metavar="N",  # 0..4: SceneOptions' check
+                   help="objects that are not trash (cup, pen, tape, phone) on the table off the sweep's path, 0-4"
+                        + ("; 'random': 0-4 drawn with each scene" if allow_random else ""))
 
 
 def scene_options(args):

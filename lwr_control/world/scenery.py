@@ -195,17 +195,19 @@ def draw_scenery(seed: int, layout: Layout = Layout(), distractors: int = 0, tab
 @dataclass(frozen=True)
 class SceneOptions:
     """The scene options of the commands (--scene-seed, --table-texture, --camera-offset,
-    --distractors), checked on construction; `seed` None: a new scene per episode or motion."""
+    --distractors), checked on construction; `seed` None: a new scene per episode or motion;
+    `distractors` None: 0 to MAX_DISTRACTORS of them, drawn with each scene's seed (for training data)."""
 
     seed: int | None = 0
     table_texture: str | None = None
     camera_offset: tuple[float, ...] | None = None
-    distractors: int = 0
+    distractors: int | None = 0
 
     def __post_init__(self):
         if self.seed is not None and not (isinstance(self.seed, (int, np.integer)) and self.seed >= 0):
             raise ValueError(f"--scene-seed must be a non-negative integer or 'random', got {self.seed!r}")
-        if not (isinstance(self.distractors, (int, np.integer)) and 0 <= self.distractors <= clutter.MAX_DISTRACTORS):
+        if self.distractors is not None and not (
+                isinstance(self.distractors, (int, np.integer)) and 0 <= self.distractors <= clutter.MAX_DISTRACTORS):
             raise ValueError(f"--distractors must be an integer in 0..{clutter.MAX_DISTRACTORS}, got {self.distractors}")
         if self.table_texture is not None:
             object.__setattr__(self, "table_texture", str(self.table_texture))
@@ -224,10 +226,13 @@ class SceneOptions:
         return int(np.random.default_rng([run_seed, index, 3]).integers(1, 2**31))
 
     def scenery(self, layout: Layout = Layout(), run_seed: int = 0, index: int = 0) -> Scenery:
-        return draw_scenery(self.scene_seed(run_seed, index), layout, self.distractors, self.table_texture,
-                            self.camera_offset)
+        seed = self.scene_seed(run_seed, index)
+        count = self.distractors
+        if count is None:
+            count = int(np.random.default_rng([seed, 4]).integers(0, clutter.MAX_DISTRACTORS + 1))
+        return draw_scenery(seed, layout, count, self.table_texture, self.camera_offset)
 
     def as_dict(self) -> dict:
         return {"scene_seed": "random" if self.seed is None else int(self.seed), "table_texture": self.table_texture,
                 "camera_offset": None if self.camera_offset is None else list(self.camera_offset),
-                "distractors": int(self.distractors)}
+                "distractors": "random" if self.distractors is None else int(self.distractors)}

@@ -15,6 +15,7 @@ from ..policies import POLICIES, DemoForcing, Policy, TeacherForcing, ZeroForcin
 from ..policies.demonstrator import sweep_demonstration
 from ..robot import LWR_URDF
 from ..world import SweepWorld
+from .activation import Activation
 from .hooks import EXTRA_COLUMNS, Faults, PerceptionScore, Pushes, Recording, TeacherComparison, TickObserver, Timer
 from .plots import plot_forcing
 from .recorder import EpisodeRecorder
@@ -50,14 +51,15 @@ def require_policy_files(policy: str, teacher_path, weights_path) -> None:
 def run_episode(world: SweepWorld, ik: IK, gate: SafetyGate, policy: Policy, config: SweepConfig, q_home: np.ndarray,
                 trash_xy, *, recorder=None, progress=None, on_tick=None, disturbances=(), faults=(),
                 realtime: bool = False, timing: dict | None = None, reference: Policy | None = None) -> dict:
-    """One sweep from the home configuration with the usual hooks; returns its summary.
+    """One sweep from the home configuration with the usual hooks; returns its summary. A camera-driven
+    policy's motion starts only once its perception holds the trash (activation.py).
 
     `recorder` (frame, row) gets every frame and a log row per tick; `on_tick(obs, F)` sees what
     the policy saw and said; `timing`, a dict, receives the per-tick and per-frame durations (ns);
     `reference` (the teacher) is compared with the policy at each camera tick.
     """
     dt = config.control_dt
-    hooks = [Faults(faults, dt), Pushes(disturbances, dt), PerceptionScore()]
+    hooks = [Activation(), Faults(faults, dt), Pushes(disturbances, dt), PerceptionScore()]
     if reference is not None:
         hooks.append(TeacherComparison(reference))
     if recorder is not None:

@@ -26,9 +26,10 @@ HUBER_PX = 1.0            # residuals beyond this count linearly: a mislocated p
 MARKER_SIGMA_PX = 0.15    # what a refined corner is good to (measured in renders with noise and JPEG)
 EDGE_SIGMA_PX = 0.5       # one edge point (its gradient peak in a blurred frame)
 EDGE_STEP_PX = 6.0        # spacing of the points looked for along an edge
-EDGE_SEARCH_PX = (40, 8, 3)  # half-length of the search along the normal, per round: wide first (a 3 deg turn
+EDGE_SEARCH_PX = (15, 6, 3)  # half-length of the search along the normal, per round: about what the board alone
 #                             moves an edge by ~30 px), then near the fitted pose
 BOARD_SEARCH_PX = 120     # around the board's calibrated image: a 10 deg turn moves it by ~100 px
+BOARD_FLAT_PX = 1.0       # a detection further from a flat grid's image is not the board
 EDGE_MIN_POINTS = 12      # fewer inliers: the edge is not used
 
 
@@ -93,31 +94,44 @@ class PoseEstimate:
     points: dict = field(default_factory=dict)   # feature -> number of image points used
 
 
+def _detections(window: np.ndarray, pattern: tuple[int, int]):
+    """Candidate inner-corner sets (N, 1, 2) of the board in an image window: OpenCV's two detectors."""
+    found, corners = cv2.findChessboardCornersSB(window, pattern, flags=cv2.CALIB_CB_ACCURACY)
+    if found:
+        yield corners
+    found, corners = cv2.findChessboardCorners(window, pattern)
+    if found:
+        criteria = (cv2.TERM_CRITERIA_EPS + cv2.TERM_CRITERIA_MAX_ITER, 50, 0.01)
+        yield cv2.cornerSubPix(window, corners, (3, 3), (-1, -1), criteria)
+
+
 def find_board(gray: np.ndarray, camera: CalibratedCamera, board: Checkerboard) -> np.ndarray | None:
     """The board's inner corners (N, 2) in the order of board.corners, None if it is not found.
 
     It is looked for around its calibrated projection (BOARD_SEARCH_PX each way: the detector's
-    time grows with the area, 0.8 s for a whole frame)."""
+    time grows with the area, 0.8 s for a whole frame). A detection must be the image of a flat
+    grid (a homography within BOARD_FLAT_PX): on a wood grain the first detector once took the
+    board's border for a row of squares."""
     expected = camera.project(board.corners, np.zeros(6))
     (left, top), (right, bottom) = (np.clip(np.floor(expected.min(axis=0)) - BOARD_SEARCH_PX, 0, None).astype(int),
                                     np.ceil(expected.max(axis=0) + BOARD_SEARCH_PX).astype(int))
     window = np.ascontiguousarray(gray[top:bottom + 1, left:right + 1])
-    found, corners = cv2.findChessboardCornersSB(window, board.pattern, flags=cv2.CALIB_CB_ACCURACY)
-    if not found:
-        found, corners = cv2.findChessboardCorners(window, board.pattern)
-        if not found:
-            return None
-        criteria = (cv2.TERM_CRITERIA_EPS + cv2.TERM_CRITERIA_MAX_ITER, 50, 0.01)
-        corners = cv2.cornerSubPix(window, corners, (3, 3), (-1, -1), criteria)
-    corners = corners.reshape(-1, 2).astype(float) + (left, top)
     nx, ny = board.pattern
-    grid = corners.reshape(ny, nx, 2)
-    # OpenCV may start at any corner of the board: take the order whose shape matches the
-    # calibrated projection (centred, so an offset that moves the whole board does not matter)
-    expected = expected - expected.mean(axis=0)
-    orders = [grid[::a, ::b].reshape(-1, 2) for a in (1, -1) for b in (1, -1)]
-    uv = min(orders, key=lambda o: float(np.sum((o - o.mean(axis=0) - expected) ** 2)))
-    return uv
+    centred = expected - expected.mean(axis=0)
+    plane = board.corners[:, :2].astype(np.float32)
+    for corners in _detections(window, board.pattern):
+        grid = (corners.reshape(-1, 2).astype(float) + (left, top)).reshape(ny, nx, 2)
+        # OpenCV may start at any corner of the board: take the order whose shape matches the
+        # calibrated projection (centred, so an offset that moves the whole board does not matter)
+        orders = [grid[::a, ::b].reshape(-1, 2) for a in (1, -1) for b in (1, -1)]
+        uv = min(orders, key=lambda o: float(np.sum((o - o.mean(axis=0) - centred) ** 2)))
+        H, _ = cv2.findHomography(plane, uv.astype(np.float32), 0)
+        if H is None:
+            continue
+        mapped = cv2.perspectiveTransform(plane[None], H)[0]
+        if np.max(np.linalg.norm(mapped - uv, axis=1)) <= BOARD_FLAT_PX:
+            return uv
+    return None
 
 
 def _fit(residuals, x0: np.ndarray, sigmas: np.ndarray, iterations: int = 30) -> np.ndarray:
@@ -166,7 +180,11 @@ def _visible_segment(a: np.ndarray, b: np.ndarray, size, margin: float) -> tuple
 
 def _edge_points(gradient: tuple[np.ndarray, np.ndarray], camera: CalibratedCamera, edge: Edge, offset,
                  search: float) -> np.ndarray:
-    """Image points (N, 2) of the strongest intensity step along the normals of the edge's projection."""
+    """Image points (N, 2) of the strongest colour step along the normals of the edge's projection.
+
+    Colour, not brightness: a brown table top and a grey floor can be equally bright. Each channel
+    keeps the sign it has along most of the edge (one edge is one transition of colours), so a
+    step between other colours (an arm's silhouette, a grain line) adds up less."""
     a, b = camera.project(np.array([edge.start, edge.end]), offset)
     seg = _visible_segment(a, b, camera.size, margin=search + 2)
     if seg is None:
@@ -183,11 +201,12 @@ def _edge_points(gradient: tuple[np.ndarray, np.ndarray], camera: CalibratedCame
     where = (centres[:, None, :] + ts[None, :, None] * normal).astype(np.float32)
     gx = cv2.remap(gradient[0], where[..., 0], where[..., 1], cv2.INTER_LINEAR)
     gy = cv2.remap(gradient[1], where[..., 0], where[..., 1], cv2.INTER_LINEAR)
-    step = gx * normal[0] + gy * normal[1]
-    sign = np.sign(np.median(step[np.arange(len(step)), np.argmax(np.abs(step), axis=1)]))
-    step = step * sign   # one edge has one polarity: a step of the other sign is something else
+    channels = gx * normal[0] + gy * normal[1]                     # (points, ts, 3)
+    rows = np.arange(len(channels))[:, None]
+    peaks = np.take_along_axis(channels, np.argmax(np.abs(channels), axis=1)[:, None, :], axis=1)[:, 0]
+    step = channels @ np.sign(np.median(peaks, axis=0))
     k = np.clip(np.argmax(step, axis=1), 1, len(ts) - 2)
-    rows = np.arange(len(step))
+    rows = rows[:, 0]
     y0, y1, y2 = step[rows, k - 1], step[rows, k], step[rows, k + 1]
     strong = y1 > 0.5 * np.median(y1)
     sub = np.clip(0.5 * (y0 - y2) / np.where(np.abs(y0 - 2 * y1 + y2) > 1e-9, y0 - 2 * y1 + y2, 1e-9), -0.5, 0.5)
@@ -230,7 +249,7 @@ def estimate_offset(image_rgb: np.ndarray, camera: CalibratedCamera, board: Chec
     corners = find_board(gray, camera, board)
     if corners is None:
         return None
-    blurred = cv2.GaussianBlur(gray.astype(np.float32), (0, 0), 1.5)
+    blurred = cv2.GaussianBlur(np.ascontiguousarray(image_rgb, dtype=np.float32), (0, 0), 1.5)
     gradient = (cv2.Sobel(blurred, cv2.CV_32F, 1, 0, ksize=3) / 8, cv2.Sobel(blurred, cv2.CV_32F, 0, 1, ksize=3) / 8)
     rng = np.random.default_rng(seed)
 

@@ -54,8 +54,10 @@ def pose_features(world) -> tuple[CalibratedCamera, Checkerboard, tuple[Edge, ..
                                   (cam.width, cam.height))
     marker = world.base_marker
     (x0, y0), (x1, y1) = world.layout.table_min, world.layout.table_max
-    edges = (Edge("table far edge", (x0, y1, 0.0), (x1, y1, 0.0)),   # the table top's (z = 0) against the floor
-             Edge("table left edge", (x0, y0, 0.0), (x0, y1, 0.0)))
+    # the table top's (z = 0) against the floor; of the left edge the part in front of the robot's
+    # base (y < -0.12 m): behind it, the base and the arm's links stand along the edge in the image
+    edges = (Edge("table far edge", (x0, y1, 0.0), (x1, y1, 0.0)),
+             Edge("table left edge", (x0, y0, 0.0), (x0, -0.12, 0.0)))
     return calibrated, Checkerboard(marker.inner_corners(), marker.pattern), edges
 
 

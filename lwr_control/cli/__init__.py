@@ -5,12 +5,12 @@ import argparse
 import signal
 import sys
 
-from . import bench, dataset, evaluate, ik, perceive, perception_server, replay, run, score, stop, teach, train
+from . import bench, camera_check, dataset, evaluate, ik, perceive, perception_server, replay, run, score, stop, teach, train
 from .common import EPILOG, Parser
 
 COMMANDS = {"run": run, "perception-server": perception_server, "stop": stop, "ik": ik, "teach": teach,
             "eval": evaluate, "dataset": dataset, "replay": replay, "train": train, "score": score,
-            "perceive": perceive, "bench": bench}
+            "perceive": perceive, "bench": bench, "camera-check": camera_check}
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import signal
+import sys
 from dataclasses import replace
 from datetime import datetime
 from pathlib import Path
@@ -9,6 +10,7 @@ from pathlib import Path
 import numpy as np
 
 from ..events import Disturbance, Fault
+from . import camera_check
 from .common import (MAX_DURATION_S, POLICY_CHOICES, add_trash_options, duration_s, parsed_by, print_json, progress_bar,
                      seed_int, signals_call)
 
@@ -45,6 +47,9 @@ def add(sub) -> None:
                      help="pace the episode to the wall clock, so a person can press 'lwr stop' in time")
     run.add_argument("--no-video", action="store_true", help="skip episode.mp4 (faster)")
     run.add_argument("--json", action="store_true", help="print the summary as one JSON object")
+    run.add_argument("--skip-camera-check", action="store_true",
+                     help="move without first checking the camera's pose ('lwr camera-check'); by default a "
+                          "camera off its calibrated pose refuses the run (exit 3, the summary only)")
     run.add_argument("--remote-perception", nargs="?", const=DEFAULT_ENDPOINT, metavar="ENDPOINT",
                      help="run the camera-driven policy in a perception server ('lwr perception-server') "
                           f"at ENDPOINT (default {DEFAULT_ENDPOINT}; loopback tcp or ipc://PATH)")
@@ -81,7 +86,12 @@ def run(args) -> int:
                   weights_path=args.weights or default_weights(args.policy, args.object), remote=args.remote_perception)
     # fail on a missing teacher or weights file, or on no perception server, before anything is written
     stack.policy(args.policy, start).close()
+    check = None if args.skip_camera_check else camera_check.check(stack, args.object, scenery, start)
     prepare_folder(out, RUN_OUTPUTS, args.overwrite, "run")
+    if check is not None and not check["within"]:
+        stack.close()
+        return camera_check.refuse_run(out, check, {"policy": args.policy, "object": args.object, "seed": args.seed,
+                                                    "trash_start": [float(v) for v in start]}, args.json)
     bar, progress = progress_bar(config.n_ticks, "episode", "tick", args.json, every=250)
 
     def on_signal(signum, frame):  # a controlled stop, a complete log, then exit
@@ -101,4 +111,7 @@ def run(args) -> int:
         verdict = "trash in the dustpan" if summary["success"] else "trash NOT in the dustpan"
         stopped = f"; controlled stop: {summary['stop_reason']}" if summary["stop_reason"] else ""
         print(f"{summary['policy']} policy, {summary['object']}: {verdict}{stopped}; outputs in {out}/")
+    if summary["refused"]:
+        print(f"lwr run: refused: {summary['reason']}", file=sys.stderr)
+        return camera_check.REFUSED
     return 0

@@ -3,13 +3,17 @@
 Features whose world positions are known are found in the frame and the six numbers of the
 offset are fitted to them by robust least squares (Levenberg-Marquardt, Huber weights):
 
-- the base marker's inner corners (a checkerboard beside the robot's base), found by OpenCV and
-  refined to a tenth of a pixel; alone they leave a sideways shift and a turn nearly alike (the
-  board is small and far), so
-- straight edges of known objects (the table's far and side edges): each is looked for along the
-  normals of its projection, the points found are fitted with a line (RANSAC, so an arm in front
-  of it does not count), and their distance to the projected edge joins the fit. An edge far
-  behind the board moves differently under a shift than under a turn, which separates the two.
+- the inner corners of a checkerboard (the base marker beside the robot's base), found by
+  OpenCV to about a tenth of a pixel; alone they leave a sideways shift and a turn nearly alike
+  (the board is small and far), so
+- straight edges of known objects (the table's edges against the floor): each is looked for along
+  the normals of its projection at the pose so far, the points found are fitted with a line
+  (RANSAC, so something in front of part of it does not count), and their distances from the
+  projected edge join the fit. An edge far behind the board moves differently under a shift
+  than under a turn, which separates the two.
+
+The focal length is taken as calibrated: the features here cannot tell a longer focal length
+from a move along the optical axis (with a small part of it in dy and roll).
 
 The offset is in the calibrated camera's own frame, as the simulated camera takes it: x image
 right, y image down, z along the optical axis (metres), then roll, pitch and yaw about those axes
@@ -23,11 +27,11 @@ import cv2
 import numpy as np
 
 HUBER_PX = 1.0            # residuals beyond this count linearly: a mislocated point cannot pull the fit far
-MARKER_SIGMA_PX = 0.15    # what a refined corner is good to (measured in renders with noise and JPEG)
-EDGE_SIGMA_PX = 0.5       # one edge point (its gradient peak in a blurred frame)
+MARKER_SIGMA_PX = 0.15    # what a corner is good to (0.1 px RMS at the true pose in the renders)
+EDGE_SIGMA_PX = 0.5       # one edge point (its step's peak in a blurred frame; 0.2-0.5 px RMS at the fit)
 EDGE_STEP_PX = 6.0        # spacing of the points looked for along an edge
-EDGE_SEARCH_PX = (15, 6, 3)  # half-length of the search along the normal, per round: about what the board alone
-#                             moves an edge by ~30 px), then near the fitted pose
+EDGE_SEARCH_PX = (15, 6, 3)  # half-length of the search along the normal, per round: first about how far
+#                             the board's pose alone can be off, then near the fitted pose
 BOARD_SEARCH_PX = 120     # around the board's calibrated image: a 10 deg turn moves it by ~100 px
 BOARD_FLAT_PX = 1.0       # a detection further from a flat grid's image is not the board
 EDGE_MIN_POINTS = 12      # fewer inliers: the edge is not used

@@ -134,3 +134,26 @@ def test_a_perception_that_is_never_confident_refuses_the_motion(tmp_path):
     assert summary["stop_reason"] == summary["reason"] and summary["sim_time_s"] < 0.05
     home = Stack().layout.home[:2]
     assert np.hypot(*(np.array(summary["tool_final"][:2]) - home)) < 1e-3 and summary["following_error"]["max_rad"] < 1e-3
+
+
+@pytest.mark.slow
+def test_the_estimate_holds_over_thirty_random_scenes(stack):
+    """Random tables, lights, image effects and distractors (world/scenery.py), the camera moved by up
+    to 3 cm and 3 deg per axis at the nominal focal length: the estimate stays within a third of the
+    default limits."""
+    from dataclasses import replace
+
+    from lwr_control.world.scenery import draw_scenery
+
+    rng = np.random.default_rng(11)
+    errors = []
+    for k in range(30):
+        offset = np.r_[rng.uniform(-0.03, 0.03, 3), rng.uniform(-3.0, 3.0, 3)]
+        scenery = replace(draw_scenery(100 + k, stack.layout, distractors=k % 3), camera_offset=tuple(offset),
+                          focal_scale=1.0)
+        world = stack.world("marker", scenery)
+        world.reset(stack.q_home, stack.layout.region_point(0.5, 0.5))
+        estimate = estimate_offset(world.render(), *pose_features(world))
+        errors.append(np.abs(estimate.offset - offset))
+    worst = np.max(errors, axis=0)
+    assert np.all(worst[:3] < 0.005) and np.all(worst[3:] < 0.5), worst

@@ -8,7 +8,10 @@ and 0.12 deg.
 
 The offset along the optical axis is judged with a wider bound: the focal length is not known to
 the check (a scene's varies by up to 3 %), and a 3 % longer focal length looks like a move of
-3.5 cm towards the table.
+3.5 cm towards the table, with up to 0.9 cm in dy and 0.5 deg in roll (measured over 30 random
+scenes). So an offset is refused only when its estimate lies beyond the limit by more than an
+allowance for that error (ALLOWANCE_M, ALLOWANCE_DEG): a camera at 1 cm and 1 deg passes whatever
+the focal length, one at 3 cm or 3 deg is refused.
 """
 from __future__ import annotations
 
@@ -21,6 +24,11 @@ from perception.camera_pose import CalibratedCamera, Checkerboard, Edge, estimat
 MAX_SHIFT_LIMIT = 0.05   # m: the largest limit that may be set; a wider one would let a moved camera through
 MAX_TURN_LIMIT = 5.0     # deg
 FOCAL_AS_SHIFT = 0.04    # m along the axis that a 3 % focal-length error looks like, at the board's 1.2 m
+# the estimate's error allowed for: with the focal length 3 % off it reached 0.9 cm across the image
+# and 0.5 deg, so 1 cm / 1 deg read at most 1.9 cm / 1.5 deg and 3 cm / 3 deg at least 2.1 cm / 2.5 deg;
+# with the default limits the line falls between them, at 2 cm and 2 deg
+ALLOWANCE_M = 0.005
+ALLOWANCE_DEG = 0.5
 AXES = ("dx", "dy", "dz", "droll", "dpitch", "dyaw")
 UNITS = ("m", "m", "m", "deg", "deg", "deg")
 
@@ -41,10 +49,13 @@ class CheckLimits:
         return self.shift_m + FOCAL_AS_SHIFT
 
     def bounds(self) -> np.ndarray:
-        return np.array([self.shift_m, self.shift_m, self.along_axis_m] + [self.turn_deg] * 3)
+        """What each estimated component may reach: the limit and the estimate's error."""
+        shift = self.shift_m + ALLOWANCE_M
+        return np.array([shift, shift, self.along_axis_m + ALLOWANCE_M] + [self.turn_deg + ALLOWANCE_DEG] * 3)
 
     def as_dict(self) -> dict:
-        return {**asdict(self), "along_axis_m": self.along_axis_m}
+        return {**asdict(self), "along_axis_m": self.along_axis_m, "allowance_m": ALLOWANCE_M,
+                "allowance_deg": ALLOWANCE_DEG}
 
 
 def pose_features(world) -> tuple[CalibratedCamera, Checkerboard, tuple[Edge, ...]]:
@@ -85,6 +96,7 @@ def check_camera(world, q_home, trash_xy, limits: CheckLimits = CheckLimits()) -
         named = ", ".join(f"{AXES[i]} {offset[i]:+.3f} m" if i < 3 else f"{AXES[i]} {offset[i]:+.2f} deg"
                           for i in np.flatnonzero(beyond))
         reason = (f"camera check: the camera is off its calibrated pose ({named}; limits {limits.shift_m:g} m "
-                  f"across, {limits.along_axis_m:g} m along the axis, {limits.turn_deg:g} deg)")
+                  f"across, {limits.along_axis_m:g} m along the axis, {limits.turn_deg:g} deg, each with the "
+                  f"estimate's error of {ALLOWANCE_M:g} m / {ALLOWANCE_DEG:g} deg)")
     return {**out, "offset": [float(v) for v in offset], "residuals_px": estimate.residuals_px,
             "points": estimate.points, "within": not beyond.any(), "reason": reason}

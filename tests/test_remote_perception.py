@@ -13,7 +13,7 @@ import zmq
 from lwr_control.cli import main
 from lwr_control.config import SweepConfig
 from lwr_control.episode import DEFAULT_WEIGHTS, Stack
-from lwr_control.episode import run_episode
+from lwr_control.episode import activation, run_episode
 from lwr_control.policies import Observation
 from lwr_control.policies.remote import (PerceptionServer, RemoteForcing, RemotePerceptionError, check_endpoint,
                                           encode_frame, proof, read_secret, secret_path, write_secret)
@@ -96,8 +96,9 @@ def test_a_remote_episode_is_the_local_one(stack, server):
     assert r["pixel_error"] == local["pixel_error"]
     assert len(forcing["remote"]) == SHORT.n_ticks
     np.testing.assert_allclose(forcing["remote"], forcing["local"], rtol=0, atol=1e-12)
-    # 60 camera frames; pipelined, the last one is still being rendered when the episode ends
-    assert server.counts["frames"] == 59 and server.counts["errors"] == 0
+    # 60 camera frames; pipelined, the last one is still being rendered when the episode ends; before
+    # them, the activation check's (the trash held from the first frame)
+    assert server.counts["frames"] == 59 + activation.FRAMES and server.counts["errors"] == 0
 
 
 def patient_client(endpoint):

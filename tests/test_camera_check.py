@@ -156,4 +156,5 @@ def test_the_estimate_holds_over_thirty_random_scenes(stack):
         estimate = estimate_offset(world.render(), *pose_features(world))
         errors.append(np.abs(estimate.offset - offset))
     worst = np.max(errors, axis=0)
+    print(f"\nlargest error over 30 random scenes: {np.round(worst, 4)} (dx dy dz m, droll dpitch dyaw deg)")
     assert np.all(worst[:3] < 0.005) and np.all(worst[3:] < 0.5), worst

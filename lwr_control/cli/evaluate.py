@@ -3,8 +3,8 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from .common import (POLICY_CHOICES, add_push_style_option, non_negative_float, object_names, positive_int, print_json,
-                     progress_bar, seed_int)
+from .common import (POLICY_CHOICES, add_push_style_option, add_scene_options, non_negative_float, object_names,
+                     positive_int, print_json, progress_bar, scene_options, seed_int)
 
 
 def add(sub) -> None:
@@ -22,10 +22,14 @@ def add(sub) -> None:
                     help="pushes of the trash per second while the arm approaches it (0.5-3 s; each 3-6 cm in a "
                          "random direction, drawn from the seed); default 0: none")
     add_push_style_option(ev)
+    add_scene_options(ev, allow_random=True)
     ev.add_argument("--teacher", type=Path, help="teacher file (default: the one shipped in the package)")
     ev.add_argument("--weights", type=Path, help="cnn or convrnn weights (default: the policy's model shipped "
                                                  "for each episode's object)")
     ev.add_argument("--workers", type=positive_int, default=2, help="processes (default 2)")
+    ev.add_argument("--plot", type=Path, metavar="PNG",
+                    help="also draw success and pixel error per scene condition (texture, light, camera offset, "
+                         "distractors, noise) into this PNG; refused if it exists")
     ev.add_argument("--json", action="store_true", help="print one JSON object")
 
 
@@ -37,13 +41,20 @@ def run(args) -> int:
     objects = args.objects
     for name in objects:
         trash_spec(name)
+    scene = scene_options(args)
+    if args.plot is not None and (args.plot.exists() or not args.plot.parent.is_dir()):
+        raise ValueError(f"--plot {args.plot}: " + ("exists; give a new name" if args.plot.exists()
+                                                     else "its folder does not exist"))
     bar, progress = progress_bar(args.episodes, f"eval {args.policy}", "episode", args.json)
     try:
         result = evaluate(args.policy, args.episodes, args.seed, objects, region=args.region,
                           workers=args.workers, teacher_path=args.teacher or DEFAULT_TEACHER, progress=progress,
-                          weights_path=args.weights, disturb_rate=args.disturb_rate, push_style=args.push_style)
+                          weights_path=args.weights, disturb_rate=args.disturb_rate, scene=scene,
+                          push_style=args.push_style)
     finally:
         bar.close()
+    if args.plot is not None:
+        _plot(result, args.plot)
     if args.json:
         print_json(result)
     else:
@@ -55,3 +66,11 @@ def run(args) -> int:
             print(f"{result['disturbed_episodes']} episodes had the trash pushed (rate {args.disturb_rate}/s, "
                   f"{args.push_style}); {result['pushes_skipped']} of {result['pushes']} pushes skipped")
     return 0
+
+
+def _plot(result: dict, path: Path) -> None:
+    from perception.conditions import plot_conditions
+    from perception.outputs import atomic_write
+
+    title = f"lwr eval --policy {result['policy']}: {result['successes']}/{len(result['episodes'])} episodes"
+    atomic_write(path, lambda p: plot_conditions(result["conditions"], p, title))

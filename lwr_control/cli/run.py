@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import signal
+import sys
 from dataclasses import replace
 from datetime import datetime
 from pathlib import Path
@@ -9,8 +10,9 @@ from pathlib import Path
 import numpy as np
 
 from ..events import Disturbance, Fault
-from .common import (MAX_DURATION_S, POLICY_CHOICES, add_push_style_option, add_trash_options, duration_s, parsed_by,
-                     print_json, progress_bar, seed_int, signals_call)
+from . import camera_check
+from .common import (MAX_DURATION_S, POLICY_CHOICES, add_push_style_option, add_scene_options, add_trash_options,
+                     duration_s, parsed_by, print_json, progress_bar, scenery_from_args, seed_int, signals_call)
 
 
 def add(sub) -> None:
@@ -29,6 +31,7 @@ def add(sub) -> None:
     run.add_argument("--teacher", type=Path, help="teacher file (default: the one shipped in the package)")
     run.add_argument("--object", default="marker", help="trash object: marker, sponge, paper_ball, bottle_cap, cardboard")
     add_trash_options(run)
+    add_scene_options(run, allow_random=False)
     run.add_argument("--seed", type=seed_int, default=0, help="seed of every random choice (default 0)")
     run.add_argument("--out", type=Path, help="output folder (default runs/<timestamp>/)")
     run.add_argument("--overwrite", action="store_true", help="replace an earlier run's files in --out")
@@ -46,6 +49,9 @@ def add(sub) -> None:
                      help="pace the episode to the wall clock, so a person can press 'lwr stop' in time")
     run.add_argument("--no-video", action="store_true", help="skip episode.mp4 (faster)")
     run.add_argument("--json", action="store_true", help="print the summary as one JSON object")
+    run.add_argument("--skip-camera-check", action="store_true",
+                     help="move without first checking the camera's pose ('lwr camera-check'); by default a "
+                          "camera off its calibrated pose refuses the run (exit 3, the summary only)")
     run.add_argument("--remote-perception", nargs="?", const=DEFAULT_ENDPOINT, metavar="ENDPOINT",
                      help="run the camera-driven policy in a perception server ('lwr perception-server') "
                           f"at ENDPOINT (default {DEFAULT_ENDPOINT}; loopback tcp or ipc://PATH)")
@@ -78,11 +84,18 @@ def run(args) -> int:
             raise ValueError(f"{option}: time {late[0].t:g} s is after the episode's last control tick "
                              f"(duration {config.duration:g} s)")
     trash_spec(args.object)  # an unknown object is named before its weights are looked for
+    scenery = scenery_from_args(args, config.scene, args.seed)
     stack = Stack(config, teacher_path=args.teacher or DEFAULT_TEACHER,
                   weights_path=args.weights or default_weights(args.policy, args.object), remote=args.remote_perception)
     # fail on a missing teacher or weights file, or on no perception server, before anything is written
     stack.policy(args.policy, start).close()
+    check = None if args.skip_camera_check else camera_check.check(stack, args.object, scenery, start)
     prepare_folder(out, RUN_OUTPUTS, args.overwrite, "run")
+    if check is not None and not check["within"]:
+        stack.close()
+        return camera_check.refuse_run(out, check, {"policy": args.policy, "object": args.object, "seed": args.seed,
+                                                    "trash_start": [float(v) for v in start],
+                                                    "scenery": scenery.as_dict()}, args.json)
     bar, progress = progress_bar(config.n_ticks, "episode", "tick", args.json, every=250)
 
     def on_signal(signum, frame):  # a controlled stop, a complete log, then exit
@@ -92,7 +105,7 @@ def run(args) -> int:
         with signals_call(on_signal), StopServer(on_stop=stack.stop):
             summary = stack.run(args.policy, args.object, start, out_dir=out, progress=progress,
                                 meta={"seed": args.seed}, disturbances=disturbances, faults=faults,
-                                realtime=args.realtime, push_style=args.push_style)
+                                realtime=args.realtime, scenery=scenery, push_style=args.push_style)
     finally:
         bar.close()
         stack.close()
@@ -102,4 +115,7 @@ def run(args) -> int:
         verdict = "trash in the dustpan" if summary["success"] else "trash NOT in the dustpan"
         stopped = f"; controlled stop: {summary['stop_reason']}" if summary["stop_reason"] else ""
         print(f"{summary['policy']} policy, {summary['object']}: {verdict}{stopped}; outputs in {out}/")
+    if summary["refused"]:
+        print(f"lwr run: refused: {summary['reason']}", file=sys.stderr)
+        return camera_check.REFUSED
     return 0

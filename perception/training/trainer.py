@@ -11,6 +11,7 @@ passes on the weights of its checkpoint, if there is one.
 """
 from __future__ import annotations
 
+import dataclasses
 import time
 from collections.abc import Callable, Iterator, Sequence
 from contextlib import contextmanager
@@ -68,18 +69,33 @@ def default_log(progress: bool, log: Log | None) -> Log:
 
 
 def open_training(data_dir, out_dir: Path, config, all_stages: tuple[str, ...], stages: Sequence[str],
-                  model_name: str, overwrite: bool, what: str = "training stage") -> list[Motion]:
+                  model_name: str, overwrite: bool, what: str = "training stage",
+                  inputs: dict | None = None) -> list[Motion]:
     """Check `stages`, read the motions and make out_dir ready (perception/outputs.py: other settings
-    or data refused unless `overwrite`) before any work; the motions."""
+    or data refused unless `overwrite`) before any work; the motions. `inputs`: the identities of
+    further inputs (e.g. {"gallery": ...}), recorded and checked like the data's."""
     for stage in stages:
         check_stage(stage, all_stages, what)
     motions = read_dataset(data_dir)
     if config.n_validation >= len(motions):
         raise ValueError(f"{data_dir}: {len(motions)} motions, too few for n_validation={config.n_validation}")
     prepare_folder(out_dir, OUTPUTS, overwrite, "training", MANIFEST,
-                   {"model": model_name, "config": config._identity(), "data": data_identity(motions)})
+                   {"model": model_name, "config": config._identity(), "data": data_identity(motions), **(inputs or {})})
     (out_dir / CHECKPOINTS).mkdir(exist_ok=True)
     return motions
+
+
+def with_dataset_cover(config, motions: Sequence[Motion]):
+    """The config with the cover its motions' frames carry (motion.json "cover"), where it names none:
+    the network learns on frames with the base marker hidden, and its weights record the rectangle."""
+    if config.cover is not None:
+        return config
+    covers = {m.name: m.cover for m in motions}
+    distinct = set(covers.values())
+    if len(distinct) > 1:
+        names = ", ".join(f"{name}: {cover}" for name, cover in covers.items())
+        raise ValueError(f"the motions' covers differ (one network hides one rectangle): {names}")
+    return dataclasses.replace(config, cover=distinct.pop()) if distinct else config
 
 
 @contextmanager

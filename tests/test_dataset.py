@@ -98,3 +98,19 @@ def test_backgrounds_show_the_scene_without_the_trash(tmp_path):
     frame, background = motion.image(0).astype(int), motion.background(0).astype(int)
     assert np.abs(frame[v - 3:v + 4, u - 3:u + 4] - background[v - 3:v + 4, u - 3:u + 4]).max() > 60  # the marker
     assert np.abs(frame[:, :100] - background[:, :100]).max() == 0   # everything else identical
+
+
+def test_generation_with_pushes_records_them_and_they_define_the_dataset(tmp_path):
+    config = SweepConfig(duration=2.0, video=False)
+    generate(tmp_path, 1, "marker", seed=2, config=config, workers=1, disturb_rate=3.0)
+    sidecar = read_dataset(tmp_path)[0].sidecar
+    pushes = sidecar["disturbances"]
+    assert pushes and sidecar["push_style"] == "teleport" and sidecar["pushes_skipped"] == 0
+    motion = read_dataset(tmp_path)[0]
+    t, dx, dy = pushes[0]
+    k = int(np.ceil(t * 30))  # the first frame after the push shows the trash at its new place
+    assert np.allclose(motion.data[k + 1, 10:12] - motion.data[k - 1, 10:12], (dx, dy), atol=0.01)
+    settings = json.loads((tmp_path / "dataset.json").read_text())
+    assert settings["disturb_rate"] == 3.0 and settings["push_style"] == "teleport"
+    with pytest.raises(ValueError, match="push_style"):
+        generate(tmp_path, 1, "marker", seed=2, config=config, workers=1, disturb_rate=3.0, push_style="hand")

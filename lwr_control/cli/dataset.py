@@ -3,7 +3,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from .common import add_scene_options, object_names, positive_int, print_json, progress_bar, scene_options, seed_int
+from .common import add_push_style_option, add_scene_options, non_negative_float, object_names, positive_int, print_json, progress_bar, scene_options, seed_int
 
 
 def add(sub) -> None:
@@ -30,6 +30,10 @@ def add(sub) -> None:
     gen.add_argument("--backgrounds", action="store_true",
                      help="also render every frame without the trash (DIR/<motion>/backgrounds/), for augmentation")
     add_scene_options(gen, allow_random=True)
+    gen.add_argument("--disturb-rate", type=non_negative_float, default=0.0, metavar="R",
+                     help="pushes of the trash per second while the arm approaches it, as in lwr eval (the teacher "
+                          "follows the pushed trash); default 0: none")
+    add_push_style_option(gen)
     gen.add_argument("--teacher", type=Path, help="teacher file (default: the one shipped in the package)")
     gen.add_argument("--workers", type=positive_int, default=2, help="processes (default 2)")
     gen.add_argument("--json", action="store_true", help="print one JSON object")
@@ -52,7 +56,8 @@ def run(args) -> int:
         report = generate(args.out, args.motions, objects, args.seed, region=args.region,
                           backgrounds=args.backgrounds,
                           config=SweepConfig(video=False), workers=args.workers, teacher_path=teacher,
-                          progress=progress, overwrite=args.overwrite, scene=scene)
+                          progress=progress, overwrite=args.overwrite, scene=scene,
+                          disturb_rate=args.disturb_rate, push_style=args.push_style)
     finally:
         bar.close()
     report["wall_time_s"] = time.perf_counter() - t0

@@ -22,7 +22,7 @@ from __future__ import annotations
 
 import hashlib
 from collections.abc import Sequence
-from dataclasses import asdict, replace
+from dataclasses import asdict, dataclass, replace
 from pathlib import Path
 
 import numpy as np
@@ -34,8 +34,10 @@ from perception.preprocess import cover_as_dict
 from ..config import SweepConfig
 from ..episode import DEFAULT_TEACHER, Stack
 from ..episode.task import sample_relative
-from ..world.scenery import SceneOptions
+from ..events import Disturbance
+from ..world.scenery import SceneOptions, Scenery
 from ..world.trash import trash_spec
+from .evaluation import episode_pushes
 from .parallel import map_on_stacks
 
 DATASET_POLICY = "teacher"
@@ -69,27 +71,42 @@ def motion_name(index: int) -> str:
     return f"motion_{index:03d}"
 
 
-def _record_motion(stack: Stack, job) -> dict:
-    out, index, start, object_name, seed, backgrounds, scenery = job
-    name = motion_name(index)
-    if (Path(out) / name).is_dir():
+@dataclass(frozen=True)
+class MotionJob:
+    out: str
+    index: int
+    start: tuple[float, float]
+    object_name: str
+    seed: int
+    backgrounds: bool
+    scenery: Scenery
+    disturbances: tuple[Disturbance, ...] = ()
+    push_style: str = "teleport"
+
+
+def _record_motion(stack: Stack, job: MotionJob) -> dict:
+    name = motion_name(job.index)
+    if (Path(job.out) / name).is_dir():
         return {"motion": name, "skipped": True}
-    world = stack.world(object_name, scenery)
-    writer = MotionWriter(out, name)
-    recorder = MotionRecorder(writer, world, backgrounds)
+    world = stack.world(job.object_name, job.scenery)
+    writer = MotionWriter(job.out, name)
+    recorder = MotionRecorder(writer, world, job.backgrounds)
     try:
-        summary = stack.run(DATASET_POLICY, object_name, start, recorder=recorder, scenery=scenery)
+        summary = stack.run(DATASET_POLICY, job.object_name, job.start, recorder=recorder, scenery=job.scenery,
+                            disturbances=job.disturbances, push_style=job.push_style)
     except BaseException:
         writer.abort()
         raise
     config = stack.config
+    pushes = {"disturbances": summary["disturbances"], "push_style": job.push_style,
+              "pushes_skipped": summary["pushes_skipped"]} if job.disturbances else {}
     writer.close({
-        "object": object_name, "seed": seed, "index": index, "policy": DATASET_POLICY,
-        "trash_start": [float(v) for v in start], "success": summary["success"],
+        "object": job.object_name, "seed": job.seed, "index": job.index, "policy": DATASET_POLICY,
+        "trash_start": [float(v) for v in job.start], "success": summary["success"], **pushes,
         "camera": world.camera.as_dict(), "camera_fps": config.camera_fps, "control_dt": config.control_dt,
         "dmp": {"K": config.dmp_K, "tau": config.dmp_tau, "alpha": config.dmp_alpha},
         "home": list(stack.layout.home), "goal": list(stack.layout.goal),
-        "trash_pixels": recorder.trash_pixels, "backgrounds": backgrounds,
+        "trash_pixels": recorder.trash_pixels, "backgrounds": job.backgrounds,
         "scenery": world.scenery.as_dict(), "cover": cover_as_dict(world.base_marker.cover(world.camera)),
     })
     return {"motion": name, "skipped": False, "success": summary["success"], "frames": writer.count}
@@ -102,16 +119,19 @@ def motion_objects(objects: Sequence[str], motions: int, rng: np.random.Generato
 
 
 def dataset_settings(motions: int, objects: Sequence[str], seed: int, region: str, backgrounds: bool,
-                     config: SweepConfig, teacher_path, scene: SceneOptions = SceneOptions()) -> dict:
+                     config: SweepConfig, teacher_path, scene: SceneOptions = SceneOptions(),
+                     disturb_rate: float = 0.0, push_style: str = "teleport") -> dict:
     """What defines a generated dataset (its dataset.json): the options (the scene's too, with the
-    table texture file's digest), the teacher file's digest and the episode settings that shape
-    the frames and rows."""
+    table texture file's digest; the pushes' where there are any, so a dataset made before they
+    existed stays resumable), the teacher file's digest and the episode settings that shape the
+    frames and rows."""
     episode = {k: v for k, v in asdict(config).items() if k not in ("video", "pipelined_frames")}
     scene_settings = scene.as_dict()
     if scene.table_texture is not None:
         scene_settings["table_texture_sha256"] = _digest(scene.table_texture)
+    pushes = {"disturb_rate": disturb_rate, "push_style": push_style} if disturb_rate else {}
     return {"motions": motions, "objects": list(objects), "seed": seed, "region": region, "backgrounds": backgrounds,
-            "teacher_sha256": _digest(teacher_path), "episode": episode, "scene": scene_settings}
+            "teacher_sha256": _digest(teacher_path), "episode": episode, "scene": scene_settings, **pushes}
 
 
 def _digest(path) -> str:
@@ -121,10 +141,12 @@ def _digest(path) -> str:
 def generate(out: str | Path, motions: int, objects: str | Sequence[str], seed: int, region: str = "inside",
              backgrounds: bool = False, config: SweepConfig = SweepConfig(video=False), workers: int = 2,
              teacher_path=DEFAULT_TEACHER, progress=None, overwrite: bool = False,
-             scene: SceneOptions = SceneOptions()) -> dict:
+             scene: SceneOptions = SceneOptions(), disturb_rate: float = 0.0, push_style: str = "teleport") -> dict:
     """Record `motions` teacher episodes with starts (and, for several objects, objects) drawn from `seed`,
-    in the scenes of `scene` (one per motion for its seed None); `overwrite` removes a dataset of other
-    settings from `out` first (else it is refused)."""
+    in the scenes of `scene` (one per motion for its seed None), with `disturb_rate` pushes a second
+    made by `push_style` as in `lwr eval` (evaluation.draw_pushes: the teacher follows the pushed
+    trash, so the rows' forcing terms are those of its new place); `overwrite` removes a dataset of
+    other settings from `out` first (else it is refused)."""
     if motions < 1:
         raise ValueError(f"--motions must be at least 1, got {motions}")
     objects = [objects] if isinstance(objects, str) else list(objects)
@@ -134,13 +156,15 @@ def generate(out: str | Path, motions: int, objects: str | Sequence[str], seed: 
         trash_spec(name)
     out = Path(out)
     prepare_folder(out, OUTPUTS, overwrite, "dataset", MANIFEST,
-                   dataset_settings(motions, objects, seed, region, backgrounds, config, teacher_path, scene))
+                   dataset_settings(motions, objects, seed, region, backgrounds, config, teacher_path, scene,
+                                    disturb_rate, push_style))
     rng = np.random.default_rng(seed)
     layout = config.scene
-    starts = [layout.region_point(*sample_relative(rng, region)) for _ in range(motions)]
+    relative = [sample_relative(rng, region) for _ in range(motions)]
     chosen = motion_objects(objects, motions, rng)
-    jobs = [(str(out), i, start, chosen[i], seed, backgrounds, scene.scenery(layout, seed, i))
-            for i, start in enumerate(starts)]
+    jobs = [MotionJob(str(out), i, tuple(map(float, layout.region_point(*ab))), chosen[i], seed, backgrounds,
+                      scene.scenery(layout, seed, i), episode_pushes(seed, i, disturb_rate, ab, layout), push_style)
+            for i, ab in enumerate(relative)]
     # each frame and its data row are of one instant, and the backgrounds are rendered between frames
     config = replace(config, pipelined_frames=False)
     results = map_on_stacks(_record_motion, jobs, config, workers=workers, teacher_path=teacher_path,

@@ -58,6 +58,12 @@ def draw_pushes(rng: np.random.Generator, rate: float, trash_rel, layout: Layout
     return tuple(pushes)
 
 
+def episode_pushes(seed: int, index: int, rate: float, trash_rel, layout: Layout) -> tuple[Disturbance, ...]:
+    """The pushes of episode (or motion) `index` of a run seeded `seed`, from their own stream, so the
+    starts do not depend on the rate."""
+    return draw_pushes(np.random.default_rng([seed, index, 1]), rate, trash_rel, layout) if rate else ()
+
+
 def draw_episodes(n: int, seed: int, objects: list[str], region: str, layout: Layout,
                   disturb_rate: float = 0.0, scene: SceneOptions = SceneOptions()) -> list[EpisodeSpec]:
     """Starts and objects from `seed`; pushes and scenes (`scene`, see SceneOptions.scene_seed)
@@ -70,7 +76,7 @@ def draw_episodes(n: int, seed: int, objects: list[str], region: str, layout: La
         ab = sample_relative(rng, region)
         xy = layout.region_point(*ab)
         name = objects[int(rng.integers(len(objects)))]
-        pushes = draw_pushes(np.random.default_rng([seed, i, 1]), disturb_rate, ab, layout) if disturb_rate else ()
+        pushes = episode_pushes(seed, i, disturb_rate, ab, layout)
         specs.append(EpisodeSpec(i, name, tuple(map(float, ab)), tuple(map(float, xy)), pushes,
                                  scene.scenery(layout, seed, i)))
     return specs

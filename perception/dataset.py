@@ -4,7 +4,8 @@
     DIR/<motion>/data.txt           one comma-separated row per frame, 15 values:
                                     clock s, 7 joint angles, 2 tool position, 2 trash position, 3 forcing terms
     DIR/<motion>/motion.json        (ours, optional) camera intrinsics and pose, the trash's true pixel
-                                    position per frame, object name, seed, ...
+                                    position per frame (and where the calibrated camera would have seen
+                                    it, when the camera was moved), object name, seed, scene, cover, ...
     DIR/<motion>/backgrounds/<index>.png   (ours, optional) the same frame rendered without the trash,
                                     for the thesis' augmentation (a real object pasted onto it)
 
@@ -85,9 +86,18 @@ class Motion:
     @property
     def trash_pixels(self) -> np.ndarray | None:
         """True (u, v) of the trash per frame from the sidecar (simulation), else None."""
-        if self.sidecar is None or "trash_pixels" not in self.sidecar:
+        return self._pixels("trash_pixels")
+
+    @property
+    def calibrated_pixels(self) -> np.ndarray | None:
+        """Where the calibrated camera would have seen the trash, per frame (simulation of a camera
+        moved from its calibration: sidecar "trash_pixels_calibrated"), else None."""
+        return self._pixels("trash_pixels_calibrated")
+
+    def _pixels(self, key: str) -> np.ndarray | None:
+        if self.sidecar is None or key not in self.sidecar:
             return None
-        return np.asarray(self.sidecar["trash_pixels"], dtype=float)
+        return np.asarray(self.sidecar[key], dtype=float)
 
 
 def _read_png(path: Path) -> np.ndarray:
@@ -205,13 +215,15 @@ def _read_sidecar(path: Path, n_frames: int) -> dict:
         from .preprocess import cover_from_dict
 
         cover_from_dict(sidecar["cover"], str(path))
-    if "trash_pixels" in sidecar:
+    for key in ("trash_pixels", "trash_pixels_calibrated"):
+        if key not in sidecar:
+            continue
         try:
-            pixels = np.asarray(sidecar["trash_pixels"], dtype=float)
+            pixels = np.asarray(sidecar[key], dtype=float)
         except (TypeError, ValueError):
             pixels = None
         if pixels is None or pixels.shape != (n_frames, 2) or not np.all(np.isfinite(pixels)):
-            raise DatasetError(f"{path}: field 'trash_pixels' must hold one finite (u, v) pair per frame "
+            raise DatasetError(f"{path}: field '{key}' must hold one finite (u, v) pair per frame "
                                f"({n_frames} frames in data.txt)")
     return sidecar
 

@@ -246,6 +246,24 @@ def test_the_datasets_cover_hides_its_rectangle_in_training_and_in_the_weights(t
         train(other, tmp_path / "out2", cfg, progress=False)
 
 
+def test_a_moved_cameras_calibrated_labels_feed_the_head(tmp_path):
+    data = _write_dataset(tmp_path / "data", n_motions=1, n_frames=3)
+    sidecar = data / "motion_00" / "motion.json"
+    side = json.loads(sidecar.read_text())
+    side["trash_pixels_calibrated"] = [[u + 6.0, v - 3.0] for u, v in side["trash_pixels"]]
+    sidecar.write_text(json.dumps(side))
+    frames = FrameDataset(read_dataset(data), 32)
+    # 6 and -3 pixels of the 480x480 crop in normalized units (2 / 480 a pixel)
+    assert torch.allclose(frames.camera_shift, torch.tensor([[6 / 240, -3 / 240]] * 3), atol=1e-6)
+    assert torch.equal(frames.batch(torch.arange(3))["camera_shift"], frames.camera_shift)
+    plain = FrameDataset(read_dataset(_write_dataset(tmp_path / "plain", n_motions=1, n_frames=3)), 32)
+    assert not plain.camera_shift.any()
+    side["trash_pixels_calibrated"] = side["trash_pixels"][:2]
+    sidecar.write_text(json.dumps(side))
+    with pytest.raises(ValueError, match="trash_pixels_calibrated"):
+        read_dataset(data)
+
+
 def test_a_malformed_cover_is_named(tmp_path):
     data = _write_dataset(tmp_path / "data", n_motions=1, n_frames=2,
                           cover={"left": 1, "top": 2, "width": 0, "height": 5, "colour": [1, 2, 3]})

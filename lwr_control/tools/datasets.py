@@ -54,12 +54,16 @@ class MotionRecorder:
     def __init__(self, writer: MotionWriter, world, backgrounds: bool = False):
         self.writer, self.world, self.backgrounds = writer, world, backgrounds
         self.trash_pixels: list[list[float]] = []
+        self.calibrated_pixels: list[list[float]] = []   # where the calibrated camera would see it
+        self._calibrated = world.camera.calibrated()
         self._image = self._background = None
 
     def frame(self, image: np.ndarray, marks=()) -> None:
         self._image = image
         self._background = self.world.render(with_trash=False) if self.backgrounds else None
-        self.trash_pixels.append(self.world.project(self.world.trash_position()).tolist())
+        trash = self.world.trash_position()
+        self.trash_pixels.append(self.world.project(trash).tolist())
+        self.calibrated_pixels.append(self._calibrated.project(trash).tolist())
 
     def row(self, values) -> None:
         if self._image is not None:
@@ -98,6 +102,7 @@ def _record_motion(stack: Stack, job: MotionJob) -> dict:
         writer.abort()
         raise
     config = stack.config
+    moved = {"trash_pixels_calibrated": recorder.calibrated_pixels} if world.camera != world.camera.calibrated() else {}
     pushes = {"disturbances": summary["disturbances"], "push_style": job.push_style,
               "pushes_skipped": summary["pushes_skipped"]} if job.disturbances else {}
     writer.close({
@@ -107,7 +112,7 @@ def _record_motion(stack: Stack, job: MotionJob) -> dict:
         "dmp": {"K": config.dmp_K, "tau": config.dmp_tau, "alpha": config.dmp_alpha},
         "home": list(stack.layout.home), "goal": list(stack.layout.goal),
         "trash_pixels": recorder.trash_pixels, "backgrounds": job.backgrounds,
-        "scenery": world.scenery.as_dict(), "cover": cover_as_dict(world.base_marker.cover(world.camera)),
+        "scenery": world.scenery.as_dict(), "cover": cover_as_dict(world.base_marker.cover(world.camera)), **moved,
     })
     return {"motion": name, "skipped": False, "success": summary["success"], "frames": writer.count}
 

@@ -11,6 +11,10 @@ loss weights are TrainConfig's, perception/training/cnn_config.py):
     "end_to_end"  everything: image, s -> F, MSE loss (plus a position term,
                   `end_to_end_position_weight`), the same schedule as "conv"
 
+Where the data's camera was moved from its calibration (simulated scenes), the head is fed the
+position plus the batch's "camera_shift" (training/data.py): the image position the calibrated
+camera would have had, to which the forcing terms belong.
+
 The staged, resumable loop, the split and the output folder's checks are perception/training/trainer.py's.
 
 Files under out_dir:
@@ -95,7 +99,7 @@ def evaluate(model: ThesisCNN, data: FrameDataset, stage: str = "end_to_end", ba
             pos_err += (position - b["position"]).abs().sum(0).double().cpu()
         else:
             position = b["position"]
-        forcing = model.head(position, b["s"])
+        forcing = model.head(position + b["camera_shift"], b["s"])
         f_err += (forcing - b["forcing"]).abs().sum(0).double().cpu()
         if stage == "fc":
             loss = nn.functional.l1_loss(forcing, b["forcing"], reduction="sum") / 3
@@ -146,7 +150,7 @@ class CNNStages:
     def loss(self, stage: str, b: dict) -> torch.Tensor:
         model, config = self.model, self.config
         if stage == "fc":
-            return nn.functional.l1_loss(model.head(b["position"], b["s"]), b["forcing"])
+            return nn.functional.l1_loss(model.head(b["position"] + b["camera_shift"], b["s"]), b["forcing"])
         logits = model.softargmax.logits(model.reduced_map(b["images"]))
         position = soft_argmax(logits)[0][:, 0]   # model.position, keeping the logits for the heatmap term
         if stage == "conv":
@@ -155,7 +159,7 @@ class CNNStages:
                 sigma = config.heatmap_sigma_px / PIXELS_200_PER_UNIT
                 loss = loss + config.heatmap_weight * heatmap_loss(logits, b["position"], sigma)
             return loss
-        loss = nn.functional.mse_loss(model.head(position, b["s"]), b["forcing"])
+        loss = nn.functional.mse_loss(model.head(position + b["camera_shift"], b["s"]), b["forcing"])
         if config.end_to_end_position_weight:
             loss = loss + config.end_to_end_position_weight * nn.functional.mse_loss(position, b["position"])
         return loss

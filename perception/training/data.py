@@ -67,6 +67,11 @@ class FrameDataset:
     images   (N, 3, S, S) uint8: preprocess()'s output before its normalisation (exact), so
              `batch()` gives exactly preprocess()'s floats at a quarter of the memory
     s        (N,) clock; position (N, 2) normalized trash position; forcing (N, 3); motion (N,) index
+    camera_shift (N, 2) where the calibrated camera would have seen the trash minus `position`
+             (normalized; 0 unless the sidecar has "trash_pixels_calibrated": a scene whose camera was
+             moved from its calibration). The forcing terms belong to the trash's place in the world,
+             which the FC head reads from the calibrated camera's image position: it is trained on
+             position + camera_shift, so a moved camera in the data does not blur the head.
     Labels come from the sidecar's "trash_pixels" (simulation); for recordings without one pass
     `labels`, a function motion -> (N, 2) full-frame trash pixels (e.g. a marker detector).
     With `backgrounds`, also `backgrounds` (N, 3, S, S) uint8: the same frames without the trash.
@@ -80,9 +85,10 @@ class FrameDataset:
             if missing:
                 raise ValueError(f"{motions[0].path.parent}: motions without background frames ({', '.join(missing)}); "
                                  "record them with 'lwr dataset generate --backgrounds'")
-        images, backs, s, position, forcing, owner = [], [], [], [], [], []
+        images, backs, s, position, forcing, owner, shift = [], [], [], [], [], [], []
         frames = [(k, i) for k, m in enumerate(motions) for i in range(0, len(m), frame_stride)]
         pixels = {k: _labels(m, labels) for k, m in enumerate(motions)}
+        shifts = {k: _camera_shift(m, pixels[k]) for k, m in enumerate(motions)}
         iterator = frames
         if progress:
             from tqdm import tqdm
@@ -94,6 +100,7 @@ class FrameDataset:
                 backs.append(_as_stored(preprocess(m.background(i), input_size, cover)))
             s.append(m.s[i])
             position.append(pixels[k][i])
+            shift.append(shifts[k][i])
             forcing.append(m.forcing[i])
             owner.append(k)
         self.names = [m.name for m in motions]
@@ -105,6 +112,7 @@ class FrameDataset:
         self.position = torch.tensor(np.asarray(position, dtype=np.float32).reshape(-1, 2))
         self.forcing = torch.tensor(np.asarray(forcing, dtype=np.float32).reshape(-1, 3))
         self.motion = torch.tensor(np.asarray(owner, dtype=np.int64))
+        self.camera_shift = torch.tensor(np.asarray(shift, dtype=np.float32).reshape(-1, 2))
 
     def __len__(self) -> int:
         return self.s.shape[0]
@@ -112,7 +120,7 @@ class FrameDataset:
     def batch(self, index: torch.Tensor, device: torch.device | str = "cpu", images: bool = True) -> dict:
         """Samples `index` as float tensors on `device`; images normalised with eq. (2.16)."""
         out = {"s": self.s[index].to(device), "position": self.position[index].to(device),
-               "forcing": self.forcing[index].to(device)}
+               "forcing": self.forcing[index].to(device), "camera_shift": self.camera_shift[index].to(device)}
         if images:
             out["images"] = normalise(self.images[index].to(device))
         return out
@@ -128,6 +136,12 @@ def _labels(m: Motion, labels: LabelFn | None) -> np.ndarray:
     if uv.shape != (len(m), 2):
         raise ValueError(f"{m.path}: trash pixel labels have shape {uv.shape}, expected ({len(m)}, 2)")
     return to_normalized(uv)
+
+
+def _camera_shift(m: Motion, position: np.ndarray) -> np.ndarray:
+    """A motion's calibrated-camera labels minus its labels (N, 2), normalized; zeros without them."""
+    calibrated = m.calibrated_pixels
+    return np.zeros_like(position) if calibrated is None else to_normalized(calibrated) - position
 
 
 def _as_stored(x: np.ndarray) -> np.ndarray:

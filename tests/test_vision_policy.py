@@ -66,11 +66,13 @@ class _HidingCNN(CNNForcing):
 @pytest.mark.parametrize("hidden, stops", [(3, False), (30, True)])
 def test_a_lost_object_stops_the_arm_after_the_perception_timeout_a_moment_hidden_does_not(hidden, stops):
     from lwr_control.episode import run_episode
+    from lwr_control.episode.activation import FRAMES
 
     stack = Stack(SweepConfig(video=False, duration=3.0))
     world = stack.world("marker")
-    # perception k sees the frame taken at (k - 1) / 30 s (pipelined): the last confident one is 28/30 s
-    policy = _HidingCNN(world, 30, 30 + hidden - 1)
+    # the activation check perceives FRAMES still frames first; then perception k sees the frame
+    # taken at (k - 1) / 30 s (pipelined): the last confident one is 28/30 s
+    policy = _HidingCNN(world, FRAMES + 30, FRAMES + 30 + hidden - 1)
     last_seen = 28 / 30
     summary = run_episode(world, stack.ik, stack.gate(), policy, stack.config, stack.q_home,
                           stack.layout.region_point(0.5, 0.5))

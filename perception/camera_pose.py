@@ -37,17 +37,20 @@ BOARD_FLAT_PX = 1.0       # a detection further from a flat grid's image is not 
 EDGE_MIN_POINTS = 12      # fewer inliers: the edge is not used
 
 
-def _rx(a):
+def rot_x(a):
+    """The rotation by `a` radians about the x axis."""
     c, s = np.cos(a), np.sin(a)
     return np.array([[1.0, 0.0, 0.0], [0.0, c, -s], [0.0, s, c]])
 
 
-def _ry(a):
+def rot_y(a):
+    """The rotation by `a` radians about the y axis."""
     c, s = np.cos(a), np.sin(a)
     return np.array([[c, 0.0, s], [0.0, 1.0, 0.0], [-s, 0.0, c]])
 
 
-def _rz(a):
+def rot_z(a):
+    """The rotation by `a` radians about the z axis."""
     c, s = np.cos(a), np.sin(a)
     return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
 
@@ -66,7 +69,7 @@ class CalibratedCamera:
         """Axes and origin of the camera moved by `offset` (dx, dy, dz m, droll, dpitch, dyaw deg)."""
         o = np.asarray(offset, dtype=float)
         roll, pitch, yaw = np.radians(o[3:])
-        return self.axes @ _rx(roll) @ _ry(pitch) @ _rz(yaw), self.origin + self.axes @ o[:3]
+        return self.axes @ rot_x(roll) @ rot_y(pitch) @ rot_z(yaw), self.origin + self.axes @ o[:3]
 
     def project(self, points, offset) -> np.ndarray:
         """(N, 2) pixel positions of world points (N, 3) seen by the camera at `offset`."""

@@ -64,7 +64,6 @@ def run(args) -> int:
     from ..config import SweepConfig
     from ..episode import DEFAULT_TEACHER, Stack, default_weights
     from ..world.trash import trash_spec
-    from ..events import after_end
     from ..episode.recorder import OUTPUTS as RUN_OUTPUTS
     from ..episode.task import trash_start
 
@@ -78,11 +77,7 @@ def run(args) -> int:
     start = trash_start(config.scene, np.random.default_rng(args.seed), trash_xy=args.trash_xy, trash_rel=args.trash_rel)
     out = args.out or Path("runs") / datetime.now().strftime("%Y%m%d-%H%M%S")
     disturbances, faults = args.disturb, args.fault
-    for option, events in (("--disturb", disturbances), ("--fault", faults)):
-        late = [e for e in events if after_end(e.t, config)]
-        if late:
-            raise ValueError(f"{option}: time {late[0].t:g} s is after the episode's last control tick "
-                             f"(duration {config.duration:g} s)")
+    _check_event_times(config, disturbances, faults)
     trash_spec(args.object)  # an unknown object is named before its weights are looked for
     scenery = scenery_from_args(args, config.scene, args.seed)
     stack = Stack(config, teacher_path=args.teacher or DEFAULT_TEACHER,
@@ -119,3 +114,14 @@ def run(args) -> int:
         print(f"lwr run: refused: {summary['reason']}", file=sys.stderr)
         return camera_check.REFUSED
     return 0
+
+
+def _check_event_times(config, disturbances, faults) -> None:
+    """A push or fault after the episode's last tick is a mistake, named before anything runs."""
+    from ..events import after_end
+
+    for option, events in (("--disturb", disturbances), ("--fault", faults)):
+        late = [e for e in events if after_end(e.t, config)]
+        if late:
+            raise ValueError(f"{option}: time {late[0].t:g} s is after the episode's last control tick "
+                             f"(duration {config.duration:g} s)")

@@ -18,25 +18,12 @@ from functools import cached_property
 
 import numpy as np
 
+from perception.camera_pose import rot_x, rot_y, rot_z
+
 
 MAX_SHIFT = 0.10      # m per axis: further, the start region leaves the crop
 MAX_TURN_DEG = 10.0   # deg per axis
 _CV_TO_GL = np.diag([1.0, -1.0, -1.0])  # image down / optical axis <-> image up / backwards
-
-
-def _rx(a):
-    c, s = np.cos(a), np.sin(a)
-    return np.array([[1.0, 0.0, 0.0], [0.0, c, -s], [0.0, s, c]])
-
-
-def _ry(a):
-    c, s = np.cos(a), np.sin(a)
-    return np.array([[c, 0.0, s], [0.0, 1.0, 0.0], [-s, 0.0, c]])
-
-
-def _rz(a):
-    c, s = np.cos(a), np.sin(a)
-    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
 
 
 def _unit(v) -> np.ndarray:
@@ -98,7 +85,7 @@ class Camera:
     def rotation(self) -> np.ndarray:
         """Columns: the camera's x (image right), y (image up) and z (backwards) axes in the world."""
         roll, pitch, yaw = np.radians(self.offset[3:])
-        turned = self._calibrated_cv_rotation @ _rx(roll) @ _ry(pitch) @ _rz(yaw)
+        turned = self._calibrated_cv_rotation @ rot_x(roll) @ rot_y(pitch) @ rot_z(yaw)
         return turned @ _CV_TO_GL
 
     @cached_property
@@ -120,7 +107,7 @@ class Camera:
         ry = -(self.aim_pixel[1] - (self.height / 2 - 0.5))
         ray = _unit([rx, ry, -self.focal / self.focal_scale])
         alpha, beta = np.arctan2(-ray[0], -ray[2]), np.arcsin(ray[1])
-        return F @ (_ry(alpha) @ _rx(beta)).T
+        return F @ (rot_y(alpha) @ rot_x(beta)).T
 
     def project(self, point_world) -> np.ndarray:
         """(u, v) pixel coordinates of world points (3,) or (N, 3)."""

@@ -5,6 +5,7 @@ import argparse
 import contextlib
 import json
 import math
+import shlex
 import signal
 import sys
 from pathlib import Path
@@ -118,6 +119,11 @@ def signals_call(handler):
     finally:
         for sig, previous in old.items():
             signal.signal(sig, previous)
+
+
+def command_line() -> str:
+    """The command as it was typed, for results to name what made them (docs/results/)."""
+    return shlex.join(["lwr", *sys.argv[1:]])
 
 
 def print_json(obj, **kwargs) -> None:

@@ -4,7 +4,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from .common import (POLICY_CHOICES, add_push_style_option, add_scene_options, non_negative_float, object_names,
-                     positive_int, print_json, progress_bar, scene_options, seed_int)
+                     command_line, positive_int, print_json, progress_bar, scene_options, seed_int)
 
 
 def add(sub) -> None:
@@ -53,6 +53,7 @@ def run(args) -> int:
                           push_style=args.push_style)
     finally:
         bar.close()
+    result["command"] = command_line()
     if args.plot is not None:
         _plot(result, args.plot)
     if args.json:

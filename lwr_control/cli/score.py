@@ -5,7 +5,7 @@ import sys
 from datetime import datetime
 from pathlib import Path
 
-from .common import positive_int, print_json, progress_bar
+from .common import command_line, positive_int, print_json, progress_bar
 
 
 def add(sub) -> None:
@@ -44,6 +44,7 @@ def run(args) -> int:
         raise ValueError(str(exc)) from None
     finally:
         bar.close()
+    result["command"] = command_line()
     print_json(result, indent=None if args.json else 2)
     print(f"plots in {out}/", file=sys.stderr)
     return 0

@@ -6,7 +6,9 @@ into one level:
 
     texture        the table's family (today, wood, laminate, speckle, plain, file)
     light          total diffuse light against the first releases' 0.9: <0.8x, 0.8-1.2x, >1.2x
-    camera_offset  the larger of the offset's shift (cm) and turn (deg): 0, <=0.5, 0.5-1, 1-1.5, >1.5
+    camera_offset  the offset's length over its six axes, sqrt(sum shift_cm^2 + sum turn_deg^2):
+                   0, <=1, 1-1.5, 1.5-2, 2-2.5, >2.5 (the per-axis maximum would put nearly every drawn
+                   scene, each axis uniform within 1.5, into one bin)
     distractors    how many objects that are not trash lie on the table
     noise          the image noise's sigma in grey levels: 0, <=2, 2-4, >4
 
@@ -34,13 +36,13 @@ def _bin(value: float, edges: Sequence[float], labels: Sequence[str]) -> str:
 def levels(scenery: dict) -> dict[str, str]:
     """The level of each factor (FACTORS) of one recorded scenery."""
     light = sum(float(x["intensity"]) for x in scenery["lights"]) / REFERENCE_LIGHT
-    offset = [abs(float(c)) for c in scenery["camera_offset"]]
-    size = max(100.0 * max(offset[:3]), max(offset[3:]))
+    offset = [float(c) for c in scenery["camera_offset"]]
+    size = float(np.hypot(np.linalg.norm(100.0 * np.array(offset[:3])), np.linalg.norm(offset[3:])))
     noise = float(scenery["effects"]["noise"])
     return {
         "texture": str(scenery["table"]["family"]),
         "light": _bin(light, (0.8 - 1e-9, 1.2 + 1e-9), ("<0.8x", "0.8-1.2x", ">1.2x")),
-        "camera_offset": _bin(size, (0.0, 0.5, 1.0, 1.5), ("0", "<=0.5", "0.5-1", "1-1.5", ">1.5")),
+        "camera_offset": _bin(size, (0.0, 1.0, 1.5, 2.0, 2.5), ("0", "<=1", "1-1.5", "1.5-2", "2-2.5", ">2.5")),
         "distractors": str(len(scenery["distractors"])),
         "noise": _bin(noise, (0.0, 2.0, 4.0), ("0", "<=2", "2-4", ">4")),
     }

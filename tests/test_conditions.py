@@ -15,8 +15,10 @@ def test_levels_bin_each_factor():
     hard = levels(_scenery("plain", (0.3,), (0.012, 0, 0, 0, 0, 0.4), 3, 3.5))
     assert hard == {"texture": "plain", "light": "<0.8x", "camera_offset": "1-1.5", "distractors": "3",
                     "noise": "2-4"}
-    # a turn counts in degrees beside a shift in centimetres: 0.7 deg outweighs 0.3 cm
-    assert levels(_scenery(offset=(0.003, 0, 0, 0, 0.7, 0)))["camera_offset"] == "0.5-1"
+    # a turn counts in degrees beside a shift in centimetres, all six axes together
+    assert levels(_scenery(offset=(0.003, 0, 0, 0, 0.7, 0)))["camera_offset"] == "<=1"
+    assert levels(_scenery(offset=(0.01, 0, 0, 0, 1.0, 0)))["camera_offset"] == "1-1.5"
+    assert levels(_scenery(offset=(0.015, -0.015, 0.015, 1.5, -1.5, 1.5)))["camera_offset"] == ">2.5"
     assert levels(_scenery(intensities=(1.2,)))["light"] == ">1.2x"
 
 

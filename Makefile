@@ -7,10 +7,11 @@ export MUJOCO_GL ?= egl
 
 .PHONY: sweep test test-slow bench clean
 
-$(STAMP): pyproject.toml
+$(STAMP): pyproject.toml setup.py
 	$(PYTHON) -m venv $(VENV)
 	$(BIN)/pip install --quiet --upgrade pip
-	# torch pinned first: its CPU build; any other request would pull a CUDA build of several GB
+	# torch first, the tested release's CPU build: the package asks only for a range (torch>=2.4,<3),
+	# which on its own may resolve to a newer CUDA build of several GB
 	$(BIN)/pip install --quiet torch==2.13.0
 	$(BIN)/pip install --quiet -e '.[test]'
 	touch $(STAMP)

@@ -4,7 +4,15 @@ from __future__ import annotations
 from pathlib import Path
 
 
-URDF_DIR = Path(__file__).resolve().parent.parent / "urdf"
+def urdf_dir(package: Path = Path(__file__).resolve().parent) -> Path:
+    """The folder of the robot description: the copy an installed wheel carries (`package`/urdf/,
+    put there by setup.py), else the repository's top-level urdf/ beside the package (the source
+    tree, an editable install)."""
+    packaged = package / "urdf"
+    return packaged if packaged.is_dir() else package.parent / "urdf"
+
+
+URDF_DIR = urdf_dir()
 LWR_URDF = URDF_DIR / "lwr4plus_sweeper.urdf"
 JOINT_NAMES = ("a1", "a2", "e1", "a3", "a4", "a5", "a6")
 

@@ -4,6 +4,9 @@ from __future__ import annotations
 import argparse
 import signal
 import sys
+import tomllib
+from importlib import metadata
+from pathlib import Path
 
 from . import (bench, camera_check, dataset, evaluate, gallery, ik, perceive, perception_server, replay, run, score, stop,
                teach, train)
@@ -12,12 +15,23 @@ from .common import EPILOG, Parser
 COMMANDS = {"run": run, "perception-server": perception_server, "stop": stop, "ik": ik, "teach": teach,
             "eval": evaluate, "dataset": dataset, "replay": replay, "train": train, "score": score,
             "perceive": perceive, "bench": bench, "gallery": gallery, "camera-check": camera_check}
+DISTRIBUTION = "lwr-deep-dmp-sweep"
+
+
+def package_version() -> str:
+    """The installed package's version; run from a source tree that is not installed, pyproject.toml's."""
+    try:
+        return metadata.version(DISTRIBUTION)
+    except metadata.PackageNotFoundError:
+        pyproject = Path(__file__).resolve().parents[2] / "pyproject.toml"
+        return tomllib.loads(pyproject.read_text())["project"]["version"]
 
 
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="lwr", epilog=EPILOG,
         description="Vision-guided DMP sweeping with a simulated KUKA LWR 4+: run episodes, solve IK, benchmark.")
+    parser.add_argument("--version", action="version", version=f"lwr {package_version()}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=Parser)
     for command in COMMANDS.values():
         command.add(sub)

@@ -46,22 +46,20 @@ def robots_folder() -> Path:
     return folder
 
 
+def _known(name: str) -> str:
+    if name not in ROBOTS:
+        raise ValueError(f"unknown robot {name!r}; known: {', '.join(ROBOTS)}")
+    return name
+
+
 def robot_urdf(name: str) -> Path:
     """The URDF of a known robot."""
-    if name == LWR:
-        return LWR_URDF
-    if name not in ARMS:
-        raise ValueError(f"unknown robot {name!r}; known: {', '.join(ROBOTS)}")
-    return check_urdf(robots_folder() / ARMS[name][0])
+    return LWR_URDF if _known(name) == LWR else check_urdf(robots_folder() / ARMS[name][0])
 
 
 def tip_frame(name: str) -> str:
     """The frame `lwr ik --robot NAME` places by default."""
-    if name == LWR:
-        return LWR_TIP
-    if name not in ARMS:
-        raise ValueError(f"unknown robot {name!r}; known: {', '.join(ROBOTS)}")
-    return ARMS[name][1]
+    return LWR_TIP if _known(name) == LWR else ARMS[name][1]
 
 
 def _one_angle_per_joint(path: Path) -> str:

@@ -40,18 +40,18 @@ def write_json(path: str | Path, obj, indent: int = 1, default=None) -> None:
     atomic_write(path, lambda p: p.write_text(json.dumps(obj, indent=indent, default=default) + "\n"))
 
 
-def _make_folder(folder: Path, out: Path) -> None:
-    """Make `folder` (`out` or its parent) if missing; one line naming `out` if it cannot be made
-    or written into."""
+def _make_folder(folder: Path, out: Path, option: str = "--out") -> None:
+    """Make `folder` (`out` or its parent) if missing; one line naming `option` and `out` if it
+    cannot be made or written into."""
     existing = next(p for p in (folder, *folder.parents) if p.exists())
     if not existing.is_dir():
-        raise ValueError(f"--out {out} cannot be created: {existing} is a file")
+        raise ValueError(f"{option} {out} cannot be created: {existing} is a file")
     try:
         folder.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
-        raise ValueError(f"--out {out} cannot be created: {exc.strerror}") from None
+        raise ValueError(f"{option} {out} cannot be created: {exc.strerror}") from None
     if not os.access(folder, os.W_OK | os.X_OK):
-        raise ValueError(f"--out {out}: {folder} is not writable")
+        raise ValueError(f"{option} {out}: {folder} is not writable")
 
 
 def _owned(folder: Path, owned: Sequence[str]) -> list[Path]:
@@ -125,14 +125,14 @@ def prepare_folder(folder, owned: Sequence[str], overwrite: bool, what: str, man
     return False
 
 
-def prepare_file(path, overwrite: bool) -> Path:
+def prepare_file(path, overwrite: bool, option: str = "--out") -> Path:
     """Check that `path` can take a command's output file before its work: an existing file is
     refused unless `overwrite` (then the caller replaces it atomically, so a failed run keeps the
-    old one); a folder there, or a parent that cannot be made, is one line."""
+    old one); a folder there, or a parent that cannot be made, is one line naming `option`."""
     path = Path(path)
     if path.is_dir():
-        raise ValueError(f"--out {path} is a folder, not a file")
+        raise ValueError(f"{option} {path} is a folder, not a file")
     if path.exists() and not overwrite:
-        raise ValueError(f"--out {path} exists; {HINT}")
-    _make_folder(path.parent, path)
+        raise ValueError(f"{option} {path} exists; {HINT}")
+    _make_folder(path.parent, path, option)
     return path

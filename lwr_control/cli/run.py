@@ -34,7 +34,12 @@ def add(sub) -> None:
     add_scene_options(run, allow_random=False)
     run.add_argument("--seed", type=seed_int, default=0, help="seed of every random choice (default 0)")
     run.add_argument("--out", type=Path, help="output folder (default runs/<timestamp>/)")
-    run.add_argument("--overwrite", action="store_true", help="replace an earlier run's files in --out")
+    run.add_argument("--overwrite", action="store_true",
+                     help="replace an earlier run's files in --out (and an existing --rerun file)")
+    run.add_argument("--rerun", type=Path, metavar="FILE.rrd",
+                     help="also record the episode for the Rerun viewer ('rerun FILE.rrd'): the arm from the URDF "
+                          "moving, the camera frames with the predicted trash position, the forcing terms beside "
+                          "the teacher's, the safety gate's status and stops; needs the extra 'viewer'")
     run.add_argument("--config", type=Path, help="TOML file with an [episode] table (see lwr_control/config.py)")
     run.add_argument("--duration", type=duration_s, help="simulated seconds (default 10)")
     run.add_argument("--disturb", action="append", default=[], metavar="T:DX:DY",
@@ -65,6 +70,7 @@ def run(args) -> int:
     from ..episode import DEFAULT_TEACHER, Stack, default_weights
     from ..world.trash import trash_spec
     from ..episode.recorder import OUTPUTS as RUN_OUTPUTS
+    from ..episode.rerun_log import rerun_recording
     from ..episode.task import trash_start
 
     config = (SweepConfig.from_toml(args.config, duration=args.duration) if args.config
@@ -79,6 +85,7 @@ def run(args) -> int:
     disturbances, faults = args.disturb, args.fault
     _check_event_times(config, disturbances, faults)
     trash_spec(args.object)  # an unknown object is named before its weights are looked for
+    _check_rerun_file(args.rerun, args.overwrite)
     scenery = scenery_from_args(args, config.scene, args.seed)
     stack = Stack(config, teacher_path=args.teacher or DEFAULT_TEACHER,
                   weights_path=args.weights or default_weights(args.policy, args.object), remote=args.remote_perception)
@@ -97,10 +104,10 @@ def run(args) -> int:
         stack.stop(f"signal {signal.Signals(signum).name}")
 
     try:
-        with signals_call(on_signal), StopServer(on_stop=stack.stop):
+        with signals_call(on_signal), StopServer(on_stop=stack.stop), rerun_recording(args.rerun) as hooks:
             summary = stack.run(args.policy, args.object, start, out_dir=out, progress=progress,
                                 meta={"seed": args.seed}, disturbances=disturbances, faults=faults,
-                                realtime=args.realtime, scenery=scenery, push_style=args.push_style)
+                                realtime=args.realtime, scenery=scenery, push_style=args.push_style, hooks=hooks)
     finally:
         bar.close()
         stack.close()
@@ -125,3 +132,17 @@ def _check_event_times(config, disturbances, faults) -> None:
         if late:
             raise ValueError(f"{option}: time {late[0].t:g} s is after the episode's last control tick "
                              f"(duration {config.duration:g} s)")
+
+
+def _check_rerun_file(path, overwrite: bool) -> None:
+    """--rerun FILE.rrd: a new .rrd file (or --overwrite) and rerun-sdk installed, before anything runs."""
+    from perception.outputs import prepare_file
+
+    from ..episode.rerun_log import import_rerun
+
+    if path is None:
+        return
+    if path.suffix != ".rrd":
+        raise ValueError(f"--rerun {path}: the file name must end in .rrd (the viewer goes by it)")
+    prepare_file(path, overwrite, option="--rerun")
+    import_rerun()

@@ -54,28 +54,30 @@ def require_policy_files(policy: str, teacher_path, weights_path) -> None:
 def run_episode(world: SweepWorld, ik: IK, gate: SafetyGate, policy: Policy, config: SweepConfig, q_home: np.ndarray,
                 trash_xy, *, recorder=None, progress=None, on_tick=None, disturbances=(), faults=(),
                 realtime: bool = False, timing: dict | None = None, reference: Policy | None = None,
-                push_style: str = "teleport") -> dict:
+                push_style: str = "teleport", hooks=()) -> dict:
     """One sweep from the home configuration with the usual hooks; returns its summary. A camera-driven
     policy's motion starts only once its perception holds the trash (activation.py).
 
     `recorder` (frame, row) gets every frame and a log row per tick; `on_tick(obs, F)` sees what
     the policy saw and said; `timing`, a dict, receives the per-tick and per-frame durations (ns);
     `reference` (the teacher) is compared with the policy at each camera tick; `push_style` (a key of
-    PUSH_STYLES) says how the disturbances move the trash.
+    PUSH_STYLES) says how the disturbances move the trash; `hooks` (stepper.Hook) attach after all
+    these (a Rerun recording: rerun_log.py).
     """
     dt = config.control_dt
     if push_style not in PUSH_STYLES:
         raise ValueError(f"--push-style must be one of {', '.join(PUSH_STYLES)}, got {push_style!r}")
-    hooks = [Activation(), Faults(faults, dt), PUSH_STYLES[push_style](disturbances, dt), PerceptionScore()]
+    usual = [Activation(), Faults(faults, dt), PUSH_STYLES[push_style](disturbances, dt), PerceptionScore()]
     if reference is not None:
-        hooks.append(TeacherComparison(reference))
+        usual.append(TeacherComparison(reference))
     if recorder is not None:
-        hooks.append(Recording(recorder))
+        usual.append(Recording(recorder))
     if on_tick is not None:
-        hooks.append(TickObserver(on_tick))
+        usual.append(TickObserver(on_tick))
     if timing is not None:
-        hooks.append(Timer(timing))
-    episode = Episode(world, ik, gate, policy, config, q_home, SweepTask(world.layout, trash_xy), hooks, realtime)
+        usual.append(Timer(timing))
+    episode = Episode(world, ik, gate, policy, config, q_home, SweepTask(world.layout, trash_xy), [*usual, *hooks],
+                      realtime)
     return episode.run(progress)
 
 
@@ -174,10 +176,10 @@ class Stack:
     def run(self, policy: str, object_name: str, trash_start, out_dir: str | Path | None = None,
             progress=None, on_tick=None, meta: dict | None = None, disturbances=(), faults=(),
             realtime: bool = False, recorder=None, timing: dict | None = None, scenery: Scenery | None = None,
-            push_style: str = "teleport") -> dict:
+            push_style: str = "teleport", hooks=()) -> dict:
         """One episode in `scenery` (None: the stack's last, see `world`); with `out_dir`, also its
         video, log and summary files (`meta` joins the summary, and the scenery's as_dict "scenery");
-        `push_style`: how the disturbances are made (PUSH_STYLES).
+        `push_style`: how the disturbances are made (PUSH_STYLES); `hooks` join the usual ones (run_episode).
 
         A `recorder` of the caller's (frame(image), row(values)) is used instead, and not closed here.
         """
@@ -199,7 +201,7 @@ class Stack:
             summary = run_episode(world, self.ik, self._gate, pol, self.config, self.q_home, start,
                                   recorder=recorder, progress=progress, on_tick=on_tick,
                                   disturbances=tuple(disturbances), faults=tuple(faults), realtime=realtime,
-                                  timing=timing, reference=self.reference(), push_style=push_style)
+                                  timing=timing, reference=self.reference(), push_style=push_style, hooks=hooks)
         finally:
             self._gate = None
             if pol is not None:

@@ -13,8 +13,10 @@ On the timelines `sim_time` (s) and `tick` (control ticks), the recording holds:
 - `gate/status`: a line each time the gate's status changes; `gate/stops`: a line when a
   controlled stop is taken and one at its standstill.
 
-rerun-sdk is the optional extra `viewer`, imported only here and only when a recording is asked
-for. The file is written under a temporary name and renamed once the episode is over.
+The frames and the gate's lines are logged as they come; the per-tick series (arm, trash,
+forcing) are kept and sent as columns when the episode is over (a log call per joint and tick
+cost 0.2 ms). rerun-sdk is the optional extra `viewer`, imported only here and only when a
+recording is asked for. The file is written under a temporary name and renamed once complete.
 """
 from __future__ import annotations
 
@@ -22,6 +24,8 @@ import os
 import uuid
 from contextlib import contextmanager
 from pathlib import Path
+
+import numpy as np
 
 from perception import from_normalized
 from safety.records import OK
@@ -68,14 +72,17 @@ class RerunLog(Hook):
 
     def initialize_episode(self, episode: Episode) -> None:
         self._status, self._latched, self._standstill = None, False, None
+        self._dt = episode.config.control_dt
+        # the per-tick series, sent as columns by close()
+        self._arm_t, self._arm_q, self._trash, self._forcing_t, self._forcing = [], [], [], [], []
 
-    def _at(self, t: float, dt: float) -> None:
+    def _at(self, t: float) -> None:
         self.rec.set_time("sim_time", duration=t)
-        self.rec.set_time("tick", sequence=round(t / dt))
+        self.rec.set_time("tick", sequence=round(t / self._dt))
 
     def after_frame(self, episode: Episode, frame, percept) -> None:
         rr = self.rr
-        self._at(frame.t, episode.config.control_dt)
+        self._at(frame.t)
         self.rec.log("camera/image", rr.Image(frame.image).compress(jpeg_quality=JPEG_QUALITY))
         self.rec.log("camera/image/true", rr.Points2D([episode.world.project(frame.trash)], radii=4,
                                                       colors=[(40, 200, 40)]))
@@ -84,21 +91,39 @@ class RerunLog(Hook):
                                                                colors=[(255, 40, 40)]))
 
     def after_step(self, episode: Episode, tick: Tick) -> None:
-        rr, dt = self.rr, episode.config.control_dt
-        self._at(tick.t, dt)
         if tick.k % self.arm_every == 0:
-            for joint, q in zip(self.joints, episode.world.q):
-                self.rec.log("arm/joints", joint.compute_transform(float(q), clamp=False))
-            self.rec.log("trash", rr.Points3D([tick.trash], radii=0.02, colors=[(230, 200, 30)]))
+            self._arm_t.append(tick.t)
+            self._arm_q.append(episode.world.q)   # measured after this tick's physics step
+            self._trash.append(tick.trash)
         if tick.camera and tick.obs is not None:
-            for term, f, f_ref in zip(TERMS, tick.F, tick.F_reference):
-                self.rec.log(f"forcing/{term}/policy", rr.Scalars(float(f)))
-                self.rec.log(f"forcing/{term}/teacher", rr.Scalars(float(f_ref)))
+            self._forcing_t.append(tick.t)
+            self._forcing.append((*tick.F, *tick.F_reference))
         self._log_gate(episode, tick)
+
+    def _send_series(self) -> None:
+        """The arm's joint transforms, the trash and the forcing terms, each as columns on both timelines."""
+        rr, n = self.rr, len(self._trash)
+        arm = [("arm/joints", joint.compute_transform_columns([q[i] for q in self._arm_q], clamp=False))
+               for i, joint in enumerate(self.joints)]
+        arm.append(("trash", rr.Points3D.columns(positions=self._trash, radii=[0.02] * n, colors=[(230, 200, 30)] * n)))
+        forcing = np.asarray(self._forcing).reshape(-1, 2, len(TERMS))   # policy, teacher
+        terms = [(f"forcing/{term}/{who}", rr.Scalars.columns(scalars=forcing[:, j, i]))
+                 for i, term in enumerate(TERMS) for j, who in enumerate(("policy", "teacher"))]
+        for times, series in ((self._arm_t, arm), (self._forcing_t, terms)):
+            if not times:
+                continue
+            index = [rr.TimeColumn("sim_time", duration=times),
+                     rr.TimeColumn("tick", sequence=[round(t / self._dt) for t in times])]
+            for entity, columns in series:
+                self.rec.send_columns(entity, indexes=index, columns=columns)
 
     def _log_gate(self, episode: Episode, tick: Tick) -> None:
         """The status when it changes; a controlled stop when it is taken and at its standstill."""
         rr, cmd, gate = self.rr, tick.cmd, episode.gate
+        stop = gate.last_stop
+        if cmd.status == self._status and gate.latched == self._latched and stop is self._standstill:
+            return
+        self._at(tick.t)
         if cmd.status != self._status:
             level = rr.TextLogLevel.INFO if cmd.status == OK else rr.TextLogLevel.WARN
             reasons = f" ({', '.join(cmd.reasons)})" if cmd.reasons else ""
@@ -108,7 +133,6 @@ class RerunLog(Hook):
             self.rec.log("gate/stops", rr.TextLog(f"controlled stop taken ({', '.join(cmd.reasons)})",
                                                   level=rr.TextLogLevel.ERROR))
         self._latched = gate.latched
-        stop = gate.last_stop
         if stop is not None and stop is not self._standstill:
             self.rec.log("gate/stops", rr.TextLog(
                 f"standstill after {stop.duration:.3f} s, {stop.max_distance:.4f} rad at most: {stop.reason}",
@@ -117,6 +141,7 @@ class RerunLog(Hook):
 
     def close(self) -> None:
         """Finish the file and give it its name."""
+        self._send_series()
         self.rec.flush()
         self.rec.disconnect()
         os.replace(self._tmp, self.path)

@@ -62,7 +62,8 @@ class RerunLog(Hook):
         self.rr = rr = import_rerun()
         self.path, self.arm_every = Path(path), arm_every
         self._tmp = partial_path(self.path)
-        self.rec = rr.RecordingStream("lwr_sweep", recording_id=uuid.uuid4())
+        # a name-based id, not a random one: the same run gives the same recording
+        self.rec = rr.RecordingStream("lwr_sweep", recording_id=uuid.uuid5(uuid.NAMESPACE_URL, f"lwr_sweep/{self.path.name}"))
         self.rec.set_log_time_enabled(False)   # the sim's clock is the only time that matters
         self.rec.set_log_tick_enabled(False)
         self.rec.save(self._tmp, default_blueprint=_blueprint(rr))

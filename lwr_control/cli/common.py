@@ -70,6 +70,7 @@ def _number(minimum: float | None = None, above: float | None = None, maximum: f
 
 positive_int, non_negative_int = _integer(1), _integer(0)
 seed_int = _integer(0, 2**32 - 1)  # the range numpy's and scikit-learn's seeds share
+crf_int = _integer(0, 51)  # libx264's constant rate factor
 finite_float, non_negative_float, positive_float = _number(), _number(minimum=0.0), _number(above=0.0)
 duration_s = _number(above=0.0, maximum=MAX_DURATION_S)
 

@@ -1,9 +1,10 @@
-"""`lwr dataset generate`: recorded teacher motions in the thesis' layout."""
+"""`lwr dataset generate`: recorded teacher motions in the thesis' layout; `lwr dataset export` and
+`lwr dataset import`: the same in LeRobot's dataset format (version 3.0) and back."""
 from __future__ import annotations
 
 from pathlib import Path
 
-from .common import add_push_style_option, add_scene_options, non_negative_float, object_names, positive_int, print_json, progress_bar, scene_options, seed_int
+from .common import add_push_style_option, crf_int, add_scene_options, non_negative_float, object_names, positive_int, print_json, progress_bar, scene_options, seed_int
 
 
 def add(sub) -> None:
@@ -37,9 +38,38 @@ def add(sub) -> None:
     gen.add_argument("--teacher", type=Path, help="teacher file (default: the one shipped in the package)")
     gen.add_argument("--workers", type=positive_int, default=2, help="processes (default 2)")
     gen.add_argument("--json", action="store_true", help="print one JSON object")
+    _add_lerobot(ds_sub)
+
+
+def _add_lerobot(ds_sub) -> None:
+    from ..tools.lerobot_export import DEFAULT_CRF
+
+    exp = ds_sub.add_parser("export", help="write a dataset in LeRobot's format (version 3.0)",
+                            description="Write the dataset DIR to the new folder OUT in LeRobot's dataset format "
+                                        "v3.0: parquet rows under data/, mp4 videos under videos/, meta/ (info, "
+                                        "stats, tasks, episodes). One episode per motion; observation.state = "
+                                        "q1-q7, tool_x, tool_y; observation.environment_state = trash_x, trash_y; "
+                                        "observation.clock = s; action = F1-F3; lwr.row = the exact data.txt row.")
+    exp.add_argument("dir", type=Path, metavar="DIR", help="dataset in the thesis' layout (lwr dataset generate)")
+    exp.add_argument("out", type=Path, metavar="OUT", help="new folder for the LeRobot dataset (refused if it exists)")
+    exp.add_argument("--format", default="lerobot", choices=["lerobot"], help="the format written")
+    exp.add_argument("--crf", type=crf_int, default=DEFAULT_CRF,
+                     help=f"libx264's constant rate factor, 0-51: lower keeps the frames closer, in larger files "
+                          f"(default {DEFAULT_CRF})")
+    exp.add_argument("--json", action="store_true", help="print one JSON object")
+    imp = ds_sub.add_parser("import", help="read a LeRobot dataset (version 3) into the thesis' layout",
+                            description="Read the LeRobot dataset LEROBOT_DIR into the new folder OUT: one motion "
+                                        "folder per episode (imgs/, data.txt, motion.json where the export kept "
+                                        "it). The data.txt columns come from lwr.row, else from the features "
+                                        "whose names list them.")
+    imp.add_argument("dir", type=Path, metavar="LEROBOT_DIR", help="LeRobot dataset folder (meta/info.json inside)")
+    imp.add_argument("out", type=Path, metavar="OUT", help="new dataset folder (refused if it exists)")
+    imp.add_argument("--json", action="store_true", help="print one JSON object")
 
 
 def run(args) -> int:
+    if args.dataset_command in ("export", "import"):
+        return _run_lerobot(args)
     import time
 
     from ..config import SweepConfig
@@ -66,4 +96,37 @@ def run(args) -> int:
     else:
         print(f"{report['recorded']} motions recorded ({report['successful']} swept in), {report['kept']} kept, "
               f"{report['frames']} frames, in {report['wall_time_s']:.0f} s: {args.out}/")
+    return 0
+
+
+def _run_lerobot(args) -> int:
+    from ..tools.lerobot_export import export_lerobot
+    from ..tools.lerobot_format import require_pyarrow
+    from ..tools.lerobot_import import import_lerobot
+
+    require_pyarrow()
+
+    unit = "motion" if args.dataset_command == "export" else "episode"
+    bars = []   # made on the first call, after the input was checked, so an error stays one line
+
+    def progress(k, n):
+        if not bars:
+            bars.append(progress_bar(n, f"{args.dataset_command} lerobot", unit, args.json))
+        bars[0][1](k, n)
+
+    try:
+        if args.dataset_command == "export":
+            report = export_lerobot(args.dir, args.out, crf=args.crf, progress=progress)
+        else:
+            report = import_lerobot(args.dir, args.out, progress=progress)
+    finally:
+        for bar, _ in bars:
+            bar.close()
+    if args.json:
+        print_json(report)
+    elif args.dataset_command == "export":
+        print(f"{report['episodes']} episodes, {report['frames']} frames at {report['fps']} fps, "
+              f"{len(report['tasks'])} task(s), videos {', '.join(report['videos'])}: {args.out}/")
+    else:
+        print(f"{report['motions']} motions, {report['frames']} frames: {args.out}/")
     return 0

@@ -8,6 +8,7 @@
                                     it, when the camera was moved), object name, seed, scene, cover, ...
     DIR/<motion>/backgrounds/<index>.png   (ours, optional) the same frame rendered without the trash,
                                     for the thesis' augmentation (a real object pasted onto it)
+    DIR/dataset.json                (ours, optional) the settings a generated dataset was made with
 
 A motion is written under a temporary name (`.<motion>.partial`) and renamed when complete, so
 an interrupted generation leaves no folder that looks finished. The reader accepts folders
@@ -28,6 +29,7 @@ COLUMNS = (["s"] + [f"q{i}" for i in range(1, 8)] + ["tool_x", "tool_y", "trash_
            + ["F1", "F2", "F3"])
 N_COLUMNS = len(COLUMNS)
 SIDECAR = "motion.json"
+MANIFEST = "dataset.json"   # DIR/dataset.json: the settings a generated dataset was made with
 BACKGROUNDS = "backgrounds"
 
 

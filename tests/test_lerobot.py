@@ -122,3 +122,16 @@ def test_bad_input_is_one_line_and_writes_nothing(exported, tmp_path, capsys):
     assert "not a LeRobot dataset" in error_line(capsys, "dataset", "import", str(root / "ds"), str(tmp_path / "out"))
     assert "exists" in error_line(capsys, "dataset", "import", str(root / "le"), str(tmp_path / "empty"))
     assert sorted(p.name for p in tmp_path.iterdir()) == ["empty"] and not any((tmp_path / "empty").iterdir())
+
+
+def test_videos_past_the_file_size_go_on_in_a_new_file(exported, tmp_path, monkeypatch):
+    root, _ = exported
+    monkeypatch.setattr(fmt, "VIDEO_FILE_MB", 0)   # every episode starts a new file
+    export_lerobot(root / "ds", tmp_path / "le")
+    episodes = pq.read_table(tmp_path / "le/meta/episodes/chunk-000/file-000.parquet").to_pylist()
+    key = f"videos/{fmt.CAMERA}/"
+    assert [(e[key + "file_index"], e[key + "from_timestamp"]) for e in episodes] == [(0, 0.0), (1, 0.0)]
+    import_lerobot(tmp_path / "le", tmp_path / "back")
+    for a, b in zip(read_dataset(root / "ds"), read_dataset(tmp_path / "back")):
+        assert np.array_equal(a.data, b.data)
+        assert np.abs(a.image(5).astype(int) - b.image(5)).mean() <= 2.0

@@ -123,16 +123,17 @@ def signals_call(handler):
 
 def print_json(obj, **kwargs) -> None:
     """Print obj as JSON that any parser reads: NaN and infinities become null (JSON has neither)."""
-    print(json.dumps(_finite(obj), allow_nan=False, **kwargs))
+    print(json.dumps(finite(obj), allow_nan=False, **kwargs))
 
 
-def _finite(obj):
+def finite(obj):
+    """obj with NaN and infinities as None, for strict JSON."""
     if isinstance(obj, float):
         return obj if math.isfinite(obj) else None
     if isinstance(obj, dict):
-        return {k: _finite(v) for k, v in obj.items()}
+        return {k: finite(v) for k, v in obj.items()}
     if isinstance(obj, (list, tuple)):
-        return [_finite(v) for v in obj]
+        return [finite(v) for v in obj]
     return obj
 
 

@@ -8,7 +8,7 @@ from .common import add_push_style_option, crf_int, add_scene_options, non_negat
 
 
 def add(sub) -> None:
-    ds = sub.add_parser("dataset", help="record datasets in the thesis' layout",
+    ds = sub.add_parser("dataset", help="record datasets in the thesis' layout; export and import LeRobot's format",
                         description="Datasets of recorded motions: DIR/<motion>/imgs/<i>.png, data.txt, motion.json.")
     ds_sub = ds.add_subparsers(dest="dataset_command", metavar="ACTION", required=True)
     gen = ds_sub.add_parser("generate", help="run the teacher in the simulator and record its motions",
@@ -42,7 +42,7 @@ def add(sub) -> None:
 
 
 def _add_lerobot(ds_sub) -> None:
-    from ..tools.lerobot_export import DEFAULT_CRF
+    from ..tools.lerobot_format import DEFAULT_CRF
 
     exp = ds_sub.add_parser("export", help="write a dataset in LeRobot's format (version 3.0)",
                             description="Write the dataset DIR to the new folder OUT in LeRobot's dataset format "

@@ -3,8 +3,10 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from .common import (POLICY_CHOICES, add_push_style_option, add_scene_options, non_negative_float, object_names,
-                     positive_int, print_json, progress_bar, scene_options, seed_int)
+from .common import (POLICY_CHOICES, add_push_style_option, add_scene_options, finite, non_negative_float,
+                     object_names, positive_int, print_json, progress_bar, scene_options, seed_int)
+
+OUTPUTS = ("eval.json", "success_map.png")   # what --out holds
 
 
 def add(sub) -> None:
@@ -30,6 +32,10 @@ def add(sub) -> None:
     ev.add_argument("--plot", type=Path, metavar="PNG",
                     help="also draw success and pixel error per scene condition (texture, light, camera offset, "
                          "distractors, noise) into this PNG; refused if it exists")
+    ev.add_argument("--out", type=Path, metavar="DIR",
+                    help="also write DIR/eval.json (the JSON object --json prints) and DIR/success_map.png (the "
+                         "start positions on the table coloured by outcome: success, miss, each kind of stop)")
+    ev.add_argument("--overwrite", action="store_true", help="replace an earlier evaluation in --out")
     ev.add_argument("--json", action="store_true", help="print one JSON object")
 
 
@@ -45,6 +51,10 @@ def run(args) -> int:
     if args.plot is not None and (args.plot.exists() or not args.plot.parent.is_dir()):
         raise ValueError(f"--plot {args.plot}: " + ("exists; give a new name" if args.plot.exists()
                                                      else "its folder does not exist"))
+    if args.out is not None:
+        from perception.outputs import prepare_folder
+
+        prepare_folder(args.out, OUTPUTS, args.overwrite, "evaluation")
     bar, progress = progress_bar(args.episodes, f"eval {args.policy}", "episode", args.json)
     try:
         result = evaluate(args.policy, args.episodes, args.seed, objects, region=args.region,
@@ -55,6 +65,8 @@ def run(args) -> int:
         bar.close()
     if args.plot is not None:
         _plot(result, args.plot)
+    if args.out is not None:
+        _write_out(result, args.out)
     if args.json:
         print_json(result)
     else:
@@ -66,6 +78,15 @@ def run(args) -> int:
             print(f"{result['disturbed_episodes']} episodes had the trash pushed (rate {args.disturb_rate}/s, "
                   f"{args.push_style}); {result['pushes_skipped']} of {result['pushes']} pushes skipped")
     return 0
+
+
+def _write_out(result: dict, out: Path) -> None:
+    from perception.outputs import write_json
+
+    from ..tools.success_map import plot_success_map
+
+    write_json(out / "eval.json", finite(result))
+    plot_success_map(result, out / "success_map.png")
 
 
 def _plot(result: dict, path: Path) -> None:

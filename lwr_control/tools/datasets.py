@@ -27,7 +27,7 @@ from pathlib import Path
 
 import numpy as np
 
-from perception.dataset import N_COLUMNS, MotionWriter
+from perception.dataset import MANIFEST, N_COLUMNS, MotionWriter
 from perception.outputs import prepare_folder
 from perception.preprocess import cover_as_dict
 
@@ -41,7 +41,6 @@ from .evaluation import episode_pushes
 from .parallel import map_on_stacks
 
 DATASET_POLICY = "teacher"
-MANIFEST = "dataset.json"
 # everything a generation writes into its folder: the manifest, motions, unfinished motions
 OUTPUTS = (MANIFEST, "motion_*", ".motion_*.partial")
 

@@ -8,20 +8,16 @@ renamed when complete, so an interrupted export leaves nothing that looks finish
 from __future__ import annotations
 
 import json
-import os
 import shutil
 from pathlib import Path
 
 import numpy as np
 
-from perception.dataset import Motion, read_dataset
+from perception.dataset import MANIFEST, Motion, read_dataset
 from perception.outputs import write_json
 
 from . import lerobot_format as fmt
-from .datasets import MANIFEST
 from .lerobot_stats import channel_histogram, histogram_stats, numeric_stats
-
-DEFAULT_CRF = 18
 
 
 class VideoFiles:
@@ -121,27 +117,14 @@ def _check_frame(image: np.ndarray, shape: tuple, motion: Motion, index: int) ->
     return image
 
 
-def export_lerobot(src: str | Path, out: str | Path, crf: int = DEFAULT_CRF, progress=None) -> dict:
+def export_lerobot(src: str | Path, out: str | Path, crf: int = fmt.DEFAULT_CRF, progress=None) -> dict:
     """Write the dataset at `src` to the new folder `out` in LeRobot's format; `crf`: libx264's quality
     (lower: closer frames, larger files); progress(k, n) after each motion."""
     src, out = Path(src), Path(out)
-    if out.exists() or out.is_symlink():
-        raise ValueError(f"{out} exists; give a new folder")
-    if not out.parent.is_dir():
-        raise ValueError(f"{out}: its folder {out.parent} does not exist")
+    fmt.check_new_folder(out)
     motions = read_dataset(src)
     fps = _dataset_fps(motions)
-    tmp = out.parent / f".{out.name}.partial"
-    if tmp.exists():   # left by an interrupted export: it never became a dataset
-        shutil.rmtree(tmp)
-    tmp.mkdir()
-    try:
-        report = _write(motions, src, tmp, fps, crf, progress)
-        os.replace(tmp, out)
-    except BaseException:
-        shutil.rmtree(tmp, ignore_errors=True)
-        raise
-    return {"out": str(out), **report}
+    return fmt.write_new_folder(out, lambda tmp: _write(motions, src, tmp, fps, crf, progress))
 
 
 def _write(motions: list[Motion], src: Path, root: Path, fps: int, crf: int, progress) -> dict:
@@ -180,7 +163,7 @@ def _write(motions: list[Motion], src: Path, root: Path, fps: int, crf: int, pro
     write_json(root / fmt.STATS, stats)
     write_json(root / fmt.INFO, fmt.info(fps, feats, len(motions), total, len(tasks)), indent=4)
     if (src / MANIFEST).is_file():
-        shutil.copyfile(src / MANIFEST, root / fmt.MANIFEST)
+        shutil.copyfile(src / MANIFEST, root / fmt.LWR_MANIFEST)
     return {"episodes": len(motions), "frames": total, "tasks": tasks, "fps": fps, "videos": list(videos),
             "video_files": {key: video.number + 1 for key, video in videos.items()}, "crf": crf}
 

@@ -22,6 +22,9 @@ meta/lwr_dataset.json the dataset's manifest, so an import rebuilds the dataset 
 from __future__ import annotations
 
 import json
+import os
+import shutil
+from collections.abc import Callable
 from pathlib import Path
 
 from perception.dataset import COLUMNS
@@ -35,7 +38,7 @@ CHUNK_FILE = "chunk-{chunk_index:03d}/file-{file_index:03d}"
 DATA_PATH = "data/" + CHUNK_FILE + ".parquet"
 VIDEO_PATH = "videos/{video_key}/" + CHUNK_FILE + ".mp4"
 EPISODES_PATH = "meta/episodes/" + CHUNK_FILE + ".parquet"
-INFO, STATS, TASKS, MANIFEST = "meta/info.json", "meta/stats.json", "meta/tasks.parquet", "meta/lwr_dataset.json"
+INFO, STATS, TASKS, LWR_MANIFEST = "meta/info.json", "meta/stats.json", "meta/tasks.parquet", "meta/lwr_dataset.json"
 
 CAMERA = "observation.images.camera"
 BACKGROUND = "lwr.images.background"
@@ -46,8 +49,10 @@ SPLIT = {"observation.state": COLUMNS[1:10], "observation.environment_state": CO
          "observation.clock": COLUMNS[0:1], "action": COLUMNS[12:15]}
 INDEX_FEATURES = ("frame_index", "episode_index", "index", "task_index")   # int64, LeRobot's DEFAULT_FEATURES
 # libx264 in 4:4:4 with a key frame every 2 frames (LeRobot's own g=2: quick random access);
-# CRF 18 kept the frames within 1/255 of the PNGs (the report's measurement)
+# at CRF 18 the decoded frames differed from the PNGs by about 1 grey level in the mean (0.9-1.0
+# measured on rendered datasets, the round-trip test holds it under 2)
 VIDEO_CODEC, PIX_FMT, GOP = "libx264", "yuv444p", 2
+DEFAULT_CRF = 18
 
 
 def require_pyarrow() -> None:
@@ -56,6 +61,30 @@ def require_pyarrow() -> None:
 
     if importlib.util.find_spec("pyarrow") is None:
         raise ValueError("LeRobot's format needs pyarrow: pip install 'lwr-deep-dmp-sweep[lerobot]'")
+
+
+def check_new_folder(out: Path) -> None:
+    if out.exists() or out.is_symlink():
+        raise ValueError(f"{out} exists; give a new folder")
+    if not out.parent.is_dir():
+        raise ValueError(f"{out}: its folder {out.parent} does not exist")
+
+
+def write_new_folder(out: Path, write: Callable[[Path], dict]) -> dict:
+    """`write(tmp)` into a temporary folder beside `out`, renamed to `out` when it returns (removed if
+    it raises); its report."""
+    check_new_folder(out)
+    tmp = out.parent / f".{out.name}.partial"
+    if tmp.exists():   # left by an interrupted export or import: it never became a dataset
+        shutil.rmtree(tmp)
+    tmp.mkdir()
+    try:
+        report = write(tmp)
+        os.replace(tmp, out)
+    except BaseException:
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise
+    return {"out": str(out), **report}
 
 
 def chunk_file(file_number: int) -> dict:

@@ -10,16 +10,14 @@ written under a temporary name beside OUT and renamed when complete.
 from __future__ import annotations
 
 import json
-import os
 import shutil
 from pathlib import Path
 
 import numpy as np
 
-from perception.dataset import COLUMNS, MotionWriter
+from perception.dataset import COLUMNS, MANIFEST, MotionWriter
 
 from . import lerobot_format as fmt
-from .datasets import MANIFEST
 
 
 class VideoFrames:
@@ -96,25 +94,12 @@ def import_lerobot(src: str | Path, out: str | Path, progress=None) -> dict:
     """Read the LeRobot dataset at `src` into the new folder `out`; progress(k, n) after each episode."""
     src, out = Path(src), Path(out)
     meta = fmt.read_info(src)
-    if out.exists() or out.is_symlink():
-        raise ValueError(f"{out} exists; give a new folder")
-    if not out.parent.is_dir():
-        raise ValueError(f"{out}: its folder {out.parent} does not exist")
+    fmt.check_new_folder(out)
     features = meta["features"]
     sources = row_sources(features)
     if fmt.CAMERA not in features or features[fmt.CAMERA].get("dtype") != "video":
         raise ValueError(f"{src / fmt.INFO}: no video feature {fmt.CAMERA}")
-    tmp = out.parent / f".{out.name}.partial"
-    if tmp.exists():   # left by an interrupted import
-        shutil.rmtree(tmp)
-    tmp.mkdir()
-    try:
-        report = _write(src, tmp, meta, sources, progress)
-        os.replace(tmp, out)
-    except BaseException:
-        shutil.rmtree(tmp, ignore_errors=True)
-        raise
-    return {"out": str(out), **report}
+    return fmt.write_new_folder(out, lambda tmp: _write(src, tmp, meta, sources, progress))
 
 
 def _write(src: Path, root: Path, meta: dict, sources, progress) -> dict:
@@ -148,8 +133,8 @@ def _write(src: Path, root: Path, meta: dict, sources, progress) -> dict:
     finally:
         for reader in readers.values():
             reader.close()
-    if (src / fmt.MANIFEST).is_file():
-        shutil.copyfile(src / fmt.MANIFEST, root / MANIFEST)
+    if (src / fmt.LWR_MANIFEST).is_file():
+        shutil.copyfile(src / fmt.LWR_MANIFEST, root / MANIFEST)
     return {"motions": len(episodes), "frames": frames, "fps": fps}
 
 

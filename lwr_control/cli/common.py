@@ -71,6 +71,7 @@ def _number(minimum: float | None = None, above: float | None = None, maximum: f
 
 positive_int, non_negative_int = _integer(1), _integer(0)
 seed_int = _integer(0, 2**32 - 1)  # the range numpy's and scikit-learn's seeds share
+crf_int = _integer(0, 51)  # libx264's constant rate factor
 finite_float, non_negative_float, positive_float = _number(), _number(minimum=0.0), _number(above=0.0)
 duration_s = _number(above=0.0, maximum=MAX_DURATION_S)
 
@@ -128,16 +129,17 @@ def command_line() -> str:
 
 def print_json(obj, **kwargs) -> None:
     """Print obj as JSON that any parser reads: NaN and infinities become null (JSON has neither)."""
-    print(json.dumps(_finite(obj), allow_nan=False, **kwargs))
+    print(json.dumps(finite(obj), allow_nan=False, **kwargs))
 
 
-def _finite(obj):
+def finite(obj):
+    """obj with NaN and infinities as None, for strict JSON."""
     if isinstance(obj, float):
         return obj if math.isfinite(obj) else None
     if isinstance(obj, dict):
-        return {k: _finite(v) for k, v in obj.items()}
+        return {k: finite(v) for k, v in obj.items()}
     if isinstance(obj, (list, tuple)):
-        return [_finite(v) for v in obj]
+        return [finite(v) for v in obj]
     return obj
 
 

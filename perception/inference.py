@@ -24,7 +24,7 @@ from numba import njit
 from .coords import PIXELS_200_PER_UNIT
 from .filters import FilterConfig, OnlineFilter
 from .models import ThesisCNN
-from .preprocess import Cover, preprocess
+from .preprocess import Cover, network_view, normalize
 from .shipped import MARKER, shipped_weights
 from .softargmax import DEFAULT_WINDOW
 from .weights import load_npz, weights_cover
@@ -92,14 +92,25 @@ class Predictor:
 
     def raw(self, frame: np.ndarray) -> tuple[np.ndarray, float]:
         """The unfiltered windowed soft-argmax position (2,) and its confidence for one frame."""
-        x = torch.from_numpy(preprocess(frame, self.input_size, self.cover))[None]
+        return self.raw_view(network_view(frame, self.input_size, self.cover))
+
+    def raw_view(self, view: np.ndarray) -> tuple[np.ndarray, float]:
+        """As `raw`, for a frame already made the network's view (preprocess.network_view, with this
+        predictor's input size and cover)."""
+        if np.shape(view) != (self.input_size, self.input_size, 3):
+            raise ValueError(f"raw_view: expected a ({self.input_size}, {self.input_size}, 3) view, got {np.shape(view)}")
+        x = torch.from_numpy(normalize(view))[None]
         with torch.no_grad():
             position, confidence = self._locate(x)
         return position[0, 0].numpy().astype(float), float(confidence[0, 0])
 
     def locate(self, frame: np.ndarray) -> tuple[np.ndarray, float, bool]:
         """Filtered position (2,), confidence and whether the object is lost, for one new frame."""
-        result = self.filter.update(*self.raw(frame))
+        return self.locate_view(network_view(frame, self.input_size, self.cover))
+
+    def locate_view(self, view: np.ndarray) -> tuple[np.ndarray, float, bool]:
+        """As `locate`, for a frame already made the network's view (see raw_view)."""
+        result = self.filter.update(*self.raw_view(view))
         return result.position, result.confidence, self.filter.lost
 
     def head(self, uv, s: float) -> np.ndarray:

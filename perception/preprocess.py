@@ -71,8 +71,9 @@ def apply_cover(frame_rgb: np.ndarray, cover: Cover) -> np.ndarray:
     return out
 
 
-def preprocess(frame_rgb: np.ndarray, size: int = 200, cover: Cover | None = None) -> np.ndarray:
-    """640x480 RGB uint8 frame (480, 640, 3) -> float32 array (3, size, size) in [-1, 1)."""
+def network_view(frame_rgb: np.ndarray, size: int = 200, cover: Cover | None = None) -> np.ndarray:
+    """640x480 RGB uint8 frame (480, 640, 3) -> what the network looks at, uint8 (size, size, 3):
+    covered, cropped to its right square and resized, before the normalisation."""
     frame_rgb = np.asarray(frame_rgb)
     if frame_rgb.shape != FRAME_SHAPE or frame_rgb.dtype != np.uint8:
         raise ValueError(f"preprocess: expected a uint8 frame of shape {FRAME_SHAPE}, "
@@ -82,11 +83,21 @@ def preprocess(frame_rgb: np.ndarray, size: int = 200, cover: Cover | None = Non
     crop = frame_rgb[:, CROP_LEFT:CROP_LEFT + CROP_SIZE]
     if size != CROP_SIZE:
         crop = cv2.resize(crop, (size, size), interpolation=cv2.INTER_AREA)
+    return crop
+
+
+def normalize(view: np.ndarray) -> np.ndarray:
+    """A network view (S, S, 3) uint8 -> float32 (3, S, S) in [-1, 1), eq. (2.16)."""
     # channels first in the one copy that converts; (x - 128) / 128 in place (exact in float32)
-    out = crop.transpose(2, 0, 1).astype(np.float32, order="C")
+    out = np.asarray(view).transpose(2, 0, 1).astype(np.float32, order="C")
     out -= np.float32(128.0)
     out /= np.float32(128.0)
     return out
+
+
+def preprocess(frame_rgb: np.ndarray, size: int = 200, cover: Cover | None = None) -> np.ndarray:
+    """640x480 RGB uint8 frame (480, 640, 3) -> float32 array (3, size, size) in [-1, 1)."""
+    return normalize(network_view(frame_rgb, size, cover))
 
 
 def preprocess_batch(frames_rgb, size: int = 200, cover: Cover | None = None) -> torch.Tensor:

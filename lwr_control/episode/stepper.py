@@ -57,6 +57,16 @@ class Tick:
     F_reference: tuple = (math.nan,) * 3   # filled by the teacher comparison, if attached
 
 
+@dataclass(frozen=True)
+class Sensed:
+    """What the first part of a tick (Episode.sense) found, for the rest of it (Episode.act)."""
+
+    trash: np.ndarray               # the trash's true position (world xyz) at the tick's start
+    camera: bool                    # a camera tick
+    render_ns: int | None = None
+    perception_ns: int | None = None
+
+
 class Hook:
     """Attached to an episode; every method is optional. Hooks run in the order given."""
 
@@ -104,8 +114,9 @@ class Episode:
     """One episode of the sweeping stack, stepped tick by tick.
 
     `reset()` lets the task set the world up and the hooks start; `step()` runs one control tick
-    and returns its Tick; `done` is the time limit or the task's end (a controlled stop at
-    standstill); `summary()` is the task's account, the gate's and the hooks'. `run()` does all.
+    and returns its Tick (it is `sense()` then `act()`, which a caller may run apart); `done` is the
+    time limit or the task's end (a controlled stop at standstill); `summary()` is the task's
+    account, the gate's and the hooks'. `run()` does all.
     """
 
     def __init__(self, world: SweepWorld, ik: IK, gate, policy: Policy, config: SweepConfig, q_home: np.ndarray,
@@ -141,15 +152,27 @@ class Episode:
         return self.k >= self.config.n_ticks or self.task.should_terminate(self)
 
     def step(self) -> Tick:
-        k, dt = self.k, self.config.control_dt
-        t = k * dt
+        """One control tick: `sense` (the hooks' before_step, the camera), then `act` (the rest)."""
+        return self.act(self.sense())
+
+    def sense(self) -> Sensed:
+        """The first part of tick k: the hooks' before_step and, at a camera tick, the camera and the
+        perception. A caller that chooses the forcing from what the camera saw (the Gymnasium
+        environment, lwr_control/env) acts after it; `act` must follow before the next `sense`."""
+        k = self.k
         for hook in self.hooks:
             self._guarded(hook, hook.before_step, self, k)
         trash = self.world.trash_position()
         camera_tick = self.config.is_camera_tick(k)
         render_ns = perception_ns = None
         if camera_tick and FaultKind.CAMERA_FREEZE not in self.faults:
-            render_ns, perception_ns = self._camera(t, trash)
+            render_ns, perception_ns = self._camera(k * self.config.control_dt, trash)
+        return Sensed(trash, camera_tick, render_ns, perception_ns)
+
+    def act(self, sensed: Sensed) -> Tick:
+        """The rest of tick k, after `sense`: policy, DMP, IK, gate, physics and the hooks' after_step."""
+        k, dt = self.k, self.config.control_dt
+        t = k * dt
         s = math.nan if self.task.commands_joints else float(self.dmp.s)
         q_prev = self.q_ik
         t_control = time.perf_counter_ns()
@@ -161,8 +184,8 @@ class Episode:
         cmd = self.gate.step(q_target, v_target, ages={"perception": t - self.frame_t}, measured=self.world.q)
         t_physics = time.perf_counter_ns()
         self.world.step(cmd.q, cmd.v)
-        tick = Tick(k, t, s, trash, obs, self.F, cmd, camera_tick, t_physics - t_control,
-                    time.perf_counter_ns() - t_physics, render_ns, perception_ns)
+        tick = Tick(k, t, s, sensed.trash, obs, self.F, cmd, sensed.camera, t_physics - t_control,
+                    time.perf_counter_ns() - t_physics, sensed.render_ns, sensed.perception_ns)
         self.commands.append(cmd.q)
         self.statuses[cmd.status] = self.statuses.get(cmd.status, 0) + 1
         self.max_lag = max(self.max_lag, float(np.max(np.abs(self.world.q - cmd.q))))
@@ -238,11 +261,15 @@ class Episode:
             self.step()
             if progress is not None:
                 progress(self.k, self.config.n_ticks)
+        self.finish()
+        return self.summary()
+
+    def finish(self) -> None:
+        """After the last tick: the frame still being rendered goes to the hooks."""
         last = self.camera.flush()
         if last is not None:
             for hook in self.hooks:
                 hook.after_frame(self, last, None)
-        return self.summary()
 
     def summary(self) -> dict:
         """The stop and the audit of every command sent, the task's account and the hooks' keys."""

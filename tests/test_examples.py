@@ -12,6 +12,7 @@ EXPECTED = {  # a line each script must print, with the figure that shows it wor
     "dmp_rollout.py": "2000 ticks",
     "ik_solve.py": "converged: True",
     "gate_clamps_bad_targets.py": "a NaN target: fault:finite",
+    "gym_env.py": "success True",
     "one_episode.py": "'success': True, 'stop_reason': None, 'violations': 0",
 }
 

@@ -17,6 +17,7 @@ never imports lwr_control).
 from __future__ import annotations
 
 import json
+import math
 import os
 import shutil
 from collections.abc import Callable, Sequence
@@ -34,6 +35,17 @@ def atomic_write(path: str | Path, write: Callable[[Path], None]) -> None:
     tmp = path.with_name(f".{path.stem}.partial{path.suffix}")
     write(tmp)
     os.replace(tmp, path)
+
+
+def finite(obj):
+    """obj with NaN and infinities as None, for strict JSON."""
+    if isinstance(obj, float):
+        return obj if math.isfinite(obj) else None
+    if isinstance(obj, dict):
+        return {k: finite(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [finite(v) for v in obj]
+    return obj
 
 
 def write_json(path: str | Path, obj, indent: int = 1, default=None) -> None:
@@ -87,6 +99,10 @@ def _differences(old: dict, new: dict) -> list[str]:
     return [f"{k} {_shown(a.get(k))}, not {_shown(b.get(k))}" for k in sorted(set(a) | set(b)) if a.get(k) != b.get(k)]
 
 
+def _a(noun: str) -> str:
+    return ("an " if noun[:1] in "aeiou" else "a ") + noun
+
+
 def prepare_folder(folder, owned: Sequence[str], overwrite: bool, what: str, manifest: str | None = None,
                    settings: dict | None = None) -> bool:
     """Make `folder` ready for a command's output before its work; True if it continues an earlier one.
@@ -111,14 +127,14 @@ def prepare_folder(folder, owned: Sequence[str], overwrite: bool, what: str, man
     elif found:
         path = folder / manifest
         if not path.is_file():
-            raise ValueError(f"--out {folder} holds a {what} of unknown settings (no {manifest}); {HINT}")
+            raise ValueError(f"--out {folder} holds {_a(what)} of unknown settings (no {manifest}); {HINT}")
         try:
             old = json.loads(path.read_text())
         except (json.JSONDecodeError, UnicodeDecodeError) as exc:
             raise ValueError(f"--out {folder}: {manifest} is not valid JSON ({exc}); {HINT}") from None
         changed = _differences(old, settings) if isinstance(old, dict) else [f"{manifest} is not a JSON object"]
         if changed:
-            raise ValueError(f"--out {folder} holds a {what} with other settings ({'; '.join(changed)}); {HINT}")
+            raise ValueError(f"--out {folder} holds {_a(what)} with other settings ({'; '.join(changed)}); {HINT}")
         return True
     if manifest is not None:
         write_json(folder / manifest, settings)

@@ -1,4 +1,4 @@
-"""`lwr eval --out DIR`: eval.json and success_map.png, the starts coloured by outcome."""
+"""`lwr eval --out DIR`: run.json, episodes.jsonl, summary.json and success_map.png, the starts coloured by outcome."""
 import json
 
 import imageio.v2 as imageio
@@ -8,11 +8,13 @@ from lwr_control import cli
 from lwr_control.tools.success_map import outcome
 
 
-def test_eval_out_writes_the_json_and_a_success_map_that_decodes(tmp_path, capsys):
+def test_eval_out_writes_the_lines_the_summary_and_a_success_map_that_decodes(tmp_path, capsys):
     out = tmp_path / "ev"
     assert cli.main(["eval", "--policy", "straight", "--episodes", "2", "--workers", "1", "--out", str(out)]) == 0
-    result = json.loads((out / "eval.json").read_text())
-    assert len(result["episodes"]) == 2 and result["policy"] == "straight"
+    result = json.loads((out / "summary.json").read_text())
+    assert len(result["episodes"]) == 2 and result["policy"] == "straight" and "command" in result
+    lines = [json.loads(line) for line in (out / "episodes.jsonl").read_text().splitlines()]
+    assert sorted(lines, key=lambda r: r["index"]) == result["episodes"]
     image = imageio.imread(out / "success_map.png")
     assert image.ndim == 3 and image.shape[0] > 300 and image.shape[1] > 500
     assert image[..., :3].std() > 10   # something is drawn, not a blank canvas
@@ -20,7 +22,7 @@ def test_eval_out_writes_the_json_and_a_success_map_that_decodes(tmp_path, capsy
     # an earlier evaluation is refused before any episode runs, and kept
     assert cli.main(["eval", "--episodes", "1", "--out", str(out)]) == 2
     assert "holds an earlier evaluation" in capsys.readouterr().err
-    assert json.loads((out / "eval.json").read_text()) == result
+    assert json.loads((out / "summary.json").read_text()) == result
 
 
 @pytest.mark.parametrize("record, expected", [

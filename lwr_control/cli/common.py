@@ -10,6 +10,8 @@ import signal
 import sys
 from pathlib import Path
 
+from perception.outputs import finite
+
 from ..policies import POLICIES
 
 EPILOG = "Run 'lwr COMMAND --help' for the options of a command."
@@ -130,17 +132,6 @@ def command_line() -> str:
 def print_json(obj, **kwargs) -> None:
     """Print obj as JSON that any parser reads: NaN and infinities become null (JSON has neither)."""
     print(json.dumps(finite(obj), allow_nan=False, **kwargs))
-
-
-def finite(obj):
-    """obj with NaN and infinities as None, for strict JSON."""
-    if isinstance(obj, float):
-        return obj if math.isfinite(obj) else None
-    if isinstance(obj, dict):
-        return {k: finite(v) for k, v in obj.items()}
-    if isinstance(obj, (list, tuple)):
-        return [finite(v) for v in obj]
-    return obj
 
 
 def add_trash_options(p: argparse.ArgumentParser) -> None:

@@ -5,6 +5,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from .common import add_push_style_option, crf_int, add_scene_options, non_negative_float, object_names, positive_int, print_json, progress_bar, scene_options, seed_int
+from .scale_options import add_scale_options, backend_of
 
 
 def add(sub) -> None:
@@ -15,7 +16,9 @@ def add(sub) -> None:
                             description="Run the GMR teacher (true trash position) for --motions episodes with starts "
                                         "drawn from --seed, and record every camera frame with its data.txt row. "
                                         "Motions already complete in --out are kept (an interrupted run continues); "
-                                        "a dataset of other settings there (--motions included) is refused.")
+                                        "a dataset of other settings there (--motions included) is refused. Each "
+                                        "motion's line (index, seed, success, final_distance_m, ...) is appended to "
+                                        "DIR/episodes.jsonl as it ends.")
     gen.add_argument("--motions", type=positive_int, default=50, help="number of motions (default 50)")
     objs = gen.add_mutually_exclusive_group()
     objs.add_argument("--object", help="trash object (default marker)")
@@ -37,6 +40,7 @@ def add(sub) -> None:
     add_push_style_option(gen)
     gen.add_argument("--teacher", type=Path, help="teacher file (default: the one shipped in the package)")
     gen.add_argument("--workers", type=positive_int, default=2, help="processes (default 2)")
+    add_scale_options(gen, "motion")
     gen.add_argument("--json", action="store_true", help="print one JSON object")
     _add_lerobot(ds_sub)
 
@@ -79,7 +83,9 @@ def run(args) -> int:
     teacher = args.teacher or DEFAULT_TEACHER
     require_policy_files(DATASET_POLICY, teacher, None)
     scene = scene_options(args)
-    bar, progress = progress_bar(args.motions, "motions", "motion", args.json)
+    backend = backend_of(args)
+    bar, progress = progress_bar(sum(args.shard.holds(i) for i in range(args.motions)), "motions", "motion",
+                                 args.json)
     t0 = time.perf_counter()
     try:
         objects = args.objects or args.object or "marker"
@@ -87,14 +93,16 @@ def run(args) -> int:
                           backgrounds=args.backgrounds,
                           config=SweepConfig(video=False), workers=args.workers, teacher_path=teacher,
                           progress=progress, overwrite=args.overwrite, scene=scene,
-                          disturb_rate=args.disturb_rate, push_style=args.push_style)
+                          disturb_rate=args.disturb_rate, push_style=args.push_style, shard=args.shard,
+                          backend=backend)
     finally:
         bar.close()
     report["wall_time_s"] = time.perf_counter() - t0
     if args.json:
         print_json(report)
     else:
-        print(f"{report['recorded']} motions recorded ({report['successful']} swept in), {report['kept']} kept, "
+        died = f", {report['worker_died']} lost with their workers" if report["worker_died"] else ""
+        print(f"{report['recorded']} motions recorded ({report['successful']} swept in), {report['kept']} kept{died}, "
               f"{report['frames']} frames, in {report['wall_time_s']:.0f} s: {args.out}/")
     return 0
 

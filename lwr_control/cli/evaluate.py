@@ -6,9 +6,7 @@ from pathlib import Path
 from .common import (POLICY_CHOICES, add_push_style_option, add_scene_options, command_line, finite,
                      non_negative_float, object_names, positive_int, print_json, progress_bar, scene_options,
                      seed_int)
-
-OUTPUTS = ("eval.json", "success_map.png")   # what --out holds
-
+from .scale_options import add_scale_options, backend_of
 
 def add(sub) -> None:
     ev = sub.add_parser("eval", help="evaluate a policy over many seeded episodes",
@@ -34,9 +32,17 @@ def add(sub) -> None:
                     help="also draw success and pixel error per scene condition (texture, light, camera offset, "
                          "distractors, noise) into this PNG; refused if it exists")
     ev.add_argument("--out", type=Path, metavar="DIR",
-                    help="also write DIR/eval.json (the JSON object --json prints) and DIR/success_map.png (the "
-                         "start positions on the table coloured by outcome: success, miss, each kind of stop)")
-    ev.add_argument("--overwrite", action="store_true", help="replace an earlier evaluation in --out")
+                    help="also write DIR/run.json (the settings, first), DIR/episodes.jsonl (one JSON line per "
+                         "episode as it ends: index, seed, success, final_distance_m, ...), then DIR/summary.json "
+                         "(the JSON object --json prints) and DIR/success_map.png (the start positions on the table "
+                         "coloured by outcome: success, miss, each kind of stop)")
+    again = ev.add_mutually_exclusive_group()
+    again.add_argument("--resume", action="store_true",
+                       help="continue the evaluation in --out: run only the episodes not in its episodes.jsonl "
+                            "(refused if its run.json holds other settings), then summarise them all; also merges "
+                            "shards: their episodes.jsonl lines concatenated beside one shard's run.json")
+    again.add_argument("--overwrite", action="store_true", help="replace an earlier evaluation in --out")
+    add_scale_options(ev, "episode")
     ev.add_argument("--json", action="store_true", help="print one JSON object")
 
 
@@ -52,18 +58,24 @@ def run(args) -> int:
     if args.plot is not None and (args.plot.exists() or not args.plot.parent.is_dir()):
         raise ValueError(f"--plot {args.plot}: " + ("exists; give a new name" if args.plot.exists()
                                                      else "its folder does not exist"))
-    if args.out is not None:
-        from perception.outputs import prepare_folder
+    if args.resume and args.out is None:
+        raise ValueError("--resume needs --out DIR, the folder of the evaluation to continue")
+    bars = []   # made on the first episode, after the folder was checked, so an error stays one line
 
-        prepare_folder(args.out, OUTPUTS, args.overwrite, "evaluation")
-    bar, progress = progress_bar(args.episodes, f"eval {args.policy}", "episode", args.json)
+    def progress(k, n):
+        if not bars:
+            bars.append(progress_bar(n, f"eval {args.policy}", "episode", args.json))
+        bars[0][1](k, n)
+
     try:
         result = evaluate(args.policy, args.episodes, args.seed, objects, region=args.region,
                           workers=args.workers, teacher_path=args.teacher or DEFAULT_TEACHER, progress=progress,
                           weights_path=args.weights, disturb_rate=args.disturb_rate, scene=scene,
-                          push_style=args.push_style)
+                          push_style=args.push_style, out=args.out, resume=args.resume, overwrite=args.overwrite,
+                          shard=args.shard, backend=backend_of(args))
     finally:
-        bar.close()
+        for bar, _ in bars:
+            bar.close()
     result["command"] = command_line()
     if args.plot is not None:
         _plot(result, args.plot)
@@ -87,7 +99,7 @@ def _write_out(result: dict, out: Path) -> None:
 
     from ..tools.success_map import plot_success_map
 
-    write_json(out / "eval.json", finite(result))
+    write_json(out / "summary.json", finite(result))
     plot_success_map(result, out / "success_map.png")
 
 

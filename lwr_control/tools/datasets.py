@@ -20,14 +20,13 @@ the start positions, so a one-object dataset has the same starts as before.
 """
 from __future__ import annotations
 
-import hashlib
 from collections.abc import Sequence
-from dataclasses import asdict, dataclass, replace
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
 
-from perception.dataset import MANIFEST, N_COLUMNS, MotionWriter
+from perception.dataset import MANIFEST, N_COLUMNS, MotionWriter, read_motion
 from perception.outputs import prepare_folder
 from perception.preprocess import cover_as_dict
 
@@ -37,12 +36,17 @@ from ..episode.task import sample_relative
 from ..events import Disturbance
 from ..world.scenery import SceneOptions, Scenery
 from ..world.trash import trash_spec
+from .backends import LOCAL, Backend
 from .evaluation import episode_pushes
-from .parallel import map_on_stacks
+from .jsonl_results import EPISODES, RecordWriter, read_records, refuse_other_command
+from .kill_switch import maybe_kill
+from .parallel import WorkerLost
+from .run_settings import digest, episode_settings, scene_settings
+from .shards import WHOLE, Shard
 
 DATASET_POLICY = "teacher"
 # everything a generation writes into its folder: the manifest, motions, unfinished motions
-OUTPUTS = (MANIFEST, "motion_*", ".motion_*.partial")
+OUTPUTS = (MANIFEST, "motion_*", ".motion_*.partial", EPISODES)
 
 
 class MotionRecorder:
@@ -91,6 +95,7 @@ def _record_motion(stack: Stack, job: MotionJob) -> dict:
     name = motion_name(job.index)
     if (Path(job.out) / name).is_dir():
         return {"motion": name, "skipped": True}
+    maybe_kill(job.index)
     world = stack.world(job.object_name, job.scenery)
     writer = MotionWriter(job.out, name)
     recorder = MotionRecorder(writer, world, job.backgrounds)
@@ -101,19 +106,22 @@ def _record_motion(stack: Stack, job: MotionJob) -> dict:
         writer.abort()
         raise
     config = stack.config
+    distance = float(np.hypot(*(np.array(summary["trash_final"]) - np.array(stack.layout.dustpan_center))))
     moved = {"trash_pixels_calibrated": recorder.calibrated_pixels} if world.camera != world.camera.calibrated() else {}
     pushes = {"disturbances": summary["disturbances"], "push_style": job.push_style,
               "pushes_skipped": summary["pushes_skipped"]} if job.disturbances else {}
     writer.close({
         "object": job.object_name, "seed": job.seed, "index": job.index, "policy": DATASET_POLICY,
         "trash_start": [float(v) for v in job.start], "success": summary["success"], **pushes,
+        "final_distance_m": distance, "stop_reason": summary["stop_reason"],
         "camera": world.camera.as_dict(), "camera_fps": config.camera_fps, "control_dt": config.control_dt,
         "dmp": {"K": config.dmp_K, "tau": config.dmp_tau, "alpha": config.dmp_alpha},
         "home": list(stack.layout.home), "goal": list(stack.layout.goal),
         "trash_pixels": recorder.trash_pixels, "backgrounds": job.backgrounds,
         "scenery": world.scenery.as_dict(), "cover": cover_as_dict(world.base_marker.cover(world.camera)), **moved,
     })
-    return {"motion": name, "skipped": False, "success": summary["success"], "frames": writer.count}
+    return {"motion": name, "skipped": False, "success": summary["success"], "frames": writer.count,
+            "final_distance_m": distance, "stop_reason": summary["stop_reason"]}
 
 
 def motion_objects(objects: Sequence[str], motions: int, rng: np.random.Generator) -> list[str]:
@@ -128,29 +136,26 @@ def dataset_settings(motions: int, objects: Sequence[str], seed: int, region: st
     """What defines a generated dataset (its dataset.json): the options (the scene's too, with the
     table texture file's digest; the pushes' where there are any, so a dataset made before they
     existed stays resumable), the teacher file's digest and the episode settings that shape the
-    frames and rows."""
-    episode = {k: v for k, v in asdict(config).items() if k not in ("video", "pipelined_frames")}
-    scene_settings = scene.as_dict()
-    if scene.table_texture is not None:
-        scene_settings["table_texture_sha256"] = _digest(scene.table_texture)
+    frames and rows; not the workers, the backend or the shard, which change no motion."""
     pushes = {"disturb_rate": disturb_rate, "push_style": push_style} if disturb_rate else {}
     return {"motions": motions, "objects": list(objects), "seed": seed, "region": region, "backgrounds": backgrounds,
-            "teacher_sha256": _digest(teacher_path), "episode": episode, "scene": scene_settings, **pushes}
-
-
-def _digest(path) -> str:
-    return hashlib.sha256(Path(path).read_bytes()).hexdigest()[:16]
+            "teacher_sha256": digest(teacher_path), "episode": episode_settings(config),
+            "scene": scene_settings(scene), **pushes}
 
 
 def generate(out: str | Path, motions: int, objects: str | Sequence[str], seed: int, region: str = "inside",
              backgrounds: bool = False, config: SweepConfig = SweepConfig(video=False), workers: int = 2,
              teacher_path=DEFAULT_TEACHER, progress=None, overwrite: bool = False,
-             scene: SceneOptions = SceneOptions(), disturb_rate: float = 0.0, push_style: str = "teleport") -> dict:
+             scene: SceneOptions = SceneOptions(), disturb_rate: float = 0.0, push_style: str = "teleport",
+             shard: Shard = WHOLE, backend: Backend = LOCAL) -> dict:
     """Record `motions` teacher episodes with starts (and, for several objects, objects) drawn from `seed`,
     in the scenes of `scene` (one per motion for its seed None), with `disturb_rate` pushes a second
     made by `push_style` as in `lwr eval` (evaluation.draw_pushes: the teacher follows the pushed
     trash, so the rows' forcing terms are those of its new place); `overwrite` removes a dataset of
-    other settings from `out` first (else it is refused)."""
+    other settings from `out` first (else it is refused). `shard`: only its share of the motions
+    (tools/shards.py); `backend`: where they run. Each motion's line goes to out/episodes.jsonl as
+    it ends (tools/jsonl_results.py); a motion whose workers died gets a worker_died line and no
+    folder, so the next run records it."""
     if motions < 1:
         raise ValueError(f"--motions must be at least 1, got {motions}")
     objects = [objects] if isinstance(objects, str) else list(objects)
@@ -159,21 +164,61 @@ def generate(out: str | Path, motions: int, objects: str | Sequence[str], seed: 
     for name in objects:
         trash_spec(name)
     out = Path(out)
+    if out.is_dir():
+        refuse_other_command(out, MANIFEST)
     prepare_folder(out, OUTPUTS, overwrite, "dataset", MANIFEST,
                    dataset_settings(motions, objects, seed, region, backgrounds, config, teacher_path, scene,
                                     disturb_rate, push_style))
+    jobs, chosen = _motion_jobs(out, motions, objects, seed, region, backgrounds, config.scene, scene,
+                                disturb_rate, push_style)
+    jobs = [job for job in jobs if shard.holds(job.index)]
+    lines = read_records(out / EPISODES)
+    todo = [job for job in jobs if job.index not in lines or not (out / motion_name(job.index)).is_dir()]
+    # each frame and its data row are of one instant, and the backgrounds are rendered between frames
+    config = replace(config, pipelined_frames=False)
+    results = _written(backend.stream(_record_motion, todo, config, workers, teacher_path, None), todo, out, progress)
+    made = [r for r in results if isinstance(r, dict) and not r["skipped"]]
+    died = sum(isinstance(r, WorkerLost) for r in results)
+    return {"out": str(out), "motions": motions, "shard": str(shard), "recorded": len(made),
+            "kept": len(jobs) - len(made) - died, "worker_died": died, "successful": sum(r["success"] for r in made),
+            "frames": sum(r["frames"] for r in made), "objects": {name: chosen.count(name) for name in objects}}
+
+
+def _motion_jobs(out: Path, motions: int, objects: list[str], seed: int, region: str, backgrounds: bool,
+                 layout, scene: SceneOptions, disturb_rate: float, push_style: str) -> tuple[list[MotionJob], list]:
+    """Every motion's job (from the seed alone), and the object of each."""
     rng = np.random.default_rng(seed)
-    layout = config.scene
     relative = [sample_relative(rng, region) for _ in range(motions)]
     chosen = motion_objects(objects, motions, rng)
     jobs = [MotionJob(str(out), i, tuple(map(float, layout.region_point(*ab))), chosen[i], seed, backgrounds,
                       scene.scenery(layout, seed, i), episode_pushes(seed, i, disturb_rate, ab, layout), push_style)
             for i, ab in enumerate(relative)]
-    # each frame and its data row are of one instant, and the backgrounds are rendered between frames
-    config = replace(config, pipelined_frames=False)
-    results = map_on_stacks(_record_motion, jobs, config, workers=workers, teacher_path=teacher_path,
-                            progress=progress)
-    made = [r for r in results if not r["skipped"]]
-    return {"out": str(out), "motions": motions, "recorded": len(made), "kept": motions - len(made),
-            "successful": sum(r["success"] for r in made), "frames": sum(r["frames"] for r in made),
-            "objects": {name: chosen.count(name) for name in objects}}
+    return jobs, chosen
+
+
+def _written(stream, todo: list[MotionJob], out: Path, progress) -> list:
+    """The stream's results, each motion's line written to out/episodes.jsonl as it comes."""
+    results, writer = [], RecordWriter(out / EPISODES)
+    try:
+        for position, result in stream:
+            writer.write(_line_of(todo[position], result, out))
+            results.append(result)
+            if progress:
+                progress(len(results), len(todo))
+    finally:
+        writer.close()
+    return results
+
+
+def _line_of(job: MotionJob, result, out: Path) -> dict:
+    """A motion's episodes.jsonl line: from its result, from its motion.json where it was complete
+    already, or worker_died."""
+    head = {"index": job.index, "seed": job.seed, "motion": motion_name(job.index), "object": job.object_name}
+    if isinstance(result, WorkerLost):
+        return {**head, "success": False, "final_distance_m": None, "stop_reason": "worker_died",
+                "worker_died": True, "worker_error": result.message, "frames": 0}
+    if result["skipped"]:
+        motion = read_motion(out / head["motion"], check_images=False)
+        result = {"frames": len(motion), **{k: motion.sidecar.get(k) for k in ("success", "final_distance_m",
+                                                                                  "stop_reason")}}
+    return {**head, **{k: result[k] for k in ("success", "final_distance_m", "stop_reason", "frames")}}

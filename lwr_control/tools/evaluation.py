@@ -8,6 +8,7 @@ from __future__ import annotations
 import math
 import time
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 
@@ -20,8 +21,17 @@ from ..episode.task import sample_relative
 from ..events import Disturbance
 from ..world import Layout
 from ..world.scenery import SceneOptions, Scenery
-from .parallel import map_on_stacks
+from .backends import LOCAL, Backend
+from .jsonl_results import EPISODES, RecordWriter, prepare_results, read_records
+from .kill_switch import maybe_kill
+from .parallel import WorkerLost
+from .run_settings import digest, episode_settings, scene_settings
+from .shards import WHOLE, Shard
 
+
+RUN_MANIFEST = "run.json"
+# what `--out` holds: the settings, the records, then the summary and the map (cli/evaluate.py)
+OUTPUTS = (RUN_MANIFEST, EPISODES, "summary.json", "success_map.png", ".*.partial.*")
 
 # --disturb-rate: pushes while the blade approaches (the thesis' hand moved the sponge then), each
 # by 3-6 cm in a random direction, keeping the trash within the region grown by a quarter of its size
@@ -84,13 +94,13 @@ def draw_episodes(n: int, seed: int, objects: list[str], region: str, layout: La
 
 def _run_one(stack: Stack, job) -> dict:
     policy, spec, push_style = job
+    maybe_kill(spec.index)
     summary = stack.run(policy, spec.object_name, spec.trash_xy, disturbances=spec.disturbances, scenery=spec.scenery,
                         push_style=push_style)
     layout = stack.layout
     final = np.array(summary["trash_final"])
     return {
-        "index": spec.index, "object": spec.object_name, "trash_rel": list(spec.trash_rel),
-        "trash_start": list(spec.trash_xy), "inside_region": bool(layout.in_region(*spec.trash_xy)),
+        **_start_of(spec, layout),
         "success": summary["success"],
         "final_distance_m": float(np.hypot(*(final - np.array(layout.dustpan_center)))),
         "disturbances": summary["disturbances"], "pushes_skipped": summary["pushes_skipped"],
@@ -103,33 +113,87 @@ def _run_one(stack: Stack, job) -> dict:
     }
 
 
+def _start_of(spec: EpisodeSpec, layout: Layout) -> dict:
+    return {"index": spec.index, "object": spec.object_name, "trash_rel": list(spec.trash_rel),
+            "trash_start": list(spec.trash_xy), "inside_region": bool(layout.in_region(*spec.trash_xy))}
+
+
+def worker_died_record(spec: EpisodeSpec, layout: Layout, lost: WorkerLost) -> dict:
+    """The record of an episode whose workers died on it: a failure, stopped by "worker_died"."""
+    return {**_start_of(spec, layout), "success": False, "final_distance_m": None, "disturbances": [],
+            "pushes_skipped": 0, "pixel_error": None, "forcing_error": None, "stop_reason": "worker_died",
+            "worker_died": True, "worker_error": lost.message, "violations": 0, "following_error_max_rad": None,
+            "limit_interventions": 0, "wall_time_s": None, "scenery": spec.scenery.as_dict()}
+
+
+def eval_settings(policy: str, episodes: int, seed: int, objects: list[str], region: str, config: SweepConfig,
+                  teacher_path, weights_path, disturb_rate: float, scene: SceneOptions, push_style: str) -> dict:
+    """What defines an evaluation's records (its run.json): the options, the input files' digests
+    and the episode settings; not the workers, the backend or the shard, which change none."""
+    files = {"teacher_sha256": digest(teacher_path) if Path(teacher_path).is_file() else None,
+             "weights": None if weights_path is None else str(weights_path),
+             "weights_sha256": None if weights_path is None else digest(weights_path)}
+    return {"command": "lwr eval", "policy": policy, "episodes": episodes, "seed": seed, "objects": list(objects),
+            "region": region, "disturb_rate": disturb_rate, "push_style": push_style,
+            "scene": scene_settings(scene), **files, "episode": episode_settings(config)}
+
+
 def evaluate(policy: str, episodes: int, seed: int, objects: list[str], region: str = "inside",
              config: SweepConfig = SweepConfig(video=False), workers: int = 2, teacher_path=DEFAULT_TEACHER,
              progress=None, weights_path=None, disturb_rate: float = 0.0, scene: SceneOptions = SceneOptions(),
-             push_style: str = "teleport") -> dict:
+             push_style: str = "teleport", out: Path | None = None, resume: bool = False, overwrite: bool = False,
+             shard: Shard = WHOLE, backend: Backend = LOCAL) -> dict:
     """Run the episodes (in `workers` processes) and summarise them; `disturb_rate` pushes per second
     (see draw_pushes) move the trash while the arm approaches it, made as `push_style` says
     (episode.stack.PUSH_STYLES); `scene` gives each episode's
     scenery (one for all, or with seed None one per episode). `weights_path` None: every
-    episode's camera-driven policy loads the shipped weights of that episode's object."""
+    episode's camera-driven policy loads the shipped weights of that episode's object.
+
+    `out`: a folder for run.json (eval_settings), then episodes.jsonl, a line per episode as it
+    ends (tools/jsonl_results.py); `resume` runs only the episodes not there and summarises all
+    of them. `shard` runs one share of the episodes (tools/shards.py); `backend` where they run."""
     if episodes < 1:
         raise ValueError(f"--episodes must be at least 1, got {episodes}")
     if policy not in POLICIES:
         raise ValueError(f"unknown policy {policy!r}; known: {', '.join(POLICIES)}")
     for name in objects:
         require_policy_files(policy, teacher_path, weights_path or default_weights(policy, name))
-    specs = draw_episodes(episodes, seed, objects, region, config.scene, disturb_rate, scene)
-    t0 = time.perf_counter()
+    specs = [s for s in draw_episodes(episodes, seed, objects, region, config.scene, disturb_rate, scene)
+             if shard.holds(s.index)]
     if push_style not in PUSH_STYLES:
         raise ValueError(f"--push-style must be one of {', '.join(PUSH_STYLES)}, got {push_style!r}")
-    results = map_on_stacks(_run_one, [(policy, spec, push_style) for spec in specs], config, workers=workers,
-                            teacher_path=teacher_path, progress=progress, weights_path=weights_path)
-    wall = time.perf_counter() - t0
+    if out is not None:
+        prepare_results(out, OUTPUTS, RUN_MANIFEST, eval_settings(policy, episodes, seed, objects, region, config,
+                        teacher_path, weights_path, disturb_rate, scene, push_style), resume, overwrite, "evaluation")
+    records = read_records(out / EPISODES) if out is not None else {}
+    todo = [spec for spec in specs if spec.index not in records]
+    t0 = time.perf_counter()
+    writer = RecordWriter(out / EPISODES) if out is not None else None
+    try:
+        stream = backend.stream(_run_one, [(policy, spec, push_style) for spec in todo], config, workers,
+                                teacher_path, weights_path)
+        for k, (position, result) in enumerate(stream, 1):
+            spec = todo[position]
+            record = worker_died_record(spec, config.scene, result) if isinstance(result, WorkerLost) else result
+            records[spec.index] = record = {"index": spec.index, "seed": seed, **record}
+            if writer is not None:
+                writer.write(record)
+            if progress:
+                progress(k, len(todo))
+    finally:
+        if writer is not None:
+            writer.close()
+    summary = summarise([records[i] for i in sorted(records)], time.perf_counter() - t0, len(todo))
+    return {"policy": policy, "seed": seed, "region": region, "objects": objects, "disturb_rate": disturb_rate,
+            "scene": scene.as_dict(), "push_style": push_style, **summary}
+
+
+def summarise(results: list[dict], wall: float, ran: int) -> dict:
+    """Success, pushes, errors, safety and timing over the records; `ran` of them ran in `wall` s
+    (the others were read back by a resume)."""
     n_ok = sum(r["success"] for r in results)
+    walls = [r["wall_time_s"] for r in results if r["wall_time_s"] is not None]
     return {
-        "policy": policy, "seed": seed, "region": region, "objects": objects, "disturb_rate": disturb_rate,
-        "scene": scene.as_dict(),
-        "push_style": push_style,
         "success_rate": n_ok / len(results),
         "successes": n_ok,
         "disturbed_episodes": int(sum(bool(r["disturbances"]) for r in results)),
@@ -143,10 +207,12 @@ def evaluate(policy: str, episodes: int, seed: int, objects: list[str], region: 
                    "stops": int(sum(r["stop_reason"] is not None for r in results)),
                    "following_error_stops": int(sum((r["stop_reason"] or "").startswith("following-error")
                                                     for r in results)),
-                   "max_following_error_rad": float(max(r["following_error_max_rad"] for r in results)),
+                   "max_following_error_rad": max((r["following_error_max_rad"] for r in results
+                                                   if r["following_error_max_rad"] is not None), default=None),
                    "limit_interventions": int(sum(r["limit_interventions"] for r in results))},
-        "timing": {"wall_time_s": wall, "episodes_per_minute": 60 * len(results) / wall,
-                   "mean_episode_wall_time_s": float(np.mean([r["wall_time_s"] for r in results]))},
+        "workers_died": int(sum(bool(r.get("worker_died")) for r in results)),
+        "timing": {"wall_time_s": wall, "episodes_per_minute": 60 * ran / wall if ran else None,
+                   "episodes_run": ran, "mean_episode_wall_time_s": float(np.mean(walls)) if walls else None},
     }
 
 

@@ -6,6 +6,10 @@ A worker's SIGTERM unwinds its job, so the job's own cleanup runs (a MotionWrite
 temporary folder). Workers ignore SIGINT, inherited from the parent that ignores it while starting
 them, so Ctrl-C (SIGINT to the whole process group) is handled by the parent alone, with no
 traceback per worker. A worker whose parent dies, even by SIGKILL, gets SIGTERM.
+
+stream_on_stacks gives the results as they come and survives a worker's death: each worker is a
+pool of one process that holds one job at a time, so a dead worker names the one job it lost; that
+job runs once more on a fresh worker, and if that worker dies too its result is a WorkerLost.
 """
 from __future__ import annotations
 
@@ -17,9 +21,11 @@ import signal
 import sys
 import threading
 import time
-from concurrent.futures import ProcessPoolExecutor
+from collections.abc import Iterator
+from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from concurrent.futures.process import BrokenProcessPool
 from contextlib import contextmanager
+from dataclasses import dataclass
 
 from ..config import SweepConfig
 from ..episode import DEFAULT_TEACHER, DEFAULT_WEIGHTS, Stack
@@ -191,3 +197,85 @@ def _interrupted(exc: KeyboardInterrupt, finished: int, total: int) -> Interrupt
 
 class WorkerDied(RuntimeError):
     """A worker process ended without returning its job's result."""
+
+
+RETRIES = 1   # a job whose worker died runs once more, on a fresh worker
+
+
+@dataclass(frozen=True)
+class WorkerLost:
+    """The result of a job whose worker died on it RETRIES + 1 times."""
+    message: str
+
+
+def stream_on_stacks(func, jobs: list, config: SweepConfig, workers: int = 2, teacher_path=DEFAULT_TEACHER,
+                     weights_path=DEFAULT_WEIGHTS) -> Iterator[tuple[int, object]]:
+    """(position in `jobs`, func(stack, job)) for every job, in the order they finish; a job whose
+    workers died is given as a WorkerLost and the others go on. One worker runs the jobs in this
+    process (where a death is the caller's). SIGINT or SIGTERM raises Interrupted, as map_on_stacks."""
+    paths = {"teacher_path": teacher_path, "weights_path": weights_path}
+    with _handling(_raise_interrupted, signal.SIGTERM):
+        if workers <= 1 or len(jobs) <= 1:
+            yield from _stream_in_process(func, jobs, config, paths)
+        else:
+            yield from _stream_on_pools(func, jobs, config, paths, min(workers, len(jobs)))
+
+
+def _stream_in_process(func, jobs: list, config: SweepConfig, paths: dict):
+    finished = 0
+    try:
+        _init(config, paths, func)
+        for position, job in enumerate(jobs):
+            result = func(_STACK, job)
+            finished += 1
+            yield position, result
+    except KeyboardInterrupt as exc:
+        raise _interrupted(exc, finished, len(jobs)) from None
+    finally:
+        _close_stack()
+
+
+def _stream_on_pools(func, jobs: list, config: SweepConfig, paths: dict, workers: int):
+    ctx = mp.get_context("spawn")  # a fresh interpreter: no renderer or EGL context inherited
+
+    def fresh() -> ProcessPoolExecutor:
+        return ProcessPoolExecutor(1, mp_context=ctx, initializer=_init_worker,
+                                   initargs=(os.getpid(), config, paths, func))
+
+    waiting = list(range(len(jobs)))[::-1]   # positions, the next one last
+    deaths, running, finished = {}, {}, 0
+
+    def submit(pool: ProcessPoolExecutor) -> None:
+        if waiting:
+            position = waiting.pop()
+            with _ignoring(signal.SIGINT):   # the worker starts here, and ignores SIGINT for good
+                running[pool.submit(_call, jobs[position])] = (pool, position)
+        else:
+            pool.shutdown()
+
+    try:
+        for _ in range(workers):
+            submit(fresh())
+        while running:
+            for future in wait(running, return_when=FIRST_COMPLETED)[0]:
+                pool, position = running.pop(future)
+                if isinstance(future.exception(), BrokenProcessPool):
+                    pool.shutdown()
+                    pool, deaths[position] = fresh(), deaths.get(position, 0) + 1
+                    if deaths[position] <= RETRIES:
+                        waiting.append(position)
+                        submit(pool)
+                        continue
+                    result = WorkerLost(f"its worker died {deaths[position]} times (killed, or a crash in native code)")
+                else:
+                    result = future.result()
+                finished += 1
+                submit(pool)
+                yield position, result
+    except BaseException as exc:
+        with _ignoring(signal.SIGINT, signal.SIGTERM):  # a second Ctrl-C must not cut the stop short
+            for pool, _ in set(running.values()):
+                _stop(pool)
+        if isinstance(exc, KeyboardInterrupt):
+            raise _interrupted(exc, finished, len(jobs)) from None
+        raise

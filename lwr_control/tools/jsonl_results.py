@@ -1,0 +1,86 @@
+"""DIR/episodes.jsonl: one JSON line per finished episode (or motion), written as it ends, so a
+crash or a kill loses only the episodes still running and `--resume` runs only the others.
+
+Each line is flushed and synced to disk as it is written. A line cut short by a crash (the last
+one, without its newline or not valid JSON) is dropped and cut from the file, so its episode runs
+again and the next line starts on a line of its own. An index written twice (a dataset motion
+recorded again) counts by its last line.
+
+The folder's manifest (`manifest`, e.g. run.json) records the settings first; continuing a folder
+is allowed only with the same settings, and a folder holding another command's output is refused
+by name (OTHER_COMMANDS).
+"""
+from __future__ import annotations
+
+import json
+import os
+from pathlib import Path
+
+from perception.outputs import HINT, finite, prepare_folder, write_json
+
+EPISODES = "episodes.jsonl"
+# the manifest each command writes into its --out, for naming the command of a folder
+OTHER_COMMANDS = {"run.json": "lwr eval", "dataset.json": "lwr dataset generate",
+                  "training.json": "lwr train", "log.csv": "lwr run"}
+
+
+def read_records(path: str | Path) -> dict[int, dict]:
+    """{index: record} of the file's complete lines; a cut-short last line is removed from the file."""
+    path = Path(path)
+    if not path.is_file():
+        return {}
+    data = path.read_bytes()
+    records, good = {}, 0
+    for line in data.splitlines(keepends=True):
+        try:
+            record = json.loads(line)
+        except (json.JSONDecodeError, UnicodeDecodeError):
+            record = None
+        if not line.endswith(b"\n") or not isinstance(record, dict) or "index" not in record:
+            if good + len(line) < len(data):
+                raise ValueError(f"{path}: line {len(records) + 1} is not a JSON object (only a crash's last "
+                                 f"line may be cut short); {HINT}")
+            break
+        records[int(record["index"])] = record
+        good += len(line)
+    if good < len(data):
+        os.truncate(path, good)
+    return records
+
+
+class RecordWriter:
+    """Appends one JSON line per record to `path`, each on disk before the call returns (NaN and
+    infinities as null: strict JSON)."""
+
+    def __init__(self, path: str | Path):
+        self._file = open(path, "a", encoding="utf-8")
+
+    def write(self, record: dict) -> None:
+        self._file.write(json.dumps(finite(record), allow_nan=False) + "\n")
+        self._file.flush()
+        os.fsync(self._file.fileno())
+
+    def close(self) -> None:
+        self._file.close()
+
+
+def refuse_other_command(folder: Path, manifest: str) -> None:
+    """One line if `folder` holds the manifest of another command than the one writing `manifest`."""
+    for name, command in OTHER_COMMANDS.items():
+        if name != manifest and (folder / name).is_file():
+            raise ValueError(f"--out {folder} holds the output of {command} ({name}), not of "
+                             f"{OTHER_COMMANDS.get(manifest, manifest)}; give another folder")
+
+
+def prepare_results(folder: Path, owned, manifest: str, settings: dict, resume: bool, overwrite: bool,
+                    what: str) -> None:
+    """Make `folder` ready: with `resume`, continue an output of the same settings (or start one);
+    else refuse an earlier output unless `overwrite` removes it. The manifest is written first."""
+    folder = Path(folder)
+    if folder.is_dir():
+        refuse_other_command(folder, manifest)
+    if resume:
+        prepare_folder(folder, owned, False, what, manifest, settings)
+        return
+    prepare_folder(folder, owned, overwrite, what)
+    write_json(folder / manifest, json.loads(json.dumps(settings)))

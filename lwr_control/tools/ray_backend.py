@@ -1,0 +1,137 @@
+"""`--backend ray`: the episodes on Ray actors, on a local Ray instance or on a cluster.
+
+Each actor is one worker process holding one Stack, built once (the model loaded once, one
+renderer), that runs one job at a time; as in tools/parallel.py every job is a fresh episode, so
+its result does not depend on the actor that ran it, and the local and ray backends give the same
+records for the same seeds. An actor that dies (killed, a native crash, its node lost) costs its
+job one retry on a fresh actor; a second death gives a WorkerLost.
+
+Without an address a local Ray instance of `workers` CPUs starts and stops with the run; with one
+(host:port of a head started with `ray start --head`, docs/scaling.md) the driver joins that
+cluster, whose nodes must have this package installed. An address where nothing answers is one
+line (ValueError) within about CONNECT_TIMEOUT_S (refused at once; a port that answers but is
+no Ray head after Ray's tries, one a second for that long).
+"""
+from __future__ import annotations
+
+import logging
+import os
+import socket
+from contextlib import contextmanager
+from pathlib import Path
+
+from .parallel import RETRIES, WorkerDied, WorkerLost
+
+CONNECT_TIMEOUT_S = 10.0
+LOCAL_OBJECT_STORE_BYTES = 256 * 2**20   # results are small dicts: no need for Ray's default 30 % of memory
+
+
+class StackActor:
+    """One worker: a Stack from `config` and `paths`, running func(stack, job) per call."""
+
+    def __init__(self, config, paths: dict, func):
+        os.environ["OMP_NUM_THREADS"] = "1"   # one core per worker, as tools/parallel.py says why
+        from ..episode import Stack
+
+        self.stack, self.func = Stack(config, **paths), func
+
+    def run(self, job):
+        return self.func(self.stack, job)
+
+
+def require_ray():
+    try:
+        import ray
+    except ImportError:
+        raise ValueError("--backend ray needs Ray: pip install 'lwr-control[ray]'") from None
+    return ray
+
+
+def check_reachable(address: str, timeout: float = CONNECT_TIMEOUT_S) -> None:
+    """ValueError naming `address` unless a TCP connection to its host:port opens within `timeout`."""
+    host, _, port = address.removeprefix("ray://").rpartition(":")
+    if not host or not port.isdigit():
+        raise ValueError(f"--address {address}: give the Ray head as HOST:PORT (e.g. 10.0.0.5:6379)")
+    try:
+        socket.create_connection((host, int(port)), timeout=timeout).close()
+    except OSError as exc:
+        raise ValueError(f"--address {address}: no Ray head answers there ({exc.strerror or exc})") from None
+
+
+def connect(ray, address: str | None, workers: int) -> None:
+    """Join the cluster at `address`, or start a local instance of `workers` CPUs (a new one, even
+    where `ray start` left one running)."""
+    os.environ.setdefault("RAY_USAGE_STATS_ENABLED", "0")
+    quiet = {"logging_level": logging.ERROR, "log_to_driver": False, "include_dashboard": False}
+    if address is None:
+        # the local workers import this package as the driver does, from a checkout too
+        root = str(Path(__file__).resolve().parents[2])
+        path = os.pathsep.join(p for p in (root, os.environ.get("PYTHONPATH")) if p)
+        ray.init(address="local", num_cpus=workers, object_store_memory=LOCAL_OBJECT_STORE_BYTES,
+                 runtime_env={"env_vars": {"PYTHONPATH": path}}, **quiet)
+        return
+    check_reachable(address)
+    # Ray tries a port that answers but is no Ray head once a second, 20 times by default
+    os.environ.setdefault("RAY_gcs_server_port_wait_time_s", str(int(CONNECT_TIMEOUT_S)))
+    try:
+        with _stderr_silenced():   # its native client logs each failed try there
+            ray.init(address=address, **quiet)
+    except (ConnectionError, RuntimeError) as exc:
+        raise ValueError(f"--address {address}: Ray could not join a cluster there ({exc})") from None
+
+
+@contextmanager
+def _stderr_silenced():
+    """File descriptor 2 to /dev/null meanwhile (native code writes there, past sys.stderr)."""
+    saved, null = os.dup(2), os.open(os.devnull, os.O_WRONLY)
+    os.dup2(null, 2)
+    try:
+        yield
+    finally:
+        os.dup2(saved, 2)
+        os.close(saved)
+        os.close(null)
+
+
+def stream_on_ray(func, jobs: list, config, workers: int, teacher_path, weights_path, address: str | None = None):
+    """(position in `jobs`, func(stack, job)) for every job, as they finish, on `workers` Ray actors;
+    a job whose actors died twice is given as a WorkerLost."""
+    ray = require_ray()
+    connect(ray, address, workers)
+    try:
+        yield from _stream(ray, func, jobs, config, {"teacher_path": teacher_path, "weights_path": weights_path},
+                           workers)
+    finally:
+        ray.shutdown()
+
+
+def _stream(ray, func, jobs: list, config, paths: dict, workers: int):
+    actor_class = ray.remote(num_cpus=1, max_restarts=0)(StackActor)
+    waiting = list(range(len(jobs)))[::-1]   # positions, the next one last
+    deaths, running = {}, {}
+
+    def submit(actor) -> None:
+        if waiting:
+            position = waiting.pop()
+            running[actor.run.remote(jobs[position])] = (actor, position)
+        else:
+            ray.kill(actor)
+
+    for _ in range(min(workers, len(jobs))):
+        submit(actor_class.remote(config, paths, func))
+    while running:
+        ready, _ = ray.wait(list(running), num_returns=1)
+        actor, position = running.pop(ready[0])
+        try:
+            result = ray.get(ready[0])
+        except ray.exceptions.RayActorError as exc:
+            if exc.actor_init_failed:   # no worker can be made (a missing package, a bad file): not a death
+                raise WorkerDied(f"a Ray actor could not start: {str(exc).strip().splitlines()[-1]}") from None
+            actor, deaths[position] = actor_class.remote(config, paths, func), deaths.get(position, 0) + 1
+            if deaths[position] <= RETRIES:
+                waiting.append(position)
+                submit(actor)
+                continue
+            result = WorkerLost(f"its Ray actor died {deaths[position]} times ({type(exc).__name__})")
+        submit(actor)
+        yield position, result

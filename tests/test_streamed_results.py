@@ -1,7 +1,12 @@
 """Results that stream and resume: episodes.jsonl line by line, --resume after a kill, --shard I/N
 whose shares add up to the whole run, a killed worker costing one retried episode."""
 import json
+import os
 import shutil
+import signal
+import subprocess
+import sys
+import time
 
 import pytest
 
@@ -115,3 +120,23 @@ def test_generate_writes_a_line_per_motion_and_shards_fill_one_dataset(tmp_path)
     (out / "episodes.jsonl").unlink()   # motions complete without their lines: the lines come from motion.json
     generate(out, 2, "marker", seed=3, config=QUICK, workers=1)
     assert read_records(out / "episodes.jsonl") == lines
+
+
+def test_an_eval_killed_mid_run_and_resumed_gives_the_records_of_an_uninterrupted_run(tmp_path):
+    out, args = tmp_path / "ev", ["eval", "--policy", "straight", "--episodes", "4", "--seed", "2", "--workers", "2"]
+    proc = subprocess.Popen([sys.executable, "-m", "lwr_control.cli", *args, "--out", str(out)],
+                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    lines, t = out / "episodes.jsonl", time.monotonic()
+    while not (lines.is_file() and lines.read_text().count("\n") >= 1):
+        assert proc.poll() is None and time.monotonic() - t < 120, "no episode finished"
+        time.sleep(0.05)
+    os.kill(proc.pid, signal.SIGKILL)   # its workers notice by themselves (parallel.py) and end
+    proc.wait()
+    done = len(read_records(lines))
+    assert 1 <= done < 4 and not (out / "summary.json").exists()
+    resumed = evaluate("straight", 4, seed=2, objects=["marker"], config=SweepConfig(video=False), workers=1,
+                       out=out, resume=True)
+    whole = evaluate("straight", 4, seed=2, objects=["marker"], config=SweepConfig(video=False), workers=1)
+    assert resumed["timing"]["episodes_run"] == 4 - done
+    assert _timeless(resumed["episodes"]) == _timeless(whole["episodes"])
+    assert sorted(read_records(lines)) == [0, 1, 2, 3]

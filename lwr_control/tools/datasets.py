@@ -186,11 +186,12 @@ def generate(out: str | Path, motions: int, objects: str | Sequence[str], seed: 
 
 def _motion_jobs(out: Path, motions: int, objects: list[str], seed: int, region: str, backgrounds: bool,
                  layout, scene: SceneOptions, disturb_rate: float, push_style: str) -> tuple[list[MotionJob], list]:
-    """Every motion's job (from the seed alone), and the object of each."""
+    """Every motion's job (from the seed alone; the folder absolute, for workers elsewhere), and the
+    object of each."""
     rng = np.random.default_rng(seed)
     relative = [sample_relative(rng, region) for _ in range(motions)]
     chosen = motion_objects(objects, motions, rng)
-    jobs = [MotionJob(str(out), i, tuple(map(float, layout.region_point(*ab))), chosen[i], seed, backgrounds,
+    jobs = [MotionJob(str(out.resolve()), i, tuple(map(float, layout.region_point(*ab))), chosen[i], seed, backgrounds,
                       scene.scenery(layout, seed, i), episode_pushes(seed, i, disturb_rate, ab, layout), push_style)
             for i, ab in enumerate(relative)]
     return jobs, chosen

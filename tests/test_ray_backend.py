@@ -21,7 +21,7 @@ def _free_port() -> int:
         return s.getsockname()[1]
 
 
-def test_an_address_where_nothing_listens_is_one_line_naming_it(capsys):
+def test_an_address_where_nothing_listens_is_one_line_naming_it(tmp_path, capsys):
     address = f"127.0.0.1:{_free_port()}"
     with pytest.raises(ValueError, match=f"--address {address}: no Ray head answers there"):
         check_reachable(address)
@@ -29,9 +29,12 @@ def test_an_address_where_nothing_listens_is_one_line_naming_it(capsys):
         check_reachable("somewhere")
     pytest.importorskip("ray")
     t = time.monotonic()
-    assert cli.main(["eval", "--policy", "straight", "--episodes", "1", "--backend", "ray", "--address", address]) == 2
+    out = tmp_path / "ev"
+    assert cli.main(["eval", "--policy", "straight", "--episodes", "1", "--backend", "ray", "--address", address,
+                     "--out", str(out)]) == 2
     err = capsys.readouterr().err.strip()
     assert time.monotonic() - t < 30 and err.count("\n") == 0 and address in err, err
+    assert not out.exists()   # refused before anything was written
     assert cli.main(["eval", "--episodes", "1", "--address", address]) == 2
     assert "--address is for --backend ray" in capsys.readouterr().err
 

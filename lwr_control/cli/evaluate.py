@@ -60,6 +60,7 @@ def run(args) -> int:
                                                      else "its folder does not exist"))
     if args.resume and args.out is None:
         raise ValueError("--resume needs --out DIR, the folder of the evaluation to continue")
+    backend = backend_of(args)
     bars = []   # made on the first episode, after the folder was checked, so an error stays one line
 
     def progress(k, n):
@@ -72,7 +73,7 @@ def run(args) -> int:
                           workers=args.workers, teacher_path=args.teacher or DEFAULT_TEACHER, progress=progress,
                           weights_path=args.weights, disturb_rate=args.disturb_rate, scene=scene,
                           push_style=args.push_style, out=args.out, resume=args.resume, overwrite=args.overwrite,
-                          shard=args.shard, backend=backend_of(args))
+                          shard=args.shard, backend=backend)
     finally:
         for bar, _ in bars:
             bar.close()

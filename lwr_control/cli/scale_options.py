@@ -24,9 +24,16 @@ def add_scale_options(p: argparse.ArgumentParser, unit: str) -> None:
 
 
 def backend_of(args):
-    """The Backend the options name; --address without --backend ray is refused."""
+    """The Backend the options name, checked before anything is written: --address without
+    --backend ray, Ray missing, or an address where nothing answers is refused."""
     from ..tools.backends import Backend
 
     if args.address is not None and args.backend != "ray":
         raise ValueError("--address is for --backend ray")
+    if args.backend == "ray":
+        from ..tools.ray_backend import check_reachable, require_ray
+
+        require_ray()
+        if args.address is not None:
+            check_reachable(args.address)
     return Backend(args.backend, args.address)

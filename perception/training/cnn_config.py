@@ -56,7 +56,7 @@ class TrainConfig:
     # gives weak gradients far from it); a position term in "end_to_end" keeps the soft-argmax on the
     # object while F is fitted. On the four real objects the conv stage ended at 1.65 / 1.83 px with
     # the heatmap term against 3.7 / 4.6 px without, and end to end at 0.42 / 0.63 px with the
-    # position term against 6.2 / 13.3 px without (docs/model_card_real_inplace.md)
+    # position term against 6.2 / 13.3 px without (docs/model_card_real.md)
     heatmap_weight: float = 0.01
     heatmap_sigma_px: float = 3.0        # the Gaussian's sigma, pixels of a 200x200 frame
     end_to_end_position_weight: float = 10.0

@@ -212,6 +212,6 @@ def test_a_refused_file_operation_is_one_line(capsys, monkeypatch):
     def refuse(args):
         raise PermissionError(13, "Permission denied", "/somewhere/log.csv")
 
-    monkeypatch.setattr(cli.COMMANDS["stop"], "run", refuse)
+    monkeypatch.setattr(cli.command_module("stop"), "run", refuse)
     assert cli.main(["stop"]) == 1
     assert capsys.readouterr().err.strip() == "lwr stop: error: [Errno 13] Permission denied: '/somewhere/log.csv'"

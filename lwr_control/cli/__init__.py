@@ -5,16 +5,14 @@ import argparse
 import signal
 import sys
 import tomllib
-from importlib import metadata
+from importlib import import_module, metadata
 from pathlib import Path
 
-from . import (bench, camera_check, dataset, evaluate, gallery, ik, perceive, perception_server, replay, run, score, stop,
-               teach, train)
-from .common import EPILOG, Parser
-
-COMMANDS = {"run": run, "perception-server": perception_server, "stop": stop, "ik": ik, "teach": teach,
-            "eval": evaluate, "dataset": dataset, "replay": replay, "train": train, "score": score,
-            "perceive": perceive, "bench": bench, "gallery": gallery, "camera-check": camera_check}
+# command -> its module in this package, imported when needed: `lwr stop`, the stop button, loads
+# only its own (well under a second), not the whole stack (seconds: torch, MuJoCo, ...)
+COMMANDS = {"run": "run", "perception-server": "perception_server", "stop": "stop", "ik": "ik", "teach": "teach",
+            "eval": "evaluate", "dataset": "dataset", "replay": "replay", "train": "train", "score": "score",
+            "perceive": "perceive", "bench": "bench", "gallery": "gallery", "camera-check": "camera_check"}
 DISTRIBUTION = "lwr-deep-dmp-sweep"
 
 
@@ -27,25 +25,32 @@ def package_version() -> str:
         return tomllib.loads(pyproject.read_text())["project"]["version"]
 
 
-def build_parser() -> argparse.ArgumentParser:
+def command_module(name: str):
+    return import_module(f".{COMMANDS[name]}", __name__)
+
+
+def build_parser(commands=tuple(COMMANDS)) -> argparse.ArgumentParser:
+    from .common import EPILOG, Parser
+
     parser = argparse.ArgumentParser(
         prog="lwr", epilog=EPILOG,
         description="Vision-guided DMP sweeping with a simulated KUKA LWR 4+: run episodes, solve IK, benchmark.")
     parser.add_argument("--version", action="version", version=f"lwr {package_version()}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=Parser)
-    for command in COMMANDS.values():
-        command.add(sub)
+    for name in commands:
+        command_module(name).add(sub)
     return parser
 
 
 def main(argv=None) -> int:
-    parser = build_parser()
+    argv = sys.argv[1:] if argv is None else list(argv)
+    parser = build_parser(("stop",) if argv[:1] == ["stop"] else tuple(COMMANDS))
     args = parser.parse_args(argv)
     if args.command is None:
         parser.print_help()
         return 2
     try:
-        return COMMANDS[args.command].run(args)
+        return command_module(args.command).run(args)
     except ValueError as exc:  # user-facing mistakes: one clear line, no traceback
         print(f"lwr {args.command}: error: {exc}", file=sys.stderr)
         return 2

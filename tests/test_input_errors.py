@@ -1,5 +1,6 @@
 """Every input mistake is one line naming the option, file, field or line, and exit 2; --json is strict JSON."""
 import json
+import sys
 
 import numpy as np
 import pytest
@@ -215,3 +216,13 @@ def test_a_refused_file_operation_is_one_line(capsys, monkeypatch):
     monkeypatch.setattr(cli.command_module("stop"), "run", refuse)
     assert cli.main(["stop"]) == 1
     assert capsys.readouterr().err.strip() == "lwr stop: error: [Errno 13] Permission denied: '/somewhere/log.csv'"
+
+
+def test_a_reader_that_leaves_is_no_error(capsys, monkeypatch):
+    def closed(args):  # what print raises when stdout's reader left, e.g. `lwr ik --list-robots | head -1`
+        raise BrokenPipeError(32, "Broken pipe")
+
+    monkeypatch.setattr(cli.command_module("stop"), "run", closed)
+    monkeypatch.setattr(sys, "stdout", sys.stdout)   # main drops the closed stdout; this puts it back
+    assert cli.main(["stop"]) == 0
+    assert capsys.readouterr().err == ""

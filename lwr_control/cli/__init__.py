@@ -54,6 +54,9 @@ def main(argv=None) -> int:
     except ValueError as exc:  # user-facing mistakes: one clear line, no traceback
         print(f"lwr {args.command}: error: {exc}", file=sys.stderr)
         return 2
+    except BrokenPipeError:  # the reader of stdout left (e.g. `lwr ik --list-robots | head`): no error to tell
+        sys.stdout = None  # nothing more reaches the closed pipe, not even the interpreter's final flush
+        return 0
     except OSError as exc:  # the system refused a file or socket (e.g. no space, no permission): one line
         print(f"lwr {args.command}: error: {exc}", file=sys.stderr)
         return 1

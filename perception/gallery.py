@@ -21,7 +21,6 @@ what differs); `read_gallery` turns a folder into perception.augment Crops at a 
 from __future__ import annotations
 
 import hashlib
-import json
 from pathlib import Path
 
 import cv2
@@ -29,7 +28,7 @@ import numpy as np
 
 from .augment import Crop
 from .coords import CROP_SIZE
-from .outputs import write_json
+from .outputs import read_json_object, write_json
 
 GALLERY_JSON = "gallery.json"
 
@@ -75,12 +74,7 @@ def _manifest(directory: Path) -> tuple[float, dict]:
     path = directory / GALLERY_JSON
     if not path.is_file():
         return float(CROP_SIZE), {}
-    try:
-        doc = json.loads(path.read_text())
-    except (json.JSONDecodeError, UnicodeDecodeError) as exc:
-        raise ValueError(f"{path}: not valid JSON ({exc})") from None
-    if not isinstance(doc, dict):
-        raise ValueError(f"{path}: must hold a JSON object, got {type(doc).__name__}")
+    doc = read_json_object(path)
     scale = doc.get("view_pixels", CROP_SIZE)
     if isinstance(scale, bool) or not isinstance(scale, (int, float)) or not np.isfinite(scale) or scale <= 0:
         raise ValueError(f"{path}: view_pixels must be a positive number, got {scale!r}")

@@ -48,6 +48,18 @@ def finite(obj):
     return obj
 
 
+def read_json_object(path: str | Path) -> dict:
+    """The JSON object in a file; ValueError (one line, naming the file) if it is not valid JSON or no object."""
+    path = Path(path)
+    try:
+        doc = json.loads(path.read_text())
+    except (json.JSONDecodeError, UnicodeDecodeError) as exc:
+        raise ValueError(f"{path}: not valid JSON ({exc})") from None
+    if not isinstance(doc, dict):
+        raise ValueError(f"{path}: not a JSON object, but {type(doc).__name__}")
+    return doc
+
+
 def write_json(path: str | Path, obj, indent: int = 1, default=None) -> None:
     atomic_write(path, lambda p: p.write_text(json.dumps(obj, indent=indent, default=default) + "\n"))
 

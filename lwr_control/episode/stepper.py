@@ -57,8 +57,8 @@ class Tick:
     F_reference: tuple = (math.nan,) * 3   # filled by the teacher comparison, if attached
 
 
-@dataclass(frozen=True)
-class Sensed:
+@dataclass(slots=True)
+class Sensed:  # slots, not frozen: one is made every control tick, and a frozen init costs more
     """What the first part of a tick (Episode.sense) found, for the rest of it (Episode.act)."""
 
     trash: np.ndarray               # the trash's true position (world xyz) at the tick's start

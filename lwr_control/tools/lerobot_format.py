@@ -28,6 +28,7 @@ from collections.abc import Callable
 from pathlib import Path
 
 from perception.dataset import COLUMNS
+from perception.outputs import read_json_object
 
 CODEBASE_VERSION = "v3.0"
 ROBOT_TYPE = "kuka_lwr4plus"
@@ -135,12 +136,7 @@ def read_info(root: Path) -> dict:
         raise ValueError(f"{root}: not a folder")
     if not path.is_file():
         raise ValueError(f"{root}: not a LeRobot dataset (no {INFO})")
-    try:
-        meta = json.loads(path.read_text())
-    except (json.JSONDecodeError, UnicodeDecodeError) as exc:
-        raise ValueError(f"{path}: not valid JSON ({exc})") from None
-    if not isinstance(meta, dict):
-        raise ValueError(f"{path}: not a JSON object")
+    meta = read_json_object(path)
     version = str(meta.get("codebase_version", ""))
     if not version.startswith("v3."):
         raise ValueError(f"{path}: codebase_version {version or '(none)'}; this reads LeRobot's version 3 format")

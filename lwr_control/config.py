@@ -60,6 +60,9 @@ class SweepConfig:
     video: bool = True           # write episode.mp4
     # perceive each frame at the next camera tick, rendered meanwhile (lwr_control/episode/frame_pipeline.py)
     pipelined_frames: bool = True
+    # the camera policy sees the network's square rendered on its own, at twice its input size
+    # (policies/cnn.py); false: cut from the whole 640x480 frame (for comparison, as lwr bench does)
+    crop_render: bool = True
     gate: GateConfig = field(default_factory=GateConfig)
     ik: IKConfig = field(default_factory=IKConfig)
     filter: FilterConfig = field(default_factory=FilterConfig)

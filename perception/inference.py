@@ -24,7 +24,7 @@ from numba import njit
 from .coords import PIXELS_200_PER_UNIT
 from .filters import FilterConfig, OnlineFilter
 from .models import ThesisCNN
-from .preprocess import Cover, network_view, normalize
+from .preprocess import Cover, crop_view, network_view, normalize
 from .shipped import MARKER, shipped_weights
 from .softargmax import DEFAULT_WINDOW
 from .weights import load_npz, weights_cover
@@ -107,6 +107,10 @@ class Predictor:
     def locate(self, frame: np.ndarray) -> tuple[np.ndarray, float, bool]:
         """Filtered position (2,), confidence and whether the object is lost, for one new frame."""
         return self.locate_view(network_view(frame, self.input_size, self.cover))
+
+    def locate_crop(self, crop: np.ndarray) -> tuple[np.ndarray, float, bool]:
+        """As `locate`, for the frame's right square rendered on its own (preprocess.crop_view)."""
+        return self.locate_view(crop_view(crop, self.input_size, self.cover))
 
     def locate_view(self, view: np.ndarray) -> tuple[np.ndarray, float, bool]:
         """As `locate`, for a frame already made the network's view (see raw_view)."""

@@ -7,12 +7,16 @@ cv2.INTER_AREA, normalized with eq. (2.16)
 
     I = (x - 128) / 128
 
-and put channels first. Map pixel i of the result sits at normalized coordinate
+and put channels first. The square may also come rendered on its own at R x R pixels (a camera whose
+intrinsics show just it, R a small multiple of S): `crop_view` covers and resizes it the same way.
+Map pixel i of the result sits at normalized coordinate
 n = (2 i + 1) / S - 1 - 1/480 (see perception.grid), the physical point coords.py assigns to it.
 """
 from __future__ import annotations
 
 from dataclasses import dataclass
+
+import math
 
 import cv2
 import numpy as np
@@ -78,12 +82,31 @@ def network_view(frame_rgb: np.ndarray, size: int = 200, cover: Cover | None = N
     if frame_rgb.shape != FRAME_SHAPE or frame_rgb.dtype != np.uint8:
         raise ValueError(f"preprocess: expected a uint8 frame of shape {FRAME_SHAPE}, "
                          f"got {frame_rgb.dtype} {frame_rgb.shape}")
+    return crop_view(frame_rgb[:, CROP_LEFT:CROP_LEFT + CROP_SIZE], size, cover)
+
+
+def crop_view(crop_rgb: np.ndarray, size: int = 200, cover: Cover | None = None) -> np.ndarray:
+    """The frame's right 480x480 square at R x R pixels (R >= size), RGB uint8 -> what the network
+    looks at, uint8 (size, size, 3): the frame's `cover` over it, resized."""
+    crop_rgb = np.asarray(crop_rgb)
+    resolution = crop_rgb.shape[0]
+    if crop_rgb.dtype != np.uint8 or crop_rgb.shape != (resolution, resolution, 3) or resolution < size:
+        raise ValueError(f"preprocess: expected a square uint8 crop of at least {size} pixels a side, "
+                         f"got {crop_rgb.dtype} {crop_rgb.shape}")
     if cover is not None:
-        frame_rgb = apply_cover(frame_rgb, cover)
-    crop = frame_rgb[:, CROP_LEFT:CROP_LEFT + CROP_SIZE]
-    if size != CROP_SIZE:
-        crop = cv2.resize(crop, (size, size), interpolation=cv2.INTER_AREA)
-    return crop
+        crop_rgb = apply_cover(crop_rgb, crop_cover(cover, resolution / CROP_SIZE))
+    if resolution != size:
+        crop_rgb = cv2.resize(crop_rgb, (size, size), interpolation=cv2.INTER_AREA)
+    return crop_rgb
+
+
+def crop_cover(cover: Cover, scale: float) -> Cover:
+    """A cover of the full frame in the pixels of its right square rendered at `scale` times the
+    frame's pixels: every crop pixel the rectangle touches (exact at scale 1)."""
+    left, top = math.floor((cover.left - CROP_LEFT) * scale), math.floor(cover.top * scale)
+    right = math.ceil((cover.left + cover.width - CROP_LEFT) * scale)
+    bottom = math.ceil((cover.top + cover.height) * scale)
+    return Cover(left, top, right - left, bottom - top, cover.colour)
 
 
 def normalize(view: np.ndarray) -> np.ndarray:

@@ -13,10 +13,14 @@ def test_conv_multiply_adds_of_the_thesis_cnn():
 
 def test_targets_are_judged_against_their_limits():
     result = {"tick_us": {"median": 0.9 * TARGETS["tick_median_us"], "p99": 1.5 * TARGETS["tick_p99_us"]},
-              "realtime_factor": TARGETS["realtime_factor"], "perception_200_ms": {"median": 9.0}}
+              "realtime_factor": TARGETS["realtime_factor"], "perception_200_ms": {"median": 9.0},
+              "realtime_factor_full_render": 0.5 * TARGETS["realtime_factor"],
+              "tick_in_vision_episode_us": {"median": 100.0, "p99": 301.0}, "render_agreement_px": 0.2}
     verdicts = targets_met(result)
     assert {name: v["met"] for name, v in verdicts.items()} == {
-        "tick_median_us": True, "tick_p99_us": False, "realtime_factor": True, "perception_200_median_ms": False}
+        "tick_median_us": True, "tick_p99_us": False, "realtime_factor": True, "perception_200_median_ms": False,
+        "realtime_factor_over_full_render": True, "vision_tick_p99_over_median": False, "render_agreement_px": True}
+    assert verdicts["vision_tick_p99_over_median"]["value"] == 3.01
     assert verdicts["tick_p99_us"]["value"] == 1.5 * TARGETS["tick_p99_us"]
 
 

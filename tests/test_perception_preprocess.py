@@ -96,3 +96,29 @@ def test_a_block_on_map_pixel_boundaries_comes_back_exactly(size, block):
         position, _ = windowed_soft_argmax(20.0 * x, window=41)
         centre = (160 + start_u + (block - 1) / 2, start_v + (block - 1) / 2)
         assert np.abs(position[0, 0].numpy() - to_normalized(centre)).max() < 1e-4, centre
+
+
+def test_a_crop_rendered_on_its_own_is_covered_and_resized_as_the_frames_square():
+    from perception.preprocess import crop_view, network_view
+
+    rng = np.random.default_rng(0)
+    f = rng.integers(0, 256, (480, 640, 3), dtype=np.uint8)
+    cover = Cover(100, 300, 120, 50, (10, 20, 30))   # straddles the square's left edge
+    assert np.array_equal(crop_view(f[:, 160:], 96, cover), network_view(f, 96, cover))
+
+
+def test_a_cover_in_a_smaller_crop_hides_every_crop_pixel_it_touches():
+    from perception.preprocess import crop_cover
+
+    scaled = crop_cover(Cover(171, 301, 20, 10, (1, 2, 3)), 0.3)  # frame columns 171..190 -> crop 3.3..9.3
+    assert (scaled.left, scaled.top, scaled.width, scaled.height) == (3, 90, 7, 4) and scaled.colour == (1, 2, 3)
+    assert crop_cover(Cover(170, 300, 30, 60, (0, 0, 0)), 1.0) == Cover(10, 300, 30, 60, (0, 0, 0))
+
+
+def test_a_crop_that_is_not_square_or_smaller_than_the_input_is_refused():
+    from perception.preprocess import crop_view
+
+    with pytest.raises(ValueError, match="square uint8 crop of at least 96"):
+        crop_view(np.zeros((480, 640, 3), np.uint8), 96)
+    with pytest.raises(ValueError, match="at least 96"):
+        crop_view(np.zeros((64, 64, 3), np.uint8), 96)

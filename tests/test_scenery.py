@@ -78,8 +78,9 @@ def _table_pixels(look: TableLook) -> np.ndarray:
     physics = mjcf.Physics.from_mjcf_model(root)
     renderer = FrameRenderer(physics.model.ptr, 480, 640)
     try:
-        renderer.capture(physics.data.ptr, mujoco.mj_name2id(physics.model.ptr, mujoco.mjtObj.mjOBJ_CAMERA, "kinect"))
-        return renderer.collect()[300:470, 200:600]
+        camera_id = mujoco.mj_name2id(physics.model.ptr, mujoco.mjtObj.mjOBJ_CAMERA, "kinect")
+        renderer.capture(physics.data.ptr, [(camera_id, 480, 640, 0)])
+        return renderer.collect()[0][300:470, 200:600]
     finally:
         renderer.close()
 

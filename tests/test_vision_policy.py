@@ -20,7 +20,7 @@ def test_the_policy_perceives_a_frame_then_forces_with_the_network_head_every_ti
     world = stack.world("marker")
     world.reset(stack.q_home, stack.layout.region_point(0.5, 0.5))
     policy = CNNForcing(DEFAULT_WEIGHTS)
-    percept = policy.perceive(world.render())
+    percept = policy.perceive(world.render(crop=policy.crop))
     # the position it found is where the camera sees the trash (within 2 pixels of a 200x200 frame)
     from perception import to_normalized
 
@@ -44,8 +44,8 @@ def test_a_frame_without_the_trash_is_no_answer_and_keeps_the_last_position():
     world = stack.world("marker")
     world.reset(stack.q_home, stack.layout.region_point(0.5, 0.5))
     policy = CNNForcing(DEFAULT_WEIGHTS)
-    seen = policy.perceive(world.render()).position.copy()
-    assert policy.perceive(world.render(with_trash=False)) is None
+    seen = policy.perceive(world.render(crop=policy.crop)).position.copy()
+    assert policy.perceive(world.render(with_trash=False, crop=policy.crop)) is None
     assert np.array_equal(policy.position, seen) and policy.confidence < 0.5
 
 
@@ -59,7 +59,7 @@ class _HidingCNN(CNNForcing):
     def perceive(self, image):
         self.frames += 1
         if self.first <= self.frames <= self.last:
-            image = self.world.render(with_trash=False)
+            image = self.world.render(with_trash=False, crop=self.crop)
         return super().perceive(image)
 
 

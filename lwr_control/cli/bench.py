@@ -11,7 +11,10 @@ def add(sub) -> None:
                                        "render and perception per frame of a cnn episode, "
                                        "with a bare Ruckig + Pinocchio baseline and a plain matrix product "
                                        "of the CNN's multiply-adds measured in the same run; perception at 200x200 "
-                                       "input; the real-time factor of one cnn episode (30 Hz camera).")
+                                       "input; the real-time factor and episodes per core-hour of one cnn episode "
+                                       "(30 Hz camera, as lwr eval runs it) with the network's crop rendered on its "
+                                       "own and cut from the full 640x480 frame, and how far the network's positions "
+                                       "on the two agree.")
     bench.add_argument("--json", action="store_true", help="print one JSON object")
 
 
@@ -31,6 +34,13 @@ def run(args) -> int:
     episode = result["episode"]
     print(f"{'real-time factor':34s} {result['realtime_factor']:.2f} ({episode['policy']} policy, "
           f"{episode['camera_fps']:g} Hz camera, {episode['perceptions']} of {episode['frames']} frames perceived)")
+    full, agreement = result["full_render"], result["render_agreement"]
+    print(f"{'... with the full 640x480 render':34s} {result['realtime_factor_full_render']:.2f} "
+          f"(the crop render {result['realtime_factor'] / result['realtime_factor_full_render']:.2f} x faster)")
+    print(f"{'episodes per core-hour':34s} {result['episodes_per_core_hour']:.0f} "
+          f"(full render {full['episodes_per_core_hour']:.0f})")
+    print(f"{'render agreement':34s} {agreement['mean_px']:.3f} px mean, {agreement['p95_px']:.3f} p95 "
+          f"(200x200 frame; {agreement['frames']} frames, crop rendered at {agreement['crop_resolution']} px)")
     print(f"{'perception / plain matmul':34s} {compared['ratio_median']:.2f} x ({compared['conv_multiply_adds'] / 1e6:.1f} M "
           f"multiply-adds at {compared['input_size']}x{compared['input_size']})")
     missed = [name for name, t in result["targets"].items() if not t["met"]]

@@ -3,8 +3,9 @@
 Observation (a dict):
 
     image  uint8 (S, S, 3)  the latest camera frame as the network sees it: the base marker covered,
-                            the right 480x480 square, resized to S x S (perception.preprocess.network_view;
-                            S = 96, the shipped CNN's input, unless the env is made with another size)
+                            the right 480x480 square (rendered on its own, world/camera.network_crop),
+                            resized to S x S (perception.preprocess.crop_view; S = 96, the shipped CNN's
+                            input, unless the env is made with another size)
     s      (1,)             the DMP's clock (phase) half-way through the coming period, in (0, 1]: the
                             phase at which a forcing F(s) held over the period errs least (the
                             midpoint rule, as dmp.DMP.mid_tick_phase for one tick)
@@ -21,7 +22,7 @@ import math
 import numpy as np
 from gymnasium import spaces
 
-from perception.preprocess import network_view
+from perception.preprocess import crop_view
 
 from ..ik import planar_pose
 from ..world.layout import Layout
@@ -74,6 +75,7 @@ def period_phase(episode) -> float:
     return dmp.s * math.exp(-0.5 * n * config.control_dt * dmp.alpha / dmp.tau)
 
 
-def view_of(frame: np.ndarray, image_size: int, world) -> np.ndarray:
-    """A camera frame as the network sees it, with the cover the world's base marker needs."""
-    return np.ascontiguousarray(network_view(frame, image_size, world.base_marker.cover(world.camera)))
+def view_of(crop: np.ndarray, image_size: int, world) -> np.ndarray:
+    """The network's square of a frame, rendered on its own, as the network sees it: with the cover
+    the world's base marker needs, resized to the image size."""
+    return np.ascontiguousarray(crop_view(crop, image_size, world.base_marker.cover(world.camera)))

@@ -34,6 +34,7 @@ from ..episode import Episode, Hook, Stack, SweepTask
 from ..episode.stack import PUSH_STYLES
 from ..episode.task import REGIONS
 from ..tools.evaluation import draw_episodes
+from ..world.camera import network_crop
 from ..world.scenery import SceneOptions
 from ..world.trash import trash_spec
 from . import reward as rewards
@@ -42,10 +43,14 @@ from .spaces import IMAGE_SIZE, action_space, observation_space, observe, view_o
 
 
 class _LatestFrame(Hook):
-    """Keeps the newest camera frame the episode took; frames are rendered for it."""
+    """Keeps the newest camera frame the episode took: the network's square rendered on its own at
+    the observed image's size (world/camera.network_crop), as the cnn policy sees it, and for
+    render_mode "rgb_array" the whole frame too."""
 
-    wants_frames = True
     frame = None
+
+    def __init__(self, image_size: int, whole_frame: bool):
+        self.wants_crop, self.wants_frames = network_crop(image_size), whole_frame
 
     def initialize_episode(self, episode: Episode) -> None:
         self.frame = None
@@ -74,7 +79,7 @@ class SweepEnv(gym.Env):
         self.end_on_success, self.render_mode = end_on_success, render_mode
         self.observation_space = observation_space(self.image_size)
         self.metadata = {**self.metadata, "render_fps": config.camera_fps}
-        self._policy, self._frames = HeldForcing(), _LatestFrame()
+        self._policy, self._frames = HeldForcing(), _LatestFrame(self.image_size, render_mode == "rgb_array")
         self._run_seed, self._next, self.episode = None, 0, None
 
     def reset(self, *, seed: int | None = None, options: dict | None = None):
@@ -135,7 +140,7 @@ class SweepEnv(gym.Env):
         self.stack.close()
 
     def _observation(self) -> dict:
-        view = view_of(self._frames.frame.image, self.image_size, self.episode.world)
+        view = view_of(self._frames.frame.crop, self.image_size, self.episode.world)
         return observe(self.episode, view)
 
     def _info(self) -> dict:

@@ -55,9 +55,9 @@ class Activation(Hook):
         if distance > HOME_TOLERANCE_RAD:
             self.reason = f"activation: the arm is not at home ({distance:.4f} rad from it)"
         else:
-            frames = (episode.world.render() for _ in range(MAX_FRAMES))
+            frames = (episode.camera.still(0.0, episode.world.trash_position()) for _ in range(MAX_FRAMES))
             try:
-                self.reason = held_position(episode.policy.perceive, frames)
+                self.reason = held_position(lambda frame: episode.policy.perceive(episode.perceived(frame)), frames)
             except Exception as exc:  # a perception that fails here would fail the motion
                 self.reason = f"activation: the perception failed: {exc}"
         if self.reason is not None:

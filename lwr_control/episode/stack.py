@@ -142,7 +142,7 @@ class Stack:
         if name == "cnn":  # guided by the camera alone; torch is imported only for it
             from ..policies.cnn import CNNForcing
 
-            return CNNForcing(self.weights_for("cnn", object_name), self.config.filter)
+            return CNNForcing(self.weights_for("cnn", object_name), self.config.filter, self.config.crop_render)
         if name == "convrnn":  # the thesis' first network (Fig. 2.6), camera alone
             from ..policies.convrnn import ConvRNNForcing
 

@@ -30,6 +30,7 @@ from ..events import FaultKind, PerceptionCrash
 from ..ik import IK, tool_pose
 from ..policies import Observation, Percept, Policy
 from ..world import SweepWorld
+from ..world.camera import Crop
 from .frame_pipeline import Frame, FramePipeline
 
 
@@ -72,6 +73,9 @@ class Hook:
 
     wants_frames: bool = False
     """True: camera frames are rendered for this hook even when the policy does not look at them."""
+    wants_crop: Crop | None = None
+    """A crop of the frame (world/camera.py) rendered for this hook (`Frame.crop`) when the policy does
+    not perceive one of its own."""
 
     def initialize_episode(self, episode: "Episode") -> None:
         """After the task has set the episode up, before the first tick."""
@@ -133,8 +137,11 @@ class Episode:
         self.k = 0
         self.dmp = make_dmp(self.config)
         self.q_ik = self.q_home.copy()
-        self.camera = FramePipeline(self.world, self.config.pipelined_frames)
-        self.renders = self.perceives or any(hook.wants_frames for hook in self.hooks)
+        wants_frames = any(hook.wants_frames for hook in self.hooks)
+        crop = self.policy.crop if self.perceives else next((h.wants_crop for h in self.hooks if h.wants_crop), None)
+        self.camera = FramePipeline(self.world, self.config.pipelined_frames,
+                                    frame=wants_frames or (self.perceives and crop is None), crop=crop)
+        self.renders = self.perceives or wants_frames or crop is not None
         self.image, self.frame_t = None, 0.0
         self.seen_xy = np.asarray(self.task.trash_start, dtype=float)
         self.F = np.zeros(3)
@@ -220,7 +227,7 @@ class Episode:
                 self.image = self.image if frame is None else frame.image
             if frame is not None and self.perceives and not self.gate.latched:
                 t_perceive = time.perf_counter_ns()
-                percept = self.policy.perceive(frame.image)
+                percept = self.policy.perceive(self.perceived(frame))
                 perception_ns = time.perf_counter_ns() - t_perceive
             if percept is not None or not self.perceives:  # no answer this frame: the perception ages
                 self.frame_t = t if frame is None else frame.t
@@ -235,6 +242,10 @@ class Episode:
             for hook in self.hooks:
                 hook.after_frame(self, frame, percept)
         return (render_ns if self.renders else None), perception_ns
+
+    def perceived(self, frame: Frame) -> np.ndarray:
+        """What the policy perceives of a frame: the crop it asked for, or the frame."""
+        return frame.image if self.policy.crop is None else frame.crop
 
     def _control(self, t: float) -> Observation:
         """Policy, DMP and IK for this tick; returns what the policy saw."""

@@ -7,6 +7,8 @@ see perception.inference). A frame whose confidence is below the gate (the objec
 for a moment under the blade) is no answer: the perception ages, the forcing keeps the last
 position, and the gate's watchdog stops the arm once no frame has been confident for the
 perception timeout (0.2 s, 6 frames), as it does when the camera freezes.
+
+It looks at the network's square of the frame rendered on its own (world/camera.network_crop).
 """
 from __future__ import annotations
 
@@ -14,6 +16,7 @@ import numpy as np
 
 from perception import FilterConfig, load_model
 
+from ..world.camera import network_crop
 from .base import Observation, Percept, Policy
 
 
@@ -21,14 +24,18 @@ class CNNForcing(Policy):
     name = "cnn"
     uses_camera = True
 
-    def __init__(self, weights, filters: FilterConfig = FilterConfig()):
+    def __init__(self, weights, filters: FilterConfig = FilterConfig(), crop_render: bool = True):
+        """`crop_render` False: perceive the whole frame (the crop cut from it), as before the crop render."""
         self.predictor = load_model(weights, filters)
         self.model = self.predictor.model
+        if crop_render:
+            self.crop = network_crop(self.predictor.input_size)
         self.position = np.zeros(2)
         self.confidence = 0.0
 
     def perceive(self, image: np.ndarray) -> Percept | None:
-        position, confidence, lost = self.predictor.locate(image)
+        locate = self.predictor.locate if self.crop is None else self.predictor.locate_crop
+        position, confidence, lost = locate(image)
         self.confidence = confidence
         if lost:
             return None

@@ -6,9 +6,13 @@ What runs:
 - the control tick without perception (DMP, IK, gate): one episode (after a warm-up one) of the
   `straight` policy, no camera;
 - one episode (after a warm-up one) of the `cnn` policy with the shipped weights, the camera at 30 Hz and perception on
-  every frame: its control tick (policy head, DMP, IK, gate; the camera's work between ticks slows
-  the ticks that follow it), the physics step, the render, the perception per frame, and the
-  real-time factor (simulated s per wall s);
+  every frame, as `lwr eval` runs it (no video): its control tick (policy head, DMP, IK, gate; the camera's work between
+  ticks slows the ticks that follow it), the physics step, the render, the perception per frame, the real-time factor
+  (simulated s per wall s) and the episodes per core-hour (per CPU-second of all the process's threads); and the same
+  episode with the network's crop cut from the whole 640x480 frame (`crop_render = false`), the two alternated twice
+  and the faster of each kept;
+- the agreement of the network's positions on the crop rendered on its own and on the full frame taken with it, at
+  every camera tick of three episodes;
 - perception per frame again on rendered frames, against a plain matrix product with as many
   multiply-adds as the CNN's conv layers at its input size (im2col: (H W, C_in k^2) @ (C_in k^2, C_out)
   per layer), on the same number of threads;
@@ -21,6 +25,7 @@ import itertools
 import logging
 import os
 import time
+from dataclasses import replace
 
 import numpy as np
 import pinocchio as pin
@@ -31,12 +36,15 @@ from safety import lwr4plus_limits
 from ..config import SweepConfig
 from ..episode import Stack
 from ..episode.hooks import latency_stats
+from ..episode.stepper import Hook
 from ..ik import tool_pose
 
 POLICY = "cnn"
-TARGETS = {  # issue #6 (tick, real-time factor) and issue #5 (perception at 200x200), on this machine
+TARGETS = {  # issue #6 (tick, real-time factor), issue #5 (perception at 200x200), issue #16 (the crop render)
     "tick_median_us": 100.0, "tick_p99_us": 200.0, "realtime_factor": 2.0, "perception_200_median_ms": 5.0,
+    "realtime_factor_over_full_render": 2.0, "vision_tick_p99_over_median": 3.0, "render_agreement_px": 0.2,
 }
+AGREEMENT_STARTS = ((0.5, 0.5), (0.15, 0.85), (0.85, 0.15))   # relative to the start region
 
 
 def _timed(fn, n: int, warmup: int) -> list[int]:
@@ -139,12 +147,18 @@ def bench_predict_200(frames: list[np.ndarray], n: int = 300, threads: int = 2) 
 
 def targets_met(result: dict) -> dict:
     """Each target of TARGETS with its limit and whether this run's figure met it."""
+    vision_tick = result["tick_in_vision_episode_us"]
     figures = {"tick_median_us": (result["tick_us"]["median"], "below"),
                "tick_p99_us": (result["tick_us"]["p99"], "below"),
                "realtime_factor": (result["realtime_factor"], "at least"),
-               "perception_200_median_ms": (result["perception_200_ms"]["median"], "below")}
-    return {name: {"limit": TARGETS[name], "value": value,
-                   "met": value < TARGETS[name] if rule == "below" else value >= TARGETS[name]}
+               "perception_200_median_ms": (result["perception_200_ms"]["median"], "below"),
+               "realtime_factor_over_full_render": (result["realtime_factor"] / result["realtime_factor_full_render"],
+                                                    "at least"),
+               "vision_tick_p99_over_median": (vision_tick["p99"] / vision_tick["median"], "at most"),
+               "render_agreement_px": (result["render_agreement_px"], "at most")}
+    verdicts = {"below": lambda v, limit: v < limit, "at least": lambda v, limit: v >= limit,
+                "at most": lambda v, limit: v <= limit}
+    return {name: {"limit": TARGETS[name], "value": value, "met": verdicts[rule](value, TARGETS[name])}
             for name, (value, rule) in figures.items()}
 
 
@@ -159,13 +173,12 @@ def bench_control_tick(stack: Stack) -> dict:
 
 
 def run_episode_benchmark(stack: Stack, policy: str = POLICY) -> dict:
-    """One whole episode of the policy at the configured camera rate, after a warm-up episode (the
-    first builds the renderer and the perception's kernels); the loop times its parts."""
-    stack.run(policy, "marker", stack.layout.region_point(0.5, 0.5), recorder=_FrameSink())
+    """One whole episode of the policy at the configured camera rate, as `lwr eval` runs it (no
+    video); the loop times its parts. The caller runs a warm-up episode first (the first builds the
+    renderer and the perception's kernels)."""
     timing: dict = {}
-    recorder = _FrameSink()  # takes every frame and row as a recorder would, and writes nothing
     t0, cpu0 = time.perf_counter(), time.process_time()
-    summary = stack.run(policy, "marker", stack.layout.region_point(0.5, 0.5), recorder=recorder, timing=timing)
+    summary = stack.run(policy, "marker", stack.layout.region_point(0.5, 0.5), timing=timing)
     wall, cpu = time.perf_counter() - t0, time.process_time() - cpu0
     return {
         "tick_in_vision_episode_us": latency_stats(timing["tick"]),
@@ -176,20 +189,74 @@ def run_episode_benchmark(stack: Stack, policy: str = POLICY) -> dict:
         # on a shared machine the wall clock also counts the time other processes held the cores; the
         # process's CPU time (all its threads: the software renderer may use both cores) does not
         "realtime_factor_cpu": summary["sim_time_s"] / cpu,
+        "episodes_per_core_hour": 3600.0 / cpu,
         "episode": {"policy": policy, "sim_time_s": summary["sim_time_s"], "wall_time_s": wall, "cpu_time_s": cpu,
-                    "camera_fps": stack.config.camera_fps, "frames": recorder.frames,
+                    "camera_fps": stack.config.camera_fps, "frames": len(timing["render"]),
                     "perceptions": len(timing.get("perception", ())), "success": summary["success"],
                     "stop_reason": summary["stop_reason"]},
     }
 
 
+def crop_and_full_render(stack: Stack, rounds: int = 2) -> tuple[dict, dict]:
+    """The cnn episode as the stack renders it (the crop) and with the crop cut from the full frame,
+    alternated `rounds` times after a warm-up of each (a shared machine's load drifts); the faster of each."""
+    full = Stack(replace(stack.config, crop_render=False))
+    try:
+        runs: dict[int, list[dict]] = {0: [], 1: []}
+        for which in (stack, full):
+            which.run(POLICY, "marker", stack.layout.region_point(0.5, 0.5))
+        for _ in range(rounds):
+            for i, which in enumerate((stack, full)):
+                runs[i].append(run_episode_benchmark(which))
+    finally:
+        full.close()
+    crop, whole = (max(r, key=lambda e: e["realtime_factor"]) for r in (runs[0], runs[1]))
+    return crop, whole
+
+
+class _RenderAgreement(Hook):
+    """At every camera tick, the network's raw position on the crop the policy perceives and on the
+    full frame taken at the same instant (a frame is wanted, so both are rendered): their distance."""
+
+    wants_frames = True
+
+    def __init__(self):
+        self.distances_px: list[float] = []
+
+    def after_frame(self, episode, frame, percept) -> None:
+        from perception.inference import to_px200
+        from perception.preprocess import crop_view
+
+        predictor = episode.policy.predictor
+        on_full, _ = predictor.raw(frame.image)
+        on_crop, _ = predictor.raw_view(crop_view(frame.crop, predictor.input_size, predictor.cover))
+        self.distances_px.append(float(np.hypot(*(to_px200(on_crop) - to_px200(on_full)))))
+
+
+def bench_render_agreement(stack: Stack) -> dict:
+    """Pixels of a 200x200 frame between the positions on the crop and on the full frame (see above)."""
+    hook = _RenderAgreement()
+    for a, b in AGREEMENT_STARTS:
+        stack.run(POLICY, "marker", stack.layout.region_point(a, b), hooks=[hook])
+    d = np.array(hook.distances_px)
+    crop = stack.policy(POLICY, stack.layout.region_point(0.5, 0.5)).crop.resolution
+    return {"mean_px": float(d.mean()), "p95_px": float(np.percentile(d, 95)), "max_px": float(d.max()),
+            "frames": int(d.size), "crop_resolution": crop}
+
+
 def run_benchmarks() -> dict:
     logging.disable(logging.WARNING)
     load_start = os.getloadavg()
-    stack = Stack(SweepConfig(video=True))
+    stack = Stack(SweepConfig(video=False))
     result = {"ik_step_us": bench_ik_step(stack), "baseline_ruckig_plus_pinocchio_us": bench_baseline(stack),
               "tick_us": bench_control_tick(stack)}
-    result.update(run_episode_benchmark(stack))
+    crop, full = crop_and_full_render(stack)
+    result.update(crop)
+    result["realtime_factor_full_render"] = full["realtime_factor"]
+    result["full_render"] = {k: v for k, v in full.items() if k != "episode"}
+    agreement = bench_render_agreement(stack)
+    result["render_agreement_px"] = agreement["mean_px"]
+    result["render_agreement"] = agreement
     baseline = result["baseline_ruckig_plus_pinocchio_us"]["median"]
     result["tick_over_baseline_median"] = result["tick_us"]["median"] / baseline
 
@@ -214,18 +281,3 @@ def run_benchmarks() -> dict:
     result["targets"] = targets_met(result)
     result["load_average"] = {"start": list(load_start), "end": list(os.getloadavg()), "cpus": os.cpu_count()}
     return result
-
-
-class _FrameSink:
-    """A recorder that takes the camera frames and log rows, as `lwr run`'s does, and only counts them."""
-
-    wants_frames = True
-
-    def __init__(self):
-        self.frames = self.rows = 0
-
-    def frame(self, image, marks=()) -> None:
-        self.frames += 1
-
-    def row(self, values) -> None:
-        self.rows += 1

@@ -10,7 +10,7 @@ from __future__ import annotations
 import numpy as np
 from dm_control import mjcf
 
-from .camera import Camera
+from .camera import Camera, Crop
 from .layout import Layout
 from .scenery import FILE, TODAY, Scenery, TableLook
 from .textures import load_image, make_texture, png_bytes
@@ -32,7 +32,9 @@ def build_arena(layout: Layout, camera: Camera, timestep: float, scenery: Scener
     root.compiler.angle = "radian"
     root.visual.quality.shadowsize = 0
     root.visual.quality.offsamples = 0  # multisample resolve dominates software readPixels
-    getattr(root.visual, "global").offwidth = max(camera.width, 640)
+    # room for the frame and a crop of it (up to the frame's height a side) side by side: both are
+    # drawn, then read, at one camera tick (frames.py)
+    getattr(root.visual, "global").offwidth = max(camera.width, 640) + camera.height
     getattr(root.visual, "global").offheight = max(camera.height, 480)
     root.visual.headlight.ambient = [scenery.ambient] * 3
     root.visual.headlight.diffuse = [scenery.headlight] * 3
@@ -55,7 +57,13 @@ def build_arena(layout: Layout, camera: Camera, timestep: float, scenery: Scener
         world.add("geom", name=f"leg{i}", type="box", pos=[lx, ly, -TABLE_THICKNESS - leg_h / 2],
                   size=[0.03, 0.03, leg_h / 2], rgba=[0.35, 0.3, 0.25, 1], contype=0, conaffinity=0)
     world.add("camera", **camera.mjcf_attributes())
+    whole = Crop(0, 0, camera.height, camera.height)  # the crop camera's intrinsics are set per capture (sim.py)
+    world.add("camera", **camera.crop_mjcf_attributes(whole, crop_camera_name(camera)))
     return root
+
+
+def crop_camera_name(camera: Camera) -> str:
+    return f"{camera.name}_crop"
 
 
 def _table_material(assets, look: TableLook, layout: Layout) -> None:

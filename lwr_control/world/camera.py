@@ -10,6 +10,10 @@ in its own frame (x image right, y image down, z along the optical axis; metres)
 by roll, pitch and yaw about those axes (degrees, applied in that order, each about the axis as
 already turned), and `focal_scale` scales the focal length. The calibrated camera is
 `calibrated()`; everything the perception was taught assumes it.
+
+A `Crop` of the frame can be rendered on its own, at fewer pixels than the frame has there: a
+second camera at the same pose with MuJoCo's intrinsic model (focal length and principal point in
+pixels of the crop's sensor), so its pixels are the frame's square as a smaller image would show it.
 """
 from __future__ import annotations
 
@@ -19,16 +23,49 @@ from functools import cached_property
 import numpy as np
 
 from perception.camera_pose import rot_x, rot_y, rot_z
+from perception.coords import CROP_LEFT, CROP_SIZE
 
 
 MAX_SHIFT = 0.10      # m per axis: further, the start region leaves the crop
 MAX_TURN_DEG = 10.0   # deg per axis
+# the network's square is rendered at this many times its input: averaged down 3x, its positions agree
+# with those on the full frame averaged down 5x within 0.1 pixel of a 200x200 frame on an episode's
+# frames; at 2x the render aliases the marker's edges enough to move them by 0.2 (docs/benchmarks.md)
+CROP_RENDER_MULTIPLE = 3
 _CV_TO_GL = np.diag([1.0, -1.0, -1.0])  # image down / optical axis <-> image up / backwards
 
 
 def _unit(v) -> np.ndarray:
     v = np.asarray(v, dtype=float)
     return v / np.linalg.norm(v)
+
+
+@dataclass(frozen=True)
+class Crop:
+    """The square of the frame with columns left..left+size-1 and rows top..top+size-1, rendered at
+    `resolution` pixels a side."""
+    left: int
+    top: int
+    size: int
+    resolution: int
+
+    def __post_init__(self):
+        values = (self.left, self.top, self.size, self.resolution)
+        if not all(isinstance(v, int) and not isinstance(v, bool) for v in values):
+            raise ValueError(f"Crop: left, top, size and resolution must be integers, got {values}")
+        if self.left < 0 or self.top < 0 or not 1 <= self.resolution <= self.size:
+            raise ValueError(f"Crop: needs left, top >= 0 and 1 <= resolution <= size, got {values}")
+
+    @property
+    def scale(self) -> float:
+        """Crop pixels per frame pixel."""
+        return self.resolution / self.size
+
+
+def network_crop(input_size: int) -> Crop:
+    """The square the network sees (the frame's right 480x480, perception/coords.py), rendered at
+    CROP_RENDER_MULTIPLE times the network's input, at most at the frame's own pixels."""
+    return Crop(CROP_LEFT, 0, CROP_SIZE, min(CROP_RENDER_MULTIPLE * int(input_size), CROP_SIZE))
 
 
 @dataclass(frozen=True)
@@ -123,6 +160,25 @@ class Camera:
         R = self.rotation
         return {"name": self.name, "pos": list(self.origin), "fovy": self.rendered_fovy,
                 "xyaxes": list(R[:, 0]) + list(R[:, 1])}
+
+    def crop_intrinsics(self, crop: Crop) -> np.ndarray:
+        """MuJoCo's intrinsic camera for `crop` (its cam_intrinsic: focal lengths x, y and the principal
+        point's offset from the image centre x right, y down), in pixels of a sensor of crop.resolution pixels."""
+        if crop.left + crop.size > self.width or crop.top + crop.size > self.height:
+            raise ValueError(f"{crop} does not lie inside the {self.width}x{self.height} frame")
+        k, f = crop.scale, self.focal
+        centre = crop.size / 2 - 0.5
+        du = (crop.left + centre) - (self.width / 2 - 0.5)   # the crop's centre from the principal point
+        dv = (crop.top + centre) - (self.height / 2 - 0.5)
+        return np.array([f * k, f * k, du * k, dv * k])
+
+    def crop_mjcf_attributes(self, crop: Crop, name: str) -> dict:
+        """A camera at this one's pose that renders `crop` (see crop_intrinsics)."""
+        fx, fy, px, py = self.crop_intrinsics(crop)
+        R = self.rotation
+        return {"name": name, "pos": list(self.origin), "xyaxes": list(R[:, 0]) + list(R[:, 1]),
+                "sensorsize": [crop.resolution] * 2, "resolution": [crop.resolution] * 2,
+                "focalpixel": [fx, fy], "principalpixel": [px, py]}
 
     def as_dict(self) -> dict:
         return {"name": self.name, "width": self.width, "height": self.height, "fovy_deg": self.rendered_fovy,

@@ -28,6 +28,12 @@ class Effects:
         if len(self.white_balance) != 3 or not all(0.5 <= g <= 2.0 for g in self.white_balance):
             raise ValueError(f"image effects: white balance must be three gains in [0.5, 2], got {self.white_balance}")
 
+    def scaled(self, k: float) -> "Effects":
+        """The effects on an image of the same view at k times the pixels per unit length: the blur's
+        sigma scales with the pixels; so does the noise's, so that both images, resized to one size
+        (by averaging), carry noise of one sigma."""
+        return Effects(self.noise * k, self.blur * k, self.jpeg_quality, self.white_balance)
+
     @property
     def identity(self) -> bool:
         return self == Effects()

@@ -9,12 +9,12 @@ from dm_control import mjcf
 
 from ..robot import LWR_URDF
 from . import distractors, imaging
-from .arena import build_arena
+from .arena import build_arena, crop_camera_name
 from .arm import Arm, ArmGains
-from .camera import Camera
+from .camera import Camera, Crop
 from .base_marker import BaseMarker
 from .dustpan import Dustpan
-from .frames import FrameRenderer
+from .frames import FrameRenderer, Shot
 from .hand import Hand
 from .layout import Layout
 from .scenery import Scenery
@@ -71,11 +71,14 @@ class SweepWorld:
         self._tool_body = int(bind(self.arm.tool).element_id)
         self._trash_body = int(bind(self.trash.body).element_id)
         self._camera_id = int(bind(root.find("camera", self.camera.name)).element_id)
+        self._crop_camera_id = int(bind(root.find("camera", crop_camera_name(self.camera))).element_id)
+        self._crop: Crop | None = None       # the crop the crop camera is set to
+        self._shot: tuple[bool, Crop | None] | None = None   # what the last capture took
         self._trash_geoms = np.array(bind(self.trash.body.find_all("geom")).element_id)
         self._trash_rgba = self.physics.model.geom_rgba[self._trash_geoms].copy()
         self._arm_damping = self._model.dof_damping[self._arm_dof].copy()
         self._renderer = None
-        self._effects_rng = self._new_effects_rng()
+        self._effects_rng, self._crop_effects_rng = self._new_effects_rngs()
         shape = (self.camera.height, self.camera.width, 3)
         self._noise = imaging.noise_pool(shape, np.random.default_rng([scenery.seed, 31])) if scenery.effects.noise else None
         self.hand.bind(self.physics, self.arm)
@@ -87,7 +90,7 @@ class SweepWorld:
         if q0.shape != (len(self._arm_qpos),) or not np.all(np.isfinite(q0)):
             raise ValueError(f"q0 must be {len(self._arm_qpos)} finite joint angles, got {q0!r}")
         self.physics.reset()
-        self._effects_rng = self._new_effects_rng()
+        self._effects_rng, self._crop_effects_rng = self._new_effects_rngs()
         self._model.dof_damping[self._arm_dof] = self._arm_damping  # a joint blocked last episode works again
         self._data.qpos[self._arm_qpos] = q0
         self._data.ctrl[:] = Arm.command(q0, np.zeros_like(q0))
@@ -153,32 +156,60 @@ class SweepWorld:
         return self.layout.in_dustpan(x, y)
 
     # --- camera ------------------------------------------------------------------------------
-    def render(self, with_trash: bool = True) -> np.ndarray:
-        """The camera frame, HxWx3 uint8; `with_trash=False` renders the scene without the trash."""
-        self.capture(with_trash)
-        return self.collect()
+    def render(self, with_trash: bool = True, crop: Crop | None = None) -> np.ndarray:
+        """The camera frame, HxWx3 uint8, or with `crop` that crop of it rendered on its own;
+        `with_trash=False` renders the scene without the trash."""
+        self.capture(with_trash, frame=crop is None, crop=crop)
+        shot = self.collect()
+        return shot.frame if crop is None else shot.crop
 
-    def capture(self, with_trash: bool = True) -> None:
-        """Take the camera frame of this instant; its pixels come from `collect` (see frames.py)."""
+    def capture(self, with_trash: bool = True, frame: bool = True, crop: Crop | None = None) -> None:
+        """Take the camera frame of this instant and/or a crop of it rendered on its own (camera.py);
+        their pixels come from `collect` (see frames.py)."""
+        views = [(self._camera_id, self.camera.height, self.camera.width, 0)] if frame else []
+        if crop is not None:  # beside the frame, taken or not: the rasterizer's pixels depend on the place
+            self._set_crop(crop)
+            views.append((self._crop_camera_id, crop.resolution, crop.resolution, self.camera.width))
+        if not views:
+            raise ValueError("SweepWorld.capture: neither the frame nor a crop asked for")
         if self._renderer is None:
-            self._renderer = FrameRenderer(self._model, self.camera.height, self.camera.width)
+            self._renderer = FrameRenderer(self._model, self._model.vis.global_.offheight,
+                                           self._model.vis.global_.offwidth)
         rgba = self.physics.model.geom_rgba
         if not with_trash:
             rgba[self._trash_geoms, 3] = 0.0
         try:
-            self._renderer.capture(self._data, self._camera_id)
+            self._renderer.capture(self._data, views)
         finally:
             rgba[self._trash_geoms] = self._trash_rgba
+        self._shot = (frame, crop)
 
-    def collect(self) -> np.ndarray:
-        """The frame of the last `capture`, HxWx3 uint8, with the scenery's image effects."""
-        if self._renderer is None:
+    def collect(self) -> Shot:
+        """The frame and/or crop of the last `capture`, HxWx3 uint8, with the scenery's image effects
+        (on the crop at its scale: blur and noise in its pixels, from a generator of its own)."""
+        if self._renderer is None or self._shot is None:
             raise RuntimeError("SweepWorld.collect: no frame captured")
-        return imaging.apply(self._renderer.collect(), self.scenery.effects, self._effects_rng, self._noise)
+        (frame, crop), self._shot = self._shot, None
+        images = self._renderer.collect()
+        effects = self.scenery.effects
+        image = imaging.apply(images.pop(0), effects, self._effects_rng, self._noise) if frame else None
+        if crop is None:
+            return Shot(image, None)
+        return Shot(image, imaging.apply(images.pop(0), effects.scaled(crop.scale), self._crop_effects_rng, self._noise))
 
-    def _new_effects_rng(self) -> np.random.Generator:
-        """The image effects' generator, afresh at every reset: a scenery's episode repeats bit for bit."""
-        return np.random.default_rng([self.scenery.seed, 29])
+    def _set_crop(self, crop: Crop) -> None:
+        """Point the crop camera at `crop` (its intrinsics in the compiled model; cheap, done when it changes)."""
+        if crop != self._crop:
+            i = self._crop_camera_id
+            self._model.cam_intrinsic[i] = self.camera.crop_intrinsics(crop)
+            self._model.cam_sensorsize[i] = crop.resolution
+            self._model.cam_resolution[i] = crop.resolution
+            self._crop = crop
+
+    def _new_effects_rngs(self) -> tuple[np.random.Generator, np.random.Generator]:
+        """The image effects' generators of the frame and of the crop, afresh at every reset: a
+        scenery's episode repeats bit for bit, with or without the other view."""
+        return np.random.default_rng([self.scenery.seed, 29]), np.random.default_rng([self.scenery.seed, 41])
 
     def project(self, point_world) -> np.ndarray:
         """Exact (u, v) pixel position of world point(s) in the camera frame (see camera.py)."""

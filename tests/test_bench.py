@@ -35,3 +35,17 @@ def test_the_control_tick_is_timed_over_a_whole_episode_without_camera():
     finally:
         stack.close()
     assert tick["n"] == 100 and 0.0 < tick["median"] <= tick["p99"]
+
+
+def test_the_network_finds_the_same_positions_on_the_crop_render_as_on_the_full_frame():
+    from lwr_control.tools.bench import bench_render_agreement
+    from lwr_control.config import SweepConfig
+    from lwr_control.episode import Stack
+
+    stack = Stack(SweepConfig(duration=0.5, video=False))
+    try:
+        agreement = bench_render_agreement(stack)
+    finally:
+        stack.close()
+    assert agreement["frames"] == 3 * 15 and agreement["crop_resolution"] == 288
+    assert agreement["mean_px"] <= TARGETS["render_agreement_px"], agreement

@@ -18,8 +18,10 @@ from lwr_control.policies import Observation
 from lwr_control.policies.remote import (PerceptionServer, RemoteForcing, RemotePerceptionError, check_endpoint,
                                           encode_frame, proof, read_secret, secret_path, write_secret)
 from lwr_control.policies.cnn import CNNForcing
+from lwr_control.world.camera import network_crop
 
 SHORT = SweepConfig(duration=2.0, video=False)
+CROP = network_crop(96)   # what the shipped cnn perceives
 
 
 @pytest.fixture(autouse=True)
@@ -92,7 +94,7 @@ def test_a_remote_episode_is_the_local_one(stack, server):
     r = run("remote", remote)
     remote.close()
     local = run("local", CNNForcing(DEFAULT_WEIGHTS))
-    assert remote.timeouts == 0
+    assert remote.timeouts == 0 and remote.crop == CROP  # the hello told it what to render
     assert r["pixel_error"] == local["pixel_error"]
     assert len(forcing["remote"]) == SHORT.n_ticks
     np.testing.assert_allclose(forcing["remote"], forcing["local"], rtol=0, atol=1e-12)
@@ -131,7 +133,7 @@ def test_an_intruder_is_refused_and_the_run_goes_on_unchanged(stack, server):
     secret: every request is refused, logged, and the run's percepts are the undisturbed run's."""
     world = stack.world("marker")
     world.reset(stack.q_home, stack.layout.region_point(0.9, 0.1))
-    decoy = encode_frame(world.render())
+    decoy = encode_frame(world.render(crop=CROP))
     start = stack.layout.region_point(0.4, 0.6)
 
     def run(intruders):
@@ -172,7 +174,7 @@ def test_an_intruder_is_refused_and_the_run_goes_on_unchanged(stack, server):
 def test_a_client_without_the_secret_gets_no_percept(stack, server):
     world = stack.world("marker")
     world.reset(stack.q_home, stack.layout.region_point(0.5, 0.5))
-    frame = encode_frame(world.render())
+    frame = encode_frame(world.render(crop=CROP))
     stranger = Intruder(server.endpoint)
 
     def all_refused():
@@ -186,7 +188,7 @@ def test_a_client_without_the_secret_gets_no_percept(stack, server):
     all_refused()  # no session yet
     owner = patient_client(server.endpoint)
     all_refused()  # another's session
-    assert owner.perceive(world.render()) is not None  # the owner is served throughout
+    assert owner.perceive(world.render(crop=CROP)) is not None  # the owner is served throughout
     owner.close()
     stranger.close()
     assert server.counts["refused"] == 12 and server.counts["frames"] == 1 and server.counts["forcing"] == 0
@@ -243,7 +245,7 @@ def test_a_silent_owner_is_taken_over_and_a_bye_frees_the_session_at_once(stack,
     server = server_quick_takeover
     world = stack.world("marker")
     world.reset(stack.q_home, stack.layout.region_point(0.5, 0.5))
-    image = world.render()
+    image = world.render(crop=CROP)
     first = patient_client(server.endpoint)
     with pytest.raises(RemotePerceptionError, match=r"refused: busy: serving another controller \(its last "
                                                     r"request 0\.\d s ago\)"):
@@ -279,7 +281,7 @@ def test_a_reconnected_client_stays_the_owner_and_never_takes_a_late_reply(stack
     images = []
     for where in ((0.2, 0.2), (0.8, 0.8)):
         world.reset(stack.q_home, stack.layout.region_point(*where))
-        images.append(world.render())
+        images.append(world.render(crop=CROP))
     server = ThreadedServer(f"ipc://{tmp_path}/perception", SlowFirstFrame)
     remote = patient_client(server.endpoint)
     remote.timeout = 0.2
@@ -300,7 +302,7 @@ def test_a_reconnected_client_stays_the_owner_and_never_takes_a_late_reply(stack
 def test_a_silent_server_costs_one_timeout_per_frame_then_the_held_terms_run_out(stack, server):
     world = stack.world("marker")
     world.reset(stack.q_home, stack.layout.region_point(0.5, 0.5))
-    image = world.render()
+    image = world.render(crop=CROP)
     remote = RemoteForcing(server.endpoint, "cnn", timeout=0.05, max_hold=0.2)
     assert remote.perceive(image) is not None
     F = remote.forcing(Observation(0.0, 1.0, image, np.zeros(2))).copy()
@@ -318,9 +320,9 @@ def test_a_silent_server_costs_one_timeout_per_frame_then_the_held_terms_run_out
 def test_a_server_side_error_comes_back_as_an_error(stack, server):
     world = stack.world("marker")
     world.reset(stack.q_home, stack.layout.region_point(0.5, 0.5))
-    image = world.render()
+    image = world.render(crop=CROP)
     remote = RemoteForcing(server.endpoint, "cnn")
-    with pytest.raises(RemotePerceptionError, match=r"bad frame: shape \[480, 640\] .* expected an HxWx3 uint8"):
+    with pytest.raises(RemotePerceptionError, match=r"bad frame: shape \[288, 288\] .* expected an HxWx3 uint8"):
         remote.perceive(image[:, :, 0])
     assert remote.perceive(image) is not None  # the server lives on
     remote.close()

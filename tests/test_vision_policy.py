@@ -82,3 +82,32 @@ def test_a_lost_object_stops_the_arm_after_the_perception_timeout_a_moment_hidde
         assert last_seen + 0.2 <= summary["stop"]["t_request_s"] <= last_seen + 0.2 + 0.004
     else:
         assert summary["stop_reason"] is None
+
+
+class _FrameTaker:
+    """A recorder that wants every 640x480 frame (as a video does) and keeps their shapes."""
+
+    wants_frames = True
+
+    def __init__(self):
+        self.shapes = []
+
+    def frame(self, image, marks=()):
+        self.shapes.append(image.shape)
+
+    def row(self, values):
+        pass
+
+
+def test_the_network_sees_the_same_crop_with_or_without_a_video():
+    stack = Stack(SweepConfig(video=False, duration=1.0))
+    start = stack.layout.region_point(0.3, 0.6)
+    forcing = {}
+    try:
+        for name, recorder in (("plain", None), ("video", _FrameTaker())):
+            forcing[name] = []
+            stack.run("cnn", "marker", start, recorder=recorder, on_tick=lambda obs, F: forcing[name].append(F.copy()))
+        assert recorder.shapes and set(recorder.shapes) == {(480, 640, 3)}
+    finally:
+        stack.close()
+    assert len(forcing["plain"]) == 500 and np.array_equal(forcing["plain"], forcing["video"])

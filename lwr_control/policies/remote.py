@@ -8,8 +8,10 @@ would grab it itself.
 
 Requests and replies are multipart messages of plain bytes (no pickle):
 
-    [b"hello", policy, nonce, proof]   -> [b"ok", {"policy": name} as JSON, proof]  a fresh policy (new episode)
-    [b"frame", {"shape", "dtype"} as JSON, raw uint8 pixels]
+    [b"hello", policy, nonce, proof]   -> [b"ok", {"policy": name, "crop": crop} as JSON, proof]
+                                          a fresh policy (new episode); crop: [left, top, size, resolution]
+                                          of the crop of the frame it perceives (world/camera.py), or null
+    [b"frame", {"shape", "dtype"} as JSON, raw uint8 pixels]   the frame, or that crop of it
                                        -> [b"percept", <3d u, v, confidence] or [b"none"]
     [b"forcing", <2d t, s]             -> [b"forcing", <3d F]
     [b"bye"]                           -> [b"bye"]                          the session ends
@@ -69,6 +71,7 @@ from urllib.parse import urlsplit
 import numpy as np
 import zmq
 
+from ..world.camera import Crop
 from .base import Observation, Percept, Policy
 
 DEFAULT_ENDPOINT = "tcp://127.0.0.1:5557"
@@ -203,19 +206,20 @@ class PerceptionServer:
 
     `make_policy` is called at start (so a missing weights file fails at once) and again at every
     hello, so each episode starts with fresh filters. At start the policy also sees one blank frame
-    of `warm_up_shape`: a process's first inference pays torch's lazy set-up (~0.1 s here), longer
-    than a request's timeout. The secret file (`secret_path`) is written once the endpoint is bound,
+    (or crop) of the size it perceives: a process's first inference pays torch's lazy set-up (~0.1 s
+    here), longer than a request's timeout. The secret file (`secret_path`) is written once the endpoint is bound,
     and removed by `close`.
     """
 
-    def __init__(self, endpoint: str, make_policy: Callable[[], object], warm_up_shape=(480, 640, 3),
-                 takeover_after: float = TAKEOVER_AFTER):
+    def __init__(self, endpoint: str, make_policy: Callable[[], object], takeover_after: float = TAKEOVER_AFTER):
         self.endpoint = check_endpoint(endpoint)
         self.make_policy = make_policy
         self.takeover_after = takeover_after
+        self.policy = self._new_policy()
+        crop = self.policy.crop
         # a blank frame may well be "object lost": only the set-up cost matters here
         with contextlib.suppress(Exception):
-            self._new_policy().perceive(np.zeros(warm_up_shape, dtype=np.uint8))
+            self.policy.perceive(np.zeros((480, 640, 3) if crop is None else (crop.resolution,) * 2 + (3,), np.uint8))
         self.policy = self._new_policy()
         self.image = None
         self.owner, self._owner_seen = None, 0.0  # the routing id of the session's controller, its last request
@@ -257,7 +261,10 @@ class PerceptionServer:
         self.policy, self.image = self._new_policy(), None
         self.owner, self._owner_seen = client, time.monotonic()
         self.counts["episodes"] += 1
-        return [b"ok", json.dumps({"policy": self.policy.name}).encode(), proof(self._secret, b"server", request[2])]
+        crop = self.policy.crop
+        hosted = {"policy": self.policy.name,
+                  "crop": None if crop is None else [crop.left, crop.top, crop.size, crop.resolution]}
+        return [b"ok", json.dumps(hosted).encode(), proof(self._secret, b"server", request[2])]
 
     def handle(self, client: bytes, request: list[bytes]) -> list[bytes]:
         """The reply to `client` (a routing id); whatever the policy or the request does wrong comes
@@ -369,11 +376,22 @@ class RemoteForcing(Policy):
             self._drop()
             raise RemotePerceptionError(f"the process answering at {self.endpoint} does not hold the secret: it is "
                                         "not the perception server that wrote it (a stale secret, a planted server?)")
-        hosted = json.loads(reply[1])["policy"]
-        if hosted != policy:
+        hosted = json.loads(reply[1])
+        if hosted["policy"] != policy:
             self.close()
-            raise RemotePerceptionError(f"the perception server at {self.endpoint} hosts the {hosted!r} policy, "
-                                        f"not {policy!r}")
+            raise RemotePerceptionError(f"the perception server at {self.endpoint} hosts the {hosted['policy']!r} "
+                                        f"policy, not {policy!r}")
+        self.crop = self._hosted_crop(hosted.get("crop"))
+
+    def _hosted_crop(self, crop) -> Crop | None:
+        """The crop the hosted policy perceives, as its (authenticated) server states it."""
+        if crop is None:
+            return None
+        try:
+            return Crop(*crop)
+        except (TypeError, ValueError) as exc:
+            self.close()
+            raise RemotePerceptionError(f"perception server at {self.endpoint}: bad crop {crop!r}: {exc}") from None
 
     def _request(self, frames: list, timeout: float) -> list[bytes] | None:
         """The reply, or None after `timeout` s (the socket is then replaced); an error reply raises."""
@@ -398,7 +416,7 @@ class RemoteForcing(Policy):
         return reply
 
     def perceive(self, image: np.ndarray) -> Percept | None:
-        """The hosted policy's percept of this frame, or None when the server did not answer in time."""
+        """The hosted policy's percept of this frame (or crop), or None when the server did not answer in time."""
         reply = self._request([b"frame", *encode_frame(image)], self.timeout)
         self._down = reply is None
         if reply is None or reply[0] == b"none":

@@ -2,7 +2,8 @@
 
 `SweepConfig` holds the episode's own settings (the [episode] table: duration, rates, DMP, the
 perception's watchdog, video) and composes the gate's ([gate]), the IK's ([ik]), the perception
-filters' ([filter]) and the scene's ([scene]: the table, H, the region, the dustpan) settings.
+filters' ([filter]), the scene's ([scene]: the table, H, the region, the dustpan) and the sort
+task's ([sort]: its classes, their members and collection points, lwr_control/sort/config.py) settings.
 """
 from __future__ import annotations
 
@@ -15,6 +16,7 @@ from perception import FilterConfig
 from safety.bounds import bounded
 
 from .ik import IKConfig
+from .sort.config import SortConfig, check_scene as check_sort_scene
 from .world.layout import Layout
 
 # the filters' protections stay on: without them a frame that does not show the trash, or a jump
@@ -64,6 +66,7 @@ class SweepConfig:
     ik: IKConfig = field(default_factory=IKConfig)
     filter: FilterConfig = field(default_factory=FilterConfig)
     scene: Layout = field(default_factory=Layout)
+    sort: SortConfig = field(default_factory=SortConfig)  # the sort task's (--task sort) classes and pans
 
     def __post_init__(self):
         for f in fields(self):
@@ -74,7 +77,7 @@ class SweepConfig:
             if f.type == "bool" and not isinstance(value, bool):
                 raise ValueError(f"config field {f.name!r} must be true or false, got {value!r}")
         bounded("max_age", self.perception_timeout, "config field 'perception_timeout'")
-        for name, kind in (("gate", GateConfig), ("ik", IKConfig), ("filter", FilterConfig), ("scene", Layout)):
+        for name, kind in PARTS.items():
             if not isinstance(getattr(self, name), kind):
                 raise ValueError(f"config field {name!r} must be a {kind.__name__}, got {getattr(self, name)!r}")
         self._check_rates()
@@ -135,7 +138,7 @@ class SweepConfig:
 
     @classmethod
     def from_toml(cls, path: str | Path, **overrides) -> "SweepConfig":
-        """Read the [episode], [gate], [ik], [filter] and [scene] tables of a TOML file; keyword overrides
+        """Read the [episode], [gate], [ik], [filter], [scene] and [sort] tables of a TOML file; keyword overrides
         of episode fields win (e.g. from the command line)."""
         path = Path(path)
         try:
@@ -157,7 +160,7 @@ class SweepConfig:
         return replace(config, **{k: v for k, v in overrides.items() if v is not None})
 
 
-PARTS = {"gate": GateConfig, "ik": IKConfig, "filter": FilterConfig, "scene": Layout}
+PARTS = {"gate": GateConfig, "ik": IKConfig, "filter": FilterConfig, "scene": Layout, "sort": SortConfig}
 
 
 def _tuples(table: dict) -> dict:

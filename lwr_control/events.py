@@ -1,6 +1,7 @@
 """Scheduled events of an episode: a person moving the trash, and injected faults.
 
-Given on the command line as `--disturb T:DX:DY` (move the trash by DX, DY metres at T seconds)
+Given on the command line as `--disturb T:DX:DY` (move the trash by DX, DY metres at T seconds;
+`T:DX:DY:OBJECT` moves that object of a sort episode)
 and `--fault KIND@T`. Each fault must end in a controlled stop with its own reason.
 """
 from __future__ import annotations
@@ -41,16 +42,20 @@ class Disturbance:
     t: float
     dx: float
     dy: float
+    target: str | None = None  # the object moved (--task sort); None: the trash, or the object being swept
 
     @classmethod
     def parse(cls, spec: str) -> "Disturbance":
         parts = spec.split(":")
-        if len(parts) != 3:
-            raise ValueError(f"disturbance {spec!r} must read T:DX:DY (seconds, metres, metres)")
+        if len(parts) not in (3, 4):
+            raise ValueError(f"disturbance {spec!r} must read T:DX:DY or T:DX:DY:OBJECT (seconds, metres, metres)")
         t, dx, dy = (_number(p, name, spec) for p, name in zip(parts, ("time", "DX", "DY")))
         if t < 0:
             raise ValueError(f"disturbance time in {spec!r} must be >= 0")
-        return cls(t, dx, dy)
+        target = parts[3].strip() if len(parts) == 4 else None
+        if target == "":
+            raise ValueError(f"disturbance {spec!r}: the OBJECT after the third ':' is empty")
+        return cls(t, dx, dy, target)
 
 
 @dataclass(frozen=True)

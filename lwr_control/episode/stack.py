@@ -164,6 +164,19 @@ class Stack:
                           workspace=WorkspaceCheck(self.ik.position, box), following_error=c.following_error,
                           following_ticks=max(1, round(c.following_time / dt)))
 
+    def arm_gate(self) -> SafetyGate:
+        """A fresh gate at home for the next episode, which the stop button reaches from now on (a
+        press before it stops it at once); the caller calls disarm_gate after the episode."""
+        self._gate = gate = self.gate()
+        if self._pending_stop is not None:
+            gate.stop(self._pending_stop)
+            self._pending_stop = None
+        return gate
+
+    def disarm_gate(self) -> None:
+        """After an episode: a press reaches the next one."""
+        self._gate = None
+
     def stop(self, reason: str) -> None:
         """The stop button (any thread, a signal handler too): the running episode stops; pressed
         before one runs, the next one stops at its first tick."""
@@ -186,14 +199,11 @@ class Stack:
         world = self.world(object_name, scenery)
         start = np.asarray(trash_start, dtype=float)
         world.place_trash(start)  # validates the start before any output is written
-        self._gate = gate = self.gate()  # from here a press reaches this episode
-        if self._pending_stop is not None:
-            gate.stop(self._pending_stop)
-            self._pending_stop = None
         own = recorder is None and out_dir is not None
         timing = {} if timing is None else timing
         pol = None
         try:
+            self.arm_gate()
             pol = self.policy(policy, start, object_name)
             if own:
                 recorder = EpisodeRecorder(out_dir, EXTRA_COLUMNS, fps=self.config.camera_fps,
@@ -203,7 +213,7 @@ class Stack:
                                   disturbances=tuple(disturbances), faults=tuple(faults), realtime=realtime,
                                   timing=timing, reference=self.reference(), push_style=push_style, hooks=hooks)
         finally:
-            self._gate = None
+            self.disarm_gate()
             if pol is not None:
                 pol.close()
         summary["scenery"] = world.scenery.as_dict()

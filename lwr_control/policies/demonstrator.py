@@ -1,5 +1,8 @@
 """The scripted demonstrator: for a trash position T, a sweeping motion (x, y, yaw) over time.
 
+From H into the dustpan at G for the sweeping task (`sweep_demonstration`); from any start pose
+into any goal pose (`demonstration`) for the sort task's sweeps (lwr_control/sort/teacher.py).
+
 It stands in for the human demonstrations of the thesis' teacher (Pervez & Lee 2017). From the
 home pose H the blade goes round behind the trash to a via point V on the line from the dustpan
 G through T, turned across that line; it then pushes straight through T to G, turns the blade back
@@ -38,15 +41,22 @@ class DemoTiming:
         return self.approach + self.push + self.turn
 
 
-def _min_jerk(p: np.ndarray) -> np.ndarray:
+def min_jerk(p: np.ndarray) -> np.ndarray:
+    """The minimum-jerk rest-to-rest profile over progress p: 0 at p <= 0, 1 at p >= 1."""
     p = np.clip(p, 0.0, 1.0)
     return p ** 3 * (10.0 - 15.0 * p + 6.0 * p * p)
 
 
 def via_point(layout: Layout, trash_xy, via_distance: float) -> tuple[np.ndarray, float]:
     """V and the pushing heading for trash at T: behind T on the line from G, facing G."""
+    return via_point_to(layout.goal[:2], trash_xy, via_distance)
+
+
+def via_point_to(goal_xy, trash_xy, via_distance: float) -> tuple[np.ndarray, float]:
+    """V and the pushing heading for trash at T and a goal at goal_xy: behind T on the line from the
+    goal, facing it."""
     T = np.asarray(trash_xy, dtype=float)
-    G = np.asarray(layout.goal[:2])
+    G = np.asarray(goal_xy)
     away = T - G
     norm = np.linalg.norm(away)
     if norm < 1e-6:
@@ -57,13 +67,20 @@ def via_point(layout: Layout, trash_xy, via_distance: float) -> tuple[np.ndarray
 
 def sweep_demonstration(layout: Layout, trash_xy, duration: float, dt: float,
                         timing: DemoTiming = DemoTiming()) -> tuple[np.ndarray, np.ndarray]:
-    """Times t (N,) on the control grid and the path X (N, 3) of (x, y, yaw), yaw continuous."""
+    """Times t (N,) on the control grid and the path X (N, 3) of (x, y, yaw) from H, yaw continuous."""
+    return demonstration(layout.home, layout.goal, trash_xy, duration, dt, timing)
+
+
+def demonstration(start, goal, trash_xy, duration: float, dt: float,
+                  timing: DemoTiming = DemoTiming()) -> tuple[np.ndarray, np.ndarray]:
+    """The demonstrator's path from the pose `start` (x, y, yaw) via the trash into the goal pose
+    `goal`: times t (N,) on the control grid and X (N, 3), yaw continuous from start's."""
     n = int(round(duration / dt)) + 1
     if timing.motion > duration:
         raise ValueError(f"the demonstration needs {timing.motion:.2f} s, more than the duration {duration} s")
     t = np.arange(n) * dt
-    H, G = np.array(layout.home, dtype=float), np.array(layout.goal, dtype=float)
-    V_xy, push_yaw = via_point(layout, trash_xy, timing.via_distance)
+    H, G = np.array(start, dtype=float), np.array(goal, dtype=float)
+    V_xy, push_yaw = via_point_to(G[:2], trash_xy, timing.via_distance)
     # continuous yaw: every heading is taken the short way from the previous one
     yaw_v = H[2] + wrap(push_yaw - H[2])
     yaw_g = yaw_v + wrap(G[2] - yaw_v)
@@ -72,8 +89,8 @@ def sweep_demonstration(layout: Layout, trash_xy, duration: float, dt: float,
     G_end = np.array([G[0], G[1], yaw_g])
 
     t1, t2 = timing.approach, timing.approach + timing.push
-    a = _min_jerk(t / timing.approach)[:, None]
-    b = _min_jerk((t - t1) / timing.push)[:, None]
-    c = _min_jerk((t - t2) / timing.turn)[:, None]
+    a = min_jerk(t / timing.approach)[:, None]
+    b = min_jerk((t - t1) / timing.push)[:, None]
+    c = min_jerk((t - t2) / timing.turn)[:, None]
     X = H + a * (V - H) + b * (G_push - V) + c * (G_end - G_push)
     return t, X

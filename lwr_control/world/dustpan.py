@@ -10,8 +10,9 @@ from .layout import Layout
 
 
 class Dustpan:
-    def __init__(self, layout: Layout):
-        self.mjcf_model = mjcf.RootElement(model="dustpan")
+    def __init__(self, layout: Layout, name: str = "dustpan"):
+        """The pan of `layout` (its dustpan_* fields); `name` tells several pans of one world apart."""
+        self.mjcf_model = mjcf.RootElement(model=name)
         (cx, cy), (w, d) = layout.dustpan_center, layout.dustpan_inner
         t, h = layout.dustpan_wall
         # pan frame: x along the way in (dustpan_heading), y across it

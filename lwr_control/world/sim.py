@@ -49,7 +49,7 @@ class SweepWorld:
         root = build_arena(layout, self.camera, timestep, scenery)
         self.arm = Arm(urdf, gains)
         root.attach(self.arm.mjcf_model)
-        root.attach(Dustpan(layout).mjcf_model)
+        self._attach_fixtures(root)
         self.base_marker = BaseMarker()
         root.attach(self.base_marker.mjcf_model())
         if scenery.distractors:
@@ -79,6 +79,11 @@ class SweepWorld:
         shape = (self.camera.height, self.camera.width, 3)
         self._noise = imaging.noise_pool(shape, np.random.default_rng([scenery.seed, 31])) if scenery.effects.noise else None
         self.hand.bind(self.physics, self.arm)
+
+    def _attach_fixtures(self, root) -> None:
+        """The dustpan at G. A world of several objects and collection points attaches its own here
+        (sort_world.py), before the trash of this class is compiled with them."""
+        root.attach(Dustpan(self.layout).mjcf_model)
 
     # --- episode -----------------------------------------------------------------------------
     def reset(self, q0, trash_xy, trash_yaw: float = 0.0) -> None:

@@ -1,0 +1,89 @@
+"""One sort episode on a Stack's IK, home pose and gate: what `lwr run --task sort` and `lwr eval
+--task sort` drive. The episode lasts `time_per_object` per object; its policy is the sort teacher
+at the true positions (teacher.py): the camera-driven policy for the sort task is not there yet."""
+from __future__ import annotations
+
+from dataclasses import replace
+from pathlib import Path
+
+import numpy as np
+
+from ..episode.hooks import EXTRA_COLUMNS, Faults, Recording
+from ..episode.plots import plot_forcing
+from ..episode.recorder import EpisodeRecorder
+from ..episode.stack import Stack
+from ..episode.stepper import Episode, Hook
+from ..events import Disturbance
+from ..world.scenery import Scenery
+from ..world.sort_world import SortWorld
+from .config import pan_layout
+from .episodes import check_objects, check_starts
+from .task import SortTask, check_reach
+from .teacher import SortTeacher, SortTeacherForcing
+
+SORT_POLICIES = ("teacher",)
+
+
+class SortPushes(Hook):
+    """A person moving objects at given times, unseen (teleport): `Disturbance.target` names the
+    object, None the one being swept at that time."""
+
+    def __init__(self, disturbances: tuple[Disturbance, ...], names, dt: float):
+        self.disturbances, self.names = tuple(disturbances), tuple(names)
+        for d in self.disturbances:
+            if d.target is not None and d.target not in self.names:
+                raise ValueError(f"--disturb {d.t:g}:{d.dx:g}:{d.dy:g}:{d.target}: {d.target!r} is not one of "
+                                 f"the episode's objects ({', '.join(self.names)})")
+        self._at: dict[int, list] = {}
+        for d in self.disturbances:
+            self._at.setdefault(int(np.ceil(d.t / dt - 1e-9)), []).append(d)
+
+    def before_step(self, episode: Episode, k: int) -> None:
+        for d in self._at.get(k, ()):
+            index = episode.world.target if d.target is None else self.names.index(d.target)
+            episode.world.move_object(index, d.dx, d.dy)
+
+    def summary(self, episode: Episode) -> dict:
+        return {"disturbances": [[d.t, d.dx, d.dy, d.target] for d in self.disturbances], "push_style": "teleport",
+                "pushes_skipped": 0}
+
+
+def check_sort_policy(policy: str) -> None:
+    if policy not in SORT_POLICIES:
+        raise ValueError(f"--policy {policy}: --task sort runs only with --policy teacher (the sort teacher at the "
+                         "true positions) for now; its camera-driven policy is not there yet")
+
+
+def run_sort(stack: Stack, names, starts, *, policy: str = "teacher", out_dir: str | Path | None = None,
+             progress=None, disturbances=(), faults=(), scenery: Scenery | None = None, meta: dict | None = None,
+             hooks=()) -> dict:
+    """One sort episode of the objects `names` starting at `starts` (n, 2); with `out_dir`, its video,
+    log, forcing plot and summary.json (`meta` joins the summary). Bad input is a ValueError before
+    anything is written."""
+    check_sort_policy(policy)
+    sort = stack.config.sort
+    names = check_objects(sort, names)
+    starts = check_starts(sort, stack.layout, names, starts)
+    check_reach(stack.ik, stack.layout, sort)
+    config = replace(stack.config, duration=len(names) * sort.time_per_object)
+    pushes = SortPushes(disturbances, names, config.control_dt)
+    world = SortWorld(names, {c.name: pan_layout(stack.layout, c) for c in sort.classes}, stack.layout,
+                      timestep=config.physics_dt, control_dt=config.control_dt, scenery=scenery or Scenery())
+    teacher = SortTeacher(config)
+    recorder = None if out_dir is None else EpisodeRecorder(out_dir, EXTRA_COLUMNS, fps=config.camera_fps,
+                                                            video=config.video)
+    usual = [Faults(tuple(faults), config.control_dt), pushes, *([Recording(recorder)] if recorder else [])]
+    try:
+        episode = Episode(world, stack.ik, stack.arm_gate(), SortTeacherForcing(teacher, sort), config, stack.q_home,
+                          SortTask(sort, stack.layout, names, starts, teacher.duration), [*usual, *hooks])
+        summary = episode.run(progress)
+    finally:
+        stack.disarm_gate()
+        world.close()
+    summary["scenery"] = world.scenery.as_dict()
+    summary.update(meta or {})
+    if recorder is not None:
+        recorder.close(summary)
+        plot_forcing(Path(out_dir) / "log.csv", Path(out_dir) / "forcing.png", "teacher",
+                     [d[:3] for d in summary["disturbances"]])
+    return summary

@@ -1,0 +1,144 @@
+"""The sort task: what an episode of several objects means, sweep by sweep.
+
+The arm starts at rest at H. At the start of every sweep the task asks the policy for each
+object's class (the oracle reads it from the configuration: class_predicted is then the true
+class), picks the next object (planner.py: least risk of pushing another, then the shortest
+way) among those still on the table, and restarts the DMP from the commanded tool pose towards
+the goal of that class's collection point; the policy gives the forcing terms (teacher.py). Each
+sweep lasts the teacher's sweep time; then the next begins, until no object is left on the table
+or the next sweep would not end within the episode. An object still on the table after its sweep
+(a miss, or knocked by another sweep) is a candidate again.
+
+On its way to the object the blade is lifted by `approach_lift` over the objects (its bottom at
+tool_height + approach_lift, clearing the tallest of them), and lowered before it reaches the
+object's via point, so an approach across the table knocks none of them; the push itself slides
+at tool_height, as in the sweeping task. Every command still goes through the gate; a stop ends
+the task at standstill (no sweep begins after it).
+
+At the end the physics judges every object (world/sort_world.py): sorted (in its class's pan),
+wrong_bin, on_table or off_table.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..episode.stepper import Episode, Task
+from ..episode.task import NOMINAL_SEED
+from ..ik import IK, tool_pose
+from ..policies.demonstrator import DemoTiming, min_jerk
+from ..world.layout import Layout
+from ..world.sort_world import ON_TABLE, OFF_TABLE
+from ..world.trash import trash_spec
+from .config import SortConfig, pan_layout
+from .planner import OnTable, next_object
+
+LIFT_UP, LIFT_DOWN = (0.0, 0.3), (0.55, 0.3)  # (start, length) of the lift and the descent, in approach times
+
+
+@dataclass
+class Sweep:
+    index: int          # the object's
+    class_name: str     # the collection point it is swept into
+    t_start: float
+    t_end: float | None = None
+
+
+class SortTask(Task):
+    """Several objects into their classes' collection points, one sweep at a time (see the module).
+    Its policy has the sort interface: object_class(name) and begin_sweep(start, trash_xy, goal, t0)
+    (teacher.py SortTeacherForcing)."""
+
+    def __init__(self, sort: SortConfig, layout: Layout, object_names, starts, sweep_time: float,
+                 timing: DemoTiming = DemoTiming()):
+        self.sort, self.layout, self.names = sort, layout, tuple(object_names)
+        self.starts = np.asarray(starts, dtype=float)
+        self.trash_start = self.starts[0]
+        self.sweep_time, self.timing = sweep_time, timing
+        self.goals = {c.name: np.array(pan_layout(layout, c).goal) for c in sort.classes}
+        self.radii = [trash_spec(name).footprint_radius() for name in self.names]
+        self.tool_height = layout.tool_height
+
+    def initialize_episode(self, episode: Episode) -> None:
+        episode.world.reset_objects(episode.q_home, self.starts)
+        self.sweeps: list[Sweep] = []
+        self.predicted: dict[int, str] = {}   # the class each object was swept as, at its first sweep
+        self.finished = False
+        self.tool_height = self.layout.tool_height
+        self._next(episode, 0.0, np.array(self.layout.home, dtype=float))
+
+    def before_step(self, episode: Episode, k: int) -> None:
+        t = k * episode.config.control_dt
+        sweep = self.sweeps[-1] if self.sweeps else None
+        if sweep is not None and sweep.t_end is None and t - sweep.t_start >= self.sweep_time:
+            sweep.t_end = t
+            if not episode.gate.latched:
+                self._next(episode, t, episode.dmp.x)
+        sweep = self.sweeps[-1] if self.sweeps else None
+        lifted = sweep is not None and sweep.t_end is None
+        self.tool_height = self.layout.tool_height + (self.lift(t - sweep.t_start) if lifted else 0.0)
+
+    def lift(self, tau: float) -> float:
+        """The blade's height over tool_height at tau s into a sweep: up, over the table, down."""
+        a = self.timing.approach
+        up, down = ((tau - start * a) / (length * a) for start, length in (LIFT_UP, LIFT_DOWN))
+        return self.sort.approach_lift * float(min_jerk(np.array(up)) - min_jerk(np.array(down)))
+
+    def _next(self, episode: Episode, t: float, start) -> None:
+        """Begin the next sweep at t from the commanded pose `start`, or finish the task."""
+        world, policy = episode.world, episode.policy
+        positions = world.object_positions()
+        on_table = [OnTable(i, tuple(positions[i, :2]), self.radii[i],
+                            tuple(self.goals[policy.object_class(name)][:2]))
+                    for i, name in enumerate(self.names) if world.object_place(i) == ON_TABLE]
+        index = next_object(start[:2], on_table, self.timing.via_distance)
+        if index is None or t + self.sweep_time > episode.config.duration + 1e-9:
+            self.finished = True
+            return
+        class_name = policy.object_class(self.names[index])
+        self.predicted.setdefault(index, class_name)
+        world.select(index)
+        episode.seen_xy = world.trash_position()[:2]  # the oracle sees the new object at once
+        goal = policy.begin_sweep(start, episode.seen_xy, self.goals[class_name], t)
+        episode.dmp.reset(np.asarray(start, dtype=float), goal)
+        self.sweeps.append(Sweep(index, class_name, t))
+
+    def should_terminate(self, episode: Episode) -> bool:
+        return self.finished or episode.gate.standstill
+
+    def summary(self, episode: Episode) -> dict:
+        world = episode.world
+        end = episode.k * episode.config.control_dt
+        objects, times = [], []
+        for i, name in enumerate(self.names):
+            true, place = self.sort.class_of(name).name, world.object_place(i)
+            outcome = ("sorted" if place == true else "on_table" if place == ON_TABLE
+                       else "off_table" if place == OFF_TABLE else "wrong_bin")
+            final = world.object_positions()[i]
+            objects.append({"name": name, "class_true": true, "class_predicted": self.predicted.get(i),
+                            "outcome": outcome, "start": [float(v) for v in self.starts[i]],
+                            "final": [float(v) for v in final[:2]]})
+            mine = [(s.t_end if s.t_end is not None else end) - s.t_start for s in self.sweeps if s.index == i]
+            times.append(float(sum(mine)) if mine else None)
+        n_sorted = sum(o["outcome"] == "sorted" for o in objects)
+        return {"task": "sort", "objects": objects, "time_per_object_s": times,
+                "sweeps": [{"object": self.names[s.index], "class": s.class_name, "t_start_s": s.t_start,
+                            "t_end_s": s.t_end} for s in self.sweeps],
+                "all_sorted": n_sorted == len(objects), "success": n_sorted == len(objects),
+                "objects_sorted": n_sorted}
+
+
+def check_reach(ik: IK, layout: Layout, sort: SortConfig) -> None:
+    """Every collection point's goal and the start region's corners within the arm's reach, the
+    blade down, as home_configuration finds H (from the nominal elbow-up seed)."""
+    points = [(f"the collection point of {c.name!r} at {c.center}", pan_layout(layout, c).goal)
+              for c in sort.classes]
+    lo, hi = sort.region_min, sort.region_max
+    points += [(f"the start region's corner ({x:g}, {y:g})", (x, y, layout.home[2]))
+               for x in (lo[0], hi[0]) for y in (lo[1], hi[1])]
+    for what, (x, y, yaw) in points:
+        _, info = ik.solve(tool_pose(x, y, yaw, layout.tool_height), NOMINAL_SEED)
+        if not info.converged:
+            raise ValueError(f"config field 'sort': {what} is out of the arm's reach "
+                             f"(IK residual {info.position_error:.4f} m)")

@@ -134,13 +134,17 @@ def print_json(obj, **kwargs) -> None:
     print(json.dumps(finite(obj), allow_nan=False, **kwargs))
 
 
-def add_trash_options(p: argparse.ArgumentParser) -> None:
+def add_trash_options(p: argparse.ArgumentParser, per_object: bool = False) -> None:
+    """--trash-xy or --trash-rel; `per_object`: repeatable, one per object of --task sort, in order."""
     g = p.add_mutually_exclusive_group()
-    g.add_argument("--trash-xy", nargs=2, type=finite_float, metavar=("X", "Y"),
-                   help="start position of the trash on the table, metres in the robot's base frame")
-    g.add_argument("--trash-rel", nargs=2, type=finite_float, metavar=("A", "B"),
+    each = dict(action="append") if per_object else {}
+    again = "; --task sort: one per object, in --objects' order" if per_object else ""
+    g.add_argument("--trash-xy", nargs=2, type=finite_float, metavar=("X", "Y"), **each,
+                   help="start position of the trash on the table, metres in the robot's base frame" + again)
+    g.add_argument("--trash-rel", nargs=2, type=finite_float, metavar=("A", "B"), **each,
                    help="start position relative to the start region: (0,0) and (1,1) are its corners, "
-                        "values outside [0, 1] lie outside it")
+                        "values outside [0, 1] lie outside it" + (again + " (relative to the [sort] region)"
+                                                                  if per_object else ""))
 
 
 def add_push_style_option(p: argparse.ArgumentParser) -> None:

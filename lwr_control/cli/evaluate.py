@@ -12,13 +12,23 @@ def add(sub) -> None:
     ev = sub.add_parser("eval", help="evaluate a policy over many seeded episodes",
                         description="Run N episodes drawn from --seed (start positions, objects) on both cores "
                                     "and print the success rate, per-episode results, safety counts and timing.")
-    ev.add_argument("--policy", default="teacher", choices=POLICY_CHOICES, help="the policy to evaluate")
+    ev.add_argument("--task", default="sweep", choices=["sweep", "sort"],
+                    help="sweep = one trash object into the dustpan; sort = --objects-per-episode objects drawn from "
+                         "--objects (at least two classes), each swept into its class's collection point "
+                         "(docs/sorting.md); for now with --policy teacher only: the camera-driven policy for sort "
+                         "is not there yet")
+    ev.add_argument("--policy", default="teacher", choices=POLICY_CHOICES,
+                    help="the policy to evaluate (--task sort: teacher, the sort teacher at the true positions)")
     ev.add_argument("--episodes", type=positive_int, default=20, help="number of episodes")
     ev.add_argument("--seed", type=seed_int, default=0, help="seed of the starts, objects and pushes")
-    ev.add_argument("--objects", default=["marker"], type=object_names,
-                    help="comma-separated object names, one drawn per episode (default marker)")
-    ev.add_argument("--region", default="inside", choices=["inside", "outside", "all"],
-                    help="where the starts are drawn: inside the region, in a ring around it, or both")
+    ev.add_argument("--objects", type=object_names,
+                    help="comma-separated object names, one drawn per episode (default marker); --task sort: the "
+                         "pool each episode's objects are drawn from (default: every object of the [sort] classes)")
+    ev.add_argument("--objects-per-episode", type=positive_int, metavar="N",
+                    help="--task sort: objects on the table in each episode, 2-4 (default 3)")
+    ev.add_argument("--region", choices=["inside", "outside", "all"],
+                    help="where the starts are drawn: inside the region (default), in a ring around it, or both; "
+                         "--task sort: always its own [sort] region")
     ev.add_argument("--disturb-rate", type=non_negative_float, default=0.0, metavar="R",
                     help="pushes of the trash per second while the arm approaches it (0.5-3 s; each 3-6 cm in a "
                          "random direction, drawn from the seed); default 0: none")
@@ -51,7 +61,13 @@ def run(args) -> int:
     from ..tools.evaluation import evaluate
     from ..world.trash import trash_spec
 
-    objects = args.objects
+    if args.task == "sort":
+        from .sort import eval_sort_command
+
+        return eval_sort_command(args)
+    if args.objects_per_episode is not None:
+        raise ValueError("--objects-per-episode is for --task sort; --task sweep has one object per episode")
+    objects, args.region = args.objects or ["marker"], args.region or "inside"
     for name in objects:
         trash_spec(name)
     scene = scene_options(args)

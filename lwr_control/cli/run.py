@@ -12,7 +12,8 @@ import numpy as np
 from ..events import Disturbance, Fault
 from . import camera_check
 from .common import (MAX_DURATION_S, POLICY_CHOICES, add_push_style_option, add_scene_options, add_trash_options,
-                     duration_s, parsed_by, print_json, progress_bar, scenery_from_args, seed_int, signals_call)
+                     duration_s, object_names, parsed_by, print_json, progress_bar, scenery_from_args, seed_int,
+                     signals_call)
 
 
 def add(sub) -> None:
@@ -21,16 +22,27 @@ def add(sub) -> None:
     run = sub.add_parser("run", help="run one simulated sweeping episode (video, log, summary)",
                          description="Run one episode in the simulator and write episode.mp4, log.csv and "
                                      "summary.json into --out.")
-    run.add_argument("--policy", default="cnn", choices=POLICY_CHOICES,
-                     help="what shapes the motion: cnn = the thesis' CNN on the camera image (default); "
+    run.add_argument("--task", default="sweep", choices=["sweep", "sort"],
+                     help="sweep = one trash object into the dustpan (the thesis' task); sort = several objects "
+                          "(--objects), each swept into its class's collection point (docs/sorting.md); for now "
+                          "with --policy teacher only: the camera-driven policy for sort is not there yet")
+    run.add_argument("--objects", type=object_names, metavar="A,B,...",
+                     help="--task sort: the objects on the table, comma-separated (1 to 4, each once, each of a "
+                          "[sort] class: paper = paper_ball, cardboard; rest = bottle_cap, sponge, marker); their "
+                          "starts are drawn from --seed unless given by --trash-rel/--trash-xy")
+    run.add_argument("--policy", choices=POLICY_CHOICES,
+                     help="what shapes the motion: cnn = the thesis' CNN on the camera image (default for "
+                          "--task sweep); "
                           "convrnn = the thesis' first network (CONVRNN, Fig. 2.6) on the camera image; "
                           "teacher = the GMR teacher fed with the true trash position; demo = the scripted "
-                          "demonstration for the true start; straight = zero forcing (the straight line H -> G)")
+                          "demonstration for the true start; straight = zero forcing (the straight line H -> G). --task sort: "
+                          "teacher only (its default: the sort teacher at the true positions and classes)")
     run.add_argument("--weights", type=Path, help="cnn or convrnn weights (default: the policy's model shipped "
                                                   "for --object: cnn marker or real-objects, convrnn marker)")
     run.add_argument("--teacher", type=Path, help="teacher file (default: the one shipped in the package)")
-    run.add_argument("--object", default="marker", help="trash object: marker, sponge, paper_ball, bottle_cap, cardboard")
-    add_trash_options(run)
+    run.add_argument("--object", help="--task sweep: the trash object: marker (default), sponge, paper_ball, "
+                                      "bottle_cap, cardboard")
+    add_trash_options(run, per_object=True)
     add_scene_options(run, allow_random=False)
     run.add_argument("--seed", type=seed_int, default=0, help="seed of every random choice (default 0)")
     run.add_argument("--out", type=Path, help="output folder (default runs/<timestamp>/)")
@@ -42,9 +54,10 @@ def add(sub) -> None:
                           "the teacher's, the safety gate's status and stops; needs the extra 'viewer'")
     run.add_argument("--config", type=Path, help="TOML file with an [episode] table (see lwr_control/config.py)")
     run.add_argument("--duration", type=duration_s, help="simulated seconds (default 10)")
-    run.add_argument("--disturb", action="append", default=[], metavar="T:DX:DY",
+    run.add_argument("--disturb", action="append", default=[], metavar="T:DX:DY[:OBJECT]",
                      type=parsed_by(Disturbance.parse),
-                     help="move the trash by DX, DY metres at T seconds, like a person's hand (repeatable)")
+                     help="move the trash by DX, DY metres at T seconds, like a person's hand (repeatable); "
+                          "--task sort: the OBJECT named, else the one being swept at T")
     add_push_style_option(run)
     run.add_argument("--fault", action="append", default=[], metavar="KIND@T", type=parsed_by(Fault.parse),
                      help="inject a fault at T seconds: camera-freeze, perception-nan, perception-crash, "
@@ -73,6 +86,11 @@ def run(args) -> int:
     from ..episode.rerun_log import rerun_recording
     from ..episode.task import trash_start
 
+    if args.task == "sort":
+        from .sort import run_sort_command
+
+        return run_sort_command(args)
+    args.object, args.policy = _sweep_options(args)
     config = (SweepConfig.from_toml(args.config, duration=args.duration) if args.config
               else SweepConfig(**({"duration": args.duration} if args.duration is not None else {})))
     if config.duration > MAX_DURATION_S:
@@ -80,10 +98,11 @@ def run(args) -> int:
                          f"got {config.duration:g}")
     if args.no_video:
         config = replace(config, video=False)
-    start = trash_start(config.scene, np.random.default_rng(args.seed), trash_xy=args.trash_xy, trash_rel=args.trash_rel)
+    start = trash_start(config.scene, np.random.default_rng(args.seed), trash_xy=args.trash_xy and args.trash_xy[0],
+                        trash_rel=args.trash_rel and args.trash_rel[0])
     out = args.out or Path("runs") / datetime.now().strftime("%Y%m%d-%H%M%S")
     disturbances, faults = args.disturb, args.fault
-    _check_event_times(config, disturbances, faults)
+    check_event_times(config, disturbances, faults)
     trash_spec(args.object)  # an unknown object is named before its weights are looked for
     _check_rerun_file(args.rerun, args.overwrite)
     scenery = scenery_from_args(args, config.scene, args.seed)
@@ -123,7 +142,21 @@ def run(args) -> int:
     return 0
 
 
-def _check_event_times(config, disturbances, faults) -> None:
+def _sweep_options(args) -> tuple[str, str]:
+    """The object and policy of --task sweep (defaults: marker, cnn), its options of --task sort refused."""
+    if args.objects is not None:
+        raise ValueError("--objects is for --task sort; --task sweep takes one --object")
+    for option, given in (("--trash-xy", args.trash_xy), ("--trash-rel", args.trash_rel)):
+        if given and len(given) > 1:
+            raise ValueError(f"{option}: --task sweep takes one start, got {len(given)}")
+    targets = [d for d in args.disturb if d.target is not None]
+    if targets:
+        raise ValueError(f"--disturb {targets[0].t:g}:{targets[0].dx:g}:{targets[0].dy:g}:{targets[0].target}: "
+                         "OBJECT is for --task sort; --task sweep moves its one trash object")
+    return args.object or "marker", args.policy or "cnn"
+
+
+def check_event_times(config, disturbances, faults) -> None:
     """A push or fault after the episode's last tick is a mistake, named before anything runs."""
     from ..events import after_end
 

@@ -8,6 +8,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ..config import SweepConfig
 from ..episode.hooks import EXTRA_COLUMNS, Faults, Recording
 from ..episode.plots import plot_forcing
 from ..episode.recorder import EpisodeRecorder
@@ -54,19 +55,31 @@ def check_sort_policy(policy: str) -> None:
                          "true positions) for now; its camera-driven policy is not there yet")
 
 
+def sort_config(config: SweepConfig, n_objects: int) -> SweepConfig:
+    """The episode's configuration: `time_per_object` for each object."""
+    return replace(config, duration=n_objects * config.sort.time_per_object)
+
+
+def check_inputs(stack: Stack, names, starts, disturbances=()) -> tuple[tuple, np.ndarray, SortPushes]:
+    """The objects, their starts and the pushes, checked (a ValueError names what is wrong), and
+    every collection point and the start region within the arm's reach."""
+    sort = stack.config.sort
+    names = check_objects(sort, names)
+    starts = check_starts(sort, stack.layout, names, starts)
+    check_reach(stack.ik, stack.layout, sort)
+    return names, starts, SortPushes(disturbances, names, stack.config.control_dt)
+
+
 def run_sort(stack: Stack, names, starts, *, policy: str = "teacher", out_dir: str | Path | None = None,
              progress=None, disturbances=(), faults=(), scenery: Scenery | None = None, meta: dict | None = None,
-             hooks=()) -> dict:
+             realtime: bool = False, hooks=()) -> dict:
     """One sort episode of the objects `names` starting at `starts` (n, 2); with `out_dir`, its video,
     log, forcing plot and summary.json (`meta` joins the summary). Bad input is a ValueError before
     anything is written."""
     check_sort_policy(policy)
     sort = stack.config.sort
-    names = check_objects(sort, names)
-    starts = check_starts(sort, stack.layout, names, starts)
-    check_reach(stack.ik, stack.layout, sort)
-    config = replace(stack.config, duration=len(names) * sort.time_per_object)
-    pushes = SortPushes(disturbances, names, config.control_dt)
+    names, starts, pushes = check_inputs(stack, names, starts, disturbances)
+    config = sort_config(stack.config, len(names))
     world = SortWorld(names, {c.name: pan_layout(stack.layout, c) for c in sort.classes}, stack.layout,
                       timestep=config.physics_dt, control_dt=config.control_dt, scenery=scenery or Scenery())
     teacher = SortTeacher(config)
@@ -75,7 +88,7 @@ def run_sort(stack: Stack, names, starts, *, policy: str = "teacher", out_dir: s
     usual = [Faults(tuple(faults), config.control_dt), pushes, *([Recording(recorder)] if recorder else [])]
     try:
         episode = Episode(world, stack.ik, stack.arm_gate(), SortTeacherForcing(teacher, sort), config, stack.q_home,
-                          SortTask(sort, stack.layout, names, starts, teacher.duration), [*usual, *hooks])
+                          SortTask(sort, stack.layout, names, starts, teacher.duration), [*usual, *hooks], realtime)
         summary = episode.run(progress)
     finally:
         stack.disarm_gate()

@@ -1,0 +1,131 @@
+"""`lwr run --task sort` and `lwr eval --task sort`: the sort task's episodes (lwr_control/sort/).
+
+For now the policy is the sort teacher at the true positions and classes (an oracle); the options
+that only the sweeping task has yet (camera-driven policies and their files, the perception server,
+the hand, the Rerun recording, distractors, the evaluation's folder and scale-out) are refused
+with one line.
+"""
+from __future__ import annotations
+
+import signal
+from dataclasses import replace
+from datetime import datetime
+from pathlib import Path
+
+import numpy as np
+
+from .common import command_line, print_json, progress_bar, scenery_from_args
+
+NOT_YET = "is not there yet for --task sort"
+
+
+def _refuse(given: dict) -> None:
+    """One line for the first option given that --task sort does not take."""
+    for option, value in given.items():
+        if value:
+            raise ValueError(f"{option} {NOT_YET}")
+
+
+def _starts(args, sort, names) -> np.ndarray:
+    """One start per object: --trash-xy in metres, --trash-rel relative to the sort region, or drawn from --seed."""
+    from ..sort.episodes import draw_starts, region_point
+
+    given = args.trash_xy or ([region_point(sort, *ab) for ab in args.trash_rel] if args.trash_rel else None)
+    if given is None:
+        return draw_starts(np.random.default_rng(args.seed), sort, len(names))
+    option = "--trash-xy" if args.trash_xy else "--trash-rel"
+    if len(given) != len(names):
+        raise ValueError(f"{option}: give one per object ({len(names)} for --objects {','.join(names)}), "
+                         f"got {len(given)}")
+    return np.asarray(given, dtype=float)
+
+
+def run_sort_command(args) -> int:
+    from perception.outputs import prepare_folder
+    from safety import StopServer
+
+    from ..config import SweepConfig
+    from ..episode import Stack
+    from ..episode.recorder import OUTPUTS
+    from ..sort.runner import check_inputs, check_sort_policy, run_sort, sort_config
+    from .common import signals_call
+    from .run import check_event_times
+
+    policy = args.policy or "teacher"
+    check_sort_policy(policy)
+    _refuse({"--object": args.object, "--weights": args.weights, "--teacher": args.teacher,
+             "--duration (the [sort] table's time_per_object sets it)": args.duration is not None,
+             "--push-style hand": args.push_style == "hand", "--rerun": args.rerun,
+             "--remote-perception": args.remote_perception, "--distractors": args.distractors})
+    if args.objects is None:
+        raise ValueError("--task sort needs --objects A,B,... (e.g. --objects paper_ball,bottle_cap,sponge)")
+    config = SweepConfig.from_toml(args.config) if args.config else SweepConfig()
+    config = replace(config, video=False) if args.no_video else config
+    stack = Stack(config)
+    try:
+        names, starts, _ = check_inputs(stack, args.objects, _starts(args, config.sort, args.objects), args.disturb)
+        episode_config = sort_config(config, len(names))
+        check_event_times(episode_config, args.disturb, args.fault)
+        scenery = scenery_from_args(args, config.scene, args.seed)
+        out = args.out or Path("runs") / datetime.now().strftime("%Y%m%d-%H%M%S")
+        prepare_folder(out, OUTPUTS, args.overwrite, "run")
+        bar, progress = progress_bar(episode_config.n_ticks, "sort", "tick", args.json, every=250)
+
+        def on_signal(signum, frame):  # a controlled stop, a complete log, then exit
+            stack.stop(f"signal {signal.Signals(signum).name}")
+
+        try:
+            with signals_call(on_signal), StopServer(on_stop=stack.stop):
+                summary = run_sort(stack, names, starts, policy=policy, out_dir=out, progress=progress,
+                                   disturbances=args.disturb, faults=args.fault, scenery=scenery,
+                                   meta={"seed": args.seed}, realtime=args.realtime)
+        finally:
+            bar.close()
+    finally:
+        stack.close()
+    if args.json:
+        print_json(summary)
+    else:
+        each = ", ".join(f"{o['name']} {o['outcome']}" for o in summary["objects"])
+        stopped = f"; controlled stop: {summary['stop_reason']}" if summary["stop_reason"] else ""
+        print(f"{policy} policy, sort: {summary['objects_sorted']}/{len(names)} objects sorted ({each}){stopped}; "
+              f"outputs in {out}/")
+    return 0
+
+
+def eval_sort_command(args) -> int:
+    from ..config import SweepConfig
+    from ..sort.evaluation import evaluate_sort
+    from ..tools.shards import WHOLE
+
+    _refuse({"--region": args.region, "--disturb-rate": args.disturb_rate, "--push-style hand": args.push_style == "hand",
+             "--teacher": args.teacher, "--weights": args.weights, "--plot": args.plot, "--out": args.out,
+             "--resume": args.resume, "--overwrite": args.overwrite, "--shard": args.shard != WHOLE,
+             "--backend ray": args.backend != "local", "--address": args.address, "--scene-seed": args.scene_seed != 0,
+             "--table-texture": args.table_texture, "--camera-offset": args.camera_offset,
+             "--distractors": args.distractors})
+    config = SweepConfig(video=False)
+    pool = args.objects or list(config.sort.members)
+    bars = []
+
+    def progress(k, n):
+        if not bars:
+            bars.append(progress_bar(n, f"eval sort {args.policy}", "episode", args.json))
+        bars[0][1](k, n)
+
+    try:
+        result = evaluate_sort(args.episodes, args.seed, pool, args.objects_per_episode or 3, args.policy, config,
+                               workers=args.workers, progress=progress)
+    finally:
+        for bar, _ in bars:
+            bar.close()
+    result["command"] = command_line()
+    if args.json:
+        print_json(result)
+    else:
+        s, t = result["safety"], result["time_per_object_s"]["max"]
+        slowest = f"at most {t:.1f} s per sorted object" if t is not None else "no object sorted"
+        print(f"sort, {args.policy}: {100 * result['all_sorted_rate']:.1f} % of {args.episodes} episodes all sorted, "
+              f"{100 * result['object_sorted_rate']:.1f} % of objects; {slowest}; "
+              f"safety violations {s['violations']}, stops {s['stops']}; {result['timing']['wall_time_s']:.0f} s")
+    return 0

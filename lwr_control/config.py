@@ -119,6 +119,7 @@ class SweepConfig:
             if not all(math.isfinite(v) and abs(v) <= MAX_TABLE_M for v in getattr(self.scene, name)):
                 raise ValueError(f"config field 'scene.{name}' must lie within {MAX_TABLE_M} m of the base: the "
                                  "table bounds the workspace box")
+        check_sort_scene(self.sort, self.scene)
 
     @property
     def control_rate(self) -> int:

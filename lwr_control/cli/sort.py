@@ -47,6 +47,7 @@ def run_sort_command(args) -> int:
     from ..config import SweepConfig
     from ..episode import Stack
     from ..episode.recorder import OUTPUTS
+    from ..sort.episodes import check_objects
     from ..sort.runner import check_inputs, check_sort_policy, run_sort, sort_config
     from .common import signals_call
     from .run import check_event_times
@@ -63,7 +64,8 @@ def run_sort_command(args) -> int:
     config = replace(config, video=False) if args.no_video else config
     stack = Stack(config)
     try:
-        names, starts, _ = check_inputs(stack, args.objects, _starts(args, config.sort, args.objects), args.disturb)
+        names = check_objects(config.sort, args.objects)
+        names, starts, _ = check_inputs(stack, names, _starts(args, config.sort, names), args.disturb)
         episode_config = sort_config(config, len(names))
         check_event_times(episode_config, args.disturb, args.fault)
         scenery = scenery_from_args(args, config.scene, args.seed)

@@ -1,0 +1,162 @@
+"""The sort task's inputs: its [sort] table, the objects and starts of an episode, the next-object rule,
+and the command line's answer to bad input (one line, exit 2, nothing written)."""
+import math
+
+import numpy as np
+import pytest
+
+from lwr_control.cli import main
+from lwr_control.config import SweepConfig
+from lwr_control.sort.config import DEFAULT_CLASSES, SortClass, SortConfig, pan_corners, pan_layout
+from lwr_control.sort.episodes import check_objects, check_starts, draw_episodes, draw_starts
+from lwr_control.sort.planner import OnTable, at_risk, next_object
+from lwr_control.sort.task import check_reach
+from lwr_control.world import Layout
+
+PAPER, REST = DEFAULT_CLASSES
+
+
+def _rest(**fields) -> dict:
+    """The default 'rest' class as a TOML table, with some fields changed."""
+    return {"name": "rest", "members": ["marker"], "center": [0.15, 0.58], "heading": 2.138, **fields}
+
+
+def test_the_default_classes_and_pans():
+    sort = SweepConfig().sort
+    assert [c.name for c in sort.classes] == ["paper", "rest"]
+    assert sort.class_of("cardboard").name == "paper" and sort.class_of("sponge").name == "rest"
+    layout = Layout()
+    for c in sort.classes:
+        pan = pan_layout(layout, c)
+        assert pan.in_dustpan(*c.center) and all(layout.on_table(*p) for p in pan_corners(pan))
+        # the opening faces the start region: its centre lies on the way in, before the pan
+        to_region = np.mean([sort.region_min, sort.region_max], axis=0) - np.array(c.center)
+        heading = np.array([math.cos(c.heading), math.sin(c.heading)])
+        assert to_region @ heading / np.linalg.norm(to_region) < -0.95
+
+
+@pytest.mark.parametrize("sort, message", [
+    (dict(classes=(PAPER,)), "at least two classes"),
+    (dict(classes=(PAPER, _rest(members=["banana"]))), "unknown object 'banana'"),
+    (dict(classes=(PAPER, _rest(members=["cardboard"]))), "in both 'paper' and 'rest'"),
+    (dict(classes=(PAPER, _rest(name="paper"))), "'paper' is given twice"),
+    (dict(classes=(PAPER, {"name": "rest", "members": ["marker"]})), "exactly the fields"),
+    (dict(classes=(PAPER, _rest(center=[0.15, math.nan]))), "'center'"),
+    (dict(classes=(PAPER, _rest(heading="up"))), "'heading'"),
+    (dict(max_objects=7), "'sort.max_objects'"),
+    (dict(approach_lift=0.02), "'sort.approach_lift'"),
+    (dict(min_spacing=0.0), "'sort.min_spacing'"),
+    (dict(region_min=(0.7, 0.0), region_max=(0.6, 0.1)), "'sort.region_min'"),
+])
+def test_a_bad_sort_table_names_its_field(sort, message):
+    with pytest.raises(ValueError, match=message.replace("(", r"\(").replace(")", r"\)")):
+        SweepConfig(sort=SortConfig(**sort))
+
+
+@pytest.mark.parametrize("rest, message", [
+    (SortClass("rest", ("marker",), (0.52, 0.0), 2.1), "overlaps the start region"),
+    (SortClass("rest", ("marker",), (0.4, -0.4), 2.1), "collection points of 'paper' and 'rest' overlap"),
+    (SortClass("rest", ("marker",), (0.5, 0.74), 2.1), "does not lie on the table"),
+    (SortClass("rest", ("marker",), (0.37, 0.45), 2.1), "under the blade at H"),
+])
+def test_collection_points_are_checked_against_the_scene(rest, message):
+    with pytest.raises(ValueError, match=message):
+        SweepConfig(sort=SortConfig(classes=(PAPER, rest)))
+
+
+def test_the_sort_table_reads_from_toml(tmp_path):
+    path = tmp_path / "sort.toml"
+    path.write_text("[sort]\nmin_spacing = 0.13\n[[sort.classes]]\nname = 'paper'\nmembers = ['paper_ball']\n"
+                    "center = [0.37, -0.45]\nheading = -1.95\n[[sort.classes]]\nname = 'rest'\n"
+                    "members = ['marker', 'sponge']\ncenter = [0.15, 0.58]\nheading = 2.14\n")
+    sort = SweepConfig.from_toml(path).sort
+    assert sort.min_spacing == 0.13 and sort.class_of("sponge").center == (0.15, 0.58)
+    path.write_text("[sort]\nclasses = [{name = 'paper', members = ['paper_ball'], center = [0.37, -0.45], "
+                    "heading = -1.95}]\n")
+    with pytest.raises(ValueError, match=f"config file {path}: .*at least two classes"):
+        SweepConfig.from_toml(path)
+
+
+def test_a_collection_point_out_of_reach_is_refused(lwr_ik):
+    check_reach(lwr_ik, Layout(), SortConfig())
+    far = SortConfig(classes=(PAPER, SortClass("rest", ("marker",), (0.9, 0.5), 2.6)))
+    with pytest.raises(ValueError, match="collection point of 'rest' .* out of the arm's reach"):
+        check_reach(lwr_ik, Layout(), far)
+
+
+def test_objects_and_starts_are_checked():
+    sort, layout = SortConfig(), Layout()
+    assert check_objects(sort, ["marker", "cardboard"]) == ("marker", "cardboard")
+    for names, message in ((["marker", "marker"], "marker given twice"), (["banana"], "unknown object"),
+                           (list(sort.members), "5 objects; 1 to 4 fit")):
+        with pytest.raises(ValueError, match=message):
+            check_objects(sort, names)
+    with pytest.raises(ValueError, match="marker and sponge are at the same place"):
+        check_starts(sort, layout, ["marker", "sponge"], [(0.5, 0.0), (0.52, 0.01)])
+    with pytest.raises(ValueError, match="starts in the collection point of 'paper'"):
+        check_starts(sort, layout, ["marker"], [PAPER.center])
+    with pytest.raises(ValueError, match="off the table"):
+        check_starts(sort, layout, ["marker"], [(1.2, 0.0)])
+
+
+def test_drawn_episodes_repeat_with_the_seed_and_keep_their_rules():
+    sort = SortConfig()
+    a, b = draw_episodes(10, 4, sort, sort.members, 3), draw_episodes(10, 4, sort, sort.members, 3)
+    assert all(na == nb and np.array_equal(sa, sb) for (na, sa), (nb, sb) in zip(a, b))
+    for names, starts in a:
+        assert len(set(names)) == 3 and len({sort.class_of(n).name for n in names}) == 2
+        assert min(np.hypot(*(starts[i] - starts[j])) for i in range(3) for j in range(i + 1, 3)) >= sort.min_spacing
+        assert np.all((starts >= sort.region_min) & (starts <= sort.region_max))
+    with pytest.raises(ValueError, match="do not fit in the sort region"):
+        draw_starts(np.random.default_rng(0), SortConfig(min_spacing=0.5), 3)
+    with pytest.raises(ValueError, match="of one class"):
+        draw_episodes(1, 0, sort, ["marker", "sponge"], 2)
+
+
+def test_the_next_object_is_the_one_that_pushes_no_other_into_the_wrong_pan():
+    goal_paper, goal_rest = (0.37, -0.43), (0.16, 0.56)
+    paper = OnTable(0, (0.50, 0.05), 0.03, goal_paper)  # the rest object lies on its way to the -y pan
+    rest = OnTable(1, (0.47, -0.05), 0.03, goal_rest)   # the paper object on its way to the +y pan
+    clear = OnTable(2, (0.62, -0.08), 0.03, goal_paper)  # nothing lies on its way
+    objects = [paper, rest, clear]
+    assert [at_risk(o, objects, 0.09) for o in objects] == [(1, 0), (2, 0), (0, 0)]
+    assert next_object((0.45, 0.05), objects, 0.09) == 2  # although the others lie nearer the tool
+    # an object of the pan's own class on the way is a lesser risk: it belongs there
+    assert at_risk(paper, [paper, OnTable(1, (0.47, -0.05), 0.03, goal_paper)], 0.09) == (0, 1)
+    # equal risk: the shortest way
+    near, far = OnTable(0, (0.45, 0.0), 0.03, goal_paper), OnTable(1, (0.62, 0.0), 0.03, goal_paper)
+    assert next_object((0.40, 0.30), [far, near], 0.09) == 0
+    assert next_object((0.45, 0.0), [], 0.09) is None
+
+
+def _main(argv, capsys):
+    try:
+        rc = main(argv)
+    except SystemExit as exc:  # argparse's own errors
+        rc = exc.code
+    return rc, capsys.readouterr().err
+
+
+@pytest.mark.parametrize("argv, message", [
+    (["run", "--task", "sort", "--objects", "paper_ball,sponge", "--policy", "cnn"], "its camera-driven policy is not there yet"),
+    (["run", "--task", "sort", "--objects", "paper_ball,banana"], "unknown object 'banana'"),
+    (["run", "--task", "sort", "--objects", "paper_ball,cardboard,marker,sponge,bottle_cap"], "fit on the table"),
+    (["run", "--task", "sort", "--objects", "paper_ball,sponge", "--trash-rel", "0.5", "0.5", "--trash-rel", "0.5",
+      "0.52"], "are at the same place"),
+    (["run", "--task", "sort", "--objects", "paper_ball,sponge", "--trash-rel", "0.5", "0.5"], "one per object"),
+    (["run", "--task", "sort", "--objects", "paper_ball,sponge", "--disturb", "1:0.1:0:marker"], "'marker' is not one"),
+    (["run", "--task", "sort", "--objects", "paper_ball", "--disturb", "99:0.1:0"], "after the episode's last"),
+    (["run", "--task", "sort"], "needs --objects"),
+    (["run", "--objects", "paper_ball,sponge"], "--objects is for --task sort"),
+    (["run", "--disturb", "1:0.1:0:marker"], "OBJECT is for --task sort"),
+    (["eval", "--task", "sort", "--objects", "marker,sponge"], "of one class"),
+    (["eval", "--task", "sort", "--objects-per-episode", "5"], "--objects-per-episode: 5"),
+    (["eval", "--task", "sort", "--policy", "cnn"], "its camera-driven policy is not there yet"),
+    (["eval", "--task", "sort", "--out", "x"], "--out is not there yet for --task sort"),
+    (["eval", "--objects-per-episode", "3"], "is for --task sort"),
+])
+def test_bad_sort_input_is_one_line_and_exit_2(argv, message, capsys, tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    rc, err = _main(argv, capsys)
+    assert rc == 2 and message in err and len(err.strip().splitlines()) == 1, err
+    assert not any(tmp_path.iterdir())  # nothing written

@@ -1,0 +1,84 @@
+"""The sort task in the simulator: a world of several objects and pans, and whole episodes with the
+oracle (the sort teacher at the true positions), through the IK and the safety gate."""
+import json
+
+import numpy as np
+import pytest
+
+from lwr_control.cli import main
+from lwr_control.config import SweepConfig
+from lwr_control.episode import Stack
+from lwr_control.events import Disturbance, Fault
+from lwr_control.sort.config import pan_layout
+from lwr_control.sort.runner import run_sort
+from lwr_control.sort.task import SortTask
+from lwr_control.world.sort_world import ON_TABLE, SortWorld
+
+
+@pytest.fixture(scope="module")
+def stack():
+    s = Stack(SweepConfig(video=False))
+    yield s
+    s.close()
+
+
+@pytest.fixture(autouse=True)
+def private_stop_button(tmp_path, monkeypatch):
+    monkeypatch.setenv("XDG_RUNTIME_DIR", str(tmp_path))
+
+
+def test_the_world_holds_several_objects_and_judges_where_each_lies(stack):
+    sort, layout = stack.config.sort, stack.layout
+    pans = {c.name: pan_layout(layout, c) for c in sort.classes}
+    world = SortWorld(["paper_ball", "bottle_cap", "sponge"], pans, layout)
+    try:
+        paper, rest = sort.classes
+        world.reset_objects(stack.q_home, [(0.5, 0.0), (0.58, 0.05), paper.center])
+        for _ in range(100):
+            world.step(stack.q_home)
+        assert [world.object_place(i) for i in range(3)] == [ON_TABLE, ON_TABLE, "paper"]
+        world.select(1)
+        assert np.allclose(world.trash_position()[:2], (0.58, 0.05), atol=1e-3)
+        world.move_object(2, *(np.array(rest.center) - paper.center))  # a person carries it to the other pan
+        assert world.object_place(2) == "rest" and world.target == 1
+        with pytest.raises(ValueError, match="at most once"):
+            SortWorld(["marker", "marker"], pans, layout)
+    finally:
+        world.close()
+
+
+def test_the_blade_is_lifted_on_the_way_and_down_before_the_object():
+    sort = SweepConfig().sort
+    task = SortTask(sort, SweepConfig().scene, ["marker"], [(0.5, 0.0)], 8.0)
+    approach = task.timing.approach
+    assert task.lift(0.0) == 0.0 and task.lift(0.5 * approach) == pytest.approx(sort.approach_lift)
+    assert task.lift(0.85 * approach) == pytest.approx(0.0, abs=1e-12)
+    assert task.lift(approach + 1.0) == 0.0  # the push slides at tool_height
+
+
+def test_the_oracle_sorts_three_objects_in_the_default_scene(tmp_path, capsys, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    rc = main(["run", "--task", "sort", "--objects", "paper_ball,bottle_cap,sponge", "--no-video", "--json",
+               "--out", "run"])
+    out = json.loads(capsys.readouterr().out)
+    assert rc == 0
+    assert out == json.loads((tmp_path / "run" / "summary.json").read_text())
+    assert [o["name"] for o in out["objects"]] == ["paper_ball", "bottle_cap", "sponge"]
+    assert all(o["outcome"] == "sorted" and o["class_predicted"] == o["class_true"] for o in out["objects"])
+    assert out["all_sorted"] and out["violations"] == 0 and out["stop_reason"] is None
+    assert len(out["sweeps"]) == 3 and all(t <= 12.0 for t in out["time_per_object_s"])
+
+
+def test_a_stop_stops_the_whole_task(stack):
+    s = run_sort(stack, ["paper_ball", "marker"], [(0.45, 0.0), (0.6, 0.03)], faults=[Fault("stop-button", 2.0)])
+    assert "stop button" in s["stop_reason"] and s["violations"] == 0
+    assert len(s["sweeps"]) == 1 and s["sim_time_s"] < 3.0   # no sweep after the stop, ended at standstill
+    assert [o["outcome"] for o in s["objects"]] == ["on_table", "on_table"]
+    assert s["objects"][1]["class_predicted"] is None      # never swept
+
+
+def test_the_plan_follows_an_object_moved_on_the_way(stack):
+    # 12 cm across the way to the pan: a sweep planned for the start misses it (seen: it stays on the table)
+    s = run_sort(stack, ["cardboard"], [(0.5, 0.0)], disturbances=[Disturbance(1.0, 0.12, -0.03, "cardboard")])
+    assert s["objects"][0]["outcome"] == "sorted" and s["violations"] == 0
+    assert s["disturbances"] == [[1.0, 0.12, -0.03, "cardboard"]]

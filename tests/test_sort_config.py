@@ -9,7 +9,8 @@ from lwr_control.cli import main
 from lwr_control.config import SweepConfig
 from lwr_control.sort.config import DEFAULT_CLASSES, SortClass, SortConfig, pan_corners, pan_layout
 from lwr_control.sort.episodes import check_objects, check_starts, draw_episodes, draw_starts
-from lwr_control.sort.planner import OnTable, at_risk, next_object
+from lwr_control.sort.aside import push_aside
+from lwr_control.sort.planner import OnTable, at_risk, next_object, touched
 from lwr_control.sort.task import check_reach
 from lwr_control.world import Layout
 
@@ -57,7 +58,7 @@ def test_a_bad_sort_table_names_its_field(sort, message):
     (SortClass("rest", ("marker",), (0.52, 0.0), 2.1), "overlaps the start region"),
     (SortClass("rest", ("marker",), (0.4, -0.4), 2.1), "collection points of 'paper' and 'rest' overlap"),
     (SortClass("rest", ("marker",), (0.5, 0.74), 2.1), "does not lie on the table"),
-    (SortClass("rest", ("marker",), (0.37, 0.45), 2.1), "under the blade at H"),
+    (SortClass("rest", ("marker",), (0.75, 0.22), 1.75), "under the blade at 'sort.home'"),
 ])
 def test_collection_points_are_checked_against_the_scene(rest, message):
     with pytest.raises(ValueError, match=message):
@@ -114,19 +115,35 @@ def test_drawn_episodes_repeat_with_the_seed_and_keep_their_rules():
 
 
 def test_the_next_object_is_the_one_that_pushes_no_other_into_the_wrong_pan():
-    goal_paper, goal_rest = (0.37, -0.43), (0.16, 0.56)
+    goal_paper, goal_rest = (0.45, -0.36), (0.45, 0.36)
     paper = OnTable(0, (0.50, 0.05), 0.03, goal_paper)  # the rest object lies on its way to the -y pan
-    rest = OnTable(1, (0.47, -0.05), 0.03, goal_rest)   # the paper object on its way to the +y pan
-    clear = OnTable(2, (0.62, -0.08), 0.03, goal_paper)  # nothing lies on its way
+    rest = OnTable(1, (0.49, -0.06), 0.03, goal_rest)   # the paper object on its way to the +y pan
+    clear = OnTable(2, (0.64, -0.08), 0.03, goal_paper)  # nothing lies on its way
     objects = [paper, rest, clear]
-    assert [at_risk(o, objects, 0.09) for o in objects] == [(1, 0), (2, 0), (0, 0)]
-    assert next_object((0.45, 0.05), objects, 0.09) == 2  # although the others lie nearer the tool
+    assert [at_risk(o, objects, 0.09) for o in objects] == [(1, 0), (1, 0), (0, 0)]
+    assert next_object((0.50, 0.05), objects, 0.09) == 2  # although the others lie nearer the tool
+    assert next_object((0.50, 0.05), objects, 0.09, candidates=[paper, rest]) == 0  # equal risk: nearer
     # an object of the pan's own class on the way is a lesser risk: it belongs there
-    assert at_risk(paper, [paper, OnTable(1, (0.47, -0.05), 0.03, goal_paper)], 0.09) == (0, 1)
-    # equal risk: the shortest way
+    assert at_risk(paper, [paper, OnTable(1, (0.49, -0.06), 0.03, goal_paper)], 0.09) == (0, 1)
+    # no risk: the shortest way
     near, far = OnTable(0, (0.45, 0.0), 0.03, goal_paper), OnTable(1, (0.62, 0.0), 0.03, goal_paper)
-    assert next_object((0.40, 0.30), [far, near], 0.09) == 0
+    assert next_object((0.60, 0.30), [far, near], 0.09) == 1 and next_object((0.45, 0.1), [far, near], 0.09) == 0
     assert next_object((0.45, 0.0), [], 0.09) is None
+
+
+def test_two_objects_in_each_others_way_are_parted_by_a_push_aside():
+    goal_paper, goal_rest = (0.45, -0.36), (0.45, 0.36)
+    paper = OnTable(0, (0.56, 0.053), 0.022, goal_paper)
+    rest = OnTable(1, (0.619, -0.062), 0.028, goal_rest)
+    objects = [paper, rest]
+    assert at_risk(paper, objects, 0.09)[0] == 1 and at_risk(rest, objects, 0.09)[0] == 1
+    index, (x, y, yaw) = push_aside(rest, objects, 0.09, lambda xy, r: True, lambda xy: True)
+    assert index == 0  # the blocker of the rest object's way, the paper ball, moves
+    # where it comes to rest (ahead of the blade's end pose) it is out of the rest object's way
+    moved = OnTable(0, (x + 0.027 * np.cos(yaw), y + 0.027 * np.sin(yaw)), 0.022, goal_paper)
+    assert touched(rest, [moved, rest], 0.09) == []
+    # no spot allowed: no push aside
+    assert push_aside(rest, objects, 0.09, lambda xy, r: False, lambda xy: True) is None
 
 
 def _main(argv, capsys):

@@ -49,11 +49,13 @@ def test_the_world_holds_several_objects_and_judges_where_each_lies(stack):
 
 def test_the_blade_is_lifted_on_the_way_and_down_before_the_object():
     sort = SweepConfig().sort
-    task = SortTask(sort, SweepConfig().scene, ["marker"], [(0.5, 0.0)], 8.0)
-    approach = task.timing.approach
-    assert task.lift(0.0) == 0.0 and task.lift(0.5 * approach) == pytest.approx(sort.approach_lift)
-    assert task.lift(0.85 * approach) == pytest.approx(0.0, abs=1e-12)
-    assert task.lift(approach + 1.0) == 0.0  # the push slides at tool_height
+    task = SortTask(sort, SweepConfig().scene, ["marker"], [(0.5, 0.0)])
+    timing = task.timing
+    lift = lambda tau: task.lift(tau, timing)  # noqa: E731
+    assert lift(0.0) == 0.0 and lift(0.5 * timing.approach) == pytest.approx(sort.approach_lift)
+    assert lift(0.7 * timing.approach) == pytest.approx(sort.approach_lift)  # still over the objects
+    assert lift(0.95 * timing.approach) == pytest.approx(0.0, abs=1e-12)
+    assert lift(timing.approach + 1.0) == 0.0  # the push slides at tool_height
 
 
 def test_the_oracle_sorts_three_objects_in_the_default_scene(tmp_path, capsys, monkeypatch):
@@ -66,7 +68,7 @@ def test_the_oracle_sorts_three_objects_in_the_default_scene(tmp_path, capsys, m
     assert [o["name"] for o in out["objects"]] == ["paper_ball", "bottle_cap", "sponge"]
     assert all(o["outcome"] == "sorted" and o["class_predicted"] == o["class_true"] for o in out["objects"])
     assert out["all_sorted"] and out["violations"] == 0 and out["stop_reason"] is None
-    assert len(out["sweeps"]) == 3 and all(t <= 12.0 for t in out["time_per_object_s"])
+    assert sum(not s["aside"] for s in out["sweeps"]) == 3 and all(t <= 12.0 for t in out["time_per_object_s"])
 
 
 def test_a_stop_stops_the_whole_task(stack):
@@ -74,7 +76,7 @@ def test_a_stop_stops_the_whole_task(stack):
     assert "stop button" in s["stop_reason"] and s["violations"] == 0
     assert len(s["sweeps"]) == 1 and s["sim_time_s"] < 3.0   # no sweep after the stop, ended at standstill
     assert [o["outcome"] for o in s["objects"]] == ["on_table", "on_table"]
-    assert s["objects"][1]["class_predicted"] is None      # never swept
+    assert sum(o["class_predicted"] is None for o in s["objects"]) == 1  # one never swept
 
 
 def test_the_plan_follows_an_object_moved_on_the_way(stack):

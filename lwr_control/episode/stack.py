@@ -164,10 +164,11 @@ class Stack:
                           workspace=WorkspaceCheck(self.ik.position, box), following_error=c.following_error,
                           following_ticks=max(1, round(c.following_time / dt)))
 
-    def arm_gate(self) -> SafetyGate:
-        """A fresh gate at home for the next episode, which the stop button reaches from now on (a
-        press before it stops it at once); the caller calls disarm_gate after the episode."""
-        self._gate = gate = self.gate()
+    def arm_gate(self, q0=None) -> SafetyGate:
+        """A fresh gate with the arm at rest at q0 (None: at home) for the next episode, which the stop
+        button reaches from now on (a press before it stops it at once); the caller calls disarm_gate
+        after the episode."""
+        self._gate = gate = self.gate() if q0 is None else self.gate_at(q0)
         if self._pending_stop is not None:
             gate.stop(self._pending_stop)
             self._pending_stop = None

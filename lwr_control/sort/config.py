@@ -16,7 +16,8 @@ In a TOML file (lwr --config):
     center = [0.37, -0.45]
     heading = -1.9508
 
-What needs the scene (the pans on the table, apart, clear of H and the region) is checked by
+What needs the scene (the pans on the table, apart, clear of the region and of the blade at the
+task's own home pose, `home`) is checked by
 `SweepConfig` (config.py), what needs the arm (every goal within reach) by `check_reach` (task.py).
 """
 from __future__ import annotations
@@ -67,18 +68,24 @@ class SortClass:
         object.__setattr__(self, "heading", float(self.heading))
 
 
-# A pan on either side of the start region, at about the same reach (0.58 m), each opening towards
-# the region's centre: the sweeping task's pan on the -y side, the other beyond H on the +y side.
-# (Both on one side, the way into the farther one passes the nearer one's walls.)
+# A pan on either side of the start region, mirror images of each other, each opening towards the
+# region's centre. Pushes then head nearly along -y or +y, across the narrow region, so objects side
+# by side along x keep out of each other's way, and none passes within 0.42 m of the base, where
+# the blade cannot reach down (a pan at (0.15, 0.58), beyond H, drew pushes from the region's near
+# edge past the base: the IK lost the table and the gate stopped the arm on its following error).
+# With both pans on one side, the way into the farther one passes the nearer one's walls.
 DEFAULT_CLASSES = (
-    SortClass("paper", ("paper_ball", "cardboard"), (0.37, -0.45), -math.pi / 2 - 0.38),
-    SortClass("rest", ("bottle_cap", "sponge", "marker"), (0.15, 0.58), 2.138),
+    SortClass("paper", ("paper_ball", "cardboard"), (0.45, -0.38), -1.753),
+    SortClass("rest", ("bottle_cap", "sponge", "marker"), (0.45, 0.38), 1.753),
 )
 
 
 @dataclass(frozen=True)
 class SortConfig:
     classes: tuple[SortClass, ...] = DEFAULT_CLASSES
+    # where the arm starts (x, y, yaw), the sweeping task's H being where the +y pan lies: past the
+    # region's far edge, the blade along y facing the base, clear of the objects
+    home: tuple[float, float, float] = (0.70, 0.0, math.pi)
     # where the objects start, corner to corner: wide along x and narrow along y, so that objects lie
     # side by side across the pushes (which head to -y or +y), not in each other's way
     region_min: tuple[float, float] = (0.42, -0.08)
@@ -102,10 +109,10 @@ class SortConfig:
                     raise ValueError(f"config field 'sort.classes': object {name!r} is in both {seen[name]!r} "
                                      f"and {c.name!r}")
                 seen[name] = c.name
-        for name in ("region_min", "region_max"):
+        for name, n in (("region_min", 2), ("region_max", 2), ("home", 3)):
             value = tuple(getattr(self, name)) if isinstance(getattr(self, name), (list, tuple)) else ()
-            if len(value) != 2 or not all(_finite(v) for v in value):
-                raise ValueError(f"config field 'sort.{name}' must be two finite numbers (m)")
+            if len(value) != n or not all(_finite(v) for v in value):
+                raise ValueError(f"config field 'sort.{name}' must be {n} finite numbers (m{', rad' if n == 3 else ''})")
             object.__setattr__(self, name, tuple(float(v) for v in value))
         if not all(lo < hi for lo, hi in zip(self.region_min, self.region_max)):
             raise ValueError("config field 'sort.region_min' must lie below 'sort.region_max' in x and y")
@@ -170,6 +177,11 @@ def check_scene(sort: SortConfig, scene: Layout) -> None:
         raise ValueError("config field 'sort.region_min'/'sort.region_max': the start region must lie on the table")
     r = pan_radius(scene)
     lo, hi = np.array(sort.region_min), np.array(sort.region_max)
+    if not scene.on_table(*sort.home[:2]):
+        raise ValueError(f"config field 'sort.home' {sort.home[:2]} must lie on the table")
+    widest = max(spec.footprint_radius() for spec in OBJECTS.values())
+    if _blade_distance(sort.home, lo, hi) < widest + LIFT_CLEARANCE:
+        raise ValueError(f"config field 'sort.home': the blade at {sort.home} reaches over the start region")
     for i, c in enumerate(sort.classes):
         where = f"config field 'sort.classes' ({c.name!r})"
         pan = pan_layout(scene, c)
@@ -178,11 +190,20 @@ def check_scene(sort: SortConfig, scene: Layout) -> None:
         centre = np.array(c.center)
         if np.linalg.norm(centre - np.clip(centre, lo, hi)) < r:
             raise ValueError(f"{where}: the collection point at {c.center} overlaps the start region")
-        if np.linalg.norm(centre - np.array(scene.home[:2])) < r + BLADE_HALF:
-            raise ValueError(f"{where}: the collection point at {c.center} lies under the blade at H {scene.home[:2]}")
+        if _blade_distance(sort.home, centre, centre) < r:
+            raise ValueError(f"{where}: the collection point at {c.center} lies under the blade at 'sort.home'")
         for other in sort.classes[i + 1:]:
             if np.linalg.norm(centre - np.array(other.center)) < 2 * r:
                 raise ValueError(f"{where}: the collection points of {c.name!r} and {other.name!r} overlap")
+
+
+def _blade_distance(pose, lo, hi) -> float:
+    """Distance of the blade at the planar tool pose (x, y, yaw) from the box lo-hi (a point where
+    lo = hi), over points along its length (it runs across the yaw)."""
+    x, y, yaw = pose
+    along = np.array([-math.sin(yaw), math.cos(yaw)])
+    points = np.array([x, y]) + np.linspace(-BLADE_HALF, BLADE_HALF, 9)[:, None] * along
+    return float(np.min(np.linalg.norm(points - np.clip(points, lo, hi), axis=1)))
 
 
 def pan_corners(pan: Layout) -> np.ndarray:

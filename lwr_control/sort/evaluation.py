@@ -55,8 +55,9 @@ def evaluate_sort(episodes: int, seed: int, pool, per_episode: int, policy: str 
 def summarise(results: list[dict], wall: float) -> dict:
     objects = [o for r in results for o in r["objects"]]
     swept = [o for o in objects if o["class_predicted"] is not None]
+    # an object carried into its pan by another's sweep took no sweep of its own (time None)
     sorted_times = [t for r in results for o, t in zip(r["objects"], r["time_per_object_s"])
-                    if o["outcome"] == "sorted"]
+                    if o["outcome"] == "sorted" and t is not None]
     walls = [r["wall_time_s"] for r in results]
     return {
         "all_sorted_rate": sum(r["all_sorted"] for r in results) / len(results),

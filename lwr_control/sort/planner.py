@@ -21,7 +21,7 @@ import numpy as np
 from ..policies.demonstrator import via_point_to
 from .config import BLADE_HALF
 
-CLEARANCE = 0.02  # m kept between the blade's corridor and another object's footprint
+CLEARANCE = 0.01  # m kept between the blade's corridor and another object's footprint
 
 
 @dataclass(frozen=True)
@@ -42,22 +42,30 @@ def segment_distance(p, a, b) -> float:
     return float(np.linalg.norm(p - (a + u * ab)))
 
 
+def touched(obj: OnTable, others: list[OnTable], via_distance: float, goal_xy=None) -> list[OnTable]:
+    """The `others` a push of `obj` from behind it to goal_xy (None: its pan's goal) would touch."""
+    goal_xy = obj.goal_xy if goal_xy is None else goal_xy
+    via, _ = via_point_to(goal_xy, obj.xy, via_distance)
+    return [o for o in others if o.index != obj.index
+            and segment_distance(o.xy, via, goal_xy) < BLADE_HALF + o.radius + CLEARANCE]
+
+
 def at_risk(obj: OnTable, others: list[OnTable], via_distance: float) -> tuple[int, int]:
     """How many of `others` of another goal, and of the same goal, the sweep of `obj` would touch."""
-    via, _ = via_point_to(obj.goal_xy, obj.xy, via_distance)
-    touched = [o for o in others if o.index != obj.index
-               and segment_distance(o.xy, via, obj.goal_xy) < BLADE_HALF + o.radius + CLEARANCE]
-    same = sum(o.goal_xy == obj.goal_xy for o in touched)
-    return len(touched) - same, same
+    near = touched(obj, others, via_distance)
+    same = sum(o.goal_xy == obj.goal_xy for o in near)
+    return len(near) - same, same
 
 
-def next_object(tool_xy, on_table: list[OnTable], via_distance: float) -> int | None:
-    """The index of the object to sweep next (None: none left), by the module's rule."""
-    if not on_table:
+def next_object(tool_xy, on_table: list[OnTable], via_distance: float, candidates=None) -> int | None:
+    """The index of the object to sweep next among `candidates` (None: all on the table), by the
+    module's rule, the others on the table at risk; None: no candidate."""
+    candidates = on_table if candidates is None else candidates
+    if not candidates:
         return None
 
     def cost(obj: OnTable) -> tuple[int, int, float]:
         via, _ = via_point_to(obj.goal_xy, obj.xy, via_distance)
         return (*at_risk(obj, on_table, via_distance), float(np.hypot(*(via - np.asarray(tool_xy, dtype=float)))))
 
-    return min(on_table, key=cost).index
+    return min(candidates, key=cost).index

@@ -19,7 +19,7 @@ from ..world.scenery import Scenery
 from ..world.sort_world import SortWorld
 from .config import pan_layout
 from .episodes import check_objects, check_starts
-from .task import SortTask, check_reach
+from .task import SortTask, check_reach, home_configuration
 from .teacher import SortTeacher, SortTeacherForcing
 
 SORT_POLICIES = ("teacher",)
@@ -87,8 +87,9 @@ def run_sort(stack: Stack, names, starts, *, policy: str = "teacher", out_dir: s
                                                             video=config.video)
     usual = [Faults(tuple(faults), config.control_dt), pushes, *([Recording(recorder)] if recorder else [])]
     try:
-        episode = Episode(world, stack.ik, stack.arm_gate(), SortTeacherForcing(teacher, sort), config, stack.q_home,
-                          SortTask(sort, stack.layout, names, starts, teacher.duration), [*usual, *hooks], realtime)
+        q_home = home_configuration(stack.ik, stack.layout, sort)
+        episode = Episode(world, stack.ik, stack.arm_gate(q_home), SortTeacherForcing(teacher, sort), config, q_home,
+                          SortTask(sort, stack.layout, names, starts), [*usual, *hooks], realtime)
         summary = episode.run(progress)
     finally:
         stack.disarm_gate()

@@ -1,13 +1,15 @@
 """The sort task: what an episode of several objects means, sweep by sweep.
 
-The arm starts at rest at H. At the start of every sweep the task asks the policy for each
+The arm starts at rest at the task's home pose (sort.home). At the start of every sweep the task asks the policy for each
 object's class (the oracle reads it from the configuration: class_predicted is then the true
 class), picks the next object (planner.py: least risk of pushing another, then the shortest
 way) among those still on the table, and restarts the DMP from the commanded tool pose towards
 the goal of that class's collection point; the policy gives the forcing terms (teacher.py). Each
 sweep lasts the teacher's sweep time; then the next begins, until no object is left on the table
-or the next sweep would not end within the episode. An object still on the table after its sweep
-(a miss, or knocked by another sweep) is a candidate again.
+(within the blade's reach) or the next sweep would not end within the episode. An object still on
+the table after its sweep (a miss, or knocked by another sweep) is a candidate again. Where every
+object's way into its pan would carry an object of another class along, that object is first
+pushed aside (aside.py), by a shorter sweep.
 
 On its way to the object the blade is lifted by `approach_lift` over the objects (its bottom at
 tool_height + approach_lift, clearing the tallest of them), and lowered before it reaches the
@@ -27,36 +29,47 @@ import numpy as np
 from ..episode.stepper import Episode, Task
 from ..episode.task import NOMINAL_SEED
 from ..ik import IK, tool_pose
-from ..policies.demonstrator import DemoTiming, min_jerk
+from ..policies.demonstrator import DemoTiming, min_jerk, via_point_to
 from ..world.layout import Layout
 from ..world.sort_world import ON_TABLE, OFF_TABLE
 from ..world.trash import trash_spec
-from .config import SortConfig, pan_layout
-from .planner import OnTable, next_object
+from .aside import push_aside
+from .config import SortConfig, pan_layout, pan_radius
+from .planner import OnTable, at_risk, next_object
+from .teacher import SortTeacher
 
-LIFT_UP, LIFT_DOWN = (0.0, 0.3), (0.55, 0.3)  # (start, length) of the lift and the descent, in approach times
+# (start, length) of the lift and the descent, in approach times: the blade comes down in the last
+# tenth of its way to the via point (min-jerk progress 0.9 to 1), behind the object, so a way that
+# passes over the object (from a pan on its far side) does not come down on it
+LIFT_UP, LIFT_DOWN = (0.0, 0.3), (0.75, 0.2)
+# a push aside (aside.py) is short and needs no turn at its end: a faster demonstration
+ASIDE_TIMING = DemoTiming(approach=2.1, push=1.2, turn=0.2)
+REACH = (0.42, 0.68)  # m from the base where a pushed-aside object may come to rest: its next sweep stays reachable
+VIA_REACH = (0.40, 0.72)  # m from the base a sweep's via point may lie: the blade reaches down there
 
 
 @dataclass
 class Sweep:
-    index: int          # the object's
-    class_name: str     # the collection point it is swept into
+    index: int               # the object's
+    class_name: str | None   # the collection point it is swept into; None: a push aside
     t_start: float
+    duration: float
+    timing: DemoTiming
     t_end: float | None = None
 
 
 class SortTask(Task):
     """Several objects into their classes' collection points, one sweep at a time (see the module).
-    Its policy has the sort interface: object_class(name) and begin_sweep(start, trash_xy, goal, t0)
-    (teacher.py SortTeacherForcing)."""
+    Its policy has the sort interface: object_class(name) and begin_sweep(start, trash_xy, goal, t0,
+    timing) (teacher.py SortTeacherForcing)."""
 
-    def __init__(self, sort: SortConfig, layout: Layout, object_names, starts, sweep_time: float,
-                 timing: DemoTiming = DemoTiming()):
+    def __init__(self, sort: SortConfig, layout: Layout, object_names, starts, timing: DemoTiming = DemoTiming()):
         self.sort, self.layout, self.names = sort, layout, tuple(object_names)
         self.starts = np.asarray(starts, dtype=float)
         self.trash_start = self.starts[0]
-        self.sweep_time, self.timing = sweep_time, timing
-        self.goals = {c.name: np.array(pan_layout(layout, c).goal) for c in sort.classes}
+        self.timing = timing
+        self.pans = {c.name: pan_layout(layout, c) for c in sort.classes}
+        self.goals = {name: np.array(pan.goal) for name, pan in self.pans.items()}
         self.radii = [trash_spec(name).footprint_radius() for name in self.names]
         self.tool_height = layout.tool_height
 
@@ -66,22 +79,22 @@ class SortTask(Task):
         self.predicted: dict[int, str] = {}   # the class each object was swept as, at its first sweep
         self.finished = False
         self.tool_height = self.layout.tool_height
-        self._next(episode, 0.0, np.array(self.layout.home, dtype=float))
+        self._next(episode, 0.0, np.array(self.sort.home, dtype=float))
 
     def before_step(self, episode: Episode, k: int) -> None:
         t = k * episode.config.control_dt
         sweep = self.sweeps[-1] if self.sweeps else None
-        if sweep is not None and sweep.t_end is None and t - sweep.t_start >= self.sweep_time:
+        if sweep is not None and sweep.t_end is None and t - sweep.t_start >= sweep.duration:
             sweep.t_end = t
             if not episode.gate.latched:
                 self._next(episode, t, episode.dmp.x)
         sweep = self.sweeps[-1] if self.sweeps else None
         lifted = sweep is not None and sweep.t_end is None
-        self.tool_height = self.layout.tool_height + (self.lift(t - sweep.t_start) if lifted else 0.0)
+        self.tool_height = self.layout.tool_height + (self.lift(t - sweep.t_start, sweep.timing) if lifted else 0.0)
 
-    def lift(self, tau: float) -> float:
+    def lift(self, tau: float, timing: DemoTiming) -> float:
         """The blade's height over tool_height at tau s into a sweep: up, over the table, down."""
-        a = self.timing.approach
+        a = timing.approach
         up, down = ((tau - start * a) / (length * a) for start, length in (LIFT_UP, LIFT_DOWN))
         return self.sort.approach_lift * float(min_jerk(np.array(up)) - min_jerk(np.array(down)))
 
@@ -92,17 +105,45 @@ class SortTask(Task):
         on_table = [OnTable(i, tuple(positions[i, :2]), self.radii[i],
                             tuple(self.goals[policy.object_class(name)][:2]))
                     for i, name in enumerate(self.names) if world.object_place(i) == ON_TABLE]
-        index = next_object(start[:2], on_table, self.timing.via_distance)
-        if index is None or t + self.sweep_time > episode.config.duration + 1e-9:
+        via = self.timing.via_distance
+        # an object knocked beyond the blade's reach stays where it is: no sweep could start behind it
+        reachable = [o for o in on_table if self._reachable(via_point_to(o.goal_xy, o.xy, via)[0])]
+        index = next_object(start[:2], on_table, via, reachable)
+        plan = None if index is None else self._plan(index, on_table, policy)
+        if plan is None or t + SortTeacher.duration(plan[2]) > episode.config.duration + 1e-9:
             self.finished = True
             return
-        class_name = policy.object_class(self.names[index])
-        self.predicted.setdefault(index, class_name)
+        index, class_name, timing, goal = plan
+        if class_name is not None:
+            self.predicted.setdefault(index, class_name)
         world.select(index)
         episode.seen_xy = world.trash_position()[:2]  # the oracle sees the new object at once
-        goal = policy.begin_sweep(start, episode.seen_xy, self.goals[class_name], t)
-        episode.dmp.reset(np.asarray(start, dtype=float), goal)
-        self.sweeps.append(Sweep(index, class_name, t))
+        g = policy.begin_sweep(start, episode.seen_xy, goal, t, timing)
+        episode.dmp.reset(np.asarray(start, dtype=float), g)
+        self.sweeps.append(Sweep(index, class_name, t, SortTeacher.duration(timing), timing))
+
+    def _plan(self, index: int, on_table: list[OnTable], policy):
+        """(object, class or None, timing, goal pose) of the sweep of the chosen object, or of the push
+        aside that clears its way first (aside.py)."""
+        chosen = next(o for o in on_table if o.index == index)
+        if at_risk(chosen, on_table, self.timing.via_distance)[0]:  # every way carries another class along
+            # clear the chosen object's way, else another's (the chosen one may be the blocker to move)
+            for obj in [chosen, *(o for o in on_table if o is not chosen)]:
+                aside = push_aside(obj, on_table, self.timing.via_distance, self._allowed, self._reachable)
+                if aside is not None:
+                    return aside[0], None, ASIDE_TIMING, np.array(aside[1])
+        class_name = policy.object_class(self.names[index])
+        return index, class_name, self.timing, self.goals[class_name]
+
+    def _reachable(self, xy) -> bool:
+        """Whether a sweep may start behind an object at via point xy: on the table, within VIA_REACH."""
+        return self.layout.on_table(*xy) and VIA_REACH[0] <= np.hypot(*xy) <= VIA_REACH[1]
+
+    def _allowed(self, xy, radius: float) -> bool:
+        """Whether an object may be pushed aside to xy: on the table, off every pan, within REACH."""
+        clear = all(np.hypot(*(np.asarray(xy) - pan.dustpan_center)) > pan_radius(self.layout) + radius
+                    for pan in self.pans.values())
+        return clear and self.layout.on_table(*xy, margin=radius) and REACH[0] <= np.hypot(*xy) <= REACH[1]
 
     def should_terminate(self, episode: Episode) -> bool:
         return self.finished or episode.gate.standstill
@@ -120,23 +161,34 @@ class SortTask(Task):
                             "outcome": outcome, "start": [float(v) for v in self.starts[i]],
                             "final": [float(v) for v in final[:2]]})
             mine = [(s.t_end if s.t_end is not None else end) - s.t_start for s in self.sweeps if s.index == i]
+            # (a push aside counts to the object it moved)
             times.append(float(sum(mine)) if mine else None)
         n_sorted = sum(o["outcome"] == "sorted" for o in objects)
         return {"task": "sort", "objects": objects, "time_per_object_s": times,
-                "sweeps": [{"object": self.names[s.index], "class": s.class_name, "t_start_s": s.t_start,
-                            "t_end_s": s.t_end} for s in self.sweeps],
+                "sweeps": [{"object": self.names[s.index], "class": s.class_name, "aside": s.class_name is None,
+                            "t_start_s": s.t_start, "t_end_s": s.t_end} for s in self.sweeps],
                 "all_sorted": n_sorted == len(objects), "success": n_sorted == len(objects),
                 "objects_sorted": n_sorted}
 
 
+def home_configuration(ik: IK, layout: Layout, sort: SortConfig) -> np.ndarray:
+    """Joint angles that put the tool at the sort task's home pose, as task.home_configuration finds H."""
+    q, info = ik.solve(tool_pose(*sort.home, layout.tool_height), NOMINAL_SEED)
+    if not info.converged:
+        raise ValueError(f"config field 'sort.home' {sort.home} is out of the arm's reach "
+                         f"(IK residual {info.position_error:.4f} m)")
+    return q
+
+
 def check_reach(ik: IK, layout: Layout, sort: SortConfig) -> None:
-    """Every collection point's goal and the start region's corners within the arm's reach, the
-    blade down, as home_configuration finds H (from the nominal elbow-up seed)."""
+    """The home pose, every collection point's goal and the start region's corners within the arm's
+    reach, the blade down, as home_configuration finds H (from the nominal elbow-up seed)."""
+    home_configuration(ik, layout, sort)
     points = [(f"the collection point of {c.name!r} at {c.center}", pan_layout(layout, c).goal)
               for c in sort.classes]
     lo, hi = sort.region_min, sort.region_max
-    points += [(f"the start region's corner ({x:g}, {y:g})", (x, y, layout.home[2]))
-               for x in (lo[0], hi[0]) for y in (lo[1], hi[1])]
+    points += [(f"the start region's corner ({x:g}, {y:g})", (x, y, yaw))
+               for x in (lo[0], hi[0]) for y in (lo[1], hi[1]) for yaw in (c.heading for c in sort.classes)]
     for what, (x, y, yaw) in points:
         _, info = ik.solve(tool_pose(x, y, yaw, layout.tool_height), NOMINAL_SEED)
         if not info.converged:

@@ -30,18 +30,18 @@ REPLAN_M = 0.01  # m an object moves (while the blade approaches it) before its 
 class SortTeacher:
     """F(s | P, T, G): the forcing terms of the demonstrator's sweep from P via T into G."""
 
-    def __init__(self, config: SweepConfig, timing: DemoTiming = DemoTiming()):
-        self.dmp, self.dt, self.timing = make_dmp(config), config.control_dt, timing
+    def __init__(self, config: SweepConfig):
+        self.dmp, self.dt = make_dmp(config), config.control_dt
 
-    @property
-    def duration(self) -> float:
-        """s one sweep lasts: the demonstration's motion and its rest."""
-        return self.timing.motion + SETTLE_S
+    @staticmethod
+    def duration(timing: DemoTiming) -> float:
+        """s a sweep of `timing` lasts: the demonstration's motion and its rest."""
+        return timing.motion + SETTLE_S
 
-    def plan(self, start, trash_xy, goal):
+    def plan(self, start, trash_xy, goal, timing: DemoTiming = DemoTiming()):
         """(F_of_s, g): the forcing terms as a function of the phase, and the DMP goal (the
         demonstration's end, its yaw continuous from the start's)."""
-        t, X = demonstration(start, goal, trash_xy, self.duration, self.dt, self.timing)
+        t, X = demonstration(start, goal, trash_xy, self.duration(timing), self.dt, timing)
         s, F = self.dmp.fit_demo(t, X)
         return interpolate_forcing(s, F), X[-1]
 
@@ -60,19 +60,20 @@ class SortTeacherForcing(Policy):
         """The class the policy sorts an object into: the true one, from the configuration."""
         return self.sort.class_of(object_name).name
 
-    def begin_sweep(self, start, trash_xy, goal, t0: float) -> np.ndarray:
-        """A new sweep at time t0 from the pose `start` via the object at trash_xy into `goal`;
-        returns the DMP goal."""
+    def begin_sweep(self, start, trash_xy, goal, t0: float, timing: DemoTiming = DemoTiming()) -> np.ndarray:
+        """A new sweep at time t0 from the pose `start` via the object at trash_xy into the pose
+        `goal`, timed by `timing`; returns the DMP goal."""
         self._start, self._goal, self._t0 = np.asarray(start, float), np.asarray(goal, float), t0
+        self._timing = timing
         self._trash = np.asarray(trash_xy, dtype=float)[:2].copy()
-        self._F_of_s, g = self.teacher.plan(self._start, self._trash, self._goal)
+        self._F_of_s, g = self.teacher.plan(self._start, self._trash, self._goal, timing)
         return g
 
     def forcing(self, obs: Observation) -> np.ndarray:
         if self._F_of_s is None:
             raise RuntimeError("the sort teacher has no sweep: begin_sweep first")
         moved = np.hypot(*(obs.trash_xy - self._trash)) > REPLAN_M
-        if moved and obs.t - self._t0 < self.teacher.timing.approach:  # the plan follows the object
+        if moved and obs.t - self._t0 < self._timing.approach:  # the plan follows the object
             self._trash = np.asarray(obs.trash_xy, dtype=float).copy()
-            self._F_of_s, _ = self.teacher.plan(self._start, self._trash, self._goal)
+            self._F_of_s, _ = self.teacher.plan(self._start, self._trash, self._goal, self._timing)
         return self._F_of_s(obs.s)

@@ -28,7 +28,8 @@ def add(sub) -> None:
                           "with --policy teacher only: the camera-driven policy for sort is not there yet")
     run.add_argument("--objects", type=object_names, metavar="A,B,...",
                      help="--task sort: the objects on the table, comma-separated (1 to 4, each once, each of a "
-                          "[sort] class: paper = paper_ball, cardboard; rest = bottle_cap, sponge, marker); their "
+                          "[sort] class; by default paper = paper_ball, cardboard; rest = bottle_cap, sponge, "
+                          "marker); their "
                           "starts are drawn from --seed unless given by --trash-rel/--trash-xy")
     run.add_argument("--policy", choices=POLICY_CHOICES,
                      help="what shapes the motion: cnn = the thesis' CNN on the camera image (default for "

@@ -10,6 +10,16 @@
                                     for the thesis' augmentation (a real object pasted onto it)
     DIR/dataset.json                (ours, optional) the settings a generated dataset was made with
 
+The compact format (ours) holds the same motion with the frames as videos (perception/motion_video.py:
+H.264 in RGB, lossless at crf 0), read in order rather than as files:
+
+    DIR/<motion>/frames.mkv         the camera frames; backgrounds.mkv (optional) those without the trash
+    DIR/<motion>/frames.json        frame count, size, fps, codec, crf (0: lossless), backgrounds
+    DIR/<motion>/data.txt, motion.json   as above
+
+A motion folder with a frames.json is read as compact, any other in the thesis' layout, so a
+dataset may mix them; `Motion.image` and `Motion.background` read either.
+
 A motion is written under a temporary name (`.<motion>.partial`) and renamed when complete, so
 an interrupted generation leaves no folder that looks finished. The reader accepts folders
 without the sidecar (a real recording made like the thesis') and names the file and line of
@@ -20,10 +30,12 @@ from __future__ import annotations
 import json
 import os
 import shutil
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
+
+from .motion_video import CODEC as VIDEOS_CODEC, FrameReader, VideoWriter
 
 COLUMNS = (["s"] + [f"q{i}" for i in range(1, 8)] + ["tool_x", "tool_y", "trash_x", "trash_y"]
            + ["F1", "F2", "F3"])
@@ -31,6 +43,9 @@ N_COLUMNS = len(COLUMNS)
 SIDECAR = "motion.json"
 MANIFEST = "dataset.json"   # DIR/dataset.json: the settings a generated dataset was made with
 BACKGROUNDS = "backgrounds"
+FORMATS = ("png", "compact")
+VIDEO_INFO = "frames.json"        # marks a compact motion (its frames are frames.mkv, backgrounds.mkv)
+VIDEOS = {"imgs": "frames.mkv", BACKGROUNDS: "backgrounds.mkv"}
 
 
 class DatasetError(ValueError):
@@ -42,10 +57,16 @@ class Motion:
     path: Path
     data: np.ndarray                 # (N, 15) rows of data.txt
     sidecar: dict | None = None      # motion.json, where present
+    video: dict | None = None        # frames.json of a compact motion, else None
+    _readers: dict = field(default_factory=dict, repr=False, compare=False)
 
     @property
     def name(self) -> str:
         return self.path.name
+
+    @property
+    def format(self) -> str:
+        return "png" if self.video is None else "compact"
 
     def __len__(self) -> int:
         return self.data.shape[0]
@@ -53,17 +74,37 @@ class Motion:
     def image_path(self, index: int) -> Path:
         return self.path / "imgs" / f"{index}.png"
 
+    def frame_name(self, index: int) -> str:
+        """Where frame `index` lies, for messages."""
+        return str(self.image_path(index)) if self.video is None else f"{self.path / VIDEOS['imgs']}, frame {index}"
+
     def image(self, index: int) -> np.ndarray:
         """Frame `index` as HxWx3 RGB uint8."""
-        return _read_png(self.image_path(index))
+        return self._frame("imgs", index)
 
     @property
     def has_backgrounds(self) -> bool:
+        if self.video is not None:
+            return bool(self.video["backgrounds"])
         return (self.path / BACKGROUNDS / "0.png").is_file()
 
     def background(self, index: int) -> np.ndarray:
         """Frame `index` rendered without the trash (simulation only), HxWx3 RGB uint8."""
-        return _read_png(self.path / BACKGROUNDS / f"{index}.png")
+        return self._frame(BACKGROUNDS, index)
+
+    def _frame(self, folder: str, index: int) -> np.ndarray:
+        if self.video is None:
+            return _read_png(self.path / folder / f"{index}.png")
+        if folder not in self._readers:
+            shape = (self.video["height"], self.video["width"], 3)
+            self._readers[folder] = FrameReader(self.path / VIDEOS[folder], shape, self.video["frames"])
+        return self._readers[folder].read(index)
+
+    def close(self) -> None:
+        """Stop the decoders of a compact motion (they start again on the next read)."""
+        for reader in self._readers.values():
+            reader.close()
+        self._readers.clear()
 
     def column(self, name: str) -> np.ndarray:
         return self.data[:, COLUMNS.index(name)]
@@ -112,9 +153,13 @@ def _read_png(path: Path) -> np.ndarray:
 
 
 class MotionWriter:
-    """Write one motion frame by frame; `close()` renames it into place, `abort()` removes it."""
+    """Write one motion frame by frame, in `format` ("png": the thesis' layout; "compact": videos at
+    `crf`, 0 lossless, with `fps` recorded); `close()` renames it into place, `abort()` removes it."""
 
-    def __init__(self, root: str | Path, name: str, png_compression: int = 1):
+    def __init__(self, root: str | Path, name: str, png_compression: int = 1, format: str = "png",
+                 crf: int = 0, fps: float = 30.0):
+        if format not in FORMATS:
+            raise DatasetError(f"unknown dataset format {format!r}; known: {', '.join(FORMATS)}")
         self.root = Path(root)
         self.name = name
         self.final = self.root / name
@@ -123,38 +168,79 @@ class MotionWriter:
         self.tmp = self.root / f".{name}.partial"
         if self.tmp.exists():  # left by an interrupted run: it never became a motion
             shutil.rmtree(self.tmp)
-        (self.tmp / "imgs").mkdir(parents=True)
+        self.tmp.mkdir(parents=True)
+        self.format, self.crf, self.fps = format, crf, fps
         self._data = open(self.tmp / "data.txt", "w")
         self._png = png_compression
-        self.count = 0
+        self._sinks: dict = {}
+        self.count = 0     # data.txt rows
+        self.frames = 0    # frames (with their backgrounds, where given)
 
     def add(self, image: np.ndarray, row, background: np.ndarray | None = None) -> None:
         row = np.asarray(row, dtype=float)
         if row.shape != (N_COLUMNS,):
             raise DatasetError(f"a data.txt row has {N_COLUMNS} values, got {row.shape}")
-        self._write_png("imgs", image)
-        if background is not None:
-            self._write_png(BACKGROUNDS, background)
+        self.add_frame(image, background)
         self._data.write(",".join(f"{v:.9g}" for v in row) + "\n")
         self.count += 1
 
-    def _write_png(self, folder: str, image: np.ndarray) -> None:
-        import cv2
+    def add_frame(self, image: np.ndarray, background: np.ndarray | None = None) -> None:
+        """The next frame without its row (a conversion copies data.txt: `close(texts_from=...)`)."""
+        self._sink("imgs").add(image)
+        if background is not None:
+            self._sink(BACKGROUNDS).add(background)
+        self.frames += 1
 
-        (self.tmp / folder).mkdir(exist_ok=True)
-        cv2.imwrite(str(self.tmp / folder / f"{self.count}.png"), np.ascontiguousarray(image[..., ::-1]),
-                    [cv2.IMWRITE_PNG_COMPRESSION, self._png])
+    def _sink(self, folder: str):
+        if folder not in self._sinks:
+            self._sinks[folder] = (_PngFolder(self.tmp / folder, self._png) if self.format == "png"
+                                   else VideoWriter(self.tmp / VIDEOS[folder], self.fps, self.crf))
+        return self._sinks[folder]
 
-    def close(self, sidecar: dict | None = None) -> Path:
+    def close(self, sidecar: dict | None = None, texts_from: Path | None = None) -> Path:
+        """Finish the motion with `sidecar` as its motion.json, or with the data.txt and motion.json
+        of the motion folder `texts_from` copied byte for byte."""
         self._data.close()
+        for sink in self._sinks.values():
+            sink.close()
+        if texts_from is not None:
+            shutil.copyfile(texts_from / "data.txt", self.tmp / "data.txt")
+            if (texts_from / SIDECAR).is_file():
+                shutil.copyfile(texts_from / SIDECAR, self.tmp / SIDECAR)
         if sidecar is not None:
             (self.tmp / SIDECAR).write_text(json.dumps(sidecar, indent=1) + "\n")
+        if self.format == "compact":
+            video = self._sinks["imgs"] if "imgs" in self._sinks else None
+            height, width = video.shape[:2] if video is not None else (0, 0)
+            info = {"frames": self.frames, "width": width, "height": height, "fps": self.fps,
+                    "codec": VIDEOS_CODEC, "crf": self.crf, "backgrounds": BACKGROUNDS in self._sinks}
+            (self.tmp / VIDEO_INFO).write_text(json.dumps(info, indent=1) + "\n")
         os.replace(self.tmp, self.final)
         return self.final
 
     def abort(self) -> None:
         self._data.close()
+        for sink in self._sinks.values():
+            sink.close()
         shutil.rmtree(self.tmp, ignore_errors=True)
+
+
+class _PngFolder:
+    """Frames as folder/<index>.png."""
+
+    def __init__(self, folder: Path, compression: int):
+        self.folder, self.compression, self.count = folder, compression, 0
+        folder.mkdir(exist_ok=True)
+
+    def add(self, image: np.ndarray) -> None:
+        import cv2
+
+        cv2.imwrite(str(self.folder / f"{self.count}.png"), np.ascontiguousarray(image[..., ::-1]),
+                    [cv2.IMWRITE_PNG_COMPRESSION, self.compression])
+        self.count += 1
+
+    def close(self) -> None:
+        """Nothing to finish: every frame is its own file."""
 
 
 def read_motion(path: str | Path, check_images: bool = True) -> Motion:
@@ -181,14 +267,38 @@ def read_motion(path: str | Path, check_images: bool = True) -> Motion:
     if not rows:
         raise DatasetError(f"{data_file}: no rows")
     data = np.array(rows)
-    if check_images:
+    video = _read_video_info(path, len(rows)) if (path / VIDEO_INFO).is_file() else None
+    if check_images and video is None:
         for i in range(len(rows)):
             if not (path / "imgs" / f"{i}.png").is_file():
                 raise DatasetError(f"{path / 'imgs' / f'{i}.png'}: missing image for line {i + 1} of {data_file}")
     sidecar = None
     if (path / SIDECAR).is_file():
         sidecar = _read_sidecar(path / SIDECAR, len(rows))
-    return Motion(path, data, sidecar)
+    return Motion(path, data, sidecar, video)
+
+
+def _read_video_info(path: Path, n_rows: int) -> dict:
+    """A compact motion's frames.json, checked against its data.txt and its video files."""
+    info_path = path / VIDEO_INFO
+    try:
+        info = json.loads(_read_text(info_path))
+    except json.JSONDecodeError as exc:
+        raise DatasetError(f"{info_path}: not valid JSON ({exc})") from None
+    if not isinstance(info, dict):
+        raise DatasetError(f"{info_path}: not a JSON object")
+    for key in ("frames", "width", "height"):
+        value = info.get(key)
+        if isinstance(value, bool) or not isinstance(value, int) or value < 1:
+            raise DatasetError(f"{info_path}: field '{key}' must be a positive integer, got {value!r}")
+    if info["frames"] != n_rows:
+        raise DatasetError(f"{info_path}: {info['frames']} frames, but data.txt has {n_rows} rows")
+    if not isinstance(info.get("backgrounds"), bool):
+        raise DatasetError(f"{info_path}: field 'backgrounds' must be true or false")
+    for folder in ("imgs", BACKGROUNDS) if info["backgrounds"] else ("imgs",):
+        if not (path / VIDEOS[folder]).is_file():
+            raise DatasetError(f"{path / VIDEOS[folder]}: missing (named by {info_path})")
+    return info
 
 
 def _read_text(path: Path) -> str:

@@ -58,6 +58,7 @@ def plot_feature_maps(predictor: Predictor, prediction, path: Path) -> None:
 
     index = int(prediction.frames[len(prediction.frames) // 2])
     frame = prediction.motion.image(index)
+    prediction.motion.close()
     model = predictor.model
     x = torch.from_numpy(preprocess(frame, predictor.input_size, predictor.cover))[None]
     with torch.no_grad():

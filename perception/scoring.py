@@ -70,6 +70,7 @@ def predict_motion(predictor: Predictor, motion: Motion, frame_stride: int = 1, 
             p, c = predictor.model.position_windowed(torch.from_numpy(batch), predictor.window)
         positions.append(p.numpy().astype(float))
         confidences.append(c.numpy().astype(float))
+    motion.close()
     position = np.concatenate(positions)
     s = motion.s[frames]
     forcing = np.stack([predictor.head(uv, si) for uv, si in zip(position, s)])

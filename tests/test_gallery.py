@@ -133,6 +133,7 @@ def test_the_marker_is_removed_by_its_background_or_by_inpainting(marker_views, 
         data = FrameDataset(read_dataset(_write_marker_set(tmp_path / str(backgrounds), backgrounds, 1, 3)), 96,
                             backgrounds=backgrounds)
         clean = gallery_augmentation(data, TrainConfig(augment="gallery", gallery="g"), [_a_crop()]).backgrounds
+        clean = np.asarray(clean)   # a store of maps (perception/training/frame_store.py)
         for k in range(len(data)):
             table = np.full_like(clean[k], 128)
             marker = _marker_pixels(data.images[k].numpy(), table, data.position[k].numpy())

@@ -1,5 +1,6 @@
-"""`lwr dataset generate`: recorded teacher motions in the thesis' layout; `lwr dataset export` and
-`lwr dataset import`: the same in LeRobot's dataset format (version 3.0) and back."""
+"""`lwr dataset generate`: recorded teacher motions in the thesis' layout or the compact format;
+`lwr dataset convert`: one into the other; `lwr dataset export` and `lwr dataset import`: the same
+in LeRobot's dataset format (version 3.0) and back."""
 from __future__ import annotations
 
 from pathlib import Path
@@ -33,6 +34,9 @@ def add(sub) -> None:
                      help="where the starts are drawn: inside the region, in a ring around it, or both")
     gen.add_argument("--backgrounds", action="store_true",
                      help="also render every frame without the trash (DIR/<motion>/backgrounds/), for augmentation")
+    _add_format(gen, "how the frames are stored: png = the thesis' layout, imgs/<i>.png (about 60 MB a "
+                     "default-scene motion); compact = one H.264 video in RGB a motion, lossless at --crf 0 (about "
+                     "3 MB)")
     add_scene_options(gen, allow_random=True)
     gen.add_argument("--disturb-rate", type=non_negative_float, default=0.0, metavar="R",
                      help="pushes of the trash per second while the arm approaches it, as in lwr eval (the teacher "
@@ -42,7 +46,28 @@ def add(sub) -> None:
     gen.add_argument("--workers", type=positive_int, default=2, help="processes (default 2)")
     add_scale_options(gen, "motion")
     gen.add_argument("--json", action="store_true", help="print one JSON object")
+    conv = ds_sub.add_parser("convert", help="rewrite a dataset in the PNG layout or the compact format",
+                             description="Write the dataset DIR to the new folder OUT with its frames in --format; "
+                                         "data.txt, motion.json and the dataset's files are copied byte for byte. "
+                                         "Every command reading motions (train, score, export, ...) reads both "
+                                         "formats.")
+    conv.add_argument("dir", type=Path, metavar="DIR", help="dataset folder (either format)")
+    conv.add_argument("out", type=Path, metavar="OUT", help="new dataset folder (refused if it exists)")
+    _add_format(conv, "the format written: png = the thesis' layout; compact = one H.264 video in RGB a motion, "
+                      "lossless at --crf 0", required=True)
+    conv.add_argument("--json", action="store_true", help="print one JSON object")
     _add_lerobot(ds_sub)
+
+
+def _add_format(parser, help_text: str, required: bool = False) -> None:
+    from perception.dataset import FORMATS
+
+    parser.add_argument("--format", choices=FORMATS, required=required, default=None if required else "png",
+                        help=help_text)
+    parser.add_argument("--crf", type=crf_int, default=0,
+                        help="with --format compact: x264's constant rate factor in RGB, 0-51; 0 = lossless "
+                             "(frames bit-exact); above 0 lossy, for scenes with image noise, which a lossless "
+                             "video cannot shrink (default 0)")
 
 
 def _add_lerobot(ds_sub) -> None:
@@ -74,6 +99,10 @@ def _add_lerobot(ds_sub) -> None:
 def run(args) -> int:
     if args.dataset_command in ("export", "import"):
         return _run_lerobot(args)
+    if args.crf and args.format != "compact":
+        raise ValueError("--crf is a setting of --format compact")
+    if args.dataset_command == "convert":
+        return _run_convert(args)
     import time
 
     from ..config import SweepConfig
@@ -94,7 +123,7 @@ def run(args) -> int:
                           config=SweepConfig(video=False), workers=args.workers, teacher_path=teacher,
                           progress=progress, overwrite=args.overwrite, scene=scene,
                           disturb_rate=args.disturb_rate, push_style=args.push_style, shard=args.shard,
-                          backend=backend)
+                          backend=backend, format=args.format, crf=args.crf)
     finally:
         bar.close()
     report["wall_time_s"] = time.perf_counter() - t0
@@ -104,6 +133,29 @@ def run(args) -> int:
         died = f", {report['worker_died']} lost with their workers" if report["worker_died"] else ""
         print(f"{report['recorded']} motions recorded ({report['successful']} swept in), {report['kept']} kept{died}, "
               f"{report['frames']} frames, in {report['wall_time_s']:.0f} s: {args.out}/")
+    return 0
+
+
+def _run_convert(args) -> int:
+    from ..tools.dataset_convert import convert_dataset
+
+    bars = []   # made on the first call, after the input was checked, so an error stays one line
+
+    def progress(k, n):
+        if not bars:
+            bars.append(progress_bar(n, f"convert to {args.format}", "motion", args.json))
+        bars[0][1](k, n)
+
+    try:
+        report = convert_dataset(args.dir, args.out, args.format, args.crf, progress)
+    finally:
+        for bar, _ in bars:
+            bar.close()
+    if args.json:
+        print_json(report)
+    else:
+        print(f"{report['motions']} motions, {report['frames']} frames, {report['bytes_in'] / 1e6:.0f} MB -> "
+              f"{report['bytes_out'] / 1e6:.0f} MB ({report['mb_per_motion']:.1f} MB a motion): {args.out}/")
     return 0
 
 

@@ -1,4 +1,5 @@
-"""`lwr dataset generate`: the teacher sweeping in the simulator, recorded in the thesis' layout.
+"""`lwr dataset generate`: the teacher sweeping in the simulator, recorded in the thesis' layout
+(or in the compact format, perception/dataset.py).
 
 With `backgrounds`, every frame is also rendered without the trash (for the thesis' augmentation:
 a real object pasted onto the marker-less scene); it doubles the rendering and the disk.
@@ -26,7 +27,8 @@ from pathlib import Path
 
 import numpy as np
 
-from perception.dataset import MANIFEST, N_COLUMNS, MotionWriter, read_motion
+from perception.dataset import FORMATS, MANIFEST, N_COLUMNS, MotionWriter, read_motion
+from perception.motion_video import coding_options
 from perception.outputs import prepare_folder
 from perception.preprocess import cover_as_dict
 
@@ -89,6 +91,8 @@ class MotionJob:
     scenery: Scenery
     disturbances: tuple[Disturbance, ...] = ()
     push_style: str = "teleport"
+    format: str = "png"
+    crf: int = 0
 
 
 def _record_motion(stack: Stack, job: MotionJob) -> dict:
@@ -97,7 +101,7 @@ def _record_motion(stack: Stack, job: MotionJob) -> dict:
         return {"motion": name, "skipped": True}
     maybe_kill(job.index)
     world = stack.world(job.object_name, job.scenery)
-    writer = MotionWriter(job.out, name)
+    writer = MotionWriter(job.out, name, format=job.format, crf=job.crf, fps=stack.config.camera_fps)
     recorder = MotionRecorder(writer, world, job.backgrounds)
     try:
         summary = stack.run(DATASET_POLICY, job.object_name, job.start, recorder=recorder, scenery=job.scenery,
@@ -147,7 +151,7 @@ def generate(out: str | Path, motions: int, objects: str | Sequence[str], seed: 
              backgrounds: bool = False, config: SweepConfig = SweepConfig(video=False), workers: int = 2,
              teacher_path=DEFAULT_TEACHER, progress=None, overwrite: bool = False,
              scene: SceneOptions = SceneOptions(), disturb_rate: float = 0.0, push_style: str = "teleport",
-             shard: Shard = WHOLE, backend: Backend = LOCAL) -> dict:
+             shard: Shard = WHOLE, backend: Backend = LOCAL, format: str = "png", crf: int = 0) -> dict:
     """Record `motions` teacher episodes with starts (and, for several objects, objects) drawn from `seed`,
     in the scenes of `scene` (one per motion for its seed None), with `disturb_rate` pushes a second
     made by `push_style` as in `lwr eval` (evaluation.draw_pushes: the teacher follows the pushed
@@ -155,7 +159,12 @@ def generate(out: str | Path, motions: int, objects: str | Sequence[str], seed: 
     other settings from `out` first (else it is refused). `shard`: only its share of the motions
     (tools/shards.py); `backend`: where they run. Each motion's line goes to out/episodes.jsonl as
     it ends (tools/jsonl_results.py); a motion whose workers died gets a worker_died line and no
-    folder, so the next run records it."""
+    folder, so the next run records it. `format`: the motions' frames as PNG files or, "compact", as
+    videos at `crf` (perception/dataset.py); not a setting of the dataset (dataset.json), since a
+    lossless compact motion holds the frames a PNG one does, and a dataset may mix the two."""
+    if format not in FORMATS:
+        raise ValueError(f"--format: unknown format {format!r}; known: {', '.join(FORMATS)}")
+    coding_options(crf)
     if motions < 1:
         raise ValueError(f"--motions must be at least 1, got {motions}")
     objects = [objects] if isinstance(objects, str) else list(objects)
@@ -171,7 +180,7 @@ def generate(out: str | Path, motions: int, objects: str | Sequence[str], seed: 
                                     disturb_rate, push_style))
     jobs, chosen = _motion_jobs(out, motions, objects, seed, region, backgrounds, config.scene, scene,
                                 disturb_rate, push_style)
-    jobs = [job for job in jobs if shard.holds(job.index)]
+    jobs = [replace(job, format=format, crf=crf) for job in jobs if shard.holds(job.index)]
     lines = read_records(out / EPISODES)
     todo = [job for job in jobs if job.index not in lines or not (out / motion_name(job.index)).is_dir()]
     # each frame and its data row are of one instant, and the backgrounds are rendered between frames

@@ -112,7 +112,7 @@ def _dataset_fps(motions: list[Motion]) -> int:
 
 def _check_frame(image: np.ndarray, shape: tuple, motion: Motion, index: int) -> np.ndarray:
     if image.shape != shape:
-        raise ValueError(f"{motion.image_path(index)}: {image.shape[1]}x{image.shape[0]} px, the dataset's "
+        raise ValueError(f"{motion.frame_name(index)}: {image.shape[1]}x{image.shape[0]} px, the dataset's "
                          f"first frame {shape[1]}x{shape[0]}; a video has one size")
     return image
 
@@ -148,6 +148,7 @@ def _write(motions: list[Motion], src: Path, root: Path, fps: int, crf: int, pro
                 videos[fmt.CAMERA].add(_check_frame(motion.image(i), shape, motion, i))
                 if backgrounds:
                     videos[fmt.BACKGROUND].add(_check_frame(motion.background(i), shape, motion, i))
+            motion.close()
             episodes.append(_episode_row(motion, e, task, total, columns, videos))
             parts.append(columns)
             total += len(motion)

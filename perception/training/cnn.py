@@ -175,13 +175,14 @@ class CNNStages:
 
 
 def _load(motions, config: TrainConfig, stages: Sequence[str], labels: LabelFn | None, progress: bool,
-          gallery) -> tuple[Sets, PasteAugmentation | None]:
-    """The split frames and the augmentation of the image stages, if any (with `gallery`, its crops).
-    "gallery" loads the background frames where every motion has them (else it inpaints)."""
+          gallery, folder: Path) -> tuple[Sets, PasteAugmentation | None]:
+    """The split frames (config.frames "disk": in `folder`) and the augmentation of the image stages,
+    if any (with `gallery`, its crops). "gallery" loads the background frames where every motion has
+    them (else it inpaints)."""
     images = any(s != "fc" for s in stages)
     paste, pasting_gallery = images and config.augment == "paste", images and gallery is not None
     backgrounds = paste or (pasting_gallery and all(m.has_backgrounds for m in motions))
-    sets = Sets.load(motions, config, labels, progress, backgrounds=backgrounds)
+    sets = Sets.load(motions, config, labels, progress, backgrounds=backgrounds, folder=folder)
     if paste:
         return sets, PasteAugmentation(sets.train, config)
     return sets, gallery_augmentation(sets.train, config, gallery) if pasting_gallery else None
@@ -207,7 +208,7 @@ def train(data_dir, out_dir, config: TrainConfig | None = None, stages: Sequence
     motions = open_training(data_dir, out_dir, config, STAGES, stages, "ThesisCNN", overwrite, inputs=inputs)
     config = with_dataset_cover(config, motions)
     with torch_threads(config.threads):
-        sets, augmentation = _load(motions, config, stages, labels, progress, gallery)
+        sets, augmentation = _load(motions, config, stages, labels, progress, gallery, out_dir)
         log(sets.summary() + (f"; {len(augmentation)} object crops to paste" if augmentation else ""))
         model = ThesisCNN(config.input_size, config.inverse_temperature, True, config.conv3_init, config.seed)
         report_stages, _ = train_stages(CNNStages(model, config, sets, augmentation), config, out_dir, stages,

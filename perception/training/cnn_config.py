@@ -37,6 +37,8 @@ class TrainConfig:
     seed: int = 1                        # thesis: numpy / TensorFlow seed 1
     threads: int = 2                     # torch.set_num_threads during training
     device: str = "cpu"
+    frames: str = "disk"                 # the preprocessed frames: "disk", a file read per batch, or "memory"
+    load_workers: int = 2                # processes decoding and preprocessing the motions (0: this one)
     inverse_temperature: float = 1.0     # ThesisCNN's start (pairs with conv3_init="thesis")
     conv3_init: str = "thesis"
     cover: Cover | None = None           # base-marker cover (thesis Fig. 2.4), if any
@@ -124,9 +126,11 @@ class TrainConfig:
         return config_dict(self)
 
     def _identity(self) -> dict:
-        """What a checkpoint must agree on to be resumed (epoch counts and threads may change)."""
+        """What a checkpoint must agree on to be resumed (epoch counts, threads, device and where the
+        frames are kept may change: none changes the result)."""
         d = self.to_dict()
-        for name in ("fc_epochs", "conv_epochs", "end_to_end_epochs", "threads", "device"):
+        for name in ("fc_epochs", "conv_epochs", "end_to_end_epochs", "threads", "device", "frames",
+                     "load_workers"):
             d.pop(name)
         # settings the augmentation does not use are left out, so older checkpoints stay resumable;
         # the gallery's path too: training.json records its content (perception/gallery.py's identity)

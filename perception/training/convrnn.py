@@ -162,7 +162,7 @@ def train(data_dir, out_dir, config: ConvRNNTrainConfig | None = None, stages: S
     config = with_dataset_cover(config, motions)
     t_total = time.perf_counter()
     with torch_threads(config.threads):
-        sets = Sets.load(motions, config, labels, progress)
+        sets = Sets.load(motions, config, labels, progress, folder=out_dir)
         log(sets.summary())
         model = ConvRNN(conv3_kernel=config.conv3_kernel, input_size=config.input_size,
                         inverse_temperature=config.inverse_temperature, seed=config.seed)

@@ -37,6 +37,8 @@ class ConvRNNTrainConfig:
     seed: int = 1                        # thesis: numpy / TensorFlow seed 1
     threads: int = 2                     # torch.set_num_threads during training
     device: str = "cpu"
+    frames: str = "disk"                 # the preprocessed frames: "disk", a file read per batch, or "memory"
+    load_workers: int = 2                # processes decoding and preprocessing the motions (0: this one)
     inverse_temperature: float = DEFAULT_INVERSE_TEMPERATURE   # soft-argmax start (learned)
     conv3_kernel: int = 3                # 3 matches the thesis' map sizes and parameter count
     cover: Cover | None = None           # base-marker cover (thesis Fig. 2.4), if any
@@ -89,8 +91,10 @@ class ConvRNNTrainConfig:
         return config_dict(self)
 
     def _identity(self) -> dict:
-        """What a checkpoint must agree on to be resumed (epoch counts, threads and device may change)."""
+        """What a checkpoint must agree on to be resumed (epoch counts, threads, device and where the
+        frames are kept may change: none changes the result)."""
         d = self.to_dict()
-        for name in ("position_epochs", "fc_epochs", "end_to_end_epochs", "threads", "device"):
+        for name in ("position_epochs", "fc_epochs", "end_to_end_epochs", "threads", "device", "frames",
+                     "load_workers"):
             d.pop(name)
         return d

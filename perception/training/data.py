@@ -1,4 +1,5 @@
-"""What a training reads: the motions split by motion, their frames in memory, the data's identity.
+"""What a training reads: the motions split by motion, their preprocessed frames (in memory or in a
+file read per batch), the data's identity.
 
 The split is by motion (thesis 2.3.1): `validation_split` orders motions by their forcing-term
 curves and takes evenly spaced ones, so the validation motions cover the range of shapes.
@@ -17,6 +18,7 @@ import torch
 from ..coords import to_normalized
 from ..dataset import Motion
 from ..preprocess import Cover, preprocess
+from .frame_store import StoreBuilder
 
 LabelFn = Callable[[Motion], np.ndarray]
 
@@ -62,10 +64,12 @@ def data_identity(motions: Sequence[Motion]) -> dict:
 
 
 class FrameDataset:
-    """Preprocessed frames of some motions in memory, with their labels.
+    """Preprocessed frames of some motions, with their labels in memory.
 
     images   (N, 3, S, S) uint8: preprocess()'s output before its normalisation (exact), so
-             `batch()` gives exactly preprocess()'s floats at a quarter of the memory
+             `batch()` gives exactly preprocess()'s floats at a quarter of the memory; kept as
+             `frames` says (perception/training/frame_store.py): "memory", a tensor, or "disk", a
+             temporary file in `folder` read per batch, so memory does not grow with the data
     s        (N,) clock; position (N, 2) normalized trash position; forcing (N, 3); motion (N,) index
     camera_shift (N, 2) where the calibrated camera would have seen the trash minus `position`
              (normalized; 0 unless the sidecar has "trash_pixels_calibrated": a scene whose camera was
@@ -75,44 +79,39 @@ class FrameDataset:
     Labels come from the sidecar's "trash_pixels" (simulation); for recordings without one pass
     `labels`, a function motion -> (N, 2) full-frame trash pixels (e.g. a marker detector).
     With `backgrounds`, also `backgrounds` (N, 3, S, S) uint8: the same frames without the trash.
+    The motions are decoded and preprocessed by `workers` processes (a torch DataLoader over the
+    motions; 0: in this one), in order, so the frames are the same for any count.
     """
 
     def __init__(self, motions: Sequence[Motion], input_size: int, frame_stride: int = 1,
                  cover: Cover | None = None, labels: LabelFn | None = None, progress: bool = False,
-                 backgrounds: bool = False):
+                 backgrounds: bool = False, frames: str = "memory", folder=None, workers: int = 0):
         if backgrounds:
             missing = [m.name for m in motions if not m.has_backgrounds]
             if missing:
                 raise ValueError(f"{motions[0].path.parent}: motions without background frames ({', '.join(missing)}); "
                                  "record them with 'lwr dataset generate --backgrounds'")
-        images, backs, s, position, forcing, owner, shift = [], [], [], [], [], [], []
-        frames = [(k, i) for k, m in enumerate(motions) for i in range(0, len(m), frame_stride)]
+        index = [(k, i) for k, m in enumerate(motions) for i in range(0, len(m), frame_stride)]
         pixels = {k: _labels(m, labels) for k, m in enumerate(motions)}
         shifts = {k: _camera_shift(m, pixels[k]) for k, m in enumerate(motions)}
-        iterator = frames
-        if progress:
-            from tqdm import tqdm
-            iterator = tqdm(frames, desc="loading frames", unit="frame", leave=False)
-        for k, i in iterator:
-            m = motions[k]
-            images.append(_as_stored(preprocess(m.image(i), input_size, cover)))
-            if backgrounds:
-                backs.append(_as_stored(preprocess(m.background(i), input_size, cover)))
-            s.append(m.s[i])
-            position.append(pixels[k][i])
-            shift.append(shifts[k][i])
-            forcing.append(m.forcing[i])
-            owner.append(k)
+        shape = (3, input_size, input_size)
+        images = StoreBuilder(frames, folder, shape)
+        backs = StoreBuilder(frames, folder, shape) if backgrounds else None
+        for maps, background_maps in _motion_maps(motions, input_size, frame_stride, cover, backgrounds, workers,
+                                                  progress):
+            images.append(maps)
+            if backs is not None:
+                backs.append(background_maps)
         self.names = [m.name for m in motions]
         self.input_size = input_size
-        empty = torch.zeros((0, 3, input_size, input_size), dtype=torch.uint8)
-        self.images = torch.from_numpy(np.stack(images)) if images else empty
-        self.backgrounds = (torch.from_numpy(np.stack(backs)) if backs else empty) if backgrounds else None
-        self.s = torch.tensor(np.asarray(s, dtype=np.float32))
-        self.position = torch.tensor(np.asarray(position, dtype=np.float32).reshape(-1, 2))
-        self.forcing = torch.tensor(np.asarray(forcing, dtype=np.float32).reshape(-1, 3))
-        self.motion = torch.tensor(np.asarray(owner, dtype=np.int64))
-        self.camera_shift = torch.tensor(np.asarray(shift, dtype=np.float32).reshape(-1, 2))
+        self.images = images.done()
+        self.backgrounds = backs.done() if backs is not None else None
+        self.s = torch.tensor(np.asarray([motions[k].s[i] for k, i in index], dtype=np.float32))
+        self.position = torch.tensor(np.asarray([pixels[k][i] for k, i in index], dtype=np.float32).reshape(-1, 2))
+        self.forcing = torch.tensor(np.asarray([motions[k].forcing[i] for k, i in index],
+                                               dtype=np.float32).reshape(-1, 3))
+        self.motion = torch.tensor(np.asarray([k for k, _ in index], dtype=np.int64))
+        self.camera_shift = torch.tensor(np.asarray([shifts[k][i] for k, i in index], dtype=np.float32).reshape(-1, 2))
 
     def __len__(self) -> int:
         return self.s.shape[0]
@@ -124,6 +123,45 @@ class FrameDataset:
         if images:
             out["images"] = normalise(self.images[index].to(device))
         return out
+
+
+class _MotionMaps(torch.utils.data.Dataset):
+    """Item k: motion k's preprocessed frames (n, 3, S, S) uint8 and its backgrounds' (or None)."""
+
+    def __init__(self, motions: Sequence[Motion], input_size: int, frame_stride: int, cover: Cover | None,
+                 backgrounds: bool):
+        self.motions, self.input_size, self.stride = motions, input_size, frame_stride
+        self.cover, self.backgrounds = cover, backgrounds
+
+    def __len__(self) -> int:
+        return len(self.motions)
+
+    def __getitem__(self, k: int) -> tuple[np.ndarray, np.ndarray | None]:
+        m = self.motions[k]
+        frames = range(0, len(m), self.stride)
+        try:
+            images = np.stack([_as_stored(preprocess(m.image(i), self.input_size, self.cover)) for i in frames])
+            backs = (np.stack([_as_stored(preprocess(m.background(i), self.input_size, self.cover)) for i in frames])
+                     if self.backgrounds else None)
+        finally:
+            m.close()
+        return images, backs
+
+
+def _as_is(item):
+    return item
+
+
+def _motion_maps(motions: Sequence[Motion], input_size: int, frame_stride: int, cover: Cover | None,
+                 backgrounds: bool, workers: int, progress: bool):
+    """Every motion's (maps, background maps or None), in order, made by `workers` processes."""
+    loader = torch.utils.data.DataLoader(_MotionMaps(motions, input_size, frame_stride, cover, backgrounds),
+                                         batch_size=None, num_workers=min(workers, len(motions)),
+                                         collate_fn=_as_is)
+    if progress:
+        from tqdm import tqdm
+        return tqdm(loader, desc="loading frames", unit="motion", leave=False)
+    return loader
 
 
 def _labels(m: Motion, labels: LabelFn | None) -> np.ndarray:
@@ -165,16 +203,19 @@ class Sets:
 
     @classmethod
     def load(cls, motions: Sequence[Motion], config, labels: LabelFn | None, progress: bool,
-             backgrounds: bool = False) -> Sets:
+             backgrounds: bool = False, folder=None) -> Sets:
         """Split `motions` (config.n_validation) and load their frames (config.input_size,
-        frame_stride, cover); `backgrounds` loads the training frames' backgrounds too."""
+        frame_stride, cover; kept as config.frames says, "disk" in `folder`, made by
+        config.load_workers processes); `backgrounds` loads the training frames' backgrounds too."""
         val_index = validation_split([m.forcing for m in motions], config.n_validation)
         train_motions = [m for i, m in enumerate(motions) if i not in val_index]
         val_motions = [motions[i] for i in val_index]
         t_load = time.perf_counter()
+        store = {"frames": config.frames, "folder": folder, "workers": config.load_workers}
         train = FrameDataset(train_motions, config.input_size, config.frame_stride, config.cover, labels, progress,
-                             backgrounds=backgrounds)
-        val = FrameDataset(val_motions, config.input_size, config.frame_stride, config.cover, labels, progress)
+                             backgrounds=backgrounds, **store)
+        val = FrameDataset(val_motions, config.input_size, config.frame_stride, config.cover, labels, progress,
+                           **store)
         return cls(train_motions, val_motions, train, val, time.perf_counter() - t_load)
 
     def summary(self) -> str:

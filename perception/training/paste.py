@@ -12,22 +12,27 @@ import torch
 from ..augment import Crop, Paster, collect_crops, remove_objects
 from .cnn_config import STAGES, TrainConfig
 from .data import FrameDataset, normalise
+from .frame_store import chunks, transformed
 
 
 class PasteAugmentation:
     """The "paste" augmentation of a training set: crops cut from it, pasted on its backgrounds."""
 
     def __init__(self, data: FrameDataset, config: TrainConfig, crops: Sequence[Crop] | None = None,
-                 backgrounds: np.ndarray | None = None):
-        """`crops` and `backgrounds` (N, 3, S, S) uint8 default to the ones cut from and stored with `data`."""
+                 backgrounds=None):
+        """`crops` and `backgrounds` (a store of (N, 3, S, S) uint8, training/frame_store.py) default to
+        the ones cut from and stored with `data`."""
         if backgrounds is None and data.backgrounds is None:
             raise ValueError("PasteAugmentation: the training set was loaded without background frames")
         if crops is None:
-            crops = collect_crops(data.images.numpy(), data.backgrounds.numpy(), data.position.numpy(),
-                                  config.crop_radius_px, config.crop_threshold,
-                                  [f"{data.names[int(k)]}:{i}" for i, k in enumerate(data.motion.tolist())])
+            sources = [f"{data.names[int(k)]}:{i}" for i, k in enumerate(data.motion.tolist())]
+            crops = []
+            for index, maps in chunks(data.images):   # chunk by chunk: the frames may be on disk
+                crops += collect_crops(maps, data.backgrounds[index].numpy(), data.position[index].numpy(),
+                                       config.crop_radius_px, config.crop_threshold,
+                                       sources[int(index[0]):int(index[-1]) + 1])
         self.data, self.seed = data, config.seed
-        self.backgrounds = data.backgrounds.numpy() if backgrounds is None else backgrounds
+        self.backgrounds = data.backgrounds if backgrounds is None else backgrounds
         self.paster = Paster(crops, data.input_size, config.paste_margin)
 
     def __len__(self) -> int:
@@ -40,7 +45,7 @@ class PasteAugmentation:
     def apply(self, b: dict, index: torch.Tensor, stage: str, rng: np.random.Generator, device) -> dict:
         """Replace the batch's images (and, for "conv", positions) by composites."""
         at = None if stage == "conv" else b["position"].cpu().numpy()
-        images, labels = self.paster.batch(self.backgrounds[index.numpy()], rng, at)
+        images, labels = self.paster.batch(self.backgrounds[index].numpy(), rng, at)
         b["images"] = normalise(torch.from_numpy(images).to(device))
         b["position"] = torch.as_tensor(labels, dtype=torch.float32, device=device)
         return b
@@ -50,7 +55,8 @@ def gallery_augmentation(data: FrameDataset, config: TrainConfig, crops: Sequenc
     """The "gallery" augmentation: `crops` pasted on the training frames with their marker removed,
     by their frames without it where the set has them, else by inpainting over the label."""
     if data.backgrounds is not None:
-        clean = data.backgrounds.numpy()
+        clean = data.backgrounds
     else:
-        clean = remove_objects(data.images.numpy(), data.position.numpy(), config.marker_radius_px)
+        clean = transformed(data.images, lambda index, maps: remove_objects(maps, data.position[index].numpy(),
+                                                                            config.marker_radius_px))
     return PasteAugmentation(data, config, crops, clean)

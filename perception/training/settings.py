@@ -9,6 +9,7 @@ import numpy as np
 import torch
 
 from ..preprocess import Cover
+from .frame_store import STORES
 
 
 def need(config, ok: bool, name: str, what: str) -> None:
@@ -26,12 +27,15 @@ def is_pos(v) -> bool:
 
 
 def check_common(config) -> None:
-    """The fields every training config has: the FC rates (a list becomes a tuple), seed, cover, device."""
+    """The fields every training config has: the FC rates (a list becomes a tuple), seed, frames, load_workers,
+    cover, device."""
     if isinstance(config.fc_lrs, list):
         object.__setattr__(config, "fc_lrs", tuple(config.fc_lrs))
     need(config, isinstance(config.fc_lrs, tuple) and len(config.fc_lrs) > 0 and all(is_pos(v) for v in config.fc_lrs),
          "fc_lrs", "a non-empty sequence of positive learning rates")
     need(config, is_int(config.seed) and config.seed >= 0, "seed", "a non-negative integer")
+    need(config, config.frames in STORES, "frames", f"one of {STORES}")
+    need(config, is_int(config.load_workers) and config.load_workers >= 0, "load_workers", "a non-negative integer")
     need(config, config.cover is None or isinstance(config.cover, Cover), "cover",
          "None or a perception.preprocess.Cover")
     try:

@@ -14,7 +14,8 @@ def add(sub) -> None:
                                     "image -> position, then end to end. A checkpoint is written every epoch; rerunning "
                                     "the same command continues where it stopped. Writes weights.npz, curves.png, "
                                     "history.json and report.json into --out.")
-    tr.add_argument("--data", type=Path, required=True, help="dataset folder (lwr dataset generate)")
+    tr.add_argument("--data", type=Path, required=True,
+                    help="dataset folder (lwr dataset generate), in the PNG layout or the compact format")
     tr.add_argument("--out", type=Path, required=True, help="training folder (checkpoints, weights, curves)")
     tr.add_argument("--overwrite", action="store_true",
                     help="replace the training in --out (else one of other settings or data is refused)")
@@ -34,6 +35,12 @@ def add(sub) -> None:
                        ("--n-validation", positive_int), ("--seed", seed_int), ("--threads", positive_int),
                        ("--device", torch_device)):
         tr.add_argument(flag, type=kind, help="override the configuration's value")
+    tr.add_argument("--frames", choices=["disk", "memory"],
+                    help="where the preprocessed frames are kept while training: disk = a temporary file in --out, "
+                         "read per batch, so memory does not grow with the number of motions (default); memory = "
+                         "all in memory, as before (no faster here: docs/benchmarks.md)")
+    tr.add_argument("--load-workers", type=non_negative_int,
+                    help="processes decoding and preprocessing the motions before training (default 2; 0: none)")
     tr.add_argument("--augment", choices=["none", "paste", "gallery"],
                     help="none: the recorded frames as they are (default); paste: object crops cut from the "
                          "dataset pasted on its background frames (needs 'lwr dataset generate --backgrounds'); "
@@ -83,7 +90,7 @@ def run(args) -> int:
         args.gallery = str(args.gallery)
     names = ("input_size", "batch_size", "fc_epochs", "fc_lr_every", "conv_epochs", "end_to_end_epochs",
              "frame_stride", "n_validation", "seed", "threads", "device", "augment", "heatmap_weight",
-             "heatmap_sigma_px", "end_to_end_position_weight", "gallery")
+             "heatmap_sigma_px", "end_to_end_position_weight", "gallery", "frames", "load_workers")
     report = _run_training(args, train, TrainConfig, STAGES, names, "cnn")
     if args.json:
         print_json(report, default=str)
@@ -106,7 +113,7 @@ def _train_convrnn(args) -> int:
         if value is not None:
             raise ValueError(f"{flag} is a cnn setting; the convrnn trains on the recorded frames as they are")
     names = ("input_size", "batch_size", "position_epochs", "fc_epochs", "end_to_end_epochs", "frame_stride",
-             "n_validation", "seed", "threads", "device")
+             "n_validation", "seed", "threads", "device", "frames", "load_workers")
     report = _run_training(args, train, ConvRNNTrainConfig, STAGES, names, "convrnn")
     if args.json:
         print_json(report, default=str)

@@ -10,8 +10,10 @@ from .scale_options import add_scale_options, backend_of
 
 
 def add(sub) -> None:
-    ds = sub.add_parser("dataset", help="record datasets in the thesis' layout; export and import LeRobot's format",
-                        description="Datasets of recorded motions: DIR/<motion>/imgs/<i>.png, data.txt, motion.json.")
+    ds = sub.add_parser("dataset", help="record datasets in the thesis' layout or the compact format; convert; "
+                                        "export and import LeRobot's format",
+                        description="Datasets of recorded motions: DIR/<motion>/imgs/<i>.png, data.txt, motion.json "
+                                    "(the thesis' layout), or frames.mkv, frames.json, data.txt, motion.json (compact).")
     ds_sub = ds.add_subparsers(dest="dataset_command", metavar="ACTION", required=True)
     gen = ds_sub.add_parser("generate", help="run the teacher in the simulator and record its motions",
                             description="Run the GMR teacher (true trash position) for --motions episodes with starts "

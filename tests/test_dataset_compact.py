@@ -11,6 +11,7 @@ from lwr_control.config import SweepConfig
 from lwr_control.tools.dataset_convert import convert_dataset
 from lwr_control.tools.datasets import generate
 from perception.dataset import DatasetError, MotionWriter, read_dataset, read_motion
+from test_input_errors import error_line
 
 N_MOTIONS, N_FRAMES = 3, 5
 
@@ -110,16 +111,6 @@ def test_a_compact_motion_that_does_not_match_its_rows_is_named(compact_set, tmp
     (tmp_path / "c" / "motion_02" / "backgrounds.mkv").unlink()
     with pytest.raises(DatasetError, match=r"motion_02/backgrounds.mkv: missing"):
         read_motion(tmp_path / "c" / "motion_02")
-
-
-def error_line(capsys, *argv) -> str:
-    try:
-        rc = cli.main(list(argv))
-    except SystemExit as exc:  # argparse's errors
-        rc = exc.code
-    err = capsys.readouterr().err.strip()
-    assert rc == 2, err
-    return err.splitlines()[-1]
 
 
 def test_convert_bad_inputs_are_one_line_and_write_nothing(png_set, tmp_path, capsys):

@@ -212,3 +212,19 @@ def progress_bar(total: int, desc: str, unit: str, quiet: bool, every: int = 1):
     return bar, progress
 
 
+@contextlib.contextmanager
+def lazy_progress(desc: str, unit: str, quiet: bool):
+    """A progress(k, n) whose bar is made on its first call (after the input was checked, so an
+    error stays one line), closed when the block ends."""
+    bars = []
+
+    def progress(k, n):
+        if not bars:
+            bars.append(progress_bar(n, desc, unit, quiet))
+        bars[0][1](k, n)
+
+    try:
+        yield progress
+    finally:
+        for bar, _ in bars:
+            bar.close()

@@ -5,7 +5,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from .common import add_push_style_option, crf_int, add_scene_options, non_negative_float, object_names, positive_int, print_json, progress_bar, scene_options, seed_int
+from .common import add_push_style_option, crf_int, add_scene_options, lazy_progress, non_negative_float, object_names, positive_int, print_json, progress_bar, scene_options, seed_int
 from .scale_options import add_scale_options, backend_of
 
 
@@ -141,18 +141,8 @@ def run(args) -> int:
 def _run_convert(args) -> int:
     from ..tools.dataset_convert import convert_dataset
 
-    bars = []   # made on the first call, after the input was checked, so an error stays one line
-
-    def progress(k, n):
-        if not bars:
-            bars.append(progress_bar(n, f"convert to {args.format}", "motion", args.json))
-        bars[0][1](k, n)
-
-    try:
+    with lazy_progress(f"convert to {args.format}", "motion", args.json) as progress:
         report = convert_dataset(args.dir, args.out, args.format, args.crf, progress)
-    finally:
-        for bar, _ in bars:
-            bar.close()
     if args.json:
         print_json(report)
     else:
@@ -169,21 +159,11 @@ def _run_lerobot(args) -> int:
     require_pyarrow()
 
     unit = "motion" if args.dataset_command == "export" else "episode"
-    bars = []   # made on the first call, after the input was checked, so an error stays one line
-
-    def progress(k, n):
-        if not bars:
-            bars.append(progress_bar(n, f"{args.dataset_command} lerobot", unit, args.json))
-        bars[0][1](k, n)
-
-    try:
+    with lazy_progress(f"{args.dataset_command} lerobot", unit, args.json) as progress:
         if args.dataset_command == "export":
             report = export_lerobot(args.dir, args.out, crf=args.crf, progress=progress)
         else:
             report = import_lerobot(args.dir, args.out, progress=progress)
-    finally:
-        for bar, _ in bars:
-            bar.close()
     if args.json:
         print_json(report)
     elif args.dataset_command == "export":

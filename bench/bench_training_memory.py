@@ -8,12 +8,14 @@ frames (96x96, every 2nd frame), one validation motion, the conv stage alone for
 prints per case the peak resident memory of the child and its loader processes together (their
 proportional set size, psutil, sampled every 0.1 s), the load time and the training's frames/s
 (training frames / the epoch's seconds, which include the validation motion's evaluation), then
-the 100/10 memory ratio of each store and the frames/s of disk against memory.
+the 100/10 memory ratio of each store and the frames/s of disk against memory; the training
+process' own peak (its ru_maxrss) beside it.
 """
 
 import argparse
 import json
 import os
+import resource
 import subprocess
 import sys
 import tempfile
@@ -35,7 +37,8 @@ def child(data: str, out: str, frames: str) -> None:
     report = train(data, out, config, stages=["conv"], progress=False)
     epoch = report["stages"]["conv"]["last"]
     print(json.dumps({"train_frames": report["samples"]["train"], "load_s": report["samples"]["load_seconds"],
-                      "epoch_s": epoch["seconds"]}))
+                      "epoch_s": epoch["seconds"],
+                      "main_maxrss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024}))
 
 
 def tree_pss(process: psutil.Process) -> int:
@@ -75,6 +78,7 @@ def measure(data: Path, motions: int, frames: str) -> dict:
             raise SystemExit(f"the {frames} training on {motions} motions failed (exit {proc.returncode})")
         result = json.loads(out.strip().splitlines()[-1])
     return {"motions": motions, "frames": frames, "peak_rss_mb": round(peak / 2**20, 1),
+            "main_maxrss_mb": round(result["main_maxrss_mb"], 1),
             "load_s": round(result["load_s"], 1), "epoch_s": round(result["epoch_s"], 1),
             "train_frames": result["train_frames"],
             "frames_per_s": round(result["train_frames"] / result["epoch_s"], 1),
@@ -90,7 +94,8 @@ def main() -> None:
     p.add_argument("--json", action="store_true", help="print one JSON object")
     args = p.parse_args()
     counts = [int(n) for n in args.motions.split(",")]
-    rows = [measure(args.data, n, frames) for frames in ("disk", "memory") for n in counts]
+    # each count's two stores one after the other, so they meet the machine's load alike
+    rows = [measure(args.data, n, frames) for n in counts for frames in ("disk", "memory")]
     by = {(r["frames"], r["motions"]): r for r in rows}
     lo, hi = min(counts), max(counts)
     summary = {f"{frames}_rss_ratio_{hi}_{lo}": round(by[frames, hi]["peak_rss_mb"] / by[frames, lo]["peak_rss_mb"], 2)
@@ -101,7 +106,8 @@ def main() -> None:
         print(json.dumps({"rows": rows, "summary": summary, "cores": os.cpu_count()}))
         return
     for r in rows:
-        print(f"{r['frames']:6s} {r['motions']:4d} motions: peak RSS {r['peak_rss_mb']:7.1f} MB, load {r['load_s']} s, "
+        print(f"{r['frames']:6s} {r['motions']:4d} motions: peak RSS {r['peak_rss_mb']:7.1f} MB (the training process "
+              f"alone {r['main_maxrss_mb']:.0f} MB), load {r['load_s']} s, "
               f"{r['train_frames']} frames in {r['epoch_s']} s = {r['frames_per_s']} frames/s")
     print(", ".join(f"{k} {v}" for k, v in summary.items()) + f"; {os.cpu_count()} cores, load average "
           f"{os.getloadavg()[0]:.1f} at the end")

@@ -35,7 +35,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .motion_video import CODEC as VIDEOS_CODEC, FrameReader, VideoWriter
+from . import motion_video
 
 COLUMNS = (["s"] + [f"q{i}" for i in range(1, 8)] + ["tool_x", "tool_y", "trash_x", "trash_y"]
            + ["F1", "F2", "F3"])
@@ -97,7 +97,7 @@ class Motion:
             return _read_png(self.path / folder / f"{index}.png")
         if folder not in self._readers:
             shape = (self.video["height"], self.video["width"], 3)
-            self._readers[folder] = FrameReader(self.path / VIDEOS[folder], shape, self.video["frames"])
+            self._readers[folder] = motion_video.FrameReader(self.path / VIDEOS[folder], shape, self.video["frames"])
         return self._readers[folder].read(index)
 
     def close(self) -> None:
@@ -194,7 +194,7 @@ class MotionWriter:
     def _sink(self, folder: str):
         if folder not in self._sinks:
             self._sinks[folder] = (_PngFolder(self.tmp / folder, self._png) if self.format == "png"
-                                   else VideoWriter(self.tmp / VIDEOS[folder], self.fps, self.crf))
+                                   else motion_video.VideoWriter(self.tmp / VIDEOS[folder], self.fps, self.crf))
         return self._sinks[folder]
 
     def close(self, sidecar: dict | None = None, texts_from: Path | None = None) -> Path:
@@ -213,7 +213,7 @@ class MotionWriter:
             video = self._sinks["imgs"] if "imgs" in self._sinks else None
             height, width = video.shape[:2] if video is not None else (0, 0)
             info = {"frames": self.frames, "width": width, "height": height, "fps": self.fps,
-                    "codec": VIDEOS_CODEC, "crf": self.crf, "backgrounds": BACKGROUNDS in self._sinks}
+                    "codec": motion_video.CODEC, "crf": self.crf, "backgrounds": BACKGROUNDS in self._sinks}
             (self.tmp / VIDEO_INFO).write_text(json.dumps(info, indent=1) + "\n")
         os.replace(self.tmp, self.final)
         return self.final

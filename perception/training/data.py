@@ -155,6 +155,8 @@ def _as_is(item):
 def _motion_maps(motions: Sequence[Motion], input_size: int, frame_stride: int, cover: Cover | None,
                  backgrounds: bool, workers: int, progress: bool):
     """Every motion's (maps, background maps or None), in order, made by `workers` processes."""
+    for m in motions:   # a decoder open here (e.g. a labels function read frames) must not be shared
+        m.close()
     loader = torch.utils.data.DataLoader(_MotionMaps(motions, input_size, frame_stride, cover, backgrounds),
                                          batch_size=None, num_workers=min(workers, len(motions)),
                                          collate_fn=_as_is)

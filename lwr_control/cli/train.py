@@ -38,7 +38,7 @@ def add(sub) -> None:
     tr.add_argument("--frames", choices=["disk", "memory"],
                     help="where the preprocessed frames are kept while training: disk = a temporary file in --out, "
                          "read per batch, so memory does not grow with the number of motions (default); memory = "
-                         "all in memory, as before (no faster here: docs/benchmarks.md)")
+                         "all in memory, as before (no faster: docs/benchmarks.md)")
     tr.add_argument("--load-workers", type=non_negative_int,
                     help="processes decoding and preprocessing the motions before training (default 2; 0: none)")
     tr.add_argument("--augment", choices=["none", "paste", "gallery"],

@@ -15,7 +15,8 @@ def add(sub) -> None:
                                     "200x200 frame (horizontal, vertical) with accuracy by eq. (3.1), forcing-term "
                                     "error per term with accuracy by eq. (3.2). The split is the one 'lwr train' "
                                     "uses. Also saves the curve-fitting plots and the feature maps into --out.")
-    sc.add_argument("--data", type=Path, required=True, help="dataset folder (lwr dataset generate, or a recording)")
+    sc.add_argument("--data", type=Path, required=True,
+                    help="dataset folder (lwr dataset generate, or a recording), in the PNG layout or the compact format")
     sc.add_argument("--weights", type=Path, help="weights file (default: the shipped model for the dataset's object)")
     sc.add_argument("--validation-only", action="store_true",
                     help="score every motion as validation (a dataset the model never saw)")

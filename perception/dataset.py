@@ -281,12 +281,7 @@ def read_motion(path: str | Path, check_images: bool = True) -> Motion:
 def _read_video_info(path: Path, n_rows: int) -> dict:
     """A compact motion's frames.json, checked against its data.txt and its video files."""
     info_path = path / VIDEO_INFO
-    try:
-        info = json.loads(_read_text(info_path))
-    except json.JSONDecodeError as exc:
-        raise DatasetError(f"{info_path}: not valid JSON ({exc})") from None
-    if not isinstance(info, dict):
-        raise DatasetError(f"{info_path}: not a JSON object")
+    info = _json_object(info_path)
     for key in ("frames", "width", "height"):
         value = info.get(key)
         if isinstance(value, bool) or not isinstance(value, int) or value < 1:
@@ -310,14 +305,19 @@ def _read_text(path: Path) -> str:
         raise DatasetError(f"{path}: not a text file") from None
 
 
-def _read_sidecar(path: Path, n_frames: int) -> dict:
-    """motion.json, with the fields this package reads checked: a field that is wrong is named."""
+def _json_object(path: Path) -> dict:
     try:
-        sidecar = json.loads(_read_text(path))
+        value = json.loads(_read_text(path))
     except json.JSONDecodeError as exc:
         raise DatasetError(f"{path}: not valid JSON ({exc})") from None
-    if not isinstance(sidecar, dict):
+    if not isinstance(value, dict):
         raise DatasetError(f"{path}: not a JSON object")
+    return value
+
+
+def _read_sidecar(path: Path, n_frames: int) -> dict:
+    """motion.json, with the fields this package reads checked: a field that is wrong is named."""
+    sidecar = _json_object(path)
     fps = sidecar.get("camera_fps", 30.0)
     if isinstance(fps, bool) or not isinstance(fps, (int, float)) or not 0 < fps < float("inf"):
         raise DatasetError(f"{path}: field 'camera_fps' must be a positive number, got {fps!r}")

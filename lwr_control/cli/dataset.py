@@ -1,16 +1,19 @@
-"""`lwr dataset generate`: recorded teacher motions in the thesis' layout; `lwr dataset export` and
-`lwr dataset import`: the same in LeRobot's dataset format (version 3.0) and back."""
+"""`lwr dataset generate`: recorded teacher motions in the thesis' layout or the compact format;
+`lwr dataset convert`: one into the other; `lwr dataset export` and `lwr dataset import`: the same
+in LeRobot's dataset format (version 3.0) and back."""
 from __future__ import annotations
 
 from pathlib import Path
 
-from .common import add_push_style_option, crf_int, add_scene_options, non_negative_float, object_names, positive_int, print_json, progress_bar, scene_options, seed_int
+from .common import add_push_style_option, crf_int, add_scene_options, lazy_progress, non_negative_float, object_names, positive_int, print_json, progress_bar, scene_options, seed_int
 from .scale_options import add_scale_options, backend_of
 
 
 def add(sub) -> None:
-    ds = sub.add_parser("dataset", help="record datasets in the thesis' layout; export and import LeRobot's format",
-                        description="Datasets of recorded motions: DIR/<motion>/imgs/<i>.png, data.txt, motion.json.")
+    ds = sub.add_parser("dataset", help="record datasets in the thesis' layout or the compact format; convert; "
+                                        "export and import LeRobot's format",
+                        description="Datasets of recorded motions: DIR/<motion>/imgs/<i>.png, data.txt, motion.json "
+                                    "(the thesis' layout), or frames.mkv, frames.json, data.txt, motion.json (compact).")
     ds_sub = ds.add_subparsers(dest="dataset_command", metavar="ACTION", required=True)
     gen = ds_sub.add_parser("generate", help="run the teacher in the simulator and record its motions",
                             description="Run the GMR teacher (true trash position) for --motions episodes with starts "
@@ -33,6 +36,9 @@ def add(sub) -> None:
                      help="where the starts are drawn: inside the region, in a ring around it, or both")
     gen.add_argument("--backgrounds", action="store_true",
                      help="also render every frame without the trash (DIR/<motion>/backgrounds/), for augmentation")
+    _add_format(gen, "how the frames are stored: png = the thesis' layout, imgs/<i>.png (about 60 MB a "
+                     "default-scene motion); compact = one H.264 video in RGB a motion, lossless at --crf 0 (about "
+                     "3 MB)")
     add_scene_options(gen, allow_random=True)
     gen.add_argument("--disturb-rate", type=non_negative_float, default=0.0, metavar="R",
                      help="pushes of the trash per second while the arm approaches it, as in lwr eval (the teacher "
@@ -42,7 +48,28 @@ def add(sub) -> None:
     gen.add_argument("--workers", type=positive_int, default=2, help="processes (default 2)")
     add_scale_options(gen, "motion")
     gen.add_argument("--json", action="store_true", help="print one JSON object")
+    conv = ds_sub.add_parser("convert", help="rewrite a dataset in the PNG layout or the compact format",
+                             description="Write the dataset DIR to the new folder OUT with its frames in --format; "
+                                         "data.txt, motion.json and the dataset's files are copied byte for byte. "
+                                         "Every command reading motions (train, score, export, ...) reads both "
+                                         "formats.")
+    conv.add_argument("dir", type=Path, metavar="DIR", help="dataset folder (either format)")
+    conv.add_argument("out", type=Path, metavar="OUT", help="new dataset folder (refused if it exists)")
+    _add_format(conv, "the format written: png = the thesis' layout; compact = one H.264 video in RGB a motion, "
+                      "lossless at --crf 0", required=True)
+    conv.add_argument("--json", action="store_true", help="print one JSON object")
     _add_lerobot(ds_sub)
+
+
+def _add_format(parser, help_text: str, required: bool = False) -> None:
+    from perception.dataset import FORMATS
+
+    parser.add_argument("--format", choices=FORMATS, required=required, default=None if required else "png",
+                        help=help_text)
+    parser.add_argument("--crf", type=crf_int, default=0,
+                        help="with --format compact: x264's constant rate factor in RGB, 0-51; 0 = lossless "
+                             "(frames bit-exact); above 0 lossy, for scenes with image noise, which a lossless "
+                             "video cannot shrink (default 0)")
 
 
 def _add_lerobot(ds_sub) -> None:
@@ -74,6 +101,10 @@ def _add_lerobot(ds_sub) -> None:
 def run(args) -> int:
     if args.dataset_command in ("export", "import"):
         return _run_lerobot(args)
+    if args.crf and args.format != "compact":
+        raise ValueError("--crf is a setting of --format compact")
+    if args.dataset_command == "convert":
+        return _run_convert(args)
     import time
 
     from ..config import SweepConfig
@@ -94,7 +125,7 @@ def run(args) -> int:
                           config=SweepConfig(video=False), workers=args.workers, teacher_path=teacher,
                           progress=progress, overwrite=args.overwrite, scene=scene,
                           disturb_rate=args.disturb_rate, push_style=args.push_style, shard=args.shard,
-                          backend=backend)
+                          backend=backend, format=args.format, crf=args.crf)
     finally:
         bar.close()
     report["wall_time_s"] = time.perf_counter() - t0
@@ -107,6 +138,19 @@ def run(args) -> int:
     return 0
 
 
+def _run_convert(args) -> int:
+    from ..tools.dataset_convert import convert_dataset
+
+    with lazy_progress(f"convert to {args.format}", "motion", args.json) as progress:
+        report = convert_dataset(args.dir, args.out, args.format, args.crf, progress)
+    if args.json:
+        print_json(report)
+    else:
+        print(f"{report['motions']} motions, {report['frames']} frames, {report['bytes_in'] / 1e6:.0f} MB -> "
+              f"{report['bytes_out'] / 1e6:.0f} MB ({report['mb_per_motion']:.1f} MB a motion): {args.out}/")
+    return 0
+
+
 def _run_lerobot(args) -> int:
     from ..tools.lerobot_export import export_lerobot
     from ..tools.lerobot_format import require_pyarrow
@@ -115,21 +159,11 @@ def _run_lerobot(args) -> int:
     require_pyarrow()
 
     unit = "motion" if args.dataset_command == "export" else "episode"
-    bars = []   # made on the first call, after the input was checked, so an error stays one line
-
-    def progress(k, n):
-        if not bars:
-            bars.append(progress_bar(n, f"{args.dataset_command} lerobot", unit, args.json))
-        bars[0][1](k, n)
-
-    try:
+    with lazy_progress(f"{args.dataset_command} lerobot", unit, args.json) as progress:
         if args.dataset_command == "export":
             report = export_lerobot(args.dir, args.out, crf=args.crf, progress=progress)
         else:
             report = import_lerobot(args.dir, args.out, progress=progress)
-    finally:
-        for bar, _ in bars:
-            bar.close()
     if args.json:
         print_json(report)
     elif args.dataset_command == "export":

@@ -21,7 +21,7 @@ from lwr_control.world.arena import build_arena
 from lwr_control.world.camera import Camera
 from lwr_control.world.frames import FrameRenderer
 from lwr_control.world.imaging import Effects
-from lwr_control.world.scenery import TODAY_LIGHTS, SceneOptions, Scenery, TableLook, draw_scenery
+from lwr_control.world.scenery import SceneOptions, Scenery, TableLook, draw_scenery
 from lwr_control.world.textures import FAMILIES, load_image, make_texture
 from perception.coords import CROP_LEFT, CROP_SIZE
 

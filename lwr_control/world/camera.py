@@ -29,8 +29,9 @@ from perception.coords import CROP_LEFT, CROP_SIZE
 MAX_SHIFT = 0.10      # m per axis: further, the start region leaves the crop
 MAX_TURN_DEG = 10.0   # deg per axis
 # the network's square is rendered at this many times its input: averaged down 3x, its positions agree
-# with those on the full frame averaged down 5x within 0.1 pixel of a 200x200 frame on an episode's
-# frames; at 2x the render aliases the marker's edges enough to move them by 0.2 (docs/benchmarks.md)
+# with those on the full frame averaged down 5x within 0.05 pixel of a 200x200 frame on average over
+# an episode's frames; at 2x the render aliases the marker's edges enough to move them by 0.15-0.2
+# (docs/scaling.md)
 CROP_RENDER_MULTIPLE = 3
 _CV_TO_GL = np.diag([1.0, -1.0, -1.0])  # image down / optical axis <-> image up / backwards
 

@@ -40,10 +40,6 @@ class FrameRenderer:
         self._buffers: dict[tuple[int, int], np.ndarray] = {}
         self._pending: list[tuple[mujoco.MjrRect, np.ndarray]] = []
 
-    @property
-    def pending(self) -> bool:
-        return bool(self._pending)
-
     def capture(self, data: mujoco.MjData, views) -> None:
         """Draw the scene of `data` as it is now through each view, (camera id, height, width, left:
         its first column in the buffer), and start the rasterization; returns at once."""

@@ -16,7 +16,7 @@ from pathlib import Path
 from perception.dataset import FORMATS, MotionWriter, read_dataset
 from perception.motion_video import coding_options
 
-from .lerobot_format import check_new_folder, write_new_folder
+from .new_folder import check_new_folder, write_new_folder
 
 
 def convert_dataset(src: str | Path, out: str | Path, format: str, crf: int = 0,

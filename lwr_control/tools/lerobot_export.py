@@ -17,6 +17,7 @@ from perception.dataset import MANIFEST, Motion, read_dataset
 from perception.outputs import write_json
 
 from . import lerobot_format as fmt
+from .new_folder import check_new_folder, write_new_folder
 from .lerobot_stats import channel_histogram, histogram_stats, numeric_stats
 
 
@@ -121,10 +122,10 @@ def export_lerobot(src: str | Path, out: str | Path, crf: int = fmt.DEFAULT_CRF,
     """Write the dataset at `src` to the new folder `out` in LeRobot's format; `crf`: libx264's quality
     (lower: closer frames, larger files); progress(k, n) after each motion."""
     src, out = Path(src), Path(out)
-    fmt.check_new_folder(out)
+    check_new_folder(out)
     motions = read_dataset(src)
     fps = _dataset_fps(motions)
-    return fmt.write_new_folder(out, lambda tmp: _write(motions, src, tmp, fps, crf, progress))
+    return write_new_folder(out, lambda tmp: _write(motions, src, tmp, fps, crf, progress))
 
 
 def _write(motions: list[Motion], src: Path, root: Path, fps: int, crf: int, progress) -> dict:

@@ -22,9 +22,6 @@ meta/lwr_dataset.json the dataset's manifest, so an import rebuilds the dataset 
 from __future__ import annotations
 
 import json
-import os
-import shutil
-from collections.abc import Callable
 from pathlib import Path
 
 from perception.dataset import COLUMNS
@@ -62,30 +59,6 @@ def require_pyarrow() -> None:
 
     if importlib.util.find_spec("pyarrow") is None:
         raise ValueError("LeRobot's format needs pyarrow: pip install 'lwr-deep-dmp-sweep[lerobot]'")
-
-
-def check_new_folder(out: Path) -> None:
-    if out.exists() or out.is_symlink():
-        raise ValueError(f"{out} exists; give a new folder")
-    if not out.parent.is_dir():
-        raise ValueError(f"{out}: its folder {out.parent} does not exist")
-
-
-def write_new_folder(out: Path, write: Callable[[Path], dict]) -> dict:
-    """`write(tmp)` into a temporary folder beside `out`, renamed to `out` when it returns (removed if
-    it raises); its report."""
-    check_new_folder(out)
-    tmp = out.parent / f".{out.name}.partial"
-    if tmp.exists():   # left by an interrupted export or import: it never became a dataset
-        shutil.rmtree(tmp)
-    tmp.mkdir()
-    try:
-        report = write(tmp)
-        os.replace(tmp, out)
-    except BaseException:
-        shutil.rmtree(tmp, ignore_errors=True)
-        raise
-    return {"out": str(out), **report}
 
 
 def chunk_file(file_number: int) -> dict:

@@ -18,6 +18,7 @@ import numpy as np
 from perception.dataset import COLUMNS, MANIFEST, MotionWriter
 
 from . import lerobot_format as fmt
+from .new_folder import check_new_folder, write_new_folder
 
 
 class VideoFrames:
@@ -94,12 +95,12 @@ def import_lerobot(src: str | Path, out: str | Path, progress=None) -> dict:
     """Read the LeRobot dataset at `src` into the new folder `out`; progress(k, n) after each episode."""
     src, out = Path(src), Path(out)
     meta = fmt.read_info(src)
-    fmt.check_new_folder(out)
+    check_new_folder(out)
     features = meta["features"]
     sources = row_sources(features)
     if fmt.CAMERA not in features or features[fmt.CAMERA].get("dtype") != "video":
         raise ValueError(f"{src / fmt.INFO}: no video feature {fmt.CAMERA}")
-    return fmt.write_new_folder(out, lambda tmp: _write(src, tmp, meta, sources, progress))
+    return write_new_folder(out, lambda tmp: _write(src, tmp, meta, sources, progress))
 
 
 def _write(src: Path, root: Path, meta: dict, sources, progress) -> dict:

@@ -1,0 +1,31 @@
+"""An output folder written whole or not at all: under a temporary name beside it, renamed when complete."""
+from __future__ import annotations
+
+import os
+import shutil
+from collections.abc import Callable
+from pathlib import Path
+
+
+def check_new_folder(out: Path) -> None:
+    if out.exists() or out.is_symlink():
+        raise ValueError(f"{out} exists; give a new folder")
+    if not out.parent.is_dir():
+        raise ValueError(f"{out}: its folder {out.parent} does not exist")
+
+
+def write_new_folder(out: Path, write: Callable[[Path], dict]) -> dict:
+    """`write(tmp)` into a temporary folder beside `out`, renamed to `out` when it returns (removed if
+    it raises); its report."""
+    check_new_folder(out)
+    tmp = out.parent / f".{out.name}.partial"
+    if tmp.exists():   # left by an interrupted export or import: it never became a dataset
+        shutil.rmtree(tmp)
+    tmp.mkdir()
+    try:
+        report = write(tmp)
+        os.replace(tmp, out)
+    except BaseException:
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise
+    return {"out": str(out), **report}

@@ -100,7 +100,7 @@ def eval_sort_command(args) -> int:
     from ..sort.evaluation import evaluate_sort
     from ..tools.shards import WHOLE
 
-    _refuse({"--region": args.region, "--disturb-rate": args.disturb_rate, "--push-style hand": args.push_style == "hand",
+    _refuse({"--region": args.region, "--push-style hand": args.push_style == "hand",
              "--teacher": args.teacher, "--weights": args.weights, "--plot": args.plot, "--out": args.out,
              "--resume": args.resume, "--overwrite": args.overwrite, "--shard": args.shard != WHOLE,
              "--backend ray": args.backend != "local", "--address": args.address, "--scene-seed": args.scene_seed != 0,
@@ -117,7 +117,7 @@ def eval_sort_command(args) -> int:
 
     try:
         result = evaluate_sort(args.episodes, args.seed, pool, args.objects_per_episode or 3, args.policy, config,
-                               workers=args.workers, progress=progress)
+                               workers=args.workers, progress=progress, disturb_rate=args.disturb_rate)
     finally:
         for bar, _ in bars:
             bar.close()

@@ -16,15 +16,18 @@ import numpy as np
 from ..config import SweepConfig
 from ..tools.parallel import WorkerLost, stream_on_stacks
 from .episodes import draw_episodes
+from .random_push import RandomPush, draw_sort_push
 from .runner import check_sort_policy, run_sort
 
 OUTCOMES = ("sorted", "wrong_bin", "on_table", "off_table")
 
 
 def _run_one(stack, job) -> dict:
-    index, names, starts = job
-    s = run_sort(stack, names, starts)
+    index, names, starts, push = job
+    s = run_sort(stack, names, starts,
+                 person=RandomPush(push, names, stack.config.sort.min_spacing, stack.config.control_dt))
     return {"index": index, "objects": s["objects"], "time_per_object_s": s["time_per_object_s"],
+            "disturbances": s["disturbances"], "pushes_skipped": s["pushes_skipped"],
             "all_sorted": s["all_sorted"], "sweeps": len(s["sweeps"]), "stop_reason": s["stop_reason"],
             "violations": s["violations"], "following_error_max_rad": s["following_error"]["max_rad"],
             "limit_interventions": s["statuses"].get("limited", 0), "sim_time_s": s["sim_time_s"],
@@ -32,13 +35,16 @@ def _run_one(stack, job) -> dict:
 
 
 def evaluate_sort(episodes: int, seed: int, pool, per_episode: int, policy: str = "teacher",
-                  config: SweepConfig = SweepConfig(video=False), workers: int = 2, progress=None) -> dict:
-    """Run the episodes (in `workers` processes) and summarise them."""
+                  config: SweepConfig = SweepConfig(video=False), workers: int = 2, progress=None,
+                  disturb_rate: float = 0.0) -> dict:
+    """Run the episodes (in `workers` processes) and summarise them; with probability `disturb_rate`
+    an episode has one push of one object by a person (random_push.py)."""
     check_sort_policy(policy)
     if episodes < 1:
         raise ValueError(f"--episodes must be at least 1, got {episodes}")
     drawn = draw_episodes(episodes, seed, config.sort, pool, per_episode)
-    jobs = [(i, names, starts) for i, (names, starts) in enumerate(drawn)]
+    jobs = [(i, names, starts, draw_sort_push(seed, i, disturb_rate, len(names)))
+            for i, (names, starts) in enumerate(drawn)]
     records: dict[int, dict] = {}
     t0 = time.perf_counter()
     for k, (position, result) in enumerate(stream_on_stacks(_run_one, jobs, config, workers), 1):
@@ -49,7 +55,7 @@ def evaluate_sort(episodes: int, seed: int, pool, per_episode: int, policy: str 
             progress(k, len(jobs))
     results = [records[i] for i in sorted(records)]
     return {"task": "sort", "policy": policy, "seed": seed, "objects": list(pool), "objects_per_episode": per_episode,
-            **summarise(results, time.perf_counter() - t0)}
+            "disturb_rate": disturb_rate, "push_style": "teleport", **summarise(results, time.perf_counter() - t0)}
 
 
 def summarise(results: list[dict], wall: float) -> dict:
@@ -65,6 +71,9 @@ def summarise(results: list[dict], wall: float) -> dict:
         "classification_accuracy": (sum(o["class_predicted"] == o["class_true"] for o in swept) / len(swept)
                                     if swept else None),
         "outcomes": {name: sum(o["outcome"] == name for o in objects) for name in OUTCOMES},
+        "disturbed_episodes": int(sum(bool(r["disturbances"]) for r in results)),
+        "pushes": int(sum(len(r["disturbances"]) for r in results)),
+        "pushes_skipped": int(sum(r["pushes_skipped"] for r in results)),
         "time_per_object_s": {"max": max(sorted_times, default=None),
                               "mean": float(np.mean(sorted_times)) if sorted_times else None},
         "episodes": results,

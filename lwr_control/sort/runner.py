@@ -72,10 +72,11 @@ def check_inputs(stack: Stack, names, starts, disturbances=()) -> tuple[tuple, n
 
 def run_sort(stack: Stack, names, starts, *, policy: str = "teacher", out_dir: str | Path | None = None,
              progress=None, disturbances=(), faults=(), scenery: Scenery | None = None, meta: dict | None = None,
-             realtime: bool = False, hooks=()) -> dict:
+             realtime: bool = False, hooks=(), person: Hook | None = None) -> dict:
     """One sort episode of the objects `names` starting at `starts` (n, 2); with `out_dir`, its video,
-    log, forcing plot and summary.json (`meta` joins the summary). Bad input is a ValueError before
-    anything is written."""
+    log, forcing plot and summary.json (`meta` joins the summary). `person`: the hook that makes the
+    person's pushes instead of `disturbances` (random_push.RandomPush). Bad input is a ValueError
+    before anything is written."""
     check_sort_policy(policy)
     sort = stack.config.sort
     names, starts, pushes = check_inputs(stack, names, starts, disturbances)
@@ -85,7 +86,7 @@ def run_sort(stack: Stack, names, starts, *, policy: str = "teacher", out_dir: s
     teacher = SortTeacher(config)
     recorder = None if out_dir is None else EpisodeRecorder(out_dir, EXTRA_COLUMNS, fps=config.camera_fps,
                                                             video=config.video)
-    usual = [Faults(tuple(faults), config.control_dt), pushes, *([Recording(recorder)] if recorder else [])]
+    usual = [Faults(tuple(faults), config.control_dt), person or pushes, *([Recording(recorder)] if recorder else [])]
     try:
         q_home = home_configuration(stack.ik, stack.layout, sort)
         episode = Episode(world, stack.ik, stack.arm_gate(q_home), SortTeacherForcing(teacher, sort), config, q_home,

@@ -129,7 +129,7 @@ class SortTask(Task):
         if at_risk(chosen, on_table, self.timing.via_distance)[0]:  # every way carries another class along
             # clear the chosen object's way, else another's (the chosen one may be the blocker to move)
             for obj in [chosen, *(o for o in on_table if o is not chosen)]:
-                aside = push_aside(obj, on_table, self.timing.via_distance, self._allowed, self._reachable)
+                aside = push_aside(obj, on_table, self.timing.via_distance, self.may_rest, self._reachable)
                 if aside is not None:
                     return aside[0], None, ASIDE_TIMING, np.array(aside[1])
         class_name = policy.object_class(self.names[index])
@@ -139,8 +139,9 @@ class SortTask(Task):
         """Whether a sweep may start behind an object at via point xy: on the table, within VIA_REACH."""
         return self.layout.on_table(*xy) and VIA_REACH[0] <= np.hypot(*xy) <= VIA_REACH[1]
 
-    def _allowed(self, xy, radius: float) -> bool:
-        """Whether an object may be pushed aside to xy: on the table, off every pan, within REACH."""
+    def may_rest(self, xy, radius: float) -> bool:
+        """Whether an object may be pushed (aside, or by a person: random_push.py) to xy: on the
+        table, off every pan, within REACH."""
         clear = all(np.hypot(*(np.asarray(xy) - pan.dustpan_center)) > pan_radius(self.layout) + radius
                     for pan in self.pans.values())
         return clear and self.layout.on_table(*xy, margin=radius) and REACH[0] <= np.hypot(*xy) <= REACH[1]

@@ -1,0 +1,99 @@
+"""`lwr eval --task sort --disturb-rate R`: a person moves one object while the arm works.
+
+With probability R an episode has one push, made as a teleport (the object is put at its new
+place between two ticks, unseen), drawn from the episode's own stream ([seed, index, 1], as the
+sweeping task's pushes: tools/evaluation.py episode_pushes), so the objects and starts do not
+depend on R:
+- when: uniform in PUSH_FROM_S .. n sweeps of the teacher (the time the arm needs when each of
+  the n objects takes one sweep);
+- which: uniform among the objects on the table at that time (none left: the push is skipped);
+- how far: 3-6 cm in a uniform direction, as the sweeping task's pushes (PUSH_DISTANCE_M), redrawn
+  (up to TRIES times) until the object's new place is one it may rest at (SortTask.may_rest: on
+  the table, off every pan, 0.42-0.68 m from the base), at least `min_spacing` from every other
+  object and clear of the blade; no such place: the push is skipped (pushes_skipped).
+Which object and how far depend on where the objects are at that time; the draws are made up
+front and the simulation is deterministic, so the same seed gives the same pushes.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..episode.stepper import Episode, Hook
+from ..policies.demonstrator import DemoTiming
+from ..tools.evaluation import PUSH_DISTANCE_M
+from ..world.sort_world import ON_TABLE
+from ..world.trash import trash_spec
+from .config import BLADE_HALF
+from .planner import CLEARANCE
+from .teacher import SortTeacher
+
+PUSH_FROM_S = 0.5  # s: not before the arm has set off (the sweeping task's pushes start then too)
+TRIES = 20         # directions and lengths tried for a push before it is skipped
+
+
+@dataclass(frozen=True)
+class PushDraw:
+    """One drawn push: its time, which of the objects on the table (a share in [0, 1)), and the
+    (dx, dy) tried in turn."""
+
+    t: float
+    pick: float
+    steps: tuple[tuple[float, float], ...]
+
+
+def draw_sort_push(seed: int, index: int, rate: float, n_objects: int) -> PushDraw | None:
+    """The push of episode `index` of a run seeded `seed`: with probability `rate`, else None."""
+    if not 0.0 <= rate <= 1.0:
+        raise ValueError(f"--disturb-rate {rate:g}: for --task sort give a probability in [0, 1] "
+                         "(the chance of one push per episode)")
+    if not rate:
+        return None
+    rng = np.random.default_rng([seed, index, 1])
+    if rng.uniform() >= rate:
+        return None
+    t = rng.uniform(PUSH_FROM_S, n_objects * SortTeacher.duration(DemoTiming()))
+    pick = rng.uniform()
+    angles, lengths = rng.uniform(0, 2 * np.pi, TRIES), rng.uniform(*PUSH_DISTANCE_M, TRIES)
+    steps = tuple((float(r * np.cos(a)), float(r * np.sin(a))) for a, r in zip(angles, lengths))
+    return PushDraw(float(t), float(pick), steps)
+
+
+class RandomPush(Hook):
+    """Makes a drawn push (draw_sort_push) in a sort episode (sort/task.py SortTask) of the
+    objects `names`; its summary records it as the sweeping task's pushes are recorded, with the
+    object's name: disturbances [[t, dx, dy, name]]."""
+
+    def __init__(self, draw: PushDraw | None, names, min_spacing: float, dt: float):
+        self.draw, self.names, self.min_spacing = draw, tuple(names), min_spacing
+        self.radii = [trash_spec(name).footprint_radius() for name in self.names]
+        self._tick = None if draw is None else int(np.ceil(draw.t / dt - 1e-9))
+
+    def initialize_episode(self, episode: Episode) -> None:
+        self.made, self.skipped = [], 0
+
+    def before_step(self, episode: Episode, k: int) -> None:
+        if k != self._tick:
+            return
+        world = episode.world
+        on_table = [i for i in range(len(self.names)) if world.object_place(i) == ON_TABLE]
+        if not on_table:
+            self.skipped += 1
+            return
+        i = on_table[int(self.draw.pick * len(on_table))]
+        xy = world.object_positions()[:, :2]
+        blade = world.tool_pose()[:2, 3]
+        for d in self.draw.steps:
+            new = xy[i] + d
+            others = np.delete(xy, i, axis=0)
+            if (episode.task.may_rest(new, self.radii[i])
+                    and np.all(np.hypot(*(others - new).T) >= self.min_spacing)
+                    and np.hypot(*(new - blade)) >= BLADE_HALF + self.radii[i] + CLEARANCE):
+                world.move_object(i, *d)
+                self.made.append([self.draw.t, d[0], d[1], self.names[i]])
+                return
+        self.skipped += 1
+
+    def summary(self, episode: Episode) -> dict:
+        return {"disturbances": self.made, "push_style": "teleport", "pushes_skipped": self.skipped}

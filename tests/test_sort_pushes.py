@@ -1,0 +1,146 @@
+"""`lwr eval --task sort --disturb-rate R`: a person's push of one object, drawn per episode from
+the seed (lwr_control/sort/random_push.py), and the plan following it."""
+from types import SimpleNamespace
+
+import numpy as np
+import pytest
+
+from lwr_control.cli import main
+from lwr_control.config import SweepConfig
+from lwr_control.episode import Stack
+from lwr_control.episode.stepper import Hook
+from lwr_control.sort.episodes import draw_episodes
+from lwr_control.sort.evaluation import evaluate_sort
+from lwr_control.sort.random_push import PushDraw, RandomPush, draw_sort_push
+from lwr_control.sort.runner import run_sort
+from lwr_control.world.sort_world import ON_TABLE
+
+SPACING, DT = 0.12, 0.002
+
+
+@pytest.fixture(scope="module")
+def stack():
+    s = Stack(SweepConfig(video=False))
+    yield s
+    s.close()
+
+
+@pytest.fixture(autouse=True)
+def private_stop_button(tmp_path, monkeypatch):
+    monkeypatch.setenv("XDG_RUNTIME_DIR", str(tmp_path))
+
+
+def test_the_pushes_are_drawn_from_the_seed_with_probability_r():
+    draws = [draw_sort_push(1, i, 0.5, 3) for i in range(400)]
+    assert draws == [draw_sort_push(1, i, 0.5, 3) for i in range(400)]   # same seed, same pushes
+    assert draws != [draw_sort_push(2, i, 0.5, 3) for i in range(400)]
+    assert 0.4 < sum(d is not None for d in draws) / 400 < 0.6
+    made = [d for d in draws if d is not None]
+    assert all(0.5 <= d.t <= 3 * 8.0 and 0 <= d.pick < 1 for d in made)
+    lengths = [np.hypot(*step) for d in made for step in d.steps]
+    assert 0.03 <= min(lengths) and max(lengths) <= 0.06
+    assert all(draw_sort_push(1, i, 0.0, 3) is None for i in range(50))
+    assert all(draw_sort_push(1, i, 1.0, 3) is not None for i in range(50))
+
+
+class Drawn(Exception):
+    """Raised in place of running the episodes: their jobs are drawn."""
+
+
+def test_the_episodes_do_not_depend_on_the_rate(monkeypatch):
+    jobs = []
+
+    def stream(run, js, config, workers):
+        jobs.append(js)
+        raise Drawn
+
+    monkeypatch.setattr("lwr_control.sort.evaluation.stream_on_stacks", stream)
+    for rate in (0.0, 1.0):
+        with pytest.raises(Drawn):
+            evaluate_sort(5, 3, ["paper_ball", "marker", "sponge"], 3, disturb_rate=rate)
+    drawn = draw_episodes(5, 3, SweepConfig().sort, ["paper_ball", "marker", "sponge"], 3)
+    for job_0, job_1, (names, starts) in zip(*jobs, drawn):
+        assert job_0[1] == job_1[1] == names and np.array_equal(job_0[2], starts) and np.array_equal(job_1[2], starts)
+        assert job_0[3] is None and job_1[3] is not None
+
+
+def fake_episode(xy, places=None, blade=(0.0, 0.0)):
+    """What RandomPush reads of an episode: the objects' places and positions, the tool, may_rest."""
+    xy = np.array(xy, dtype=float)
+    places = places or [ON_TABLE] * len(xy)
+    tool = np.eye(4)
+    tool[:2, 3] = blade
+    moves = []
+
+    def move(i, dx, dy):
+        moves.append((i, dx, dy))
+        xy[i] += (dx, dy)
+
+    world = SimpleNamespace(object_place=lambda i: places[i], tool_pose=lambda: tool, move_object=move,
+                            object_positions=lambda: np.c_[xy, np.zeros(len(xy))])
+    task = SimpleNamespace(may_rest=lambda p, r: 0.42 <= np.hypot(*p) <= 0.68)
+    return SimpleNamespace(world=world, task=task), moves
+
+
+def push_in(episode, draw, names=("paper_ball", "marker", "sponge")) -> dict:
+    hook = RandomPush(draw, names, SPACING, DT)
+    hook.initialize_episode(episode)
+    for k in range(int(draw.t / DT) + 2):
+        hook.before_step(episode, k)
+    return hook.summary(episode)
+
+
+def test_a_push_moves_the_picked_object_on_the_table_to_an_allowed_place():
+    xy = [(0.45, 0.0), (0.55, 0.05), (0.6, -0.06)]
+    # the second object on the table: the first is in a pan already, so the picked one is the sponge
+    episode, moves = fake_episode(xy, places=["paper", ON_TABLE, ON_TABLE])
+    far, near_marker, ok = (0.3, 0.0), (-0.05, 0.05), (0.0, -0.04)
+    s = push_in(episode, PushDraw(1.0, 0.6, (far, near_marker, ok)))
+    assert moves == [(2, *ok)]
+    assert s["disturbances"] == [[1.0, *ok, "sponge"]] and s["pushes_skipped"] == 0
+
+
+def test_a_push_with_no_allowed_place_or_no_object_on_the_table_is_skipped():
+    xy = [(0.45, 0.0), (0.55, 0.05), (0.6, -0.06)]
+    episode, moves = fake_episode(xy, blade=(0.6, -0.1))
+    s = push_in(episode, PushDraw(1.0, 0.9, ((0.0, -0.03), (0.3, 0.0))))  # under the blade; out of reach
+    assert moves == [] and s["disturbances"] == [] and s["pushes_skipped"] == 1
+    episode, moves = fake_episode(xy, places=["paper", "rest", "paper"])
+    s = push_in(episode, PushDraw(1.0, 0.0, ((0.0, -0.04),)))
+    assert moves == [] and s["pushes_skipped"] == 1
+
+
+class Positions(Hook):
+    """The objects' positions at every tick, after that tick's push."""
+
+    def initialize_episode(self, episode):
+        self.seen = []
+
+    def before_step(self, episode, k):
+        self.seen.append(episode.world.object_positions()[:, :2].copy())
+
+
+@pytest.mark.parametrize("pick, step", [(0.0, (-0.12, 0.0)), (0.9, (0.0, -0.05))])
+def test_the_plan_follows_a_push_of_the_swept_object_and_of_another(stack, pick, step):
+    # the marker is swept first (its via point is nearest home); 0.0 picks it and moves it 12 cm
+    # across its way to its pan (a sweep planned for its start misses it: seen with the teacher's
+    # re-planning switched off), 0.9 picks the paper ball, waiting for its sweep, which the first
+    # step would put beyond the blade's reach (0.35 m from the base): the second moves it
+    names, starts = ("marker", "paper_ball"), [(0.6, 0.05), (0.46, -0.08)]
+    seen = Positions()
+    push = RandomPush(PushDraw(1.0, pick, ((-0.12, 0.0), (0.0, -0.05))), names, SPACING, stack.config.control_dt)
+    s = run_sort(stack, names, starts, person=push, hooks=[seen])
+    moved = names[int(pick * 2)]
+    assert s["sweeps"][0]["object"] == "marker"
+    assert s["disturbances"] == [[1.0, *step, moved]]
+    k = int(round(1.0 / stack.config.control_dt))
+    shift = seen.seen[k] - seen.seen[k - 1]
+    assert np.allclose(shift[names.index(moved)], step, atol=1e-3)
+    assert np.allclose(shift[1 - names.index(moved)], 0.0, atol=1e-3)
+    assert all(o["outcome"] == "sorted" for o in s["objects"]) and s["violations"] == 0
+
+
+def test_a_rate_outside_0_1_is_one_line_naming_the_option(capsys):
+    assert main(["eval", "--task", "sort", "--disturb-rate", "1.5"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "--disturb-rate 1.5" in err and "[0, 1]" in err

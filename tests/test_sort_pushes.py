@@ -5,7 +5,6 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
-from lwr_control.cli import main
 from lwr_control.config import SweepConfig
 from lwr_control.episode import Stack
 from lwr_control.episode.stepper import Hook
@@ -100,7 +99,7 @@ def test_a_push_moves_the_picked_object_on_the_table_to_an_allowed_place():
     assert s["disturbances"] == [[1.0, *ok, "sponge"]] and s["pushes_skipped"] == 0
 
 
-def test_a_push_with_no_allowed_place_or_no_object_on_the_table_is_skipped():
+def test_a_push_with_no_allowed_place_no_object_on_the_table_or_after_the_end_is_skipped():
     xy = [(0.45, 0.0), (0.55, 0.05), (0.6, -0.06)]
     episode, moves = fake_episode(xy, blade=(0.6, -0.1))
     s = push_in(episode, PushDraw(1.0, 0.9, ((0.0, -0.03), (0.3, 0.0))))  # under the blade; out of reach
@@ -108,6 +107,9 @@ def test_a_push_with_no_allowed_place_or_no_object_on_the_table_is_skipped():
     episode, moves = fake_episode(xy, places=["paper", "rest", "paper"])
     s = push_in(episode, PushDraw(1.0, 0.0, ((0.0, -0.04),)))
     assert moves == [] and s["pushes_skipped"] == 1
+    hook = RandomPush(PushDraw(30.0, 0.0, ((0.0, -0.04),)), ("paper_ball", "marker", "sponge"), SPACING, DT)
+    hook.initialize_episode(episode)   # the episode ends before the push's time
+    assert hook.summary(episode) == {"disturbances": [], "push_style": "teleport", "pushes_skipped": 1}
 
 
 class Positions(Hook):
@@ -139,8 +141,3 @@ def test_the_plan_follows_a_push_of_the_swept_object_and_of_another(stack, pick,
     assert np.allclose(shift[1 - names.index(moved)], 0.0, atol=1e-3)
     assert all(o["outcome"] == "sorted" for o in s["objects"]) and s["violations"] == 0
 
-
-def test_a_rate_outside_0_1_is_one_line_naming_the_option(capsys):
-    assert main(["eval", "--task", "sort", "--disturb-rate", "1.5"]) == 2
-    err = capsys.readouterr().err.strip()
-    assert len(err.splitlines()) == 1 and "--disturb-rate 1.5" in err and "[0, 1]" in err

@@ -6,11 +6,13 @@ sweeping task's pushes: tools/evaluation.py episode_pushes), so the objects and 
 depend on R:
 - when: uniform in PUSH_FROM_S .. n sweeps of the teacher (the time the arm needs when each of
   the n objects takes one sweep);
-- which: uniform among the objects on the table at that time (none left: the push is skipped);
+- which: uniform among the objects on the table at that time;
 - how far: 3-6 cm in a uniform direction, as the sweeping task's pushes (PUSH_DISTANCE_M), redrawn
   (up to TRIES times) until the object's new place is one it may rest at (SortTask.may_rest: on
   the table, off every pan, 0.42-0.68 m from the base), at least `min_spacing` from every other
-  object and clear of the blade; no such place: the push is skipped (pushes_skipped).
+  object and clear of the blade.
+A drawn push that is not made (no object left on the table, no such place, or the episode ended
+before its time) is counted in pushes_skipped.
 Which object and how far depend on where the objects are at that time; the draws are made up
 front and the simulation is deterministic, so the same seed gives the same pushes.
 """
@@ -71,7 +73,7 @@ class RandomPush(Hook):
         self._tick = None if draw is None else int(np.ceil(draw.t / dt - 1e-9))
 
     def initialize_episode(self, episode: Episode) -> None:
-        self.made, self.skipped = [], 0
+        self.made = []
 
     def before_step(self, episode: Episode, k: int) -> None:
         if k != self._tick:
@@ -79,7 +81,6 @@ class RandomPush(Hook):
         world = episode.world
         on_table = [i for i in range(len(self.names)) if world.object_place(i) == ON_TABLE]
         if not on_table:
-            self.skipped += 1
             return
         i = on_table[int(self.draw.pick * len(on_table))]
         xy = world.object_positions()[:, :2]
@@ -93,7 +94,8 @@ class RandomPush(Hook):
                 world.move_object(i, *d)
                 self.made.append([self.draw.t, d[0], d[1], self.names[i]])
                 return
-        self.skipped += 1
 
     def summary(self, episode: Episode) -> dict:
-        return {"disturbances": self.made, "push_style": "teleport", "pushes_skipped": self.skipped}
+        # a drawn push not made: no object left on the table, no allowed place, or the episode ended first
+        return {"disturbances": self.made, "push_style": "teleport",
+                "pushes_skipped": int(self.draw is not None) - len(self.made)}

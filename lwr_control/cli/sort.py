@@ -130,4 +130,7 @@ def eval_sort_command(args) -> int:
         print(f"sort, {args.policy}: {100 * result['all_sorted_rate']:.1f} % of {args.episodes} episodes all sorted, "
               f"{100 * result['object_sorted_rate']:.1f} % of objects; {slowest}; "
               f"safety violations {s['violations']}, stops {s['stops']}; {result['timing']['wall_time_s']:.0f} s")
+        if args.disturb_rate:
+            print(f"{result['disturbed_episodes']} episodes had an object pushed by a person "
+                  f"(probability {args.disturb_rate}, teleport); {result['pushes_skipped']} drawn pushes not made")
     return 0

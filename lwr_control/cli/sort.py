@@ -100,7 +100,7 @@ def eval_sort_command(args) -> int:
     from ..sort.evaluation import evaluate_sort
     from ..tools.shards import WHOLE
 
-    _refuse({"--region": args.region, "--disturb-rate": args.disturb_rate, "--push-style hand": args.push_style == "hand",
+    _refuse({"--region": args.region, "--push-style hand": args.push_style == "hand",
              "--teacher": args.teacher, "--weights": args.weights, "--plot": args.plot, "--out": args.out,
              "--resume": args.resume, "--overwrite": args.overwrite, "--shard": args.shard != WHOLE,
              "--backend ray": args.backend != "local", "--address": args.address, "--scene-seed": args.scene_seed != 0,
@@ -117,7 +117,7 @@ def eval_sort_command(args) -> int:
 
     try:
         result = evaluate_sort(args.episodes, args.seed, pool, args.objects_per_episode or 3, args.policy, config,
-                               workers=args.workers, progress=progress)
+                               workers=args.workers, progress=progress, disturb_rate=args.disturb_rate)
     finally:
         for bar, _ in bars:
             bar.close()
@@ -130,4 +130,7 @@ def eval_sort_command(args) -> int:
         print(f"sort, {args.policy}: {100 * result['all_sorted_rate']:.1f} % of {args.episodes} episodes all sorted, "
               f"{100 * result['object_sorted_rate']:.1f} % of objects; {slowest}; "
               f"safety violations {s['violations']}, stops {s['stops']}; {result['timing']['wall_time_s']:.0f} s")
+        if args.disturb_rate:
+            print(f"{result['disturbed_episodes']} episodes had an object pushed by a person "
+                  f"(probability {args.disturb_rate}, teleport); {result['pushes_skipped']} drawn pushes not made")
     return 0

@@ -170,7 +170,6 @@ def _main(argv, capsys):
     (["eval", "--task", "sort", "--objects-per-episode", "5"], "--objects-per-episode: 5"),
     (["eval", "--task", "sort", "--policy", "cnn"], "its camera-driven policy is not there yet"),
     (["eval", "--task", "sort", "--out", "x"], "--out is not there yet for --task sort"),
-    (["eval", "--task", "sort", "--disturb-rate", "1.5"], "--disturb-rate 1.5: for --task sort give a probability"),
     (["eval", "--task", "sort", "--disturb-rate", "0.5", "--push-style", "hand"], "--push-style hand is not there"),
     (["eval", "--objects-per-episode", "3"], "is for --task sort"),
 ])

@@ -1,5 +1,5 @@
-"""`lwr eval --task sort --disturb-rate R`: a person's push of one object, drawn per episode from
-the seed (lwr_control/sort/random_push.py), and the plan following it."""
+"""`lwr eval --task sort --disturb-rate R`: a person's pushes of the objects, R a second, drawn per
+episode from the seed (lwr_control/sort/random_push.py), and the plan following it."""
 from types import SimpleNamespace
 
 import numpy as np
@@ -10,7 +10,7 @@ from lwr_control.episode import Stack
 from lwr_control.episode.stepper import Hook
 from lwr_control.sort.episodes import draw_episodes
 from lwr_control.sort.evaluation import evaluate_sort
-from lwr_control.sort.random_push import PushDraw, RandomPush, draw_sort_push
+from lwr_control.sort.random_push import PushDraw, RandomPush, draw_sort_pushes
 from lwr_control.sort.runner import run_sort
 from lwr_control.world.sort_world import ON_TABLE
 
@@ -29,17 +29,20 @@ def private_stop_button(tmp_path, monkeypatch):
     monkeypatch.setenv("XDG_RUNTIME_DIR", str(tmp_path))
 
 
-def test_the_pushes_are_drawn_from_the_seed_with_probability_r():
-    draws = [draw_sort_push(1, i, 0.5, 3) for i in range(400)]
-    assert draws == [draw_sort_push(1, i, 0.5, 3) for i in range(400)]   # same seed, same pushes
-    assert draws != [draw_sort_push(2, i, 0.5, 3) for i in range(400)]
-    assert 0.4 < sum(d is not None for d in draws) / 400 < 0.6
-    made = [d for d in draws if d is not None]
+def test_the_pushes_are_drawn_from_the_seed_at_r_per_second():
+    draws = [draw_sort_pushes(1, i, 0.5, 3) for i in range(200)]
+    assert draws == [draw_sort_pushes(1, i, 0.5, 3) for i in range(200)]   # same seed, same pushes
+    assert draws != [draw_sort_pushes(2, i, 0.5, 3) for i in range(200)]
+    # 0.5 pushes a second over 0.5 .. 3 x 8 s: 11.75 an episode on average
+    assert 10.5 < np.mean([len(d) for d in draws]) < 13.0
+    made = [d for ds in draws for d in ds]
     assert all(0.5 <= d.t <= 3 * 8.0 and 0 <= d.pick < 1 for d in made)
+    assert all(list(ds) == sorted(ds, key=lambda d: d.t) for ds in draws)
     lengths = [np.hypot(*step) for d in made for step in d.steps]
     assert 0.03 <= min(lengths) and max(lengths) <= 0.06
-    assert all(draw_sort_push(1, i, 0.0, 3) is None for i in range(50))
-    assert all(draw_sort_push(1, i, 1.0, 3) is not None for i in range(50))
+    assert all(draw_sort_pushes(1, i, 0.0, 3) == () for i in range(50))
+    with pytest.raises(ValueError, match="--disturb-rate must be a finite number >= 0"):
+        draw_sort_pushes(1, 0, float("nan"), 3)
 
 
 class Drawn(Exception):
@@ -60,7 +63,7 @@ def test_the_episodes_do_not_depend_on_the_rate(monkeypatch):
     drawn = draw_episodes(5, 3, SweepConfig().sort, ["paper_ball", "marker", "sponge"], 3)
     for job_0, job_1, (names, starts) in zip(*jobs, drawn):
         assert job_0[1] == job_1[1] == names and np.array_equal(job_0[2], starts) and np.array_equal(job_1[2], starts)
-        assert job_0[3] is None and job_1[3] is not None
+        assert job_0[3] == () and len(job_1[3]) > 0
 
 
 def fake_episode(xy, places=None, blade=(0.0, 0.0)):
@@ -82,7 +85,7 @@ def fake_episode(xy, places=None, blade=(0.0, 0.0)):
 
 
 def push_in(episode, draw, names=("paper_ball", "marker", "sponge")) -> dict:
-    hook = RandomPush(draw, names, SPACING, DT)
+    hook = RandomPush((draw,), names, SPACING, DT)
     hook.initialize_episode(episode)
     for k in range(int(draw.t / DT) + 2):
         hook.before_step(episode, k)
@@ -107,7 +110,7 @@ def test_a_push_with_no_allowed_place_no_object_on_the_table_or_after_the_end_is
     episode, moves = fake_episode(xy, places=["paper", "rest", "paper"])
     s = push_in(episode, PushDraw(1.0, 0.0, ((0.0, -0.04),)))
     assert moves == [] and s["pushes_skipped"] == 1
-    hook = RandomPush(PushDraw(30.0, 0.0, ((0.0, -0.04),)), ("paper_ball", "marker", "sponge"), SPACING, DT)
+    hook = RandomPush((PushDraw(30.0, 0.0, ((0.0, -0.04),)),), ("paper_ball", "marker", "sponge"), SPACING, DT)
     hook.initialize_episode(episode)   # the episode ends before the push's time
     assert hook.summary(episode) == {"disturbances": [], "push_style": "teleport", "pushes_skipped": 1}
 
@@ -130,7 +133,7 @@ def test_the_plan_follows_a_push_of_the_swept_object_and_of_another(stack, pick,
     # step would put beyond the blade's reach (0.35 m from the base): the second moves it
     names, starts = ("marker", "paper_ball"), [(0.6, 0.05), (0.46, -0.08)]
     seen = Positions()
-    push = RandomPush(PushDraw(1.0, pick, ((-0.12, 0.0), (0.0, -0.05))), names, SPACING, stack.config.control_dt)
+    push = RandomPush((PushDraw(1.0, pick, ((-0.12, 0.0), (0.0, -0.05))),), names, SPACING, stack.config.control_dt)
     s = run_sort(stack, names, starts, person=push, hooks=[seen])
     moved = names[int(pick * 2)]
     assert s["sweeps"][0]["object"] == "marker"

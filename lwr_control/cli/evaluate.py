@@ -31,8 +31,8 @@ def add(sub) -> None:
                          "--task sort: always its own [sort] region")
     ev.add_argument("--disturb-rate", type=non_negative_float, default=0.0, metavar="R",
                     help="pushes of the trash per second while the arm approaches it (0.5-3 s; each 3-6 cm in a "
-                         "random direction, drawn from the seed); --task sort: the probability, 0-1, that an "
-                         "episode has one push of one object (teleport; docs/sorting.md); default 0: none")
+                         "random direction, drawn from the seed); --task sort: pushes of the objects per second "
+                         "while the arm works (teleport; docs/sorting.md); default 0: none")
     add_push_style_option(ev)
     add_scene_options(ev, allow_random=True)
     ev.add_argument("--teacher", type=Path, help="teacher file (default: the one shipped in the package)")

@@ -132,5 +132,5 @@ def eval_sort_command(args) -> int:
               f"safety violations {s['violations']}, stops {s['stops']}; {result['timing']['wall_time_s']:.0f} s")
         if args.disturb_rate:
             print(f"{result['disturbed_episodes']} episodes had an object pushed by a person "
-                  f"(probability {args.disturb_rate}, teleport); {result['pushes_skipped']} drawn pushes not made")
+                  f"(rate {args.disturb_rate}/s, teleport); {result['pushes_skipped']} drawn pushes not made")
     return 0

@@ -16,16 +16,16 @@ import numpy as np
 from ..config import SweepConfig
 from ..tools.parallel import WorkerLost, stream_on_stacks
 from .episodes import draw_episodes
-from .random_push import RandomPush, draw_sort_push
+from .random_push import RandomPush, draw_sort_pushes
 from .runner import check_sort_policy, run_sort
 
 OUTCOMES = ("sorted", "wrong_bin", "on_table", "off_table")
 
 
 def _run_one(stack, job) -> dict:
-    index, names, starts, push = job
+    index, names, starts, pushes = job
     s = run_sort(stack, names, starts,
-                 person=RandomPush(push, names, stack.config.sort.min_spacing, stack.config.control_dt))
+                 person=RandomPush(pushes, names, stack.config.sort.min_spacing, stack.config.control_dt))
     return {"index": index, "objects": s["objects"], "time_per_object_s": s["time_per_object_s"],
             "disturbances": s["disturbances"], "pushes_skipped": s["pushes_skipped"],
             "all_sorted": s["all_sorted"], "sweeps": len(s["sweeps"]), "stop_reason": s["stop_reason"],
@@ -37,13 +37,13 @@ def _run_one(stack, job) -> dict:
 def evaluate_sort(episodes: int, seed: int, pool, per_episode: int, policy: str = "teacher",
                   config: SweepConfig = SweepConfig(video=False), workers: int = 2, progress=None,
                   disturb_rate: float = 0.0) -> dict:
-    """Run the episodes (in `workers` processes) and summarise them; with probability `disturb_rate`
-    an episode has one push of one object by a person (random_push.py)."""
+    """Run the episodes (in `workers` processes) and summarise them; a person pushes objects,
+    `disturb_rate` pushes per second (random_push.py)."""
     check_sort_policy(policy)
     if episodes < 1:
         raise ValueError(f"--episodes must be at least 1, got {episodes}")
     drawn = draw_episodes(episodes, seed, config.sort, pool, per_episode)
-    jobs = [(i, names, starts, draw_sort_push(seed, i, disturb_rate, len(names)))
+    jobs = [(i, names, starts, draw_sort_pushes(seed, i, disturb_rate, len(names)))
             for i, (names, starts) in enumerate(drawn)]
     records: dict[int, dict] = {}
     t0 = time.perf_counter()

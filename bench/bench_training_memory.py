@@ -13,6 +13,7 @@ process' own peak (its ru_maxrss) beside it.
 """
 
 import argparse
+import contextlib
 import json
 import os
 import resource
@@ -47,10 +48,8 @@ def tree_pss(process: psutil.Process) -> int:
     copy-on-write pages once per process)."""
     total = 0
     for p in [process] + process.children(recursive=True):
-        try:
+        with contextlib.suppress(psutil.NoSuchProcess, psutil.AccessDenied):  # a loader that has just exited
             total += p.memory_full_info().pss
-        except (psutil.NoSuchProcess, psutil.AccessDenied):
-            pass
     return total
 
 

@@ -22,3 +22,10 @@ def panda_ik() -> IK:
         pytest.fail(f"example-robot-data's Panda is missing at {PANDA_URDF}")
     return IK.from_urdf(PANDA_URDF, "panda_hand_tcp")
 
+
+
+@pytest.fixture
+def private_stop_button(tmp_path, monkeypatch):
+    """A stop socket (and perception secrets) of this test's own: another controller of this user
+    running beside the tests does not take its presses."""
+    monkeypatch.setenv("XDG_RUNTIME_DIR", str(tmp_path))

@@ -22,9 +22,7 @@ def stack():
     s.close()
 
 
-@pytest.fixture(autouse=True)
-def private_stop_button(tmp_path, monkeypatch):
-    monkeypatch.setenv("XDG_RUNTIME_DIR", str(tmp_path))
+pytestmark = pytest.mark.usefixtures("private_stop_button")   # tests/conftest.py
 
 
 def test_the_world_holds_several_objects_and_judges_where_each_lies(stack):

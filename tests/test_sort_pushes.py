@@ -24,9 +24,7 @@ def stack():
     s.close()
 
 
-@pytest.fixture(autouse=True)
-def private_stop_button(tmp_path, monkeypatch):
-    monkeypatch.setenv("XDG_RUNTIME_DIR", str(tmp_path))
+pytestmark = pytest.mark.usefixtures("private_stop_button")   # tests/conftest.py
 
 
 def test_the_pushes_are_drawn_from_the_seed_at_r_per_second():

@@ -85,18 +85,18 @@ def test_a_lost_object_stops_the_arm_after_the_perception_timeout_a_moment_hidde
 
 
 class _FrameTaker:
-    """A recorder that wants every 640x480 frame (as a video does) and keeps their shapes."""
+    """A recorder that wants every 640x480 frame (as a video does): it keeps their shapes and counts the rows."""
 
     wants_frames = True
 
     def __init__(self):
-        self.shapes = []
+        self.shapes, self.rows = [], 0
 
     def frame(self, image, marks=()):
         self.shapes.append(image.shape)
 
     def row(self, values):
-        pass
+        self.rows += 1
 
 
 def test_the_network_sees_the_same_crop_with_or_without_a_video():
@@ -107,7 +107,7 @@ def test_the_network_sees_the_same_crop_with_or_without_a_video():
         for name, recorder in (("plain", None), ("video", _FrameTaker())):
             forcing[name] = []
             stack.run("cnn", "marker", start, recorder=recorder, on_tick=lambda obs, F: forcing[name].append(F.copy()))
-        assert recorder.shapes and set(recorder.shapes) == {(480, 640, 3)}
+        assert recorder.shapes and set(recorder.shapes) == {(480, 640, 3)} and recorder.rows == 500
     finally:
         stack.close()
     assert len(forcing["plain"]) == 500 and np.array_equal(forcing["plain"], forcing["video"])

@@ -80,7 +80,6 @@ def run(args) -> int:
     from perception.outputs import prepare_folder
     from safety import StopServer
 
-    from ..config import SweepConfig
     from ..episode import DEFAULT_TEACHER, Stack, default_weights
     from ..world.trash import trash_spec
     from ..episode.recorder import OUTPUTS as RUN_OUTPUTS
@@ -92,13 +91,7 @@ def run(args) -> int:
 
         return run_sort_command(args)
     args.object, args.policy = _sweep_options(args)
-    config = (SweepConfig.from_toml(args.config, duration=args.duration) if args.config
-              else SweepConfig(**({"duration": args.duration} if args.duration is not None else {})))
-    if config.duration > MAX_DURATION_S:
-        raise ValueError(f"config file {args.config}: field 'duration' must be at most {MAX_DURATION_S:g} s, "
-                         f"got {config.duration:g}")
-    if args.no_video:
-        config = replace(config, video=False)
+    config = _sweep_config(args)
     start = trash_start(config.scene, np.random.default_rng(args.seed), trash_xy=args.trash_xy and args.trash_xy[0],
                         trash_rel=args.trash_rel and args.trash_rel[0])
     out = args.out or Path("runs") / datetime.now().strftime("%Y%m%d-%H%M%S")
@@ -131,7 +124,24 @@ def run(args) -> int:
     finally:
         bar.close()
         stack.close()
-    if args.json:
+    return _report(summary, out, args.json)
+
+
+def _sweep_config(args):
+    """The episode's settings: the config file's (or the defaults), with the command line's duration and video."""
+    from ..config import SweepConfig
+
+    config = (SweepConfig.from_toml(args.config, duration=args.duration) if args.config
+              else SweepConfig(**({"duration": args.duration} if args.duration is not None else {})))
+    if config.duration > MAX_DURATION_S:
+        raise ValueError(f"config file {args.config}: field 'duration' must be at most {MAX_DURATION_S:g} s, "
+                         f"got {config.duration:g}")
+    return replace(config, video=False) if args.no_video else config
+
+
+def _report(summary: dict, out: Path, as_json: bool) -> int:
+    """Print the run's outcome; the exit status (REFUSED when the activation check kept the arm still)."""
+    if as_json:
         print_json(summary)
     else:
         verdict = "trash in the dustpan" if summary["success"] else "trash NOT in the dustpan"

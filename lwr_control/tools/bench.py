@@ -201,16 +201,14 @@ def crop_and_full_render(stack: Stack, rounds: int = 2) -> tuple[dict, dict]:
     """The cnn episode as the stack renders it (the crop) and with the crop cut from the full frame,
     alternated `rounds` times after a warm-up of each (a shared machine's load drifts); the faster of each."""
     full = Stack(replace(stack.config, crop_render=False))
+    stacks = (stack, full)
     try:
-        runs: dict[int, list[dict]] = {0: [], 1: []}
-        for which in (stack, full):
+        for which in stacks:
             which.run(POLICY, "marker", stack.layout.region_point(0.5, 0.5))
-        for _ in range(rounds):
-            for i, which in enumerate((stack, full)):
-                runs[i].append(run_episode_benchmark(which))
+        runs = [[run_episode_benchmark(which) for which in stacks] for _ in range(rounds)]
     finally:
         full.close()
-    crop, whole = (max(r, key=lambda e: e["realtime_factor"]) for r in (runs[0], runs[1]))
+    crop, whole = (max(column, key=lambda e: e["realtime_factor"]) for column in zip(*runs))
     return crop, whole
 
 

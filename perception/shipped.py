@@ -11,6 +11,7 @@ DATA_DIR = Path(__file__).resolve().parent / "data"
 MARKER = "marker"
 SHIPPED_WEIGHTS = {"marker": DATA_DIR / "cnn_marker.npz", "real objects": DATA_DIR / "cnn_real.npz"}
 SHIPPED_CONVRNN = DATA_DIR / "convrnn_marker.npz"   # the thesis trained its CONVRNN on the marker only
+SHIPPED_DETECTOR = DATA_DIR / "sort_detector.npz"  # the sort task's detector: one map per object kind
 
 
 def shipped_weights(object_name: str = MARKER) -> Path:

@@ -15,10 +15,11 @@ from pathlib import Path
 import numpy as np
 import torch
 
+from .detector import ObjectDetector
 from .models import ConvRNN, ThesisCNN
 from .preprocess import Cover, cover_as_dict, cover_from_dict
 
-MODELS = {cls.__name__: cls for cls in (ThesisCNN, ConvRNN)}
+MODELS = {cls.__name__: cls for cls in (ThesisCNN, ConvRNN, ObjectDetector)}
 META_KEY = "__model__"
 # the camera's 480x480 crop is resized to the input size: far past it only costs memory (a 2048x2048
 # map of the CNN's 32 channels is half a gigabyte)

@@ -1,8 +1,9 @@
 """The README's results are the JSON files under docs/results/, each written by the command it holds.
 
 A README table row that names `docs/results/NAME.json` must show that file's figures as the file
-has them: an evaluation's successes out of its episodes and its mean pixel error, a score's
-position error and forcing accuracy (rounded as the row prints them).
+has them: an evaluation's successes out of its episodes and its mean pixel error (a sort
+evaluation's episodes all sorted and share of objects sorted), a score's position error and
+forcing accuracy (rounded as the row prints them).
 """
 import json
 import re
@@ -26,6 +27,10 @@ def _rows():
 
 def figures(result: dict) -> list[str]:
     """The strings a row citing this result must contain."""
+    if result.get("task") == "sort":  # lwr eval --task sort
+        n = len(result["episodes"])
+        return [f"{round(result['all_sorted_rate'] * n)}/{n}", f"{100 * result['object_sorted_rate']:.1f} %",
+                f"{result['safety']['violations']} violations"]
     if "episodes" in result:  # lwr eval
         shown = [f"{result['successes']}/{len(result['episodes'])}"]
         px = result.get("pixel_error")

@@ -155,7 +155,11 @@ def _main(argv, capsys):
 
 
 @pytest.mark.parametrize("argv, message", [
-    (["run", "--task", "sort", "--objects", "paper_ball,sponge", "--policy", "cnn"], "its camera-driven policy is not there yet"),
+    (["run", "--task", "sort", "--objects", "paper_ball,sponge", "--policy", "convrnn"], "runs with --policy cnn"),
+    (["run", "--task", "sort", "--objects", "paper_ball,sponge", "--weights", "none.npz"],
+     "detector weights not found: none.npz"),
+    (["run", "--task", "sort", "--objects", "paper_ball,sponge", "--policy", "teacher", "--weights", "w.npz"],
+     "--weights names the object detector of --policy cnn"),
     (["run", "--task", "sort", "--objects", "paper_ball,banana"], "unknown object 'banana'"),
     (["run", "--task", "sort", "--objects", "paper_ball,cardboard,marker,sponge,bottle_cap"], "fit on the table"),
     (["run", "--task", "sort", "--objects", "paper_ball,sponge", "--trash-rel", "0.5", "0.5", "--trash-rel", "0.5",
@@ -168,7 +172,7 @@ def _main(argv, capsys):
     (["run", "--disturb", "1:0.1:0:marker"], "OBJECT is for --task sort"),
     (["eval", "--task", "sort", "--objects", "marker,sponge"], "of one class"),
     (["eval", "--task", "sort", "--objects-per-episode", "5"], "--objects-per-episode: 5"),
-    (["eval", "--task", "sort", "--policy", "cnn"], "its camera-driven policy is not there yet"),
+    (["eval", "--task", "sort", "--policy", "demo"], "runs with --policy cnn"),
     (["eval", "--task", "sort", "--out", "x"], "--out is not there yet for --task sort"),
     (["eval", "--task", "sort", "--disturb-rate", "0.5", "--push-style", "hand"], "--push-style hand is not there"),
     (["eval", "--objects-per-episode", "3"], "is for --task sort"),

@@ -58,8 +58,8 @@ def test_the_blade_is_lifted_on_the_way_and_down_before_the_object():
 
 def test_the_oracle_sorts_three_objects_in_the_default_scene(tmp_path, capsys, monkeypatch):
     monkeypatch.chdir(tmp_path)
-    rc = main(["run", "--task", "sort", "--objects", "paper_ball,bottle_cap,sponge", "--no-video", "--json",
-               "--out", "run"])
+    rc = main(["run", "--task", "sort", "--objects", "paper_ball,bottle_cap,sponge", "--policy", "teacher",
+               "--no-video", "--json", "--out", "run"])
     out = json.loads(capsys.readouterr().out)
     assert rc == 0
     assert out == json.loads((tmp_path / "run" / "summary.json").read_text())
@@ -70,7 +70,7 @@ def test_the_oracle_sorts_three_objects_in_the_default_scene(tmp_path, capsys, m
 
 
 def test_a_stop_stops_the_whole_task(stack):
-    s = run_sort(stack, ["paper_ball", "marker"], [(0.45, 0.0), (0.6, 0.03)], faults=[Fault("stop-button", 2.0)])
+    s = run_sort(stack, ["paper_ball", "marker"], [(0.45, 0.0), (0.6, 0.03)], policy="teacher", faults=[Fault("stop-button", 2.0)])
     assert "stop button" in s["stop_reason"] and s["violations"] == 0
     assert len(s["sweeps"]) == 1 and s["sim_time_s"] < 3.0   # no sweep after the stop, ended at standstill
     assert [o["outcome"] for o in s["objects"]] == ["on_table", "on_table"]
@@ -79,6 +79,6 @@ def test_a_stop_stops_the_whole_task(stack):
 
 def test_the_plan_follows_an_object_moved_on_the_way(stack):
     # 12 cm across the way to the pan: a sweep planned for the start misses it (seen: it stays on the table)
-    s = run_sort(stack, ["cardboard"], [(0.5, 0.0)], disturbances=[Disturbance(1.0, 0.12, -0.03, "cardboard")])
+    s = run_sort(stack, ["cardboard"], [(0.5, 0.0)], policy="teacher", disturbances=[Disturbance(1.0, 0.12, -0.03, "cardboard")])
     assert s["objects"][0]["outcome"] == "sorted" and s["violations"] == 0
     assert s["disturbances"] == [[1.0, 0.12, -0.03, "cardboard"]]

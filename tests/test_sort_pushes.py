@@ -132,7 +132,7 @@ def test_the_plan_follows_a_push_of_the_swept_object_and_of_another(stack, pick,
     names, starts = ("marker", "paper_ball"), [(0.6, 0.05), (0.46, -0.08)]
     seen = Positions()
     push = RandomPush((PushDraw(1.0, pick, ((-0.12, 0.0), (0.0, -0.05))),), names, SPACING, stack.config.control_dt)
-    s = run_sort(stack, names, starts, person=push, hooks=[seen])
+    s = run_sort(stack, names, starts, policy="teacher", person=push, hooks=[seen])
     moved = names[int(pick * 2)]
     assert s["sweeps"][0]["object"] == "marker"
     assert s["disturbances"] == [[1.0, *step, moved]]

@@ -12,7 +12,8 @@ from pathlib import Path
 # only its own (well under a second), not the whole stack (seconds: torch, MuJoCo, ...)
 COMMANDS = {"run": "run", "perception-server": "perception_server", "stop": "stop", "ik": "ik", "teach": "teach",
             "eval": "evaluate", "dataset": "dataset", "replay": "replay", "train": "train", "score": "score",
-            "perceive": "perceive", "bench": "bench", "gallery": "gallery", "camera-check": "camera_check"}
+            "perceive": "perceive", "bench": "bench", "gallery": "gallery", "camera-check": "camera_check",
+            "sort-detector": "sort_detector"}
 DISTRIBUTION = "lwr-deep-dmp-sweep"
 
 

@@ -15,10 +15,10 @@ def add(sub) -> None:
     ev.add_argument("--task", default="sweep", choices=["sweep", "sort"],
                     help="sweep = one trash object into the dustpan; sort = --objects-per-episode objects drawn from "
                          "--objects (at least two classes), each swept into its class's collection point "
-                         "(docs/sorting.md); for now with --policy teacher only: the camera-driven policy for sort "
-                         "is not there yet")
-    ev.add_argument("--policy", default="teacher", choices=POLICY_CHOICES,
-                    help="the policy to evaluate (--task sort: teacher, the sort teacher at the true positions)")
+                         "(docs/sorting.md)")
+    ev.add_argument("--policy", choices=POLICY_CHOICES,
+                    help="the policy to evaluate (default teacher); --task sort: cnn (its default) = the object "
+                         "detector on the camera frame, teacher = the sort teacher at the true positions and classes")
     ev.add_argument("--episodes", type=positive_int, default=20, help="number of episodes")
     ev.add_argument("--seed", type=seed_int, default=0, help="seed of the starts, objects and pushes")
     ev.add_argument("--objects", type=object_names,
@@ -68,6 +68,7 @@ def run(args) -> int:
         return eval_sort_command(args)
     if args.objects_per_episode is not None:
         raise ValueError("--objects-per-episode is for --task sort; --task sweep has one object per episode")
+    args.policy = args.policy or "teacher"
     objects, args.region = args.objects or ["marker"], args.region or "inside"
     for name in objects:
         trash_spec(name)

@@ -24,8 +24,7 @@ def add(sub) -> None:
                                      "summary.json into --out.")
     run.add_argument("--task", default="sweep", choices=["sweep", "sort"],
                      help="sweep = one trash object into the dustpan (the thesis' task); sort = several objects "
-                          "(--objects), each swept into its class's collection point (docs/sorting.md); for now "
-                          "with --policy teacher only: the camera-driven policy for sort is not there yet")
+                          "(--objects), each swept into its class's collection point (docs/sorting.md)")
     run.add_argument("--objects", type=object_names, metavar="A,B,...",
                      help="--task sort: the objects on the table, comma-separated (1 to 4, each once, each of a "
                           "[sort] class; by default paper = paper_ball, cardboard; rest = bottle_cap, sponge, "
@@ -37,7 +36,8 @@ def add(sub) -> None:
                           "convrnn = the thesis' first network (CONVRNN, Fig. 2.6) on the camera image; "
                           "teacher = the GMR teacher fed with the true trash position; demo = the scripted "
                           "demonstration for the true start; straight = zero forcing (the straight line H -> G). --task sort: "
-                          "teacher only (its default: the sort teacher at the true positions and classes)")
+                          "cnn (its default) = the object detector on the camera frame; teacher = the sort teacher "
+                          "at the true positions and classes")
     run.add_argument("--weights", type=Path, help="cnn or convrnn weights (default: the policy's model shipped "
                                                   "for --object: cnn marker or real-objects, convrnn marker)")
     run.add_argument("--teacher", type=Path, help="teacher file (default: the one shipped in the package)")

@@ -1,9 +1,9 @@
 """`lwr run --task sort` and `lwr eval --task sort`: the sort task's episodes (lwr_control/sort/).
 
-For now the policy is the sort teacher at the true positions and classes (an oracle); the options
-that only the sweeping task has yet (camera-driven policies and their files, the perception server,
-the hand, the Rerun recording, distractors, the evaluation's folder and scale-out) are refused
-with one line.
+The policy is cnn (the object detector on the camera frame, sort/camera_policy.py; --weights names
+its file) or teacher (the sort teacher at the true positions and classes). The options that only the
+sweeping task has yet (the convrnn, the perception server, the hand, the Rerun recording,
+distractors, the evaluation's folder and scale-out) are refused with one line.
 """
 from __future__ import annotations
 
@@ -24,6 +24,11 @@ def _refuse(given: dict) -> None:
     for option, value in given.items():
         if value:
             raise ValueError(f"{option} {NOT_YET}")
+
+
+def _check_weights(policy: str, weights) -> None:
+    if weights is not None and policy != "cnn":
+        raise ValueError(f"--weights names the object detector of --policy cnn; --policy {policy} takes none")
 
 
 def _starts(args, sort, names) -> np.ndarray:
@@ -48,13 +53,14 @@ def run_sort_command(args) -> int:
     from ..episode import Stack
     from ..episode.recorder import OUTPUTS
     from ..sort.episodes import check_objects
-    from ..sort.runner import check_inputs, check_sort_policy, run_sort, sort_config
+    from ..sort.runner import check_inputs, check_sort_policy, run_sort, sort_config, sort_policy
     from .common import signals_call
     from .run import check_event_times
 
-    policy = args.policy or "teacher"
+    policy = args.policy or "cnn"
     check_sort_policy(policy)
-    _refuse({"--object": args.object, "--weights": args.weights, "--teacher": args.teacher,
+    _check_weights(policy, args.weights)
+    _refuse({"--object": args.object, "--teacher": args.teacher,
              "--duration (the [sort] table's time_per_object sets it)": args.duration is not None,
              "--push-style hand": args.push_style == "hand", "--rerun": args.rerun,
              "--remote-perception": args.remote_perception, "--distractors": args.distractors})
@@ -69,6 +75,7 @@ def run_sort_command(args) -> int:
         episode_config = sort_config(config, len(names))
         check_event_times(episode_config, args.disturb, args.fault)
         scenery = scenery_from_args(args, config.scene, args.seed)
+        sort_policy(policy, episode_config, stack.layout, args.weights)  # a bad weights file: nothing written
         out = args.out or Path("runs") / datetime.now().strftime("%Y%m%d-%H%M%S")
         prepare_folder(out, OUTPUTS, args.overwrite, "run")
         bar, progress = progress_bar(episode_config.n_ticks, "sort", "tick", args.json, every=250)
@@ -78,7 +85,8 @@ def run_sort_command(args) -> int:
 
         try:
             with signals_call(on_signal), StopServer(on_stop=stack.stop):
-                summary = run_sort(stack, names, starts, policy=policy, out_dir=out, progress=progress,
+                summary = run_sort(stack, names, starts, policy=policy, weights=args.weights, out_dir=out,
+                                   progress=progress,
                                    disturbances=args.disturb, faults=args.fault, scenery=scenery,
                                    meta={"seed": args.seed}, realtime=args.realtime)
         finally:
@@ -100,8 +108,10 @@ def eval_sort_command(args) -> int:
     from ..sort.evaluation import evaluate_sort
     from ..tools.shards import WHOLE
 
+    policy = args.policy or "cnn"
+    _check_weights(policy, args.weights)
     _refuse({"--region": args.region, "--push-style hand": args.push_style == "hand",
-             "--teacher": args.teacher, "--weights": args.weights, "--plot": args.plot, "--out": args.out,
+             "--teacher": args.teacher, "--plot": args.plot, "--out": args.out,
              "--resume": args.resume, "--overwrite": args.overwrite, "--shard": args.shard != WHOLE,
              "--backend ray": args.backend != "local", "--address": args.address, "--scene-seed": args.scene_seed != 0,
              "--table-texture": args.table_texture, "--camera-offset": args.camera_offset,
@@ -112,12 +122,13 @@ def eval_sort_command(args) -> int:
 
     def progress(k, n):
         if not bars:
-            bars.append(progress_bar(n, f"eval sort {args.policy}", "episode", args.json))
+            bars.append(progress_bar(n, f"eval sort {policy}", "episode", args.json))
         bars[0][1](k, n)
 
     try:
-        result = evaluate_sort(args.episodes, args.seed, pool, args.objects_per_episode or 3, args.policy, config,
-                               workers=args.workers, progress=progress, disturb_rate=args.disturb_rate)
+        result = evaluate_sort(args.episodes, args.seed, pool, args.objects_per_episode or 3, policy, config,
+                               workers=args.workers, progress=progress, disturb_rate=args.disturb_rate,
+                               weights=args.weights)
     finally:
         for bar, _ in bars:
             bar.close()
@@ -127,7 +138,7 @@ def eval_sort_command(args) -> int:
     else:
         s, t = result["safety"], result["time_per_object_s"]["max"]
         slowest = f"at most {t:.1f} s per sorted object" if t is not None else "no object sorted"
-        print(f"sort, {args.policy}: {100 * result['all_sorted_rate']:.1f} % of {args.episodes} episodes all sorted, "
+        print(f"sort, {policy}: {100 * result['all_sorted_rate']:.1f} % of {args.episodes} episodes all sorted, "
               f"{100 * result['object_sorted_rate']:.1f} % of objects; {slowest}; "
               f"safety violations {s['violations']}, stops {s['stops']}; {result['timing']['wall_time_s']:.0f} s")
         if args.disturb_rate:

@@ -33,15 +33,19 @@ def _json_default(o):
 MARK_COLOUR = (255, 40, 40)
 
 
-def draw_marks(image: np.ndarray, marks) -> np.ndarray:
-    """A copy of the frame with a circle and a cross hair at each (u, v)."""
+def draw_marks(image: np.ndarray, marks, labels=()) -> np.ndarray:
+    """A copy of the frame with a circle and a cross hair at each (u, v), and each of `labels` (if
+    given, one per mark) written beside its mark."""
     import cv2
 
     out = image.copy()
-    for u, v in marks:
+    for i, (u, v) in enumerate(marks):
         centre = (int(round(u)), int(round(v)))
         cv2.circle(out, centre, 9, MARK_COLOUR, 2, lineType=cv2.LINE_AA)
         cv2.drawMarker(out, centre, MARK_COLOUR, cv2.MARKER_CROSS, 6, 1)
+        if i < len(labels):
+            cv2.putText(out, labels[i], (centre[0] + 11, centre[1] - 6), cv2.FONT_HERSHEY_SIMPLEX, 0.4,
+                        MARK_COLOUR, 1, lineType=cv2.LINE_AA)
     return out
 
 
@@ -78,11 +82,11 @@ class EpisodeRecorder:
         if self._rows % FLUSH_ROWS == 0:
             self._log_file.flush()
 
-    def frame(self, image: np.ndarray, marks=()) -> None:
+    def frame(self, image: np.ndarray, marks=(), labels=()) -> None:
         """A camera frame for the video; `marks` are full-frame (u, v) pixel positions to circle
-        (the predicted trash position, as the thesis' Fig. 3.18 shows it)."""
+        (the predicted trash position, as the thesis' Fig. 3.18 shows it), `labels` text beside them."""
         if self._video is not None:
-            self._video.append_data(draw_marks(image, marks) if len(marks) else image)
+            self._video.append_data(draw_marks(image, marks, labels) if len(marks) else image)
 
     def close(self, summary: dict) -> None:
         """Finish the files, rename them to their final names, write summary.json."""

@@ -4,8 +4,10 @@ Each episode's objects are drawn from the pool (at least two classes) and their 
 sort region, from the seed alone (episodes.py). Over the episodes: the share with every object
 in its class's collection point (all_sorted_rate), the share of objects sorted
 (object_sorted_rate), the share of swept objects whose class was right at their first sweep
-(classification_accuracy; the oracle reads the true class, so this is 1 by construction), the
-time each sorted object took, and the gate's account (violations, stops).
+(classification_accuracy; the oracle reads the true class, so this is 1 by construction for it), the
+time each sorted object took, the camera policy's image error on the objects it saw (pixel_error,
+pixels of a 200x200 frame) and sightings of kinds not on the table (phantom_detections), and the
+gate's account (violations, stops).
 """
 from __future__ import annotations
 
@@ -23,27 +25,28 @@ OUTCOMES = ("sorted", "wrong_bin", "on_table", "off_table")
 
 
 def _run_one(stack, job) -> dict:
-    index, names, starts, pushes = job
-    s = run_sort(stack, names, starts,
+    index, names, starts, pushes, policy, weights = job
+    s = run_sort(stack, names, starts, policy=policy, weights=weights,
                  person=RandomPush(pushes, names, stack.config.sort.min_spacing, stack.config.control_dt))
     return {"index": index, "objects": s["objects"], "time_per_object_s": s["time_per_object_s"],
             "disturbances": s["disturbances"], "pushes_skipped": s["pushes_skipped"],
             "all_sorted": s["all_sorted"], "sweeps": len(s["sweeps"]), "stop_reason": s["stop_reason"],
             "violations": s["violations"], "following_error_max_rad": s["following_error"]["max_rad"],
             "limit_interventions": s["statuses"].get("limited", 0), "sim_time_s": s["sim_time_s"],
+            "pixel_error": s["pixel_error"], "phantom_detections": s["phantom_detections"],
             "wall_time_s": s["wall_time_s"]}
 
 
-def evaluate_sort(episodes: int, seed: int, pool, per_episode: int, policy: str = "teacher",
+def evaluate_sort(episodes: int, seed: int, pool, per_episode: int, policy: str = "cnn",
                   config: SweepConfig = SweepConfig(video=False), workers: int = 2, progress=None,
-                  disturb_rate: float = 0.0) -> dict:
+                  disturb_rate: float = 0.0, weights=None) -> dict:
     """Run the episodes (in `workers` processes) and summarise them; a person pushes objects,
-    `disturb_rate` pushes per second (random_push.py)."""
+    `disturb_rate` pushes per second (random_push.py); `weights`: the detector's for policy cnn."""
     check_sort_policy(policy)
     if episodes < 1:
         raise ValueError(f"--episodes must be at least 1, got {episodes}")
     drawn = draw_episodes(episodes, seed, config.sort, pool, per_episode)
-    jobs = [(i, names, starts, draw_sort_pushes(seed, i, disturb_rate, len(names)))
+    jobs = [(i, names, starts, draw_sort_pushes(seed, i, disturb_rate, len(names)), policy, weights)
             for i, (names, starts) in enumerate(drawn)]
     records: dict[int, dict] = {}
     t0 = time.perf_counter()
@@ -74,6 +77,8 @@ def summarise(results: list[dict], wall: float) -> dict:
         "disturbed_episodes": int(sum(bool(r["disturbances"]) for r in results)),
         "pushes": int(sum(len(r["disturbances"]) for r in results)),
         "pushes_skipped": int(sum(r["pushes_skipped"] for r in results)),
+        "pixel_error": _mean_pixel_error([r["pixel_error"] for r in results]),
+        "phantom_detections": int(sum(r["phantom_detections"] for r in results)),
         "time_per_object_s": {"max": max(sorted_times, default=None),
                               "mean": float(np.mean(sorted_times)) if sorted_times else None},
         "episodes": results,
@@ -84,3 +89,9 @@ def summarise(results: list[dict], wall: float) -> dict:
         "timing": {"wall_time_s": wall, "episodes_per_minute": 60 * len(results) / wall if wall else None,
                    "mean_episode_wall_time_s": float(np.mean(walls))},
     }
+
+
+def _mean_pixel_error(per_episode: list) -> dict | None:
+    """The episodes' mean image errors (camera policy), averaged with each episode weighing alike."""
+    given = [e for e in per_episode if e is not None]
+    return {axis: float(np.mean([e[axis] for e in given])) for axis in ("horizontal", "vertical")} if given else None

@@ -1,6 +1,7 @@
 """One sort episode on a Stack's IK, home pose and gate: what `lwr run --task sort` and `lwr eval
---task sort` drive. The episode lasts `time_per_object` per object; its policy is the sort teacher
-at the true positions (teacher.py): the camera-driven policy for the sort task is not there yet."""
+--task sort` drive. The episode lasts `time_per_object` per object; its policy is `cnn`, the sort
+teacher driven by the object detector's view of the camera frame (camera_policy.py), or `teacher`,
+the sort teacher at the true positions and classes (teacher.py)."""
 from __future__ import annotations
 
 from dataclasses import replace
@@ -8,8 +9,12 @@ from pathlib import Path
 
 import numpy as np
 
+from perception.coords import PIXELS_200_PER_UNIT, to_normalized
+from perception.detection import load_detector
+from perception.shipped import SHIPPED_DETECTOR
+
 from ..config import SweepConfig
-from ..episode.hooks import EXTRA_COLUMNS, Faults, Recording
+from ..episode.hooks import EXTRA_COLUMNS, Faults, Recording, mean_error
 from ..episode.plots import plot_forcing
 from ..episode.recorder import EpisodeRecorder
 from ..episode.stack import Stack
@@ -20,9 +25,10 @@ from ..world.sort_world import SortWorld
 from .config import pan_layout
 from .episodes import check_objects, check_starts
 from .task import SortTask, check_reach, home_configuration
+from .camera_policy import SortCameraForcing
 from .teacher import SortTeacher, SortTeacherForcing
 
-SORT_POLICIES = ("teacher",)
+SORT_POLICIES = ("cnn", "teacher")
 
 
 class SortPushes(Hook):
@@ -49,10 +55,53 @@ class SortPushes(Hook):
                 "pushes_skipped": 0}
 
 
+class SortRecording(Recording):
+    """The recording of a sort episode: each frame marks every object the policy sees on the table
+    with its kind and class (`marks`: the camera policy's perception, the oracle's truth)."""
+
+    def after_frame(self, episode: Episode, frame, percept) -> None:
+        marks = episode.policy.marks(episode.world)
+        self.recorder.frame(frame.image, [uv for uv, _ in marks], [label for _, label in marks])
+
+
+class SortPerceptionScore(Hook):
+    """How the camera policy saw the objects (camera_policy.py): per frame, each kind it saw that is
+    on the table, its image position against the object's true one (pixels of a 200x200 frame, as
+    the sweeping task's pixel_error); and how many times it saw a kind that is not there."""
+
+    def initialize_episode(self, episode: Episode) -> None:
+        self.errors, self.phantoms = [], 0
+
+    def after_frame(self, episode: Episode, frame, percept) -> None:
+        world, policy = episode.world, episode.policy
+        for key, uv in getattr(policy, "seen_uv", {}).items():
+            name = policy.kinds[key]
+            if name not in world.object_names:
+                self.phantoms += 1
+                continue
+            true = to_normalized(world.project(world.object_positions()[world.object_names.index(name)]))
+            self.errors.append(np.abs(to_normalized(uv) - true))
+
+    def summary(self, episode: Episode) -> dict:
+        return {"pixel_error": mean_error(self.errors, PIXELS_200_PER_UNIT, ("horizontal", "vertical")),
+                "phantom_detections": self.phantoms}
+
+
 def check_sort_policy(policy: str) -> None:
     if policy not in SORT_POLICIES:
-        raise ValueError(f"--policy {policy}: --task sort runs only with --policy teacher (the sort teacher at the "
-                         "true positions) for now; its camera-driven policy is not there yet")
+        raise ValueError(f"--policy {policy}: --task sort runs with --policy cnn (the object detector on the "
+                         "camera frame) or teacher (the sort teacher at the true positions)")
+
+
+def sort_policy(policy: str, config: SweepConfig, layout, weights=None):
+    """The sort task's policy by name; `weights`: the detector's (default: the shipped one). The
+    camera policy assumes the calibrated camera (world/camera.py Camera)."""
+    check_sort_policy(policy)
+    teacher = SortTeacher(config)
+    if policy == "teacher":
+        return SortTeacherForcing(teacher, config.sort)
+    detector = load_detector(SHIPPED_DETECTOR if weights is None else weights)
+    return SortCameraForcing(teacher, config.sort, detector, layout)
 
 
 def sort_config(config: SweepConfig, n_objects: int) -> SweepConfig:
@@ -70,26 +119,27 @@ def check_inputs(stack: Stack, names, starts, disturbances=()) -> tuple[tuple, n
     return names, starts, SortPushes(disturbances, names, stack.config.control_dt)
 
 
-def run_sort(stack: Stack, names, starts, *, policy: str = "teacher", out_dir: str | Path | None = None,
+def run_sort(stack: Stack, names, starts, *, policy: str = "cnn", weights=None, out_dir: str | Path | None = None,
              progress=None, disturbances=(), faults=(), scenery: Scenery | None = None, meta: dict | None = None,
              realtime: bool = False, hooks=(), person: Hook | None = None) -> dict:
     """One sort episode of the objects `names` starting at `starts` (n, 2); with `out_dir`, its video,
     log, forcing plot and summary.json (`meta` joins the summary). `person`: the hook that makes the
-    person's pushes instead of `disturbances` (random_push.RandomPush). Bad input is a ValueError
-    before anything is written."""
+    person's pushes instead of `disturbances` (random_push.RandomPush); `weights`: the detector's for
+    --policy cnn. Bad input is a ValueError before anything is written."""
     check_sort_policy(policy)
     sort = stack.config.sort
     names, starts, pushes = check_inputs(stack, names, starts, disturbances)
     config = sort_config(stack.config, len(names))
+    chosen = sort_policy(policy, config, stack.layout, weights)
     world = SortWorld(names, {c.name: pan_layout(stack.layout, c) for c in sort.classes}, stack.layout,
                       timestep=config.physics_dt, control_dt=config.control_dt, scenery=scenery or Scenery())
-    teacher = SortTeacher(config)
     recorder = None if out_dir is None else EpisodeRecorder(out_dir, EXTRA_COLUMNS, fps=config.camera_fps,
                                                             video=config.video)
-    usual = [Faults(tuple(faults), config.control_dt), person or pushes, *([Recording(recorder)] if recorder else [])]
+    usual = [Faults(tuple(faults), config.control_dt), person or pushes, SortPerceptionScore(),
+             *([SortRecording(recorder)] if recorder else [])]
     try:
         q_home = home_configuration(stack.ik, stack.layout, sort)
-        episode = Episode(world, stack.ik, stack.arm_gate(q_home), SortTeacherForcing(teacher, sort), config, q_home,
+        episode = Episode(world, stack.ik, stack.arm_gate(q_home), chosen, config, q_home,
                           SortTask(sort, stack.layout, names, starts), [*usual, *hooks], realtime)
         summary = episode.run(progress)
     finally:
@@ -99,6 +149,6 @@ def run_sort(stack: Stack, names, starts, *, policy: str = "teacher", out_dir: s
     summary.update(meta or {})
     if recorder is not None:
         recorder.close(summary)
-        plot_forcing(Path(out_dir) / "log.csv", Path(out_dir) / "forcing.png", "teacher",
+        plot_forcing(Path(out_dir) / "log.csv", Path(out_dir) / "forcing.png", policy,
                      [d[:3] for d in summary["disturbances"]])
     return summary

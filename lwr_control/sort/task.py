@@ -32,7 +32,6 @@ from ..ik import IK, tool_pose
 from ..policies.demonstrator import DemoTiming, min_jerk, via_point_to
 from ..world.layout import Layout
 from ..world.sort_world import ON_TABLE, OFF_TABLE
-from ..world.trash import trash_spec
 from .aside import push_aside
 from .config import SortConfig, pan_layout, pan_radius
 from .planner import OnTable, at_risk, next_object
@@ -44,14 +43,18 @@ from .teacher import SortTeacher
 LIFT_UP, LIFT_DOWN = (0.0, 0.3), (0.75, 0.2)
 # a push aside (aside.py) is short and needs no turn at its end: a faster demonstration
 ASIDE_TIMING = DemoTiming(approach=2.1, push=1.2, turn=0.2)
+# a retreat home to look again (no object): the move in `approach`, lifted as an approach; push and
+# turn are the rest before it ends
+RETREAT_TIMING = DemoTiming(approach=2.4, push=0.1, turn=0.1)
+HOME_M = 0.05  # m from home within which the arm already is home
 REACH = (0.42, 0.68)  # m from the base where a pushed-aside object may come to rest: its next sweep stays reachable
 VIA_REACH = (0.40, 0.72)  # m from the base a sweep's via point may lie: the blade reaches down there
 
 
 @dataclass
 class Sweep:
-    index: int               # the object's
-    class_name: str | None   # the collection point it is swept into; None: a push aside
+    index: int | None        # the object's; None: a retreat home to look again (camera policy)
+    class_name: str | None   # the collection point it is swept into; None: a push aside or a retreat
     t_start: float
     duration: float
     timing: DemoTiming
@@ -60,8 +63,8 @@ class Sweep:
 
 class SortTask(Task):
     """Several objects into their classes' collection points, one sweep at a time (see the module).
-    Its policy has the sort interface: object_class(name) and begin_sweep(start, trash_xy, goal, t0,
-    timing) (teacher.py SortTeacherForcing)."""
+    Its policy has the sort interface (teacher.py SortTeacherForcing, camera_policy.py): the objects
+    it sees on the table, and begin_sweep."""
 
     def __init__(self, sort: SortConfig, layout: Layout, object_names, starts, timing: DemoTiming = DemoTiming()):
         self.sort, self.layout, self.names = sort, layout, tuple(object_names)
@@ -70,7 +73,6 @@ class SortTask(Task):
         self.timing = timing
         self.pans = {c.name: pan_layout(layout, c) for c in sort.classes}
         self.goals = {name: np.array(pan.goal) for name, pan in self.pans.items()}
-        self.radii = [trash_spec(name).footprint_radius() for name in self.names]
         self.tool_height = layout.tool_height
 
     def initialize_episode(self, episode: Episode) -> None:
@@ -101,39 +103,55 @@ class SortTask(Task):
     def _next(self, episode: Episode, t: float, start) -> None:
         """Begin the next sweep at t from the commanded pose `start`, or finish the task."""
         world, policy = episode.world, episode.policy
-        positions = world.object_positions()
-        on_table = [OnTable(i, tuple(positions[i, :2]), self.radii[i],
-                            tuple(self.goals[policy.object_class(name)][:2]))
-                    for i, name in enumerate(self.names) if world.object_place(i) == ON_TABLE]
+        if not self.sweeps:
+            policy.look(episode)
+        seen = policy.objects_on_table(world)
+        on_table = [OnTable(key, xy, radius, tuple(self.goals[c][:2])) for key, xy, c, radius in seen]
+        classes = {key: c for key, _, c, _ in seen}
         via = self.timing.via_distance
         # an object knocked beyond the blade's reach stays where it is: no sweep could start behind it
         reachable = [o for o in on_table if self._reachable(via_point_to(o.goal_xy, o.xy, via)[0])]
-        index = next_object(start[:2], on_table, via, reachable)
-        plan = None if index is None else self._plan(index, on_table, policy)
+        key = next_object(start[:2], on_table, via, reachable)
+        plan = None if key is None else self._plan(key, on_table, classes)
+        if plan is None and self._may_look_again(policy, start):
+            plan = None, None, RETREAT_TIMING, np.array(self.sort.home)
         if plan is None or t + SortTeacher.duration(plan[2]) > episode.config.duration + 1e-9:
             self.finished = True
             return
-        index, class_name, timing, goal = plan
+        key, class_name, timing, goal = plan
+        if key is None:
+            g = policy.begin_move(start, goal, t, timing)
+            episode.dmp.reset(np.asarray(start, dtype=float), g)
+            self.sweeps.append(Sweep(None, None, t, SortTeacher.duration(timing), timing))
+            return
+        index = policy.world_index(key, world)
         if class_name is not None:
             self.predicted.setdefault(index, class_name)
         world.select(index)
-        episode.seen_xy = world.trash_position()[:2]  # the oracle sees the new object at once
-        g = policy.begin_sweep(start, episode.seen_xy, goal, t, timing)
+        episode.seen_xy = np.array(next(o.xy for o in on_table if o.index == key))
+        g = policy.begin_sweep(start, key, episode.seen_xy, goal, t, timing)
         episode.dmp.reset(np.asarray(start, dtype=float), g)
         self.sweeps.append(Sweep(index, class_name, t, SortTeacher.duration(timing), timing))
 
-    def _plan(self, index: int, on_table: list[OnTable], policy):
-        """(object, class or None, timing, goal pose) of the sweep of the chosen object, or of the push
-        aside that clears its way first (aside.py)."""
-        chosen = next(o for o in on_table if o.index == index)
+    def _may_look_again(self, policy, start) -> bool:
+        """Whether a camera that sees no object to sweep should first go home and look again: the arm
+        at a pan hides part of the table, and the last move was no such retreat."""
+        retreated = bool(self.sweeps) and self.sweeps[-1].index is None
+        away = np.hypot(*(np.asarray(start[:2]) - self.sort.home[:2])) > HOME_M
+        return policy.uses_camera and away and not retreated
+
+    def _plan(self, key: int, on_table: list[OnTable], classes: dict):
+        """(object key, class or None, timing, goal pose) of the sweep of the chosen object, or of the
+        push aside that clears its way first (aside.py)."""
+        chosen = next(o for o in on_table if o.index == key)
         if at_risk(chosen, on_table, self.timing.via_distance)[0]:  # every way carries another class along
             # clear the chosen object's way, else another's (the chosen one may be the blocker to move)
             for obj in [chosen, *(o for o in on_table if o is not chosen)]:
                 aside = push_aside(obj, on_table, self.timing.via_distance, self.may_rest, self._reachable)
                 if aside is not None:
                     return aside[0], None, ASIDE_TIMING, np.array(aside[1])
-        class_name = policy.object_class(self.names[index])
-        return index, class_name, self.timing, self.goals[class_name]
+        class_name = classes[key]
+        return key, class_name, self.timing, self.goals[class_name]
 
     def _reachable(self, xy) -> bool:
         """Whether a sweep may start behind an object at via point xy: on the table, within VIA_REACH."""
@@ -166,7 +184,8 @@ class SortTask(Task):
             times.append(float(sum(mine)) if mine else None)
         n_sorted = sum(o["outcome"] == "sorted" for o in objects)
         return {"task": "sort", "objects": objects, "time_per_object_s": times,
-                "sweeps": [{"object": self.names[s.index], "class": s.class_name, "aside": s.class_name is None,
+                "sweeps": [{"object": None if s.index is None else self.names[s.index], "class": s.class_name,
+                            "aside": s.class_name is None and s.index is not None, "retreat": s.index is None,
                             "t_start_s": s.t_start, "t_end_s": s.t_end} for s in self.sweeps],
                 "all_sorted": n_sorted == len(objects), "success": n_sorted == len(objects),
                 "objects_sorted": n_sorted}

@@ -15,12 +15,14 @@ from __future__ import annotations
 
 import numpy as np
 
-from dmp import interpolate_forcing
+from dmp import interpolate_forcing, wrap
 
 from ..config import SweepConfig
 from ..episode.stepper import make_dmp
 from ..policies import Observation, Policy
-from ..policies.demonstrator import DemoTiming, demonstration
+from ..policies.demonstrator import DemoTiming, demonstration, min_jerk
+from ..world.sort_world import ON_TABLE
+from ..world.trash import trash_spec
 from .config import SortConfig
 
 SETTLE_S = 0.4   # s of rest after the demonstration's turn, before the next sweep begins
@@ -45,35 +47,78 @@ class SortTeacher:
         s, F = self.dmp.fit_demo(t, X)
         return interpolate_forcing(s, F), X[-1]
 
+    def plan_move(self, start, goal, timing: DemoTiming):
+        """(F_of_s, g) of a move with no object: from the pose `start` straight to the pose `goal`
+        (its yaw the short way) in timing.approach s, min-jerk, then at rest."""
+        n = int(round(self.duration(timing) / self.dt)) + 1
+        t = np.arange(n) * self.dt
+        start, goal = np.asarray(start, dtype=float), np.array(goal, dtype=float)
+        goal[2] = start[2] + wrap(goal[2] - start[2])
+        X = start + min_jerk(t / timing.approach)[:, None] * (goal - start)
+        s, F = self.dmp.fit_demo(t, X)
+        return interpolate_forcing(s, F), X[-1]
+
 
 class SortTeacherForcing(Policy):
     """`teacher` for --task sort: the sort teacher fed with the true position of the object being
-    swept (an oracle, like TeacherForcing); the class of an object is read from the configuration."""
+    swept (an oracle, like TeacherForcing); the objects on the table and their classes are the
+    physics' and the configuration's. The sort interface the task (task.py) plans with:
+    `look`, `objects_on_table`, `world_index` and `begin_sweep`; camera_policy.py has the camera's."""
 
     name = "teacher"
 
     def __init__(self, teacher: SortTeacher, sort: SortConfig):
         self.teacher, self.sort = teacher, sort
         self._F_of_s = None
+        self.tracked, self.moving = None, False
 
-    def object_class(self, object_name: str) -> str:
-        """The class the policy sorts an object into: the true one, from the configuration."""
-        return self.sort.class_of(object_name).name
+    def look(self, episode) -> None:
+        """Before the first sweep (the oracle needs no frame)."""
 
-    def begin_sweep(self, start, trash_xy, goal, t0: float, timing: DemoTiming = DemoTiming()) -> np.ndarray:
-        """A new sweep at time t0 from the pose `start` via the object at trash_xy into the pose
+    def objects_on_table(self, world) -> list[tuple[int, tuple, str, float]]:
+        """(key, (x, y), class, footprint radius) of every object on the table; the key is its index."""
+        positions = world.object_positions()
+        return [(i, (float(positions[i, 0]), float(positions[i, 1])), self.sort.class_of(name).name,
+                 trash_spec(name).footprint_radius())
+                for i, name in enumerate(world.object_names) if world.object_place(i) == ON_TABLE]
+
+    def world_index(self, key: int, world) -> int:
+        """The physics' object of key `key`: the key is its index."""
+        return key
+
+    def marks(self, world) -> list[tuple[np.ndarray, str]]:
+        """Full-frame pixel (u, v) and "kind class" of every object on the table, for the video."""
+        positions = world.object_positions()
+        return [(world.project(positions[key]), f"{world.object_names[key]} {c}")
+                for key, _, c, _ in self.objects_on_table(world)]
+
+    def begin_sweep(self, start, key, trash_xy, goal, t0: float, timing: DemoTiming = DemoTiming()) -> np.ndarray:
+        """A new sweep at time t0 from the pose `start` via the object `key` at trash_xy into the pose
         `goal`, timed by `timing`; returns the DMP goal."""
         self._start, self._goal, self._t0 = np.asarray(start, float), np.asarray(goal, float), t0
-        self._timing = timing
+        self._timing, self.tracked, self.moving = timing, key, False
         self._trash = np.asarray(trash_xy, dtype=float)[:2].copy()
         self._F_of_s, g = self.teacher.plan(self._start, self._trash, self._goal, timing)
         return g
 
+    def begin_move(self, start, goal, t0: float, timing: DemoTiming) -> np.ndarray:
+        """A move with no object (SortTeacher.plan_move) at time t0; returns the DMP goal."""
+        self._t0, self._timing, self.moving = t0, timing, True
+        self._F_of_s, g = self.teacher.plan_move(start, goal, timing)
+        return g
+
+    def object_xy(self, obs: Observation) -> np.ndarray:
+        """Where the object being swept is: for the oracle, the truth."""
+        return obs.trash_xy
+
     def forcing(self, obs: Observation) -> np.ndarray:
         if self._F_of_s is None:
             raise RuntimeError("the sort teacher has no sweep: begin_sweep first")
-        moved = np.hypot(*(obs.trash_xy - self._trash)) > REPLAN_M
+        if self.moving:  # no object to follow
+            return self._F_of_s(obs.s)
+        xy = self.object_xy(obs)
+        moved = np.hypot(*(xy - self._trash)) > REPLAN_M
         if moved and obs.t - self._t0 < self._timing.approach:  # the plan follows the object
-            self._trash = np.asarray(obs.trash_xy, dtype=float).copy()
+            self._trash = np.asarray(xy, dtype=float).copy()
             self._F_of_s, _ = self.teacher.plan(self._start, self._trash, self._goal, self._timing)
         return self._F_of_s(obs.s)

@@ -157,6 +157,16 @@ class Camera:
         v = self.height / 2 - 0.5 - f * pc[..., 1] / depth
         return np.stack([u, v], axis=-1)
 
+    def table_point(self, uv, z: float) -> np.ndarray:
+        """The world point (x, y) at height z that projects to pixel (u, v): `project` inverted on
+        the plane z (its ray from the optical centre meets the plane)."""
+        u, v = np.asarray(uv, dtype=float)
+        ray = self.rotation @ np.array([(u - (self.width / 2 - 0.5)) / self.focal,
+                                        -(v - (self.height / 2 - 0.5)) / self.focal, -1.0])
+        if ray[2] >= 0:
+            raise ValueError(f"pixel ({u:.1f}, {v:.1f}) looks above the horizon: it meets no table")
+        return (self.origin + (z - self.origin[2]) / ray[2] * ray)[:2]
+
     def mjcf_attributes(self) -> dict:
         R = self.rotation
         return {"name": self.name, "pos": list(self.origin), "fovy": self.rendered_fovy,

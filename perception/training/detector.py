@@ -1,0 +1,167 @@
+"""Training the object detector (perception/detector.py) on labelled views.
+
+The data (lwr_control/sort/detector_data.py makes it; write_detector_data, read_detector_data
+store it) are network views (N, S, S, 3) uint8, per kind the label's normalized position (N, K, 2)
+and whether it is in view (N, K), and each frame's episode. For every frame and kind the loss is
+the cross-entropy of the detector's P_k (the map's H W pixels and "absent") with a target that puts
+the kind's mass on a Gaussian of SIGMA map pixels around its label when it is in view, on "absent"
+when not:
+
+    L = - mean over frames and kinds of  sum_j target_kj log P_kj
+
+The Gaussian target makes the windowed soft-argmax of a trained map land on the label between
+pixels. Every VALIDATE-th episode is held out (with fewer episodes, the last): after each epoch its
+frames give the position error (pixels of a 200x200 frame, on kinds in view), the presence
+accuracy and the share of kinds in view put in the right map (arg-max of the kind's map within 3
+pixels of its label). Adam, a cosine-decayed learning rate, shuffled by the seed; a checkpoint
+after every epoch (checkpoints.py), which a run of the same settings resumes.
+"""
+from __future__ import annotations
+
+import json
+import math
+import zipfile
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from ..coords import PIXELS_200_PER_UNIT
+from ..detector import ObjectDetector
+from ..grid import coordinate_grid
+from ..inference import window_for
+from ..outputs import atomic_write
+from ..preprocess import cover_as_dict, cover_from_dict
+from ..weights import save_npz
+from .checkpoints import resume_stage, save_checkpoint
+
+DATA_KEYS = ("views", "positions", "present", "episode", "kinds", "cover")
+SIGMA = 1.0      # map pixels: the target's spread around the label
+VALIDATE = 10    # every 10th episode is held out
+STAGE = "detector"
+
+
+def write_detector_data(path: Path, data: dict) -> None:
+    """The labelled views (the module's arrays, `cover` a preprocess.Cover or None) as one .npz,
+    written under a temporary name and renamed when complete."""
+    cover = json.dumps(None if data["cover"] is None else cover_as_dict(data["cover"]))
+    arrays = {**{k: data[k] for k in DATA_KEYS[:-1]}, "cover": np.array(cover)}
+    atomic_write(path, lambda tmp: np.savez_compressed(tmp, **arrays))
+
+
+def read_detector_data(path: Path) -> dict:
+    """What write_detector_data wrote, checked: a ValueError names the file and what is wrong."""
+    try:
+        archive = np.load(path, allow_pickle=False)
+        with archive:
+            data = {k: archive[k] for k in DATA_KEYS if k in archive.files}
+    except (OSError, EOFError, ValueError, AttributeError, zipfile.BadZipFile) as exc:
+        raise ValueError(f"{path}: not a readable detector data file ({type(exc).__name__})") from None
+    missing = [k for k in DATA_KEYS if k not in data]
+    if missing:
+        raise ValueError(f"{path}: not detector data (no {', '.join(missing)}); write it with 'lwr sort-detector data'")
+    n, k = len(data["views"]), len(data["kinds"])
+    views = data["views"]
+    if (views.dtype != np.uint8 or views.ndim != 4 or views.shape[1] != views.shape[2] or views.shape[3] != 3
+            or data["positions"].shape != (n, k, 2) or data["present"].shape != (n, k) or data["episode"].shape != (n,)):
+        raise ValueError(f"{path}: the arrays' shapes do not agree (views {views.shape}, positions "
+                         f"{data['positions'].shape}, present {data['present'].shape}, episode {data['episode'].shape})")
+    cover = json.loads(str(data["cover"]))
+    data["cover"] = None if cover is None else cover_from_dict(cover, str(path))
+    data["present"] = data["present"].astype(bool)
+    return data
+
+
+def soft_targets(positions: torch.Tensor, present: torch.Tensor, size: int) -> torch.Tensor:
+    """(N, K, 2) labels and (N, K) in view -> (N, K, size * size + 1) target distributions."""
+    nu, nv = coordinate_grid(size, size)
+    spread = SIGMA * 2.0 / size  # a map pixel is 2 / size in normalized units
+    d2 = (nu - positions[..., 0, None, None]) ** 2 + (nv - positions[..., 1, None, None]) ** 2
+    g = torch.exp(-d2 / (2 * spread ** 2)).flatten(2)
+    g = g / g.sum(-1, keepdim=True).clamp_min(1e-12)
+    p = present.to(g.dtype)[..., None]
+    return torch.cat([g * p, 1 - p], dim=-1)
+
+
+def detector_loss(model: ObjectDetector, images: torch.Tensor, targets: torch.Tensor) -> torch.Tensor:
+    logits, absent = model(images)
+    scores = torch.cat([logits.flatten(2), absent[..., None]], dim=-1)
+    return -(targets * torch.log_softmax(scores, dim=-1)).sum(-1).mean()
+
+
+def _batch(views: np.ndarray, index) -> torch.Tensor:
+    x = torch.from_numpy(views[index]).permute(0, 3, 1, 2).float()
+    return (x - 128.0) / 128.0  # eq. (2.16), as preprocess.normalize
+
+
+def evaluate(model: ObjectDetector, data: dict, index: np.ndarray) -> dict:
+    """Position error (px of 200x200) and presence accuracy over the frames `index`."""
+    window = window_for(model.input_size)
+    errors, right_presence, right_map, n = [], 0, 0, 0
+    model.eval()
+    with torch.no_grad():
+        for chunk in np.array_split(index, max(1, len(index) // 256)):
+            positions, _, present = model.locate(_batch(data["views"], chunk), window)
+            labels, seen = data["positions"][chunk], data["present"][chunk]
+            error = np.linalg.norm(positions.numpy() - labels, axis=-1) * PIXELS_200_PER_UNIT
+            errors.append(error[seen])
+            right_presence += int(((present.numpy() > 0.5) == seen).sum())
+            right_map += int((error[seen] < 3 * 200 / model.input_size).sum())
+            n += seen.size
+    errors = np.concatenate(errors)
+    model.train()
+    return {"position_error_px_mean": float(errors.mean()), "position_error_px_median": float(np.median(errors)),
+            "presence_accuracy": right_presence / n, "in_right_map": float(right_map / max(1, len(errors)))}
+
+
+def held_out(episodes: np.ndarray) -> np.ndarray:
+    """Which frames are held out: those of every VALIDATE-th episode (with fewer episodes, the last)."""
+    if episodes.max() >= VALIDATE - 1:
+        return episodes % VALIDATE == VALIDATE - 1
+    return episodes == episodes.max()
+
+
+def training_frames(data: dict) -> int:
+    return int((~held_out(data["episode"])).sum())
+
+
+def train_detector(data: dict, out: Path, epochs: int = 15, batch: int = 64, lr: float = 3e-3, seed: int = 0,
+                   progress=None, log=print) -> dict:
+    """Train on `data` (read_detector_data), write the weights with the data's cover to `out` (.npz)
+    and return the last validation figures with the history. `progress(epoch, batch_index,
+    n_batches, loss)`."""
+    kinds, size = [str(k) for k in data["kinds"]], int(data["views"].shape[1])
+    held = held_out(data["episode"])
+    train_index, val_index = np.flatnonzero(~held), np.flatnonzero(held)
+    if not len(train_index):
+        raise ValueError("detector data: needs frames of at least two episodes (one is held out)")
+    model = ObjectDetector(kinds, size, seed)
+    optimizer = torch.optim.Adam(model.parameters(), lr=lr)
+    generator = torch.Generator()
+    identity = {"epochs": epochs, "batch": batch, "lr": lr, "seed": seed, "kinds": kinds, "size": size,
+                "frames": int(len(held))}
+    ckpt = out.with_name(out.name + ".ckpt")
+    history, done = resume_stage(ckpt, identity, None, {"model": model}, optimizer, generator, seed, STAGE, log)
+    n_batches = math.ceil(len(train_index) / batch)
+    positions, present = torch.from_numpy(data["positions"]), torch.from_numpy(data["present"])
+    for epoch in range(done, epochs):
+        for group in optimizer.param_groups:
+            group["lr"] = lr * 0.5 * (1 + math.cos(math.pi * epoch / epochs))
+        order = train_index[torch.randperm(len(train_index), generator=generator).numpy()]
+        total = 0.0
+        for b in range(n_batches):
+            index = np.sort(order[b * batch:(b + 1) * batch])
+            loss = detector_loss(model, _batch(data["views"], index),
+                                 soft_targets(positions[index], present[index], size))
+            optimizer.zero_grad()
+            loss.backward()
+            optimizer.step()
+            total += loss.item()
+            if progress:
+                progress(epoch, b, n_batches, loss.item())
+        history.append({"epoch": epoch + 1, "loss": total / n_batches, **evaluate(model, data, val_index)})
+        log(" ".join(f"{k} {v:.4g}" for k, v in history[-1].items()))
+        save_checkpoint(ckpt, STAGE, epoch + 1, {"model": model}, optimizer, generator, history, None, identity)
+    atomic_write(out, lambda path: save_npz(model, path, data["cover"]))
+    return {"history": history, "validation": history[-1], "train_frames": int(len(train_index)),
+            "validation_frames": int(len(val_index))}

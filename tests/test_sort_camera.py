@@ -1,0 +1,98 @@
+"""`--task sort --policy cnn`: the shipped object detector sees the objects, and the arm sorts them by it."""
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from lwr_control.cli import main
+from lwr_control.config import SweepConfig
+from lwr_control.episode.recorder import draw_marks
+from lwr_control.sort.camera_policy import LOST
+from lwr_control.sort.config import pan_layout
+from lwr_control.sort.runner import sort_policy
+from lwr_control.world.sort_world import SortWorld
+
+pytestmark = pytest.mark.usefixtures("private_stop_button")
+
+NAMES = ("paper_ball", "bottle_cap", "sponge", "cardboard")
+STARTS = [(0.45, -0.05), (0.55, 0.05), (0.60, -0.06), (0.47, 0.07)]
+
+
+@pytest.fixture(scope="module")
+def scene():
+    config = SweepConfig()
+    layout = config.scene
+    world = SortWorld(NAMES, {c.name: pan_layout(layout, c) for c in config.sort.classes}, layout)
+    world.reset_objects(np.zeros(7), STARTS)  # the arm folded up, out of the table's view
+    yield config, world
+    world.close()
+
+
+def test_the_detector_sees_every_object_of_its_kind_where_it_is(scene):
+    config, world = scene
+    policy = sort_policy("cnn", config, config.scene)
+    percept = policy.perceive(world.render(crop=policy.crop))
+    assert percept is not None
+    seen = {policy.kinds[key]: (xy, c) for key, xy, c, _ in policy.objects_on_table(world)}
+    assert set(seen) == set(NAMES)
+    for i, name in enumerate(NAMES):
+        xy, class_name = seen[name]
+        assert class_name == config.sort.class_of(name).name
+        assert np.hypot(*(np.array(xy) - STARTS[i])) < 0.015, (name, xy, STARTS[i])
+        key = policy.kinds.index(name)
+        assert policy.world_index(key, world) == i
+    labels = [label for _, label in policy.marks(world)]
+    assert "paper_ball paper" in labels and "sponge rest" in labels
+
+
+def test_frames_without_objects_see_none_and_soon_are_no_answer(scene):
+    config, _ = scene
+    policy = sort_policy("cnn", config, config.scene)
+    grey = np.full((policy.crop.resolution,) * 2 + (3,), 128, dtype=np.uint8)
+    answers = [policy.perceive(grey) for _ in range(LOST + 1)]
+    assert policy.seen_uv == {} and policy.objects_on_table(None) == []
+    # the object followed may go unseen for LOST frames (behind the arm), then the perception ages
+    assert all(a is not None for a in answers[:-1]) and answers[-1] is None
+
+
+def test_marks_carry_their_labels():
+    image = np.zeros((480, 640, 3), dtype=np.uint8)
+    plain = draw_marks(image, [(300.0, 200.0)])
+    labelled = draw_marks(image, [(300.0, 200.0)], ["sponge rest"])
+    assert (labelled[180:200, 311:400] != plain[180:200, 311:400]).any()
+    assert (plain[180:195, 315:400] == 0).all()
+
+
+def test_the_camera_sorts_three_objects_in_the_default_scene(tmp_path, capsys, monkeypatch):
+    """Episode 5 of `lwr eval --task sort --seed 1` (docs/results/eval_sort_cnn.json): the marker is
+    hidden behind the arm at the paper pan when the next object is chosen, and must be remembered."""
+    monkeypatch.chdir(tmp_path)
+    rc = main(["run", "--task", "sort", "--objects", "cardboard,marker,paper_ball", "--trash-xy", "0.555", "0.046",
+               "--trash-xy", "0.428", "0.062", "--trash-xy", "0.584", "-0.073", "--no-video", "--json", "--out", "run"])
+    out = json.loads(capsys.readouterr().out)
+    assert rc == 0 and out["policy"] == "cnn"
+    assert all(o["outcome"] == "sorted" and o["class_predicted"] == o["class_true"] for o in out["objects"]), \
+        out["objects"]
+    assert out["violations"] == 0 and out["stop_reason"] is None
+    assert out["pixel_error"]["horizontal"] < 1.0 and out["pixel_error"]["vertical"] < 1.5
+
+
+def test_sort_detector_data_then_train_from_the_command_line(tmp_path, capsys):
+    data, weights = tmp_path / "frames.npz", tmp_path / "w.npz"
+    rc = main(["sort-detector", "data", "--out", str(data), "--episodes", "2", "--every", "30", "--workers", "1",
+               "--json"])
+    report = json.loads(capsys.readouterr().out)
+    assert rc == 0 and report["frames"] > 10 and report["kinds"] == list(SweepConfig().sort.members)
+    rc = main(["sort-detector", "train", "--data", str(data), "--out", str(weights), "--epochs", "1", "--json"])
+    result = json.loads(capsys.readouterr().out)
+    assert rc == 0 and len(result["history"]) == 1 and result["validation_frames"] > 0
+    policy = sort_policy("cnn", SweepConfig(), SweepConfig().scene, weights)
+    assert policy.kinds == tuple(SweepConfig().sort.members)
+    # an existing output is not overwritten, a file that is not detector data is named
+    assert main(["sort-detector", "train", "--data", str(data), "--out", str(weights)]) == 2
+    assert main(["sort-detector", "train", "--data", str(weights), "--out", str(tmp_path / "x.npz")]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 2 and "exists; give --overwrite" in err[0] and "not detector data" in err[1]
+    assert not (tmp_path / "x.npz").exists()

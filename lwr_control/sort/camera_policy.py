@@ -32,6 +32,7 @@ from perception.coords import from_normalized, to_normalized
 from perception.detection import DetectorPredictor
 
 from ..policies import Observation, Percept
+from ..policies.demonstrator import DemoTiming
 from ..world.camera import Camera, network_crop
 from ..world.layout import Layout
 from ..world.trash import trash_spec
@@ -64,8 +65,8 @@ class SortCameraForcing(SortTeacherForcing):
         if unknown:
             raise ValueError(f"the detector's kinds {', '.join(unknown)} are in no [sort] class")
         self.kinds = detector.kinds
-        self.places: dict[int, tuple] = {}   # kind -> (x, y), frames since seen, frames in a row it was seen
-        self.seen_uv: dict[int, np.ndarray] = {}               # kind -> pixel (u, v) in the last frame
+        self.places: dict[int, tuple] = {}        # kind -> (x, y), frames since seen, frames in a row seen then
+        self.seen_uv: dict[int, np.ndarray] = {}  # kind -> pixel (u, v) in the last frame
         self._following, self._unseen, self._push_end, self._frames = True, 0, None, 0
 
     def perceive(self, image: np.ndarray) -> Percept | None:
@@ -92,10 +93,10 @@ class SortCameraForcing(SortTeacherForcing):
         """Before the first sweep: a frame of the scene as it stands."""
         self.perceive(episode.camera.still(0.0, episode.world.trash_position()).crop)
 
-    def begin_sweep(self, start, key, trash_xy, goal, t0: float, timing=None) -> np.ndarray:
+    def begin_sweep(self, start, key, trash_xy, goal, t0: float, timing: DemoTiming = DemoTiming()) -> np.ndarray:
         self._unseen = 0  # frames the object being swept has gone unseen since this sweep began
         self._push_end = None  # the frame its push ended at
-        return super().begin_sweep(start, key, trash_xy, goal, t0, *([] if timing is None else [timing]))
+        return super().begin_sweep(start, key, trash_xy, goal, t0, timing)
 
     def forcing(self, obs: Observation) -> np.ndarray:
         self._following = not self.moving and obs.t - self._t0 < self._timing.approach

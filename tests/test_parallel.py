@@ -78,8 +78,10 @@ class Started:
                 alive.append(int(stat.parent.name))
         return alive
 
-    def signal_and_wait(self, signum, to_group=False, within=5.0):
-        """Send `signum`; the exit code once the whole process group has gone, which must take < `within` s."""
+    def signal_and_wait(self, signum, to_group=False, within=30.0):
+        """Send `signum`; the exit code once the whole process group has gone, which must take < `within` s.
+        The bound only tells a hang from an end: alone this takes 0.1-3 s (printed), but late in the full
+        suite SIGINT's teardown took over 5 s twice (the time is a benchmark's to hold, not a test's)."""
         t = time.monotonic()
         (os.killpg if to_group else os.kill)(self.proc.pid, signum)
         while (self.proc.poll() is None or self.group()) and time.monotonic() - t < within:

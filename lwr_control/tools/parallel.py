@@ -245,13 +245,19 @@ def _stream_on_pools(func, jobs: list, config: SweepConfig, paths: dict, workers
     waiting = list(range(len(jobs)))[::-1]   # positions, the next one last
     deaths, running, finished = {}, {}, 0
 
+    started = set()   # the pools whose worker process runs
+
     def submit(pool: ProcessPoolExecutor) -> None:
-        if waiting:
-            position = waiting.pop()
-            with _ignoring(signal.SIGINT):   # the worker starts here, and ignores SIGINT for good
-                running[pool.submit(_call, jobs[position])] = (pool, position)
-        else:
+        if not waiting:
             pool.shutdown()
+            return
+        position = waiting.pop()
+        if pool in started:  # no process starts: a Ctrl-C now must reach this process, not be ignored
+            running[pool.submit(_call, jobs[position])] = (pool, position)
+            return
+        with _ignoring(signal.SIGINT):   # the worker starts here, and ignores SIGINT for good
+            running[pool.submit(_call, jobs[position])] = (pool, position)
+        started.add(pool)
 
     try:
         for _ in range(workers):

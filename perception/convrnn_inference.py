@@ -26,7 +26,7 @@ from .models import ConvRNN
 from .preprocess import preprocess
 from .softargmax import DEFAULT_WINDOW
 from .training.probe import load_probe, probe_path
-from .weights import load_npz, weights_cover
+from .weights import load_weights, weights_cover
 
 
 class ConvRNNPredictor:
@@ -34,11 +34,8 @@ class ConvRNNPredictor:
 
     def __init__(self, weights: str | Path):
         weights = Path(weights)
-        if not weights.is_file():
-            raise ValueError(f"weights file not found: {weights} (train one with 'lwr train --model convrnn')")
-        model = load_npz(weights)
-        if not isinstance(model, ConvRNN):
-            raise ValueError(f"{weights}: holds a {type(model).__name__}, the convrnn policy needs ConvRNN weights")
+        model = load_weights(weights, ConvRNN,
+                             f"weights file not found: {weights} (train one with 'lwr train --model convrnn')")
         if model.n_robot:
             raise ValueError(f"{weights}: a ConvRNN with {model.n_robot} robot inputs; the control loop gives "
                              "the policy the clock and the camera frame only (train with n_robot 0)")

@@ -16,7 +16,7 @@ import torch
 from .detector import ObjectDetector
 from .inference import window_for
 from .preprocess import Cover, crop_view, normalize
-from .weights import load_npz, weights_cover
+from .weights import load_weights, weights_cover
 
 
 @dataclass(frozen=True)
@@ -69,10 +69,6 @@ class DetectorPredictor:
 
 def load_detector(path: str | Path) -> DetectorPredictor:
     """A DetectorPredictor from a weights file written by `lwr sort-detector train`."""
-    path = Path(path)
-    if not path.is_file():
-        raise ValueError(f"detector weights not found: {path} (train them with 'lwr sort-detector train')")
-    model = load_npz(path)
-    if not isinstance(model, ObjectDetector):
-        raise ValueError(f"{path}: holds a {type(model).__name__}, not an ObjectDetector")
+    model = load_weights(path, ObjectDetector,
+                         f"detector weights not found: {path} (train them with 'lwr sort-detector train')")
     return DetectorPredictor(model, weights_cover(path))

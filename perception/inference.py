@@ -27,7 +27,7 @@ from .models import ThesisCNN
 from .preprocess import Cover, crop_view, network_view, normalize
 from .shipped import MARKER, shipped_weights
 from .softargmax import DEFAULT_WINDOW
-from .weights import load_npz, weights_cover
+from .weights import load_weights, weights_cover
 
 
 
@@ -151,9 +151,5 @@ def load_model(path: str | Path | None = None, filters: FilterConfig = FilterCon
     """A Predictor from a weights file written by `lwr train` (default: the shipped model for the object);
     `cover` None: the one recorded with the weights, if any."""
     path = shipped_weights(object_name) if path is None else Path(path)
-    if not path.is_file():
-        raise ValueError(f"weights file not found: {path} (train one with 'lwr train')")
-    model = load_npz(path)
-    if not isinstance(model, ThesisCNN):
-        raise ValueError(f"{path}: holds a {type(model).__name__}, not the ThesisCNN this predictor runs")
+    model = load_weights(path, ThesisCNN, f"weights file not found: {path} (train one with 'lwr train')")
     return Predictor(model, filters, cover if cover is not None else weights_cover(path))

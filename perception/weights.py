@@ -44,6 +44,18 @@ def save_npz(model: torch.nn.Module, path, cover: Cover | None = None) -> None:
         np.savez(f, **{META_KEY: np.array(meta)}, **arrays)
 
 
+def load_weights(path, cls: type, missing: str) -> torch.nn.Module:
+    """The model in the weights file `path`, which must be a `cls`; `missing`: the one line for a file
+    that is not there (it says how to make one)."""
+    path = Path(path)
+    if not path.is_file():
+        raise ValueError(missing)
+    model = load_npz(path)
+    if not isinstance(model, cls):
+        raise ValueError(f"{path}: holds a {type(model).__name__}; this needs {cls.__name__} weights")
+    return model
+
+
 def weights_cover(path) -> Cover | None:
     """The cover recorded with the weights at `path` (None: the frames had none)."""
     path = Path(path)

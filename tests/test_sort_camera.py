@@ -94,5 +94,5 @@ def test_sort_detector_data_then_train_from_the_command_line(tmp_path, capsys):
     assert main(["sort-detector", "train", "--data", str(data), "--out", str(weights)]) == 2
     assert main(["sort-detector", "train", "--data", str(weights), "--out", str(tmp_path / "x.npz")]) == 2
     err = capsys.readouterr().err.strip().splitlines()
-    assert len(err) == 2 and "exists; give --overwrite" in err[0] and "not detector data" in err[1]
+    assert len(err) == 2 and "exists; use --overwrite" in err[0] and "not detector data" in err[1]
     assert not (tmp_path / "x.npz").exists()

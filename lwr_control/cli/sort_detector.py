@@ -44,16 +44,13 @@ def add(sub) -> None:
     train.add_argument("--json", action="store_true", help="print one JSON object")
 
 
-def _refuse_existing(path: Path, overwrite: bool) -> None:
-    if path.exists() and not overwrite:
-        raise ValueError(f"--out {path} exists; give --overwrite to replace it")
-
-
 def run(args) -> int:
     import time
 
+    from perception.outputs import prepare_file
+
     t0 = time.perf_counter()
-    _refuse_existing(args.out, args.overwrite)
+    prepare_file(args.out, args.overwrite)
     report = _data(args) if args.detector_command == "data" else _train(args)
     report["wall_time_s"] = time.perf_counter() - t0
     if args.json:

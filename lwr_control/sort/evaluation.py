@@ -16,6 +16,7 @@ import time
 import numpy as np
 
 from ..config import SweepConfig
+from ..tools.evaluation import mean_of_episodes
 from ..tools.parallel import WorkerLost, stream_on_stacks
 from .episodes import draw_episodes
 from .random_push import RandomPush, draw_sort_pushes
@@ -77,7 +78,7 @@ def summarise(results: list[dict], wall: float) -> dict:
         "disturbed_episodes": int(sum(bool(r["disturbances"]) for r in results)),
         "pushes": int(sum(len(r["disturbances"]) for r in results)),
         "pushes_skipped": int(sum(r["pushes_skipped"] for r in results)),
-        "pixel_error": _mean_pixel_error([r["pixel_error"] for r in results]),
+        "pixel_error": mean_of_episodes([r["pixel_error"] for r in results]),
         "phantom_detections": int(sum(r["phantom_detections"] for r in results)),
         "time_per_object_s": {"max": max(sorted_times, default=None),
                               "mean": float(np.mean(sorted_times)) if sorted_times else None},
@@ -90,8 +91,3 @@ def summarise(results: list[dict], wall: float) -> dict:
                    "mean_episode_wall_time_s": float(np.mean(walls))},
     }
 
-
-def _mean_pixel_error(per_episode: list) -> dict | None:
-    """The episodes' mean image errors (camera policy), averaged with each episode weighing alike."""
-    given = [e for e in per_episode if e is not None]
-    return {axis: float(np.mean([e[axis] for e in given])) for axis in ("horizontal", "vertical")} if given else None

@@ -5,6 +5,7 @@ the sort teacher at the true positions and classes (teacher.py)."""
 from __future__ import annotations
 
 from dataclasses import replace
+from functools import lru_cache
 from pathlib import Path
 
 import numpy as np
@@ -100,8 +101,15 @@ def sort_policy(policy: str, config: SweepConfig, layout, weights=None):
     teacher = SortTeacher(config)
     if policy == "teacher":
         return SortTeacherForcing(teacher, config.sort)
-    detector = load_detector(SHIPPED_DETECTOR if weights is None else weights)
-    return SortCameraForcing(teacher, config.sort, detector, layout)
+    return SortCameraForcing(teacher, config.sort, _detector(Path(SHIPPED_DETECTOR if weights is None else weights)),
+                             layout)
+
+
+@lru_cache(maxsize=4)
+def _detector(path: Path):
+    """The detector of a weights file, loaded and traced once per process (it keeps no state between
+    frames): each episode of an evaluation's worker, and lwr run's check before its run, reuse it."""
+    return load_detector(path)
 
 
 def sort_config(config: SweepConfig, n_objects: int) -> SweepConfig:

@@ -199,8 +199,8 @@ def summarise(results: list[dict], wall: float, ran: int) -> dict:
         "disturbed_episodes": int(sum(bool(r["disturbances"]) for r in results)),
         "pushes": int(sum(len(r["disturbances"]) for r in results)),
         "pushes_skipped": int(sum(r["pushes_skipped"] for r in results)),
-        "pixel_error": _mean_of([r["pixel_error"] for r in results]),
-        "forcing_error": _mean_of([r["forcing_error"] for r in results]),
+        "pixel_error": mean_of_episodes([r["pixel_error"] for r in results]),
+        "forcing_error": mean_of_episodes([r["forcing_error"] for r in results]),
         "conditions": tabulate([(r.get("scenery"), r) for r in results], episode_summary),
         "episodes": results,
         "safety": {"violations": int(sum(r["violations"] for r in results)),
@@ -216,7 +216,7 @@ def summarise(results: list[dict], wall: float, ran: int) -> dict:
     }
 
 
-def _mean_of(values: list):
+def mean_of_episodes(values: list):
     """The mean over episodes of per-episode error dicts or lists (None where an episode had none)."""
     values = [v for v in values if v is not None]
     if not values:

@@ -58,7 +58,7 @@ def test_a_frame_of_the_wrong_shape_or_dtype_is_named():
 def test_weights_of_another_model_or_a_corrupt_file_are_named(tmp_path):
     other = tmp_path / "convrnn.npz"
     save_npz(ConvRNN(input_size=64), other)
-    with pytest.raises(ValueError, match="ConvRNN, not the ThesisCNN"):
+    with pytest.raises(ValueError, match="holds a ConvRNN; this needs ThesisCNN weights"):
         load_model(other)
     corrupt = tmp_path / "corrupt.npz"
     corrupt.write_bytes(shipped_weights("marker").read_bytes()[:5000])

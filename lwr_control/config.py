@@ -36,6 +36,10 @@ class GateConfig:
     (safety/bounds.py): no value switches a protection off."""
 
     margin: float = 0.02            # rad kept clear of each joint's limits
+    # s past the perception's timeout the arm may stand still on an old perception (the object hidden
+    # for a moment, by a hand): the DMP's clock stops first, the watchdog latches once the target
+    # moves or the hold runs out (safety/checks/watchdog.py); 0: the stop latches at the timeout
+    max_hold: float = 1.0
     max_target_step: float = 0.2    # rad per tick: a larger jump of the IK's target is a fault
     following_error: float = 0.05   # rad the measured joints may lag the command (nominal: ~1e-3)
     following_time: float = 0.01    # s over that lag before it is a fault (then a stop is requested)
@@ -58,7 +62,7 @@ class SweepConfig:
     dmp_K: float = 300.0         # DMP stiffness; D is critical
     dmp_tau: float = 6.0         # s, DMP temporal scale
     dmp_alpha: float = 5.0       # canonical decay: s = exp(-alpha t / tau)
-    perception_timeout: float = 0.2  # s: an older perception result stops the arm (6 camera frames)
+    perception_timeout: float = 0.2  # s: an older perception result stops a moving arm (6 camera frames)
     video: bool = True           # write episode.mp4
     # perceive each frame at the next camera tick, rendered meanwhile (lwr_control/episode/frame_pipeline.py)
     pipelined_frames: bool = True

@@ -31,6 +31,8 @@ class Bound:
 
 BOUNDS = {
     "max_age": Bound(0.0, 0.5, "s", "older data would steer the arm blind for longer than 15 camera frames"),
+    "max_hold": Bound(0.0, 2.0, "s", "a longer standstill on old data leaves the task waiting on a camera that "
+                      "may be dead", lower_open=False),
     "max_target_step": Bound(0.005, 0.25, "rad per tick",
                              "a larger bound lets any jump of the IK's target through the rate check"),
     "margin": Bound(0.005, 0.2, "rad", "the brake needs room before each joint's hard limit", lower_open=False),

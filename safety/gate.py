@@ -73,6 +73,8 @@ class SafetyGate:
             joint); None disables the check.
         max_age: watchdog limits, seconds per source name (see
             :mod:`safety.checks.watchdog`); None or empty disables it.
+        max_hold: seconds past those limits the watchdog holds a target that
+            stands still before it latches (0: at the limits).
         workspace: Cartesian workspace check; None disables it. With a
             measurement, the measured tool is checked against its box too.
         following_error: rad the measured joints may lag the last command
@@ -80,7 +82,7 @@ class SafetyGate:
             ticks; None disables it. Measurement checks run on the ticks
             whose ``step`` is given the measured joints.
 
-    Rate bound, watchdog ages and following error are held within
+    Rate bound, watchdog ages and hold and following error are held within
     :data:`safety.bounds.BOUNDS`: a value that would switch the check off is
     refused.
     """
@@ -94,6 +96,7 @@ class SafetyGate:
         margin=0.02,
         max_target_step=0.2,
         max_age: Mapping[str, float] | None = None,
+        max_hold: float = 0.0,
         workspace: WorkspaceCheck | None = None,
         following_error: float | None = None,
         following_ticks: int = 5,
@@ -119,7 +122,7 @@ class SafetyGate:
             )
         self.limits = limits
         self.dt = float(dt)
-        self._compose_checks(q0, max_target_step, max_age, workspace, following_error, following_ticks)
+        self._compose_checks(q0, max_target_step, max_age, max_hold, workspace, following_error, following_ticks)
         self._planner = RuckigPlanner(limits, dt)
         self._tracker = JerkTracker(limits, dt)
         self._v_max, self._a_max, self._j_max = (np.array(x, dtype=float) for x in (limits.v_max, limits.a_max,
@@ -136,7 +139,7 @@ class SafetyGate:
         self.last_stop: StopRecord | None = None
         """Account of the latest stop that reached standstill."""
 
-    def _compose_checks(self, q0, max_target_step, max_age, workspace, following_error, following_ticks) -> None:
+    def _compose_checks(self, q0, max_target_step, max_age, max_hold, workspace, following_error, following_ticks) -> None:
         """The three kinds of check (safety/checks/base.py) from the constructor's settings, each held
         within its hard bound (safety/bounds.py)."""
         self.target_checks: list[TargetCheck] = [FiniteCheck(q0.size)]
@@ -145,7 +148,7 @@ class SafetyGate:
                 bounded("max_target_step", float(step))
             self.target_checks.append(RateCheck(max_target_step, q0))
         if max_age:
-            self.target_checks.append(Watchdog(max_age))
+            self.target_checks.append(Watchdog(max_age, max_hold))
         self.command_checks: list[CommandCheck] = [PositionLimitCheck(self.lower, self.upper)]
         self.measurement_checks: list[MeasurementCheck] = []
         if following_error is not None:

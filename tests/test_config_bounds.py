@@ -22,7 +22,8 @@ def test_a_watchdog_age_of_1e9_s_is_refused_naming_the_field_and_its_bound():
 @pytest.mark.parametrize("name, value", [("margin", 0.0), ("max_target_step", 10.0), ("following_error", 1e9),
                                          ("following_time", 5.0), ("workspace_height", 100.0),
                                          ("contact_allowance", 1.0), ("max_target_step", float("inf")),
-                                         ("following_error", float("nan")), ("margin", "0.02"), ("margin", True)])
+                                         ("following_error", float("nan")), ("margin", "0.02"), ("margin", True),
+                                         ("max_hold", 5.0), ("max_hold", -0.1)])
 def test_a_gate_setting_outside_its_bound_is_refused(name, value):
     with pytest.raises(ValueError, match=f"config field 'gate.{name}'"):
         GateConfig(**{name: value})

@@ -8,7 +8,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from dmp import DMP, interpolate_forcing, wrap
+from dmp import DMP, PhaseStop, interpolate_forcing, wrap
 from dmp.discretisation import expm
 
 DT = 0.002  # the 500 Hz control rate
@@ -279,3 +279,24 @@ def test_dmp_imports_none_of_the_robot_stack():
         [sys.executable, "-c", code], capture_output=True, text=True, cwd=repo_root, check=False
     )
     assert result.returncode == 0, result.stdout + result.stderr
+
+
+def test_phase_stop_halts_the_clock_smoothly_holds_the_state_and_restarts():
+    stop = PhaseStop(stop=0.1, restart=0.3)
+    kappas = [stop.update(True, DT) for _ in range(60)]
+    assert kappas[-1] == 0.0 and kappas[49] == 0.0 and kappas[48] > 0.0   # at rest after 0.1 s
+    steps = np.diff([1.0, *kappas])
+    assert np.all(steps <= 0) and abs(steps[0]) < 1e-3  # leaves full speed with zero slope
+    up = [stop.update(False, DT) for _ in range(150)]
+    assert up[-1] == 1.0 and up[148] < 1.0 and np.all(np.diff(up) >= 0)
+    # on the scaled clock the DMP keeps its path: two ticks at kappa 0.5 end where one at 1 does
+    full, slowed = sweep_dmp(), sweep_dmp()
+    for d in (full, slowed):
+        d.reset([0.0, 0.0, 0.0], [1.0, 0.5, 0.2])
+    for _ in range(200):
+        full.step(np.full(3, 0.3), DT)
+        slowed.step(np.full(3, 0.3), 0.5 * DT)
+        slowed.step(np.full(3, 0.3), 0.5 * DT)
+    assert np.allclose(full.x, slowed.x, atol=1e-9) and full.s == pytest.approx(slowed.s, rel=1e-12)
+    with pytest.raises(ValueError, match="stop must be a positive number of seconds"):
+        PhaseStop(stop=0.0, restart=0.3)

@@ -26,12 +26,16 @@ def test_every_fault_ends_in_a_controlled_stop_without_violations(stack, kind, r
     summary = stack.run(policy, "marker", stack.layout.region_point(0.33, 0.55), faults=[Fault(kind, 2.0)])
     assert summary["stop_reason"].startswith(reason), summary["stop_reason"]
     assert summary["violations"] == 0
-    assert 2.0 <= summary["stop"]["t_request_s"] <= 2.0 + stack.config.perception_timeout + 0.04
+    # an old perception first holds the arm still (the DMP's clock stops), then the stop latches
+    hold = stack.config.gate.max_hold if kind == "camera-freeze" else 0.0
+    assert 2.0 <= summary["stop"]["t_request_s"] <= 2.0 + stack.config.perception_timeout + hold + 0.04
     stop = summary["stop"]
+    if kind == "camera-freeze":
+        assert summary["held_s"] >= hold and stop["max_distance_rad"] < 1e-9  # it stopped a still arm
     # as predicted from the limits and the state the stop was taken in (the first tick at or after it)
     assert stop["predicted_duration_s"] <= stop["duration_s"] <= stop["predicted_duration_s"] + 0.002 + 1e-9
     assert abs(stop["max_distance_rad"] - stop["predicted_max_distance_rad"]) < 1e-9
-    assert summary["sim_time_s"] < 3.0                  # the episode ends at standstill
+    assert summary["sim_time_s"] < 3.0 + hold           # the episode ends at standstill
 
 
 @pytest.mark.parametrize("policy", ["teacher", "cnn"])

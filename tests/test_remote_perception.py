@@ -351,7 +351,8 @@ def test_the_server_hosting_another_policy_is_named(server):
 
 
 def test_killing_the_server_mid_motion_ends_in_a_controlled_stop(tmp_path):
-    """`lwr perception-server` in its own process, killed at t = 1 s: the watchdog stops the arm."""
+    """`lwr perception-server` in its own process, killed at t = 1 s: the client, holding the last
+    forcing terms 0.2 s, stops the arm (the DMP's clock slowing meanwhile)."""
     endpoint = f"ipc://{tmp_path}/perception"
     proc = subprocess.Popen([sys.executable, "-m", "lwr_control.cli", "perception-server", "--endpoint", endpoint],
                             stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
@@ -375,7 +376,8 @@ def test_killing_the_server_mid_motion_ends_in_a_controlled_stop(tmp_path):
         proc.kill()
         proc.wait()
     assert summary["policy"] == "cnn (remote)" and summary["violations"] == 0, summary
-    assert summary["stop_reason"].startswith("watchdog: perception is"), summary["stop_reason"]
+    assert summary["stop_reason"].startswith("cnn (remote) policy failed: no forcing terms from the perception "
+                                             "server"), summary["stop_reason"]
     assert 1.0 < summary["stop"]["t_request_s"] <= 1.0 + SHORT.perception_timeout + 0.04, summary["stop"]
     # about one 0.1 s timeout per camera frame until the watchdog trips (6-7 frames), then the brake
     assert after_kill < 5.0, after_kill

@@ -218,6 +218,42 @@ def test_watchdog_stops_on_stale_or_missing_ages():
     assert gate.step(Q0, ages={"perception": math.nan}).status == fault("watchdog")
 
 
+def test_watchdog_holds_a_still_target_on_old_data_then_stops():
+    gate = SafetyGate(LIM, DT, Q0, max_age={"perception": 0.1}, max_hold=0.5)
+    q = Q0 + 0.01
+    for _ in range(200):
+        gate.step(q, ages={"perception": 0.03})
+    ages = [0.03 + (k + 1) * DT for k in range(400)]  # no new result from here on
+    statuses = [gate.step(q, np.zeros(7), ages={"perception": age}).status for age in ages]
+    trip = statuses.index(fault("watchdog"))
+    assert ages[trip] == pytest.approx(0.1 + 0.5, abs=1.5 * DT) and "then held still 0.500 s" in gate.last_stop.reason
+    assert not any(gate.state.v)  # it stopped an arm standing still
+    # a fresh result ends the hold: the target may move again
+    gate = SafetyGate(LIM, DT, Q0, max_age={"perception": 0.1}, max_hold=0.5)
+    for age in (0.03, 0.3, 0.4):
+        assert gate.step(Q0, ages={"perception": age}).status == OK
+    assert gate.step(Q0 + 0.001, ages={"perception": 0.01}).status == OK
+
+
+@pytest.mark.parametrize("move", ["position", "velocity"])
+def test_watchdog_stops_a_target_that_moves_on_old_data_at_once(move):
+    gate = SafetyGate(LIM, DT, Q0, max_age={"perception": 0.1}, max_hold=0.5)
+    for age in (0.03, 0.12, 0.2):
+        assert gate.step(Q0, ages={"perception": age}).status == OK
+    v = np.full(7, 0.01) if move == "velocity" else None
+    q = Q0 + 1e-6 if move == "position" else Q0
+    assert gate.step(q, v, ages={"perception": 0.21}).status == fault("watchdog")
+    assert gate.last_stop is None or "held still" not in gate.last_stop.reason
+
+
+def test_watchdog_without_hold_stops_a_still_target_at_the_limit_and_the_hold_is_bounded():
+    gate = SafetyGate(LIM, DT, Q0, max_age={"perception": 0.1})
+    assert gate.step(Q0, ages={"perception": 0.03}).status == OK
+    assert gate.step(Q0, ages={"perception": 0.11}).status == fault("watchdog")
+    with pytest.raises(ValueError, match=r"max_hold = 3.0 is outside its hard bound \[0, 2\] s"):
+        SafetyGate(LIM, DT, Q0, max_age={"perception": 0.1}, max_hold=3.0)
+
+
 def toy_fk(q):
     """A planar two-link arm on joints 0 and 1 (1 m links), lifted 0.5 m; z follows joint 1."""
     x = np.cos(q[0]) + np.cos(q[0] + q[1])

@@ -3,7 +3,7 @@ import numpy as np
 import pytest
 import torch
 
-from lwr_control.config import SweepConfig
+from lwr_control.config import GateConfig, SweepConfig
 from lwr_control.episode import DEFAULT_WEIGHTS, Stack
 from lwr_control.policies import Observation
 from lwr_control.policies.cnn import CNNForcing
@@ -55,16 +55,19 @@ class _HidingCNN(CNNForcing):
     def __init__(self, world, first: int, last: int):
         super().__init__(DEFAULT_WEIGHTS)
         self.world, self.first, self.last, self.frames = world, first, last, 0
+        self.answered = 0  # the last perception that gave an answer
 
     def perceive(self, image):
         self.frames += 1
         if self.first <= self.frames <= self.last:
             image = self.world.render(with_trash=False, crop=self.crop)
-        return super().perceive(image)
+        percept = super().perceive(image)
+        self.answered = self.frames if percept is not None else self.answered
+        return percept
 
 
-@pytest.mark.parametrize("hidden, stops", [(3, False), (30, True)])
-def test_a_lost_object_stops_the_arm_after_the_perception_timeout_a_moment_hidden_does_not(hidden, stops):
+@pytest.mark.parametrize("hidden, outcome", [(3, "moves on"), (30, "held, then moves on"), (60, "stops")])
+def test_a_lost_object_holds_the_arm_still_then_stops_it_a_moment_hidden_does_neither(hidden, outcome):
     from lwr_control.episode import run_episode
     from lwr_control.episode.activation import FRAMES
 
@@ -77,11 +80,35 @@ def test_a_lost_object_stops_the_arm_after_the_perception_timeout_a_moment_hidde
     summary = run_episode(world, stack.ik, stack.gate(), policy, stack.config, stack.q_home,
                           stack.layout.region_point(0.5, 0.5))
     assert summary["violations"] == 0
-    if stops:
+    hold = stack.config.perception_timeout + stack.config.gate.max_hold  # 1.2 s: then the stop latches
+    if outcome == "stops":
         assert summary["stop_reason"].startswith("watchdog: perception is"), summary["stop_reason"]
-        assert last_seen + 0.2 <= summary["stop"]["t_request_s"] <= last_seen + 0.2 + 0.004
+        assert "then held still" in summary["stop_reason"], summary["stop_reason"]
+        # 1.2 s after the last answer (a frame without the object can give one, a few frames long)
+        last_answer = (policy.answered - FRAMES - 1) / 30
+        assert last_seen <= last_answer < last_seen + hidden / 30
+        assert last_answer + hold <= summary["stop"]["t_request_s"] <= last_answer + hold + 0.004
+        assert summary["stop"]["max_distance_rad"] < 1e-9  # the arm already stood still
     else:
         assert summary["stop_reason"] is None
+    # the DMP's clock stands still from 0.18 s after the last confident frame until the next one
+    # (within a few frames of the object's return: the filters confirm it) or the stop
+    held = {"moves on": (0.0, 0.0), "held, then moves on": (0.6, 0.86), "stops": (1.0, 1.3)}[outcome]
+    assert held[0] <= summary["held_s"] <= held[1], summary["held_s"]
+
+
+def test_without_a_hold_a_lost_object_stops_the_moving_arm_at_the_perception_timeout():
+    from lwr_control.episode import run_episode
+    from lwr_control.episode.activation import FRAMES
+
+    stack = Stack(SweepConfig(video=False, duration=3.0, gate=GateConfig(max_hold=0.0)))
+    world = stack.world("marker")
+    policy = _HidingCNN(world, FRAMES + 30, FRAMES + 59)
+    summary = run_episode(world, stack.ik, stack.gate(), policy, stack.config, stack.q_home,
+                          stack.layout.region_point(0.5, 0.5))
+    assert summary["stop_reason"].startswith("watchdog: perception is") and summary["held_s"] == 0.0
+    assert 28 / 30 + 0.2 <= summary["stop"]["t_request_s"] <= 28 / 30 + 0.2 + 0.004
+    assert summary["stop"]["max_distance_rad"] > 1e-3 and summary["violations"] == 0  # braked from motion
 
 
 class _FrameTaker:

@@ -161,6 +161,7 @@ class Stack:
                                         contact_allowance=c.contact_allowance)
         return SafetyGate(lwr4plus_limits(), dt, np.asarray(q0, dtype=float), margin=c.margin,
                           max_target_step=c.max_target_step, max_age={"perception": self.config.perception_timeout},
+                          max_hold=c.max_hold,
                           workspace=WorkspaceCheck(self.ik.position, box), following_error=c.following_error,
                           following_ticks=max(1, round(c.following_time / dt)))
 

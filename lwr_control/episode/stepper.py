@@ -6,10 +6,12 @@ everything else attaches as a hook (hooks.py): faults, pushes, the recorder, tim
 comparison. Per tick (500 Hz):
 
     (30 Hz) frame = camera.shoot(); perception -> the trash position and the frame's time
+    kappa  = phase_stop.update(perception older than half its timeout, dt)
     s      = the DMP's phase
     F      = policy.forcing(observation)             (3,) forcing terms of x, y, yaw
-    x      = dmp.step(F, dt)                         Cartesian target (x, y, yaw)
+    x      = dmp.step(F, kappa dt)                   Cartesian target (x, y, yaw)
     q_ik   = ik.step(tool_pose(x), q_ik, dt)         differential IK on the commanded state
+                                                     (neither while kappa is 0: the target holds still)
     cmd    = gate.step(q_ik, dq_ik, ages, measured)  the only way a command reaches the arm
     world.step(cmd.q, cmd.v)
 """
@@ -22,7 +24,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from dmp import DMP
+from dmp import DMP, PhaseStop
 from safety import Command, audit_commands
 
 from ..config import SweepConfig
@@ -32,6 +34,14 @@ from ..policies import Observation, Percept, Policy
 from ..world import SweepWorld
 from ..world.camera import Crop
 from .frame_pipeline import Frame, FramePipeline
+
+
+# The DMP's clock slows once the perception is older than a pipelined frame ever is (two frames)
+# and stands still at 0.9 of the watchdog's limit, so the gate holds the target (safety/checks/
+# watchdog.py); it restarts over RESTART_S, slowly enough for the gate to follow without a lag
+HOLD_AFTER = 0.35     # fraction of the perception's timeout
+STOP_BY = 0.9         # fraction of the perception's timeout
+RESTART_S = 0.3
 
 
 def make_dmp(config: SweepConfig) -> DMP:
@@ -136,6 +146,9 @@ class Episode:
     def reset(self) -> None:
         self.k = 0
         self.dmp = make_dmp(self.config)
+        timeout = self.config.perception_timeout
+        self.phase_stop = PhaseStop(stop=(STOP_BY - HOLD_AFTER) * timeout, restart=RESTART_S)
+        self.held_ticks = 0  # ticks the DMP's clock stood still
         self.q_ik = self.q_home.copy()
         wants_frames = any(hook.wants_frames for hook in self.hooks)
         crop = self.policy.crop if self.perceives else next((h.wants_crop for h in self.hooks if h.wants_crop), None)
@@ -252,7 +265,8 @@ class Episode:
         dt = self.config.control_dt
         # the forcing is held over the tick, so it is sampled at the tick's middle phase (exact
         # for the DMP's discretisation; start-of-tick sampling would lag by half a tick)
-        obs = Observation(t, self.dmp.mid_tick_phase(dt), self.image, self.seen_xy)
+        kappa = self._clock_scale(t)
+        obs = Observation(t, self.dmp.mid_tick_phase(kappa * dt) if kappa else self.dmp.s, self.image, self.seen_xy)
         try:
             F = np.asarray(self.policy.forcing(obs), dtype=float)
             if F.shape != (3,) or not math.isfinite(F @ F):
@@ -261,9 +275,20 @@ class Episode:
             self.gate.stop(f"{self.policy.name} policy failed: {exc}")
             F = np.zeros(3)
         self.F = F
-        ref = self.dmp.step(F, dt)
-        self.q_ik = self.ik.step(tool_pose(ref[0], ref[1], ref[2], self.task.tool_height), self.q_ik, dt)
+        if kappa:
+            ref = self.dmp.step(F, kappa * dt)
+            self.q_ik = self.ik.step(tool_pose(ref[0], ref[1], ref[2], self.task.tool_height), self.q_ik, dt)
+        else:
+            self.held_ticks += 1
         return obs
+
+    def _clock_scale(self, t: float) -> float:
+        """kappa (dmp/phase_stop.py): the DMP's clock stops while the perception is old, when the gate
+        may hold the arm still on it (config.gate.max_hold > 0)."""
+        if self.config.gate.max_hold == 0.0:
+            return 1.0
+        old = t - self.frame_t > HOLD_AFTER * self.config.perception_timeout
+        return self.phase_stop.update(old, self.config.control_dt)
 
     def run(self, progress=None) -> dict:
         """Reset, step until done, flush the camera; the summary. `progress(k, n)` after every tick."""
@@ -298,6 +323,7 @@ class Episode:
             "following_error": {"max_rad": self.max_lag, "bound_rad": _following_bound(self.gate),
                                 "stopped": stop is not None and stop.check == "following-error"},
             "statuses": dict(self.statuses),
+            "held_s": self.held_ticks * dt,
             "violations": audit.violations,
         }
         for hook in self.hooks:

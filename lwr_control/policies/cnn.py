@@ -4,9 +4,10 @@ At every new camera frame (`perceive`) the convolutional layers and the windowed
 the trash's image position (nu, nv) and a confidence, which the on-line filters clean; every
 control tick (`forcing`) the FC head maps the latest (nu, nv) and s to the forcing terms (in numpy,
 see perception.inference). A frame whose confidence is below the gate (the object lost, or hidden
-for a moment under the blade) is no answer: the perception ages, the forcing keeps the last
-position, and the gate's watchdog stops the arm once no frame has been confident for the
-perception timeout (0.2 s, 6 frames), as it does when the camera freezes.
+for a moment under the blade or a hand) is no answer: the perception ages, the forcing keeps the
+last position, the DMP's clock stops (episode/stepper.py) and the gate's watchdog holds the still
+arm, then stops it once no frame has been confident for the perception timeout (0.2 s, 6 frames)
+and `gate.max_hold` (1 s), as it does when the camera freezes.
 
 It looks at the network's square of the frame rendered on its own (world/camera.network_crop).
 """

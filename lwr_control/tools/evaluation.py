@@ -106,7 +106,7 @@ def _run_one(stack: Stack, job) -> dict:
         "disturbances": summary["disturbances"], "pushes_skipped": summary["pushes_skipped"],
         "pixel_error": summary["pixel_error"],
         "forcing_error": summary["forcing_error"],
-        "stop_reason": summary["stop_reason"], "violations": summary["violations"],
+        "stop_reason": summary["stop_reason"], "held_s": summary["held_s"], "violations": summary["violations"],
         "following_error_max_rad": summary["following_error"]["max_rad"],
         "limit_interventions": summary["statuses"].get("limited", 0),
         "wall_time_s": summary["wall_time_s"], "scenery": summary["scenery"],
@@ -121,7 +121,7 @@ def _start_of(spec: EpisodeSpec, layout: Layout) -> dict:
 def worker_died_record(spec: EpisodeSpec, layout: Layout, lost: WorkerLost) -> dict:
     """The record of an episode whose workers died on it: a failure, stopped by "worker_died"."""
     return {**_start_of(spec, layout), "success": False, "final_distance_m": None, "disturbances": [],
-            "pushes_skipped": 0, "pixel_error": None, "forcing_error": None, "stop_reason": "worker_died",
+            "pushes_skipped": 0, "pixel_error": None, "forcing_error": None, "stop_reason": "worker_died", "held_s": None,
             "worker_died": True, "worker_error": lost.message, "violations": 0, "following_error_max_rad": None,
             "limit_interventions": 0, "wall_time_s": None, "scenery": spec.scenery.as_dict()}
 

@@ -121,8 +121,8 @@ def _start_of(spec: EpisodeSpec, layout: Layout) -> dict:
 def worker_died_record(spec: EpisodeSpec, layout: Layout, lost: WorkerLost) -> dict:
     """The record of an episode whose workers died on it: a failure, stopped by "worker_died"."""
     return {**_start_of(spec, layout), "success": False, "final_distance_m": None, "disturbances": [],
-            "pushes_skipped": 0, "pixel_error": None, "forcing_error": None, "stop_reason": "worker_died", "held_s": None,
-            "worker_died": True, "worker_error": lost.message, "violations": 0, "following_error_max_rad": None,
+            "pushes_skipped": 0, "pixel_error": None, "forcing_error": None, "stop_reason": "worker_died",
+            "held_s": None, "worker_died": True, "worker_error": lost.message, "violations": 0, "following_error_max_rad": None,
             "limit_interventions": 0, "wall_time_s": None, "scenery": spec.scenery.as_dict()}
 
 

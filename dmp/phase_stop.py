@@ -5,10 +5,12 @@ dmp.primitive runs on the scaled time and the motion keeps its path at kappa tim
 
     tau * ds/dt = -alpha * kappa * s,    tau * dx/dt = kappa * v,    ...
 
-kappa = (1 - cos(pi p)) / 2 of a progress p that falls by dt / stop per tick while held and rises
-by dt / restart otherwise, so the speed leaves and reaches each end with zero acceleration (a
-linear kappa would step it, beyond what a jerk limit follows); at kappa = 0 the state (x, v, s)
-stands still.
+kappa moves towards 0 (hold) or 1 as fast as a bounded second derivative allows and arrives at
+rest: its rate changes by at most A dt per tick, towards sign(e) sqrt(2 A |e|), the rate from
+which braking at A ends exactly at the goal (e: the goal minus kappa). So the motion's speed and
+acceleration stay continuous, also when a hold ends half-way, but where a late turn lands on 0 at
+once; from rest the way takes 2 / sqrt(A).
+At kappa = 0 the state (x, v, s) stands still.
 """
 from __future__ import annotations
 
@@ -24,12 +26,17 @@ class PhaseStop:
             if not (math.isfinite(value) and value > 0.0):
                 raise ValueError(f"{name} must be a positive number of seconds, got {value!r}")
         self.stop, self.restart = float(stop), float(restart)
-        self.progress = 1.0
-        self.kappa = 1.0
+        self.kappa, self.rate = 1.0, 0.0
 
     def update(self, hold: bool, dt: float) -> float:
         """kappa for this tick, one step from the last one towards 0 (hold) or 1."""
-        p = self.progress - dt / self.stop if hold else self.progress + dt / self.restart
-        self.progress = min(1.0, max(0.0, p))
-        self.kappa = 0.5 - 0.5 * math.cos(math.pi * self.progress)
+        goal, duration = (0.0, self.stop) if hold else (1.0, self.restart)
+        e = goal - self.kappa
+        accel = 4.0 / duration ** 2
+        wanted = math.copysign(math.sqrt(2.0 * accel * abs(e)), e)
+        self.rate += min(accel * dt, max(-accel * dt, wanted - self.rate))
+        self.kappa += self.rate * dt
+        if not 0.0 < self.kappa < 1.0 or abs(e) < 1e-12:  # arrived (or past): at rest there
+            self.kappa = min(1.0, max(0.0, self.kappa if abs(e) >= 1e-12 else goal))
+            self.rate = 0.0
         return self.kappa

@@ -282,13 +282,20 @@ def test_dmp_imports_none_of_the_robot_stack():
 
 
 def test_phase_stop_halts_the_clock_smoothly_holds_the_state_and_restarts():
-    stop = PhaseStop(stop=0.1, restart=0.3)
-    kappas = [stop.update(True, DT) for _ in range(60)]
-    assert kappas[-1] == 0.0 and kappas[49] == 0.0 and kappas[48] > 0.0   # at rest after 0.1 s
-    steps = np.diff([1.0, *kappas])
-    assert np.all(steps <= 0) and abs(steps[0]) < 1e-3  # leaves full speed with zero slope
-    up = [stop.update(False, DT) for _ in range(150)]
-    assert up[-1] == 1.0 and up[148] < 1.0 and np.all(np.diff(up) >= 0)
+    stop = PhaseStop(stop=0.2, restart=0.3)
+    down = np.array([stop.update(True, DT) for _ in range(120)])
+    rest = int(np.argmax(down == 0.0))
+    assert 0.15 <= rest * DT <= 0.2 and np.all(down[rest:] == 0.0) and np.all(np.diff(down) <= 0)
+    up = np.array([stop.update(False, DT) for _ in range(200)])
+    assert 0.25 <= int(np.argmax(up == 1.0)) * DT <= 0.3 and np.all(np.diff(up) >= 0)
+    # a hold that ends half-way turns back without a jump in the rate: it changes by at most
+    # 4 / stop^2 * dt a tick, but on the ticks that land on 0 or 1
+    stop = PhaseStop(stop=0.2, restart=0.3)
+    turn = np.array([1.0] + [stop.update(True, DT) for _ in range(20)] + [stop.update(False, DT) for _ in range(300)])
+    rates = np.diff(turn) / DT
+    inside = (turn[1:-1] > 0.0) & (turn[1:-1] < 1.0) & (turn[2:] > 0.0) & (turn[2:] < 1.0)
+    assert np.max(np.abs(np.diff(rates))[inside]) <= 4 / 0.2 ** 2 * DT + 1e-9
+    assert np.min(turn) > 0.1 and turn[-1] == 1.0  # it turned before the halt
     # on the scaled clock the DMP keeps its path: two ticks at kappa 0.5 end where one at 1 does
     full, slowed = sweep_dmp(), sweep_dmp()
     for d in (full, slowed):

@@ -4,6 +4,7 @@ import pytest
 from lwr_control.config import SweepConfig
 from lwr_control.episode import Stack
 from lwr_control.events import Disturbance, Fault
+from safety.checks import SLOWDOWN_S
 
 
 @pytest.fixture(scope="module")
@@ -31,7 +32,8 @@ def test_every_fault_ends_in_a_controlled_stop_without_violations(stack, kind, r
     assert 2.0 <= summary["stop"]["t_request_s"] <= 2.0 + stack.config.perception_timeout + hold + 0.04
     stop = summary["stop"]
     if kind == "camera-freeze":
-        assert summary["held_s"] >= hold and stop["max_distance_rad"] < 1e-9  # it stopped a still arm
+        # at rest within the watchdog's slow-down window past its limit, held until the stop
+        assert summary["held_s"] >= hold - SLOWDOWN_S and stop["max_distance_rad"] < 1e-9
     # as predicted from the limits and the state the stop was taken in (the first tick at or after it)
     assert stop["predicted_duration_s"] <= stop["duration_s"] <= stop["predicted_duration_s"] + 0.002 + 1e-9
     assert abs(stop["max_distance_rad"] - stop["predicted_max_distance_rad"]) < 1e-9

@@ -11,6 +11,7 @@ import pytest
 import ruckig
 
 import safety
+from safety.checks import SLOWDOWN_S
 from safety import (
     LIMITED,
     OK,
@@ -235,15 +236,33 @@ def test_watchdog_holds_a_still_target_on_old_data_then_stops():
     assert gate.step(Q0 + 0.001, ages={"perception": 0.01}).status == OK
 
 
-@pytest.mark.parametrize("move", ["position", "velocity"])
-def test_watchdog_stops_a_target_that_moves_on_old_data_at_once(move):
+def slowing_target(gate, speeds, age0=0.1):
+    """Steps past the watchdog's limit with a target moving at `speeds` (rad/s, one a tick); the statuses."""
+    q, statuses = Q0.copy(), []
+    for k, speed in enumerate(speeds):
+        q = q + speed * DT
+        statuses.append(gate.step(q, np.full(7, speed), ages={"perception": age0 + (k + 1) * DT}).status)
+    return statuses
+
+
+@pytest.mark.parametrize("case, speeds, trips_at", [
+    ("slows to rest in the window, then holds", [0.05 * (1 - k / 40) for k in range(40)] + [0.0] * 100, None),
+    ("still moving past the window", [0.05] * 60, 50),
+    ("speeds up on old data", [0.05] * 10 + [0.051], 10),
+    ("moves again after coming to rest", [0.02] * 5 + [0.0] * 10 + [0.01], 15),
+])
+def test_watchdog_lets_a_target_on_old_data_only_slow_to_rest_in_its_window(case, speeds, trips_at):
     gate = SafetyGate(LIM, DT, Q0, max_age={"perception": 0.1}, max_hold=0.5)
-    for age in (0.03, 0.12, 0.2):
-        assert gate.step(Q0, ages={"perception": age}).status == OK
-    v = np.full(7, 0.01) if move == "velocity" else None
-    q = Q0 + 1e-6 if move == "position" else Q0
-    assert gate.step(q, v, ages={"perception": 0.21}).status == fault("watchdog")
-    assert gate.last_stop is None or "held still" not in gate.last_stop.reason
+    assert gate.step(Q0, ages={"perception": 0.03}).status == OK
+    statuses = slowing_target(gate, speeds)
+    if trips_at is None:
+        assert fault("watchdog") not in statuses, case
+    else:
+        assert statuses.index(fault("watchdog")) == trips_at, case
+        while gate.last_stop is None:
+            gate.step(Q0)
+        assert "s old (limit 0.100 s)" in gate.last_stop.reason and "held" not in gate.last_stop.reason
+    assert SLOWDOWN_S == pytest.approx(0.1)  # the window the cases are drawn for
 
 
 def test_watchdog_without_hold_stops_a_still_target_at_the_limit_and_the_hold_is_bounded():

@@ -91,9 +91,9 @@ def test_a_lost_object_holds_the_arm_still_then_stops_it_a_moment_hidden_does_ne
         assert summary["stop"]["max_distance_rad"] < 1e-9  # the arm already stood still
     else:
         assert summary["stop_reason"] is None
-    # the DMP's clock stands still from 0.18 s after the last confident frame until the next one
-    # (within a few frames of the object's return: the filters confirm it) or the stop
-    held = {"moves on": (0.0, 0.0), "held, then moves on": (0.6, 0.86), "stops": (1.0, 1.3)}[outcome]
+    # the DMP's clock stands still from about 0.24 s after the last confident frame until the next
+    # one (within a few frames of the object's return: the filters confirm it) or the stop
+    held = {"moves on": (0.0, 0.02), "held, then moves on": (0.55, 0.9), "stops": (0.9, 1.25)}[outcome]
     assert held[0] <= summary["held_s"] <= held[1], summary["held_s"]
 
 

@@ -6,7 +6,7 @@ everything else attaches as a hook (hooks.py): faults, pushes, the recorder, tim
 comparison. Per tick (500 Hz):
 
     (30 Hz) frame = camera.shoot(); perception -> the trash position and the frame's time
-    kappa  = phase_stop.update(perception older than half its timeout, dt)
+    kappa  = phase_stop.update(perception older than two frames, dt)
     s      = the DMP's phase
     F      = policy.forcing(observation)             (3,) forcing terms of x, y, yaw
     x      = dmp.step(F, kappa dt)                   Cartesian target (x, y, yaw)
@@ -26,6 +26,7 @@ import numpy as np
 
 from dmp import DMP, PhaseStop
 from safety import Command, audit_commands
+from safety.checks import SLOWDOWN_S
 
 from ..config import SweepConfig
 from ..events import FaultKind, PerceptionCrash
@@ -36,11 +37,11 @@ from ..world.camera import Crop
 from .frame_pipeline import Frame, FramePipeline
 
 
-# The DMP's clock slows once the perception is older than a pipelined frame ever is (two frames)
-# and stands still at 0.9 of the watchdog's limit, so the gate holds the target (safety/checks/
-# watchdog.py); it restarts over RESTART_S, slowly enough for the gate to follow without a lag
+# The DMP's clock slows once the perception is older than a pipelined frame ever is (two frames) and
+# comes to rest within the watchdog's slow-down window past its limit, where the gate holds the arm
+# (safety/checks/watchdog.py); it restarts over RESTART_S, slowly enough for the gate to follow
 HOLD_AFTER = 0.35     # fraction of the perception's timeout
-STOP_BY = 0.9         # fraction of the perception's timeout
+STOP_SHARE = 0.8      # of the time from then to the window's end
 RESTART_S = 0.3
 
 
@@ -147,7 +148,7 @@ class Episode:
         self.k = 0
         self.dmp = make_dmp(self.config)
         timeout = self.config.perception_timeout
-        self.phase_stop = PhaseStop(stop=(STOP_BY - HOLD_AFTER) * timeout, restart=RESTART_S)
+        self.phase_stop = PhaseStop(stop=STOP_SHARE * ((1.0 - HOLD_AFTER) * timeout + SLOWDOWN_S), restart=RESTART_S)
         self.held_ticks = 0  # ticks the DMP's clock stood still
         self.q_ik = self.q_home.copy()
         wants_frames = any(hook.wants_frames for hook in self.hooks)

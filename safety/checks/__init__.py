@@ -3,7 +3,7 @@ from safety.checks.finite import FiniteCheck
 from safety.checks.following import FollowingErrorCheck
 from safety.checks.position import PositionLimitCheck
 from safety.checks.rate import RateCheck
-from safety.checks.watchdog import Watchdog
+from safety.checks.watchdog import SLOWDOWN_S, Watchdog
 from safety.checks.workspace import MeasuredWorkspaceCheck, WorkspaceBox, WorkspaceCheck
 
 __all__ = [
@@ -15,6 +15,7 @@ __all__ = [
     "PositionLimitCheck",
     "RateCheck",
     "TargetCheck",
+    "SLOWDOWN_S",
     "Watchdog",
     "WorkspaceBox",
     "WorkspaceCheck",

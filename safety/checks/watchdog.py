@@ -1,4 +1,4 @@
-"""Stops when the data the target is made from grows too old, unless the target holds still.
+"""Stops when the data the target is made from grows too old, unless the target comes to rest.
 
 The control loop reports, on any tick, the age (s) of each source's latest
 result: ``gate.step(q, ages={"perception": now - frame_stamp})``. Between
@@ -7,11 +7,13 @@ trips the watchdog as surely as one that reports stale data. Every source
 starts fresh when the gate is made.
 
 A source older than its limit latches a stop, as it always did, when the
-target moves. A target that stands exactly where it stood on the last tick
-with every source fresh, at zero velocity, is not made from the old data: the
-arm is held there (a monitored standstill: any move of the target latches the
-stop) for at most ``max_hold`` seconds past the limit, and follows again once
-every source is fresh. ``max_hold`` 0 latches at the limit whatever the target.
+target moves on. A target on old data may instead come to rest: within
+SLOWDOWN_S past the limit, never faster than on the first tick past it (its
+velocity, or none: approached to rest), then standing exactly where it came
+to rest. The arm is held there (a monitored standstill: any move of the
+target latches the stop) until ``max_hold`` seconds past the limit, and
+follows again once every source is fresh. ``max_hold`` 0 latches at the
+limit whatever the target.
 """
 
 from __future__ import annotations
@@ -26,6 +28,11 @@ from safety.checks.base import TargetCheck
 from safety.records import Target
 
 
+SLOWDOWN_S = 0.1
+"""s past the limit a target on old data may take to come to rest: less than the gate's own brake
+takes from sweeping speed (0.14 s seen), so it moves blind no longer than a stop would."""
+
+
 class Watchdog(TargetCheck):
     name = "watchdog"
 
@@ -33,10 +40,14 @@ class Watchdog(TargetCheck):
         self.max_age = {source: bounded("max_age", limit, f"max_age[{source!r}]") for source, limit in max_age.items()}
         self.max_hold = bounded("max_hold", max_hold)
         self._stamp = {source: 0.0 for source in self.max_age}
-        self._fresh_q: np.ndarray | None = None  # the target of the last tick with every source fresh
+        self._fresh()
+
+    def _fresh(self) -> None:
+        self._ceiling: float | None = None   # the target's speed on the first tick past a limit
+        self._rest_q: np.ndarray | None = None  # where it came to rest on old data
 
     def rearm(self, q: np.ndarray) -> None:
-        self._fresh_q = np.array(q, dtype=float)
+        self._fresh()
 
     def fault(self, target: Target, t: float) -> str | None:
         for source, age in target.ages.items():
@@ -46,17 +57,26 @@ class Watchdog(TargetCheck):
         stale = [(source, t - self._stamp[source], limit) for source, limit in self.max_age.items()
                  if t - self._stamp[source] > limit]
         if not stale:
-            self._fresh_q = target.q.copy()
+            self._fresh()
             return None
-        still = self._holds_still(target)
-        for source, age, limit in stale:
-            if not still:
-                return f"{source} is {age:.3f} s old (limit {limit:.3f} s)"
-            if age > limit + self.max_hold:
-                return f"{source} is {age:.3f} s old (limit {limit:.3f} s, then held still {self.max_hold:.3f} s)"
+        source, age, limit = max(stale, key=lambda item: item[1] - item[2])  # the farthest past its limit
+        over = age - limit
+        if not self._comes_to_rest(target, over):
+            return f"{source} is {age:.3f} s old (limit {limit:.3f} s)"
+        if over > self.max_hold:
+            return f"{source} is {age:.3f} s old (limit {limit:.3f} s, then held still {self.max_hold:.3f} s)"
         return None
 
-    def _holds_still(self, target: Target) -> bool:
-        if self.max_hold == 0.0 or self._fresh_q is None or target.q.shape != self._fresh_q.shape:
+    def _comes_to_rest(self, target: Target, over: float) -> bool:
+        """The target on old data, `over` s past the limit, slows to rest in time or stands at rest."""
+        if self.max_hold == 0.0 or not np.all(np.isfinite(target.q)):
             return False
-        return bool(np.array_equal(target.q, self._fresh_q) and (target.v is None or not np.any(target.v)))
+        speed = 0.0 if target.v is None else float(np.max(np.abs(target.v)))
+        if not math.isfinite(speed):
+            return False
+        self._ceiling = speed if self._ceiling is None else self._ceiling
+        if speed > 0.0:
+            return self._rest_q is None and speed <= self._ceiling and over <= SLOWDOWN_S
+        if self._rest_q is None:
+            self._rest_q = target.q.copy()
+        return target.q.shape == self._rest_q.shape and bool(np.array_equal(target.q, self._rest_q))

@@ -8,8 +8,9 @@ dmp.primitive runs on the scaled time and the motion keeps its path at kappa tim
 kappa moves towards 0 (hold) or 1 as fast as a bounded second derivative allows and arrives at
 rest: its rate changes by at most A dt per tick, towards sign(e) sqrt(2 A |e|), the rate from
 which braking at A ends exactly at the goal (e: the goal minus kappa). So the motion's speed and
-acceleration stay continuous, also when a hold ends half-way, but where a late turn lands on 0 at
-once; from rest the way takes 2 / sqrt(A).
+acceleration stay continuous, also when a hold ends half-way, but for the last tick, which lands
+on the goal from a small rate (the discrete brake ends early); from rest the way takes a little
+under 2 / sqrt(A).
 At kappa = 0 the state (x, v, s) stands still.
 """
 from __future__ import annotations
@@ -30,6 +31,8 @@ class PhaseStop:
 
     def update(self, hold: bool, dt: float) -> float:
         """kappa for this tick, one step from the last one towards 0 (hold) or 1."""
+        if not (math.isfinite(dt) and dt > 0.0):
+            raise ValueError(f"dt must be a positive number of seconds, got {dt!r}")
         goal, duration = (0.0, self.stop) if hold else (1.0, self.restart)
         e = goal - self.kappa
         accel = 4.0 / duration ** 2

@@ -37,8 +37,9 @@ class GateConfig:
 
     margin: float = 0.02            # rad kept clear of each joint's limits
     # s past the perception's timeout the arm may stand still on an old perception (the object hidden
-    # for a moment, by a hand): the DMP's clock stops first, the watchdog latches once the target
-    # moves or the hold runs out (safety/checks/watchdog.py); 0: the stop latches at the timeout
+    # for a moment, by a hand): the DMP's clock stops first; the watchdog latches if the target does
+    # not slow to rest in its window, moves after, or the hold runs out (safety/checks/watchdog.py);
+    # 0: the stop latches at the timeout
     max_hold: float = 1.0
     max_target_step: float = 0.2    # rad per tick: a larger jump of the IK's target is a fault
     following_error: float = 0.05   # rad the measured joints may lag the command (nominal: ~1e-3)
@@ -101,7 +102,7 @@ class SweepConfig:
         if ticks < 1 or ticks * self.control_dt > 0.1:
             raise ValueError(f"config field 'gate.following_time' ({self.gate.following_time}) must span 1 to "
                              f"{int(0.1 / self.control_dt)} control ticks")
-        frame_age = (2.0 if self.pipelined_frames else 1.0) / self.camera_fps  # the oldest a fresh frame is
+        frame_age = self.max_frame_age
         if self.perception_timeout <= frame_age:
             raise ValueError(f"config field 'perception_timeout' ({self.perception_timeout}) must exceed the age of "
                              f"a frame at {self.camera_fps:g} Hz ({frame_age:.3f} s): every run would stop")
@@ -139,6 +140,12 @@ class SweepConfig:
 
     def is_camera_tick(self, tick: int) -> bool:
         return tick == 0 or self.camera_frame(tick) != self.camera_frame(tick - 1)
+
+    @property
+    def max_frame_age(self) -> float:
+        """s: the oldest a fresh frame's perception is (the frame perceived a camera tick later when
+        pipelined)."""
+        return (2.0 if self.pipelined_frames else 1.0) / self.camera_fps
 
     @property
     def n_ticks(self) -> int:

@@ -237,32 +237,54 @@ def test_watchdog_holds_a_still_target_on_old_data_then_stops():
 
 
 def slowing_target(gate, speeds, age0=0.1):
-    """Steps past the watchdog's limit with a target moving at `speeds` (rad/s, one a tick); the statuses."""
+    """Steps past the watchdog's limit with a target moving at `speeds` (rad/s, one a tick; a pair:
+    the velocity reported and the one the position moves at); the statuses."""
     q, statuses = Q0.copy(), []
     for k, speed in enumerate(speeds):
-        q = q + speed * DT
-        statuses.append(gate.step(q, np.full(7, speed), ages={"perception": age0 + (k + 1) * DT}).status)
+        told, moved = speed if isinstance(speed, tuple) else (speed, speed)
+        q = q + moved * DT
+        statuses.append(gate.step(q, np.full(7, told), ages={"perception": age0 + (k + 1) * DT}).status)
     return statuses
 
 
+def slowing(v0, ticks):
+    return [v0 * (1 - k / ticks) for k in range(ticks)]
+
+
 @pytest.mark.parametrize("case, speeds, trips_at", [
-    ("slows to rest in the window, then holds", [0.05 * (1 - k / 40) for k in range(40)] + [0.0] * 100, None),
-    ("still moving past the window", [0.05] * 60, 50),
-    ("speeds up on old data", [0.05] * 10 + [0.051], 10),
-    ("moves again after coming to rest", [0.02] * 5 + [0.0] * 10 + [0.01], 15),
+    ("slows to rest in the window, then holds", slowing(0.05, 45) + [0.0] * 100, None),
+    ("keeps its speed", [0.05] * 60, 1),
+    ("slows too little", slowing(0.05, 100), 1),
+    ("speeds up", slowing(0.05, 45)[:10] + [0.05], 10),
+    ("creeps on past the window", [0.0005] * 60, 50),
+    ("moves again after coming to rest", [0.02, 0.01] + [0.0] * 10 + [0.01], 12),
+    ("jumps, telling a small velocity", [(0.001, 5.0)], 0),
 ])
 def test_watchdog_lets_a_target_on_old_data_only_slow_to_rest_in_its_window(case, speeds, trips_at):
     gate = SafetyGate(LIM, DT, Q0, max_age={"perception": 0.1}, max_hold=0.5)
-    assert gate.step(Q0, ages={"perception": 0.03}).status == OK
+    for _ in range(3):  # fresh, moving at 0.05 rad/s
+        assert gate.step(Q0, np.full(7, 0.05), ages={"perception": 0.03}).status == OK
     statuses = slowing_target(gate, speeds)
     if trips_at is None:
         assert fault("watchdog") not in statuses, case
     else:
-        assert statuses.index(fault("watchdog")) == trips_at, case
+        slack = 1 if case.startswith("creeps") else 0  # the window's end falls on a tick: rounding
+        assert abs(statuses.index(fault("watchdog")) - trips_at) <= slack, case
         while gate.last_stop is None:
             gate.step(Q0)
         assert "s old (limit 0.100 s)" in gate.last_stop.reason and "held" not in gate.last_stop.reason
     assert SLOWDOWN_S == pytest.approx(0.1)  # the window the cases are drawn for
+
+
+def test_watchdog_after_a_reset_on_old_data_holds_the_arm_where_it_stands():
+    gate = SafetyGate(LIM, DT, Q0, max_age={"perception": 0.1}, max_hold=1.0)
+    gate.step(Q0, ages={"perception": 0.03})
+    gate.stop("test")
+    while not gate.standstill:
+        gate.step(Q0, ages={"perception": 0.03})
+    assert gate.reset()
+    assert gate.step(gate.state.q, np.zeros(7), ages={"perception": 0.15}).status == OK  # stands: held
+    assert gate.step(gate.state.q + 0.01, np.zeros(7), ages={"perception": 0.152}).status == fault("watchdog")
 
 
 def test_watchdog_without_hold_stops_a_still_target_at_the_limit_and_the_hold_is_bounded():

@@ -6,7 +6,7 @@ everything else attaches as a hook (hooks.py): faults, pushes, the recorder, tim
 comparison. Per tick (500 Hz):
 
     (30 Hz) frame = camera.shoot(); perception -> the trash position and the frame's time
-    kappa  = phase_stop.update(perception older than two frames, dt)
+    kappa  = phase_stop.update(perception older than a fresh frame's is, dt)
     s      = the DMP's phase
     F      = policy.forcing(observation)             (3,) forcing terms of x, y, yaw
     x      = dmp.step(F, kappa dt)                   Cartesian target (x, y, yaw)
@@ -37,11 +37,11 @@ from ..world.camera import Crop
 from .frame_pipeline import Frame, FramePipeline
 
 
-# The DMP's clock slows once the perception is older than a pipelined frame ever is (two frames) and
+# The DMP's clock slows once the perception is half a frame older than a fresh frame's ever is and
 # comes to rest within the watchdog's slow-down window past its limit, where the gate holds the arm
 # (safety/checks/watchdog.py); it restarts over RESTART_S, slowly enough for the gate to follow
-HOLD_AFTER = 0.35     # fraction of the perception's timeout
-STOP_SHARE = 0.8      # of the time from then to the window's end
+HOLD_AFTER_FRAMES = 0.5  # camera frames past config.max_frame_age
+STOP_SHARE = 0.8         # of the time from then to the window's end
 RESTART_S = 0.3
 
 
@@ -147,8 +147,10 @@ class Episode:
     def reset(self) -> None:
         self.k = 0
         self.dmp = make_dmp(self.config)
-        timeout = self.config.perception_timeout
-        self.phase_stop = PhaseStop(stop=STOP_SHARE * ((1.0 - HOLD_AFTER) * timeout + SLOWDOWN_S), restart=RESTART_S)
+        self.hold_after = self.config.max_frame_age + HOLD_AFTER_FRAMES / self.config.camera_fps
+        window = self.config.perception_timeout + SLOWDOWN_S - self.hold_after
+        window = max(window, self.config.control_dt)  # a camera so slow leaves no time: the stop latches
+        self.phase_stop = PhaseStop(stop=STOP_SHARE * window, restart=RESTART_S)
         self.held_ticks = 0  # ticks the DMP's clock stood still
         self.q_ik = self.q_home.copy()
         wants_frames = any(hook.wants_frames for hook in self.hooks)
@@ -288,7 +290,7 @@ class Episode:
         may hold the arm still on it (config.gate.max_hold > 0)."""
         if self.config.gate.max_hold == 0.0:
             return 1.0
-        old = t - self.frame_t > HOLD_AFTER * self.config.perception_timeout
+        old = t - self.frame_t > self.hold_after
         return self.phase_stop.update(old, self.config.control_dt)
 
     def run(self, progress=None) -> dict:

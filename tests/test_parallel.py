@@ -13,7 +13,7 @@ from pathlib import Path
 import pytest
 
 from lwr_control.config import SweepConfig
-from lwr_control.tools.parallel import WorkerDied, map_on_stacks
+from lwr_control.tools.parallel import Interrupted, WorkerDied, map_on_stacks, stream_on_stacks
 from perception.dataset import read_dataset, read_motion
 
 
@@ -25,6 +25,16 @@ def _die_on_one(stack, job):
     if job == 1:
         os._exit(3)  # as a crash in native code would end it
     return job
+
+
+@pytest.mark.parametrize("workers", [1, 2])
+def test_a_ctrl_c_while_the_caller_handles_a_result_stops_the_stream_with_its_count(workers):
+    stream = stream_on_stacks(_square, [1, 2, 3], SweepConfig(video=False), workers=workers)
+    first = next(stream)
+    assert first[1] == {0: 1, 1: 4, 2: 9}[first[0]]
+    os.kill(os.getpid(), signal.SIGINT)  # while this caller handles the result: held back to the stream
+    with pytest.raises(Interrupted, match=r"SIGINT: [1-3] of 3 jobs had finished"):
+        list(stream)
 
 
 def test_results_come_back_in_job_order():

@@ -221,6 +221,17 @@ def stream_on_stacks(func, jobs: list, config: SweepConfig, workers: int = 2, te
             yield from _stream_on_pools(func, jobs, config, paths, min(workers, len(jobs)))
 
 
+def _handed_over(item):
+    """Yield `item`, holding SIGINT and SIGTERM back while the caller handles it: one that comes
+    meanwhile is raised here at the caller's next request, where the stop counts the finished jobs
+    (raised in the caller's code, it would leave the stream without that count)."""
+    held = []
+    with _handling(lambda signum, frame: held.append(signum), signal.SIGINT, signal.SIGTERM):
+        yield item
+    if held:
+        raise Interrupted(held[0])
+
+
 def _stream_in_process(func, jobs: list, config: SweepConfig, paths: dict):
     finished = 0
     try:
@@ -228,7 +239,7 @@ def _stream_in_process(func, jobs: list, config: SweepConfig, paths: dict):
         for position, job in enumerate(jobs):
             result = func(_STACK, job)
             finished += 1
-            yield position, result
+            yield from _handed_over((position, result))
     except KeyboardInterrupt as exc:
         raise _interrupted(exc, finished, len(jobs)) from None
     finally:
@@ -277,7 +288,7 @@ def _stream_on_pools(func, jobs: list, config: SweepConfig, paths: dict, workers
                     result = future.result()
                 finished += 1
                 submit(pool)
-                yield position, result
+                yield from _handed_over((position, result))
     except BaseException as exc:
         with _ignoring(signal.SIGINT, signal.SIGTERM):  # a second Ctrl-C must not cut the stop short
             for pool, _ in set(running.values()):

@@ -74,7 +74,7 @@ class SafetyGate:
         max_age: watchdog limits, seconds per source name (see
             :mod:`safety.checks.watchdog`); None or empty disables it.
         max_hold: seconds past those limits the watchdog holds a target that
-            stands still before it latches (0: at the limits).
+            came to rest before it latches (0: at the limits).
         workspace: Cartesian workspace check; None disables it. With a
             measurement, the measured tool is checked against its box too.
         following_error: rad the measured joints may lag the last command

@@ -44,8 +44,11 @@ class Watchdog(TargetCheck):
         self.max_age = {source: bounded("max_age", limit, f"max_age[{source!r}]") for source, limit in max_age.items()}
         self.max_hold = bounded("max_hold", max_hold)
         self._stamp = {source: 0.0 for source in self.max_age}
-        self._last: tuple[float, np.ndarray] | None = None  # the last tick's time and target
-        self._fresh_speed = 0.0  # the target's speed on the last tick with every source fresh
+        # (time, target) of the last tick, and of the last fresh tick and the one before it: their
+        # speed is worked out only once a source is past its limit, not on every fresh tick
+        self._last: tuple[float, Target] | None = None
+        self._fresh_ticks: tuple = (None, None)
+        self._fresh_speed: float | None = 0.0  # the target's speed on the last fresh tick (None: not yet known)
         self._rest_q: np.ndarray | None = None  # where it came to rest on old data
 
     def rearm(self, q: np.ndarray) -> None:
@@ -57,29 +60,21 @@ class Watchdog(TargetCheck):
             if source in self._stamp:
                 # a negative age (a stamp from the future) is as unreadable as a NaN: stale
                 self._stamp[source] = t - age if math.isfinite(age) and age >= 0.0 else -math.inf
-        speed = self._speed(target, t)
+        last, self._last = self._last, (t, target)
         stale = [(source, t - self._stamp[source], limit) for source, limit in self.max_age.items()
                  if t - self._stamp[source] > limit]
         if not stale:
-            self._fresh_speed, self._rest_q = speed, None
+            self._fresh_ticks, self._fresh_speed, self._rest_q = (last, self._last), None, None
             return None
+        if self._fresh_speed is None:  # the first tick past a limit
+            self._fresh_speed = _speed(*self._fresh_ticks)
         source, age, limit = max(stale, key=lambda item: item[1] - item[2])  # the farthest past its limit
         over = age - limit
-        if not self._comes_to_rest(target, speed, over):
+        if not self._comes_to_rest(target, _speed(last, self._last), over):
             return f"{source} is {age:.3f} s old (limit {limit:.3f} s)"
         if over > self.max_hold:
             return f"{source} is {age:.3f} s old (limit {limit:.3f} s, then held still {self.max_hold:.3f} s)"
         return None
-
-    def _speed(self, target: Target, t: float) -> float:
-        """The larger of |v| and |q - q_last| / (t - t_last) over the joints (inf: unreadable)."""
-        last, self._last = self._last, (t, target.q.copy())
-        speed = 0.0 if target.v is None else float(np.max(np.abs(target.v)))
-        if last is not None:
-            if last[1].shape != target.q.shape or not t > last[0]:
-                return math.inf
-            speed = max(speed, float(np.max(np.abs(target.q - last[1]))) / (t - last[0]))
-        return speed if math.isfinite(speed) else math.inf
 
     def _comes_to_rest(self, target: Target, speed: float, over: float) -> bool:
         """The target on old data, `over` s past the limit, slows to rest in time or stands at rest."""
@@ -91,3 +86,16 @@ class Watchdog(TargetCheck):
         if self._rest_q is None:
             self._rest_q = target.q.copy()
         return target.q.shape == self._rest_q.shape and bool(np.array_equal(target.q, self._rest_q))
+
+
+def _speed(before, now) -> float:
+    """The larger of |v| and |q - q_before| / (t - t_before) over the joints of the target of `now`,
+    a (time, target) after `before` (None: |v| alone); inf: unreadable."""
+    t, target = now
+    speed = 0.0 if target.v is None else float(np.max(np.abs(target.v)))
+    if before is not None:
+        t0, earlier = before
+        if earlier.q.shape != target.q.shape or not t > t0:
+            return math.inf
+        speed = max(speed, float(np.max(np.abs(target.q - earlier.q))) / (t - t0))
+    return speed if math.isfinite(speed) else math.inf

@@ -29,3 +29,17 @@ def private_stop_button(tmp_path, monkeypatch):
     """A stop socket (and perception secrets) of this test's own: another controller of this user
     running beside the tests does not take its presses."""
     monkeypatch.setenv("XDG_RUNTIME_DIR", str(tmp_path))
+
+
+@pytest.fixture
+def crashed_copy():
+    """copy(folder, to): a copy of an output folder whose run crashed after its first episode, in the
+    middle of writing the second one's line of episodes.jsonl."""
+    import shutil
+
+    def copy(folder: Path, to: Path) -> Path:
+        shutil.copytree(folder, to)
+        lines = (to / "episodes.jsonl").read_text().splitlines()
+        (to / "episodes.jsonl").write_text(lines[0] + "\n" + lines[1][:30])
+        return to
+    return copy

@@ -48,16 +48,12 @@ def test_a_cut_short_last_line_is_dropped_and_cut_from_the_file(tmp_path):
         read_records(path)
 
 
-def test_a_resumed_run_and_the_shards_give_the_records_of_the_whole_run(tmp_path):
+def test_a_resumed_run_and_the_shards_give_the_records_of_the_whole_run(tmp_path, crashed_copy):
     whole = _eval(tmp_path / "whole")
     lines = (tmp_path / "whole" / "episodes.jsonl").read_text().splitlines()
     assert sorted(json.loads(line)["index"] for line in lines) == [0, 1, 2]
     assert all(json.loads(line)["seed"] == 4 for line in lines)
-    # a crash after one episode, in the middle of writing the second one's line
-    crashed = tmp_path / "crashed"
-    shutil.copytree(tmp_path / "whole", crashed)
-    (crashed / "episodes.jsonl").write_text(lines[0] + "\n" + lines[1][:30])
-    resumed = _eval(crashed, resume=True)
+    resumed = _eval(crashed_copy(tmp_path / "whole", tmp_path / "crashed"), resume=True)
     assert resumed["timing"]["episodes_run"] == 2
     assert _timeless(resumed["episodes"]) == _timeless(whole["episodes"])
     assert [r["index"] for r in resumed["episodes"]] == [0, 1, 2]

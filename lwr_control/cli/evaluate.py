@@ -46,7 +46,8 @@ def add(sub) -> None:
                     help="also write DIR/run.json (the settings, first), DIR/episodes.jsonl (one JSON line per "
                          "episode as it ends: index, seed, success, final_distance_m, ...), then DIR/summary.json "
                          "(the JSON object --json prints) and DIR/success_map.png (the start positions on the table "
-                         "coloured by outcome: success, miss, each kind of stop)")
+                         "coloured by outcome: success, miss, each kind of stop); --task sort: run.json, "
+                         "episodes.jsonl (index, seed, objects, all_sorted, ...) and summary.json")
     again = ev.add_mutually_exclusive_group()
     again.add_argument("--resume", action="store_true",
                        help="continue the evaluation in --out: run only the episodes not in its episodes.jsonl "

@@ -106,16 +106,16 @@ def run_sort_command(args) -> int:
 def eval_sort_command(args) -> int:
     from ..config import SweepConfig
     from ..sort.evaluation import evaluate_sort
-    from ..tools.shards import WHOLE
+    from perception.outputs import finite, write_json
 
     policy = args.policy or "cnn"
     _check_weights(policy, args.weights)
     _refuse({"--region": args.region, "--push-style hand": args.push_style == "hand",
-             "--teacher": args.teacher, "--plot": args.plot, "--out": args.out,
-             "--resume": args.resume, "--overwrite": args.overwrite, "--shard": args.shard != WHOLE,
-             "--backend ray": args.backend != "local", "--address": args.address, "--scene-seed": args.scene_seed != 0,
+             "--teacher": args.teacher, "--plot": args.plot, "--backend ray": args.backend != "local", "--address": args.address, "--scene-seed": args.scene_seed != 0,
              "--table-texture": args.table_texture, "--camera-offset": args.camera_offset,
              "--distractors": args.distractors})
+    if args.resume and args.out is None:
+        raise ValueError("--resume needs --out DIR, the folder of the evaluation to continue")
     config = SweepConfig(video=False)
     pool = args.objects or list(config.sort.members)
     bars = []
@@ -128,11 +128,14 @@ def eval_sort_command(args) -> int:
     try:
         result = evaluate_sort(args.episodes, args.seed, pool, args.objects_per_episode or 3, policy, config,
                                workers=args.workers, progress=progress, disturb_rate=args.disturb_rate,
-                               weights=args.weights)
+                               weights=args.weights, out=args.out, resume=args.resume, overwrite=args.overwrite,
+                               shard=args.shard)
     finally:
         for bar, _ in bars:
             bar.close()
     result["command"] = command_line()
+    if args.out is not None:
+        write_json(args.out / "summary.json", finite(result))
     if args.json:
         print_json(result)
     else:

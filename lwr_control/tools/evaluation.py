@@ -22,7 +22,7 @@ from ..events import Disturbance
 from ..world import Layout
 from ..world.scenery import SceneOptions, Scenery
 from .backends import LOCAL, Backend
-from .jsonl_results import EPISODES, RecordWriter, prepare_results, read_records
+from .jsonl_results import EPISODES, prepare_results, read_records, store_records
 from .kill_switch import maybe_kill
 from .parallel import WorkerLost
 from .run_settings import digest, episode_settings, scene_settings
@@ -168,21 +168,15 @@ def evaluate(policy: str, episodes: int, seed: int, objects: list[str], region: 
     records = read_records(out / EPISODES) if out is not None else {}
     todo = [spec for spec in specs if spec.index not in records]
     t0 = time.perf_counter()
-    writer = RecordWriter(out / EPISODES) if out is not None else None
-    try:
-        stream = backend.stream(_run_one, [(policy, spec, push_style) for spec in todo], config, workers,
-                                teacher_path, weights_path)
-        for k, (position, result) in enumerate(stream, 1):
-            spec = todo[position]
-            record = worker_died_record(spec, config.scene, result) if isinstance(result, WorkerLost) else result
-            records[spec.index] = record = {"index": spec.index, "seed": seed, **record}
-            if writer is not None:
-                writer.write(record)
-            if progress:
-                progress(k, len(todo))
-    finally:
-        if writer is not None:
-            writer.close()
+    stream = backend.stream(_run_one, [(policy, spec, push_style) for spec in todo], config, workers,
+                            teacher_path, weights_path)
+
+    def record_of(position, result) -> dict:
+        spec = todo[position]
+        record = worker_died_record(spec, config.scene, result) if isinstance(result, WorkerLost) else result
+        return {"index": spec.index, "seed": seed, **record}
+
+    store_records(stream, len(todo), out, record_of, records, progress)
     summary = summarise([records[i] for i in sorted(records)], time.perf_counter() - t0, len(todo))
     return {"policy": policy, "seed": seed, "region": region, "objects": objects, "disturb_rate": disturb_rate,
             "scene": scene.as_dict(), "push_style": push_style, **summary}

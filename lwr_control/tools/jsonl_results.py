@@ -64,6 +64,23 @@ class RecordWriter:
         self._file.close()
 
 
+def store_records(stream, n: int, out: Path | None, record_of, records: dict, progress=None) -> None:
+    """Put record_of(position, result) of every (position, result) of `stream` into `records` by
+    its index, each also a line of out/episodes.jsonl (out None: none) as it comes; progress(k, n)."""
+    writer = RecordWriter(Path(out) / EPISODES) if out is not None else None
+    try:
+        for k, (position, result) in enumerate(stream, 1):
+            record = record_of(position, result)
+            records[record["index"]] = record
+            if writer is not None:
+                writer.write(record)
+            if progress:
+                progress(k, n)
+    finally:
+        if writer is not None:
+            writer.close()
+
+
 def refuse_other_command(folder: Path, manifest: str) -> None:
     """One line if `folder` holds the manifest of another command than the one writing `manifest`."""
     for name, command in OTHER_COMMANDS.items():

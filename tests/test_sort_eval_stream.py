@@ -1,12 +1,13 @@
 """`lwr eval --task sort --out DIR`: episodes.jsonl line by line, --resume after a crash, --shard I/N
-whose shares add up to the whole run, a killed worker costing one retried episode, and a worker
-that always dies recorded as worker_died while the run goes on."""
+whose shares add up to the whole run, a killed worker costing one retried episode, a worker that
+always dies recorded as worker_died while the run goes on, and --backend ray giving the local records."""
 import json
 
 import pytest
 
 from lwr_control import cli
 from lwr_control.sort.evaluation import evaluate_sort
+from lwr_control.tools.backends import Backend
 from lwr_control.tools.kill_switch import ENV
 from lwr_control.tools.shards import Shard
 
@@ -50,6 +51,13 @@ def test_a_killed_sort_worker_costs_one_retried_episode_and_one_that_always_dies
     assert lost["stop_reason"] == "worker_died" and not lost["success"]
     assert [o["outcome"] for o in lost["objects"]] == [None, None]
     assert died["object_sorted_rate"] == sum(o["outcome"] == "sorted" for o in died["episodes"][0]["objects"]) / 4
+
+
+def test_ray_gives_the_local_sort_records(tmp_path):
+    pytest.importorskip("ray")
+    local = _eval(None, episodes=2)
+    ray = _eval(tmp_path / "ray", episodes=2, workers=2, backend=Backend("ray"))
+    assert _timeless(ray["episodes"]) == _timeless(local["episodes"]) and ray["workers_died"] == 0
 
 
 @pytest.mark.parametrize("second, message", [

@@ -50,11 +50,11 @@ class Drawn(Exception):
 def test_the_episodes_do_not_depend_on_the_rate(monkeypatch):
     jobs = []
 
-    def stream(run, js, config, workers):
+    def stream(run, js, config, workers, *paths):
         jobs.append(js)
         raise Drawn
 
-    monkeypatch.setattr("lwr_control.sort.evaluation.stream_on_stacks", stream)
+    monkeypatch.setattr("lwr_control.tools.backends.stream_on_stacks", stream)
     for rate in (0.0, 1.0):
         with pytest.raises(Drawn):
             evaluate_sort(5, 3, ["paper_ball", "marker", "sponge"], 3, disturb_rate=rate)

@@ -105,17 +105,20 @@ def run_sort_command(args) -> int:
 
 def eval_sort_command(args) -> int:
     from ..config import SweepConfig
-    from ..sort.evaluation import evaluate_sort
     from perception.outputs import finite, write_json
+
+    from ..sort.evaluation import evaluate_sort
+    from .scale_options import backend_of
 
     policy = args.policy or "cnn"
     _check_weights(policy, args.weights)
     _refuse({"--region": args.region, "--push-style hand": args.push_style == "hand",
-             "--teacher": args.teacher, "--plot": args.plot, "--backend ray": args.backend != "local", "--address": args.address, "--scene-seed": args.scene_seed != 0,
+             "--teacher": args.teacher, "--plot": args.plot, "--scene-seed": args.scene_seed != 0,
              "--table-texture": args.table_texture, "--camera-offset": args.camera_offset,
              "--distractors": args.distractors})
     if args.resume and args.out is None:
         raise ValueError("--resume needs --out DIR, the folder of the evaluation to continue")
+    backend = backend_of(args)
     config = SweepConfig(video=False)
     pool = args.objects or list(config.sort.members)
     bars = []
@@ -129,7 +132,7 @@ def eval_sort_command(args) -> int:
         result = evaluate_sort(args.episodes, args.seed, pool, args.objects_per_episode or 3, policy, config,
                                workers=args.workers, progress=progress, disturb_rate=args.disturb_rate,
                                weights=args.weights, out=args.out, resume=args.resume, overwrite=args.overwrite,
-                               shard=args.shard)
+                               shard=args.shard, backend=backend)
     finally:
         for bar, _ in bars:
             bar.close()

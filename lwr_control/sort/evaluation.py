@@ -11,7 +11,7 @@ gate's account (violations, stops).
 
 With `out`, as `lwr eval --task sweep` (tools/evaluation.py): run.json (sort_eval_settings) first,
 then episodes.jsonl, one line per episode as it ends; `resume` runs only the episodes not there,
-`shard` one share of them; an episode whose worker died twice is recorded with stop_reason
+`shard` one share of them, `backend` ray on Ray actors; an episode whose worker died twice is recorded with stop_reason
 "worker_died", its objects' outcomes unknown (null), and the run goes on.
 """
 from __future__ import annotations
@@ -25,10 +25,12 @@ import numpy as np
 from perception.shipped import SHIPPED_DETECTOR
 
 from ..config import SweepConfig
+from ..episode import DEFAULT_TEACHER, DEFAULT_WEIGHTS
+from ..tools.backends import LOCAL, Backend
 from ..tools.evaluation import OUTPUTS, RUN_MANIFEST, mean_of_episodes
 from ..tools.jsonl_results import EPISODES, prepare_results, read_records, store_records
 from ..tools.kill_switch import maybe_kill
-from ..tools.parallel import WorkerLost, stream_on_stacks
+from ..tools.parallel import WorkerLost
 from ..tools.run_settings import digest, episode_settings
 from ..tools.shards import WHOLE, Shard
 from .episodes import draw_episodes
@@ -78,10 +80,10 @@ def sort_eval_settings(policy: str, episodes: int, seed: int, pool, per_episode:
 def evaluate_sort(episodes: int, seed: int, pool, per_episode: int, policy: str = "cnn",
                   config: SweepConfig = SweepConfig(video=False), workers: int = 2, progress=None,
                   disturb_rate: float = 0.0, weights=None, out: Path | None = None, resume: bool = False,
-                  overwrite: bool = False, shard: Shard = WHOLE) -> dict:
+                  overwrite: bool = False, shard: Shard = WHOLE, backend: Backend = LOCAL) -> dict:
     """Run the episodes (in `workers` processes) and summarise them; a person pushes objects,
     `disturb_rate` pushes per second (random_push.py); `weights`: the detector's for policy cnn;
-    `out`, `resume`, `shard`: see the module."""
+    `out`, `resume`, `shard`: see the module; `backend`: where the episodes run (tools/backends.py)."""
     check_sort_policy(policy)
     if episodes < 1:
         raise ValueError(f"--episodes must be at least 1, got {episodes}")
@@ -99,7 +101,8 @@ def evaluate_sort(episodes: int, seed: int, pool, per_episode: int, policy: str 
         return {**(worker_died_record(job, result, config.sort) if isinstance(result, WorkerLost) else result),
                 "seed": seed}
 
-    store_records(stream_on_stacks(_run_one, jobs, config, workers), len(jobs), out, record_of, records, progress)
+    stream = backend.stream(_run_one, jobs, config, workers, DEFAULT_TEACHER, DEFAULT_WEIGHTS)
+    store_records(stream, len(jobs), out, record_of, records, progress)
     results = [records[i] for i in sorted(records)]
     return {"task": "sort", "policy": policy, "seed": seed, "objects": list(pool), "objects_per_episode": per_episode,
             "disturb_rate": disturb_rate, "push_style": "teleport",

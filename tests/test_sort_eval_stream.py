@@ -10,6 +10,7 @@ from lwr_control.sort.evaluation import evaluate_sort
 from lwr_control.tools.backends import Backend
 from lwr_control.tools.kill_switch import ENV
 from lwr_control.tools.shards import Shard
+from lwr_control.world.scenery import SceneOptions
 
 POOL = ["paper_ball", "sponge"]
 
@@ -51,6 +52,18 @@ def test_a_killed_sort_worker_costs_one_retried_episode_and_one_that_always_dies
     assert lost["stop_reason"] == "worker_died" and not lost["success"]
     assert [o["outcome"] for o in lost["objects"]] == [None, None]
     assert died["object_sorted_rate"] == sum(o["outcome"] == "sorted" for o in died["episodes"][0]["objects"]) / 4
+
+
+def test_each_sort_episode_draws_its_scene_from_the_run_seed():
+    random = SceneOptions(seed=None)
+    drawn = _eval(None, episodes=2, scene=random)
+    assert drawn["scene"]["scene_seed"] == "random"
+    assert [r["scenery"]["seed"] for r in drawn["episodes"]] == [random.scene_seed(5, i) for i in range(2)]
+    # the oracle does not look: the scene changes none of its outcomes
+    default = _eval(None, episodes=2)
+    assert [r["objects"] for r in drawn["episodes"]] == [r["objects"] for r in default["episodes"]]
+    with pytest.raises(ValueError, match="--distractors is not there yet for --task sort"):
+        _eval(None, episodes=1, scene=SceneOptions(distractors=2))
 
 
 def test_ray_gives_the_local_sort_records(tmp_path):

@@ -14,7 +14,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .common import command_line, print_json, progress_bar, scenery_from_args
+from .common import command_line, print_json, progress_bar, scene_options, scenery_from_args
 
 NOT_YET = "is not there yet for --task sort"
 
@@ -113,12 +113,10 @@ def eval_sort_command(args) -> int:
     policy = args.policy or "cnn"
     _check_weights(policy, args.weights)
     _refuse({"--region": args.region, "--push-style hand": args.push_style == "hand",
-             "--teacher": args.teacher, "--plot": args.plot, "--scene-seed": args.scene_seed != 0,
-             "--table-texture": args.table_texture, "--camera-offset": args.camera_offset,
-             "--distractors": args.distractors})
+             "--teacher": args.teacher, "--plot": args.plot, "--distractors": args.distractors})
     if args.resume and args.out is None:
         raise ValueError("--resume needs --out DIR, the folder of the evaluation to continue")
-    backend = backend_of(args)
+    backend, scene = backend_of(args), scene_options(args)
     config = SweepConfig(video=False)
     pool = args.objects or list(config.sort.members)
     bars = []
@@ -132,7 +130,7 @@ def eval_sort_command(args) -> int:
         result = evaluate_sort(args.episodes, args.seed, pool, args.objects_per_episode or 3, policy, config,
                                workers=args.workers, progress=progress, disturb_rate=args.disturb_rate,
                                weights=args.weights, out=args.out, resume=args.resume, overwrite=args.overwrite,
-                               shard=args.shard, backend=backend)
+                               shard=args.shard, backend=backend, scene=scene)
     finally:
         for bar, _ in bars:
             bar.close()

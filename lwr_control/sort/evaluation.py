@@ -31,8 +31,9 @@ from ..tools.evaluation import OUTPUTS, RUN_MANIFEST, mean_of_episodes
 from ..tools.jsonl_results import EPISODES, prepare_results, read_records, store_records
 from ..tools.kill_switch import maybe_kill
 from ..tools.parallel import WorkerLost
-from ..tools.run_settings import digest, episode_settings
+from ..tools.run_settings import digest, episode_settings, scene_settings
 from ..tools.shards import WHOLE, Shard
+from ..world.scenery import SceneOptions
 from .episodes import draw_episodes
 from .random_push import RandomPush, draw_sort_pushes
 from .runner import check_sort_policy, run_sort
@@ -41,9 +42,9 @@ OUTCOMES = ("sorted", "wrong_bin", "on_table", "off_table")
 
 
 def _run_one(stack, job) -> dict:
-    index, names, starts, pushes, policy, weights = job
+    index, names, starts, pushes, policy, weights, scenery = job
     maybe_kill(index)
-    s = run_sort(stack, names, starts, policy=policy, weights=weights,
+    s = run_sort(stack, names, starts, policy=policy, weights=weights, scenery=scenery,
                  person=RandomPush(pushes, names, stack.config.sort.min_spacing, stack.config.control_dt))
     return {"index": index, "objects": s["objects"], "time_per_object_s": s["time_per_object_s"],
             "disturbances": s["disturbances"], "pushes_skipped": s["pushes_skipped"],
@@ -51,28 +52,29 @@ def _run_one(stack, job) -> dict:
             "violations": s["violations"], "following_error_max_rad": s["following_error"]["max_rad"],
             "limit_interventions": s["statuses"].get("limited", 0), "sim_time_s": s["sim_time_s"],
             "pixel_error": s["pixel_error"], "phantom_detections": s["phantom_detections"],
-            "wall_time_s": s["wall_time_s"]}
+            "wall_time_s": s["wall_time_s"], "scenery": s["scenery"]}
 
 
 def worker_died_record(job, lost: WorkerLost, sort) -> dict:
     """The record of an episode whose workers died on it: nothing sorted, each outcome unknown."""
-    index, names, starts, _, _, _ = job
+    index, names, starts, _, _, _, scenery = job
     objects = [{"name": name, "class_true": sort.class_of(name).name, "class_predicted": None, "outcome": None,
                 "start": [float(v) for v in start], "final": None} for name, start in zip(names, starts)]
     return {"index": index, "objects": objects, "time_per_object_s": [None] * len(names), "disturbances": [],
             "pushes_skipped": 0, "all_sorted": False, "success": False, "sweeps": 0, "stop_reason": "worker_died", "worker_died": True,
             "worker_error": lost.message, "violations": 0, "following_error_max_rad": None, "limit_interventions": 0,
-            "sim_time_s": None, "pixel_error": None, "phantom_detections": 0, "wall_time_s": None}
+            "sim_time_s": None, "pixel_error": None, "phantom_detections": 0, "wall_time_s": None,
+            "scenery": scenery.as_dict()}
 
 
 def sort_eval_settings(policy: str, episodes: int, seed: int, pool, per_episode: int, disturb_rate: float,
-                       weights, config: SweepConfig) -> dict:
+                       weights, config: SweepConfig, scene: SceneOptions) -> dict:
     """What defines a sort evaluation's records (its run.json): the options, the detector's digest,
     the episode settings and the [sort] table; not the workers or the shard."""
     detector = None if policy == "teacher" else Path(SHIPPED_DETECTOR if weights is None else weights)
     return {"command": "lwr eval", "task": "sort", "policy": policy, "episodes": episodes, "seed": seed,
             "objects": list(pool), "objects_per_episode": per_episode, "disturb_rate": disturb_rate,
-            "push_style": "teleport", "weights": None if weights is None else str(weights),
+            "push_style": "teleport", "scene": scene_settings(scene), "weights": None if weights is None else str(weights),
             "weights_sha256": None if detector is None else digest(detector),
             "episode": episode_settings(config), "sort": asdict(config.sort)}
 
@@ -80,19 +82,25 @@ def sort_eval_settings(policy: str, episodes: int, seed: int, pool, per_episode:
 def evaluate_sort(episodes: int, seed: int, pool, per_episode: int, policy: str = "cnn",
                   config: SweepConfig = SweepConfig(video=False), workers: int = 2, progress=None,
                   disturb_rate: float = 0.0, weights=None, out: Path | None = None, resume: bool = False,
-                  overwrite: bool = False, shard: Shard = WHOLE, backend: Backend = LOCAL) -> dict:
+                  overwrite: bool = False, shard: Shard = WHOLE, backend: Backend = LOCAL,
+                  scene: SceneOptions = SceneOptions()) -> dict:
     """Run the episodes (in `workers` processes) and summarise them; a person pushes objects,
     `disturb_rate` pushes per second (random_push.py); `weights`: the detector's for policy cnn;
-    `out`, `resume`, `shard`: see the module; `backend`: where the episodes run (tools/backends.py)."""
+    `out`, `resume`, `shard`: see the module; `backend`: where the episodes run (tools/backends.py);
+    `scene`: each episode's scenery (one for all, or with seed None one per episode), no distractors."""
+    if scene.distractors != 0:
+        raise ValueError("--distractors is not there yet for --task sort (their places keep off the "
+                         "sweeping task's path, not the sort task's)")
     check_sort_policy(policy)
     if episodes < 1:
         raise ValueError(f"--episodes must be at least 1, got {episodes}")
     drawn = draw_episodes(episodes, seed, config.sort, pool, per_episode)
     if out is not None:
         prepare_results(out, OUTPUTS, RUN_MANIFEST, sort_eval_settings(policy, episodes, seed, pool, per_episode,
-                        disturb_rate, weights, config), resume, overwrite, "evaluation")
+                        disturb_rate, weights, config, scene), resume, overwrite, "evaluation")
     records = read_records(out / EPISODES) if out is not None else {}
-    jobs = [(i, names, starts, draw_sort_pushes(seed, i, disturb_rate, len(names)), policy, weights)
+    jobs = [(i, names, starts, draw_sort_pushes(seed, i, disturb_rate, len(names)), policy, weights,
+             scene.scenery(config.scene, seed, i))
             for i, (names, starts) in enumerate(drawn) if shard.holds(i) and i not in records]
     t0 = time.perf_counter()
 
@@ -105,7 +113,7 @@ def evaluate_sort(episodes: int, seed: int, pool, per_episode: int, policy: str 
     store_records(stream, len(jobs), out, record_of, records, progress)
     results = [records[i] for i in sorted(records)]
     return {"task": "sort", "policy": policy, "seed": seed, "objects": list(pool), "objects_per_episode": per_episode,
-            "disturb_rate": disturb_rate, "push_style": "teleport",
+            "disturb_rate": disturb_rate, "push_style": "teleport", "scene": scene.as_dict(),
             **summarise(results, time.perf_counter() - t0, len(jobs))}
 
 

@@ -11,7 +11,9 @@ from lwr_control.config import SweepConfig
 from lwr_control.episode.recorder import draw_marks
 from lwr_control.sort.camera_policy import LOST
 from lwr_control.sort.config import pan_layout
+from lwr_control.sort.detector_data import detector_frames
 from lwr_control.sort.runner import sort_policy
+from lwr_control.world.scenery import SceneOptions
 from lwr_control.world.sort_world import SortWorld
 
 pytestmark = pytest.mark.usefixtures("private_stop_button")
@@ -96,3 +98,13 @@ def test_sort_detector_data_then_train_from_the_command_line(tmp_path, capsys):
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 2 and "exists; use --overwrite" in err[0] and "not detector data" in err[1]
     assert not (tmp_path / "x.npz").exists()
+
+
+def test_detector_frames_are_drawn_in_the_scene_asked_for():
+    default = detector_frames(1, 0, every=30, workers=1)
+    drawn = detector_frames(1, 0, every=30, workers=1, scene=SceneOptions(seed=5))
+    # the same motion (the teacher does not look), seen in another scene and from the drawn camera pose
+    assert len(drawn["views"]) == len(default["views"]) and not np.array_equal(drawn["views"], default["views"])
+    assert np.abs(drawn["positions"] - default["positions"]).max() > 0
+    with pytest.raises(ValueError, match="--distractors is not there yet"):
+        detector_frames(1, 0, scene=SceneOptions(distractors=1))

@@ -8,7 +8,8 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from .common import positive_float, positive_int, print_json, progress_bar, seed_int
+from .common import (add_scene_options, positive_float, positive_int, print_json, progress_bar, scene_options,
+                     seed_int)
 
 
 def add(sub) -> None:
@@ -27,6 +28,7 @@ def add(sub) -> None:
     data.add_argument("--every", type=positive_int, default=3, help="keep every N-th camera frame")
     data.add_argument("--input-size", type=positive_int, default=96, help="the network's input, pixels a side")
     data.add_argument("--workers", type=positive_int, default=2, help="processes")
+    add_scene_options(data, allow_random=True)
     data.add_argument("--overwrite", action="store_true", help="replace an existing --out")
     data.add_argument("--json", action="store_true", help="print one JSON object")
     train = actions.add_parser("train", help="train the detector on labelled frames",
@@ -67,7 +69,8 @@ def _data(args) -> dict:
 
     bar, progress = progress_bar(args.episodes, "sort episodes", "episode", args.json)
     try:
-        data = detector_frames(args.episodes, args.seed, args.input_size, args.every, args.workers, progress=progress)
+        data = detector_frames(args.episodes, args.seed, args.input_size, args.every, args.workers, progress=progress,
+                               scene=scene_options(args))
     finally:
         bar.close()
     write_detector_data(args.out, data)

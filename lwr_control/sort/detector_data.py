@@ -25,6 +25,7 @@ from ..config import SweepConfig
 from ..episode.stepper import Episode, Hook
 from ..tools.parallel import WorkerLost, stream_on_stacks
 from ..world.camera import network_crop
+from ..world.scenery import SceneOptions
 from ..world.sort_world import OFF_TABLE
 from .episodes import draw_episodes
 from .random_push import RandomPush, draw_sort_pushes
@@ -68,21 +69,25 @@ class LabelledFrames(Hook):
 
 
 def _record(stack, job) -> dict:
-    index, names, starts, pushes, kinds, size, every = job
+    index, names, starts, pushes, kinds, size, every, scenery = job
     frames = LabelledFrames(kinds, size, every)
-    run_sort(stack, names, starts, policy="teacher", hooks=[frames],
+    run_sort(stack, names, starts, policy="teacher", hooks=[frames], scenery=scenery,
              person=RandomPush(pushes, names, stack.config.sort.min_spacing, stack.config.control_dt))
     return {**frames.arrays(), "episode": np.full(len(frames.views), index, dtype=np.int32),
             "cover": frames.cover}
 
 
 def detector_frames(episodes: int, seed: int, input_size: int = 96, every: int = 3, workers: int = 2,
-                    config: SweepConfig = SweepConfig(), progress=None) -> dict:
+                    config: SweepConfig = SweepConfig(), progress=None, scene: SceneOptions = SceneOptions()) -> dict:
     """Views (N, S, S, 3) uint8, positions (N, K, 2) float32, present (N, K) bool and the episode of
-    each frame (N,), from `episodes` teacher sort episodes; `kinds` (K,) names the maps, `cover` is
-    the base marker's rectangle the views were covered with (preprocess.Cover)."""
+    each frame (N,), from `episodes` teacher sort episodes, each in the scenery `scene` gives it
+    (seed None: one per episode, from `seed`); `kinds` (K,) names the maps, `cover` is the base
+    marker's rectangle the views were covered with (preprocess.Cover)."""
     if episodes < 1 or every < 1:
         raise ValueError(f"--episodes and --every must be at least 1, got {episodes} and {every}")
+    if scene.distractors != 0:
+        raise ValueError("--distractors is not there yet for the sort task's frames (their places keep off "
+                         "the sweeping task's path only)")
     config = replace(config, video=False, pipelined_frames=False)
     kinds = config.sort.members
     jobs = []
@@ -90,7 +95,7 @@ def detector_frames(episodes: int, seed: int, input_size: int = 96, every: int =
         drawn = draw_episodes(-(-episodes // len(PER_EPISODE)), seed * len(PER_EPISODE) + n, config.sort, kinds, n)
         jobs += [(len(jobs) + i, names, starts, draw_sort_pushes(seed, len(jobs) + i, DISTURB_RATE, n))
                  for i, (names, starts) in enumerate(drawn)]
-    jobs = [(*job, kinds, input_size, every) for job in jobs[:episodes]]
+    jobs = [(*job, kinds, input_size, every, scene.scenery(config.scene, seed, job[0])) for job in jobs[:episodes]]
     parts = {}
     for k, (position, result) in enumerate(stream_on_stacks(_record, jobs, config, workers), 1):
         if isinstance(result, WorkerLost):

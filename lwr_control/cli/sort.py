@@ -3,7 +3,7 @@
 The policy is cnn (the object detector on the camera frame, sort/camera_policy.py; --weights names
 its file) or teacher (the sort teacher at the true positions and classes). The options that only the
 sweeping task has yet (the convrnn, the perception server, the hand, the Rerun recording,
-distractors, the evaluation's folder and scale-out) are refused with one line.
+distractors) are refused with one line.
 """
 from __future__ import annotations
 
@@ -104,16 +104,16 @@ def run_sort_command(args) -> int:
 
 
 def eval_sort_command(args) -> int:
-    from ..config import SweepConfig
     from perception.outputs import finite, write_json
 
+    from ..config import SweepConfig
     from ..sort.evaluation import evaluate_sort
     from .scale_options import backend_of
 
     policy = args.policy or "cnn"
     _check_weights(policy, args.weights)
     _refuse({"--region": args.region, "--push-style hand": args.push_style == "hand",
-             "--teacher": args.teacher, "--plot": args.plot, "--distractors": args.distractors})
+             "--teacher": args.teacher, "--plot": args.plot})
     if args.resume and args.out is None:
         raise ValueError("--resume needs --out DIR, the folder of the evaluation to continue")
     backend, scene = backend_of(args), scene_options(args)

@@ -66,11 +66,14 @@ def _data(args) -> dict:
     from perception.training.detector import write_detector_data
 
     from ..sort.detector_data import detector_frames
+    from ..sort.runner import check_sort_scene
 
+    scene = scene_options(args)
+    check_sort_scene(scene)  # before the progress bar: bad input is one line
     bar, progress = progress_bar(args.episodes, "sort episodes", "episode", args.json)
     try:
         data = detector_frames(args.episodes, args.seed, args.input_size, args.every, args.workers, progress=progress,
-                               scene=scene_options(args))
+                               scene=scene)
     finally:
         bar.close()
     write_detector_data(args.out, data)

@@ -29,7 +29,7 @@ from ..world.scenery import SceneOptions
 from ..world.sort_world import OFF_TABLE
 from .episodes import draw_episodes
 from .random_push import RandomPush, draw_sort_pushes
-from .runner import run_sort
+from .runner import check_sort_scene, run_sort
 
 DISTURB_RATE = 0.3  # pushes per second while the frames are taken: objects away from the drawn starts
 PER_EPISODE = (2, 3)  # 4 do not fit in the start region at min_spacing (episodes.py draw_starts)
@@ -85,9 +85,7 @@ def detector_frames(episodes: int, seed: int, input_size: int = 96, every: int =
     marker's rectangle the views were covered with (preprocess.Cover)."""
     if episodes < 1 or every < 1:
         raise ValueError(f"--episodes and --every must be at least 1, got {episodes} and {every}")
-    if scene.distractors != 0:
-        raise ValueError("--distractors is not there yet for the sort task's frames (their places keep off "
-                         "the sweeping task's path only)")
+    check_sort_scene(scene)
     config = replace(config, video=False, pipelined_frames=False)
     kinds = config.sort.members
     jobs = []

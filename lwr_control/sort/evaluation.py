@@ -11,8 +11,8 @@ gate's account (violations, stops).
 
 With `out`, as `lwr eval --task sweep` (tools/evaluation.py): run.json (sort_eval_settings) first,
 then episodes.jsonl, one line per episode as it ends; `resume` runs only the episodes not there,
-`shard` one share of them, `backend` ray on Ray actors; an episode whose worker died twice is recorded with stop_reason
-"worker_died", its objects' outcomes unknown (null), and the run goes on.
+`shard` one share of them, `backend` ray on Ray actors; an episode whose worker died twice is
+recorded with stop_reason "worker_died", its objects' outcomes unknown (null), and the run goes on.
 """
 from __future__ import annotations
 
@@ -36,7 +36,7 @@ from ..tools.shards import WHOLE, Shard
 from ..world.scenery import SceneOptions
 from .episodes import draw_episodes
 from .random_push import RandomPush, draw_sort_pushes
-from .runner import check_sort_policy, run_sort
+from .runner import check_sort_policy, check_sort_scene, run_sort
 
 OUTCOMES = ("sorted", "wrong_bin", "on_table", "off_table")
 
@@ -48,7 +48,8 @@ def _run_one(stack, job) -> dict:
                  person=RandomPush(pushes, names, stack.config.sort.min_spacing, stack.config.control_dt))
     return {"index": index, "objects": s["objects"], "time_per_object_s": s["time_per_object_s"],
             "disturbances": s["disturbances"], "pushes_skipped": s["pushes_skipped"],
-            "all_sorted": s["all_sorted"], "success": s["all_sorted"], "sweeps": len(s["sweeps"]), "stop_reason": s["stop_reason"],
+            "all_sorted": s["all_sorted"], "success": s["all_sorted"], "sweeps": len(s["sweeps"]),
+            "stop_reason": s["stop_reason"],
             "violations": s["violations"], "following_error_max_rad": s["following_error"]["max_rad"],
             "limit_interventions": s["statuses"].get("limited", 0), "sim_time_s": s["sim_time_s"],
             "pixel_error": s["pixel_error"], "phantom_detections": s["phantom_detections"],
@@ -61,7 +62,8 @@ def worker_died_record(job, lost: WorkerLost, sort) -> dict:
     objects = [{"name": name, "class_true": sort.class_of(name).name, "class_predicted": None, "outcome": None,
                 "start": [float(v) for v in start], "final": None} for name, start in zip(names, starts)]
     return {"index": index, "objects": objects, "time_per_object_s": [None] * len(names), "disturbances": [],
-            "pushes_skipped": 0, "all_sorted": False, "success": False, "sweeps": 0, "stop_reason": "worker_died", "worker_died": True,
+            "pushes_skipped": 0, "all_sorted": False, "success": False, "sweeps": 0, "stop_reason": "worker_died",
+            "worker_died": True,
             "worker_error": lost.message, "violations": 0, "following_error_max_rad": None, "limit_interventions": 0,
             "sim_time_s": None, "pixel_error": None, "phantom_detections": 0, "wall_time_s": None,
             "scenery": scenery.as_dict()}
@@ -74,7 +76,8 @@ def sort_eval_settings(policy: str, episodes: int, seed: int, pool, per_episode:
     detector = None if policy == "teacher" else Path(SHIPPED_DETECTOR if weights is None else weights)
     return {"command": "lwr eval", "task": "sort", "policy": policy, "episodes": episodes, "seed": seed,
             "objects": list(pool), "objects_per_episode": per_episode, "disturb_rate": disturb_rate,
-            "push_style": "teleport", "scene": scene_settings(scene), "weights": None if weights is None else str(weights),
+            "push_style": "teleport", "scene": scene_settings(scene),
+            "weights": None if weights is None else str(weights),
             "weights_sha256": None if detector is None else digest(detector),
             "episode": episode_settings(config), "sort": asdict(config.sort)}
 
@@ -88,9 +91,7 @@ def evaluate_sort(episodes: int, seed: int, pool, per_episode: int, policy: str 
     `disturb_rate` pushes per second (random_push.py); `weights`: the detector's for policy cnn;
     `out`, `resume`, `shard`: see the module; `backend`: where the episodes run (tools/backends.py);
     `scene`: each episode's scenery (one for all, or with seed None one per episode), no distractors."""
-    if scene.distractors != 0:
-        raise ValueError("--distractors is not there yet for --task sort (their places keep off the "
-                         "sweeping task's path, not the sort task's)")
+    check_sort_scene(scene)
     check_sort_policy(policy)
     if episodes < 1:
         raise ValueError(f"--episodes must be at least 1, got {episodes}")

@@ -21,7 +21,7 @@ from ..episode.recorder import EpisodeRecorder
 from ..episode.stack import Stack
 from ..episode.stepper import Episode, Hook
 from ..events import Disturbance
-from ..world.scenery import Scenery
+from ..world.scenery import SceneOptions, Scenery
 from ..world.sort_world import SortWorld
 from .config import pan_layout
 from .episodes import check_objects, check_starts
@@ -86,6 +86,14 @@ class SortPerceptionScore(Hook):
     def summary(self, episode: Episode) -> dict:
         return {"pixel_error": mean_error(self.errors, PIXELS_200_PER_UNIT, ("horizontal", "vertical")),
                 "phantom_detections": self.phantoms}
+
+
+def check_sort_scene(scene: SceneOptions) -> None:
+    """The scene options the sort task takes: every one but distractors, whose places keep off the
+    sweeping task's path only, not off the sort task's pans and pushes."""
+    if scene.distractors != 0:
+        raise ValueError("--distractors is not there yet for --task sort (their places keep off the sweeping "
+                         "task's path, not the sort task's)")
 
 
 def check_sort_policy(policy: str) -> None:

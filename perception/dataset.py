@@ -14,7 +14,9 @@ The compact format (ours) holds the same motion with the frames as videos (perce
 H.264 in RGB, lossless at crf 0), read in order rather than as files:
 
     DIR/<motion>/frames.mkv         the camera frames; backgrounds.mkv (optional) those without the trash
-    DIR/<motion>/frames.json        frame count, size, fps, codec, crf (0: lossless), backgrounds
+    DIR/<motion>/frames.json        frame count, size, fps, codec, crf (0: lossless), backgrounds, and
+                                    "effects" where the videos hold the frames as rendered and the camera's
+                                    image effects are kept as a recipe (perception/effects_track.py)
     DIR/<motion>/data.txt, motion.json   as above
 
 A motion folder with a frames.json is read as compact, any other in the thesis' layout, so a
@@ -36,6 +38,7 @@ from pathlib import Path
 import numpy as np
 
 from . import motion_video
+from .effects_track import EffectsTrack
 
 COLUMNS = (["s"] + [f"q{i}" for i in range(1, 8)] + ["tool_x", "tool_y", "trash_x", "trash_y"]
            + ["F1", "F2", "F3"])
@@ -58,6 +61,7 @@ class Motion:
     data: np.ndarray                 # (N, 15) rows of data.txt
     sidecar: dict | None = None      # motion.json, where present
     video: dict | None = None        # frames.json of a compact motion, else None
+    effects: EffectsTrack | None = None   # a compact motion's image effects, kept as a recipe
     _readers: dict = field(default_factory=dict, repr=False, compare=False)
 
     @property
@@ -98,7 +102,13 @@ class Motion:
         if folder not in self._readers:
             shape = (self.video["height"], self.video["width"], 3)
             self._readers[folder] = motion_video.FrameReader(self.path / VIDEOS[folder], shape, self.video["frames"])
-        return self._readers[folder].read(index)
+        frame = self._readers[folder].read(index)
+        if self.effects is None:
+            return frame
+        try:
+            return self.effects.develop(folder, index, frame)
+        except ValueError as exc:
+            raise DatasetError(f"{self.path / VIDEO_INFO}: {exc}") from None
 
     def close(self) -> None:
         """Stop the decoders of a compact motion (they start again on the next read)."""
@@ -157,9 +167,11 @@ class MotionWriter:
     `crf`, 0 lossless, with `fps` recorded); `close()` renames it into place, `abort()` removes it."""
 
     def __init__(self, root: str | Path, name: str, png_compression: int = 1, format: str = "png",
-                 crf: int = 0, fps: float = 30.0):
+                 crf: int = 0, fps: float = 30.0, effects: EffectsTrack | None = None):
         if format not in FORMATS:
             raise DatasetError(f"unknown dataset format {format!r}; known: {', '.join(FORMATS)}")
+        if effects is not None and format != "compact":
+            raise DatasetError("a motion's image effects are kept as a recipe in the compact format only")
         self.root = Path(root)
         self.name = name
         self.final = self.root / name
@@ -169,26 +181,32 @@ class MotionWriter:
         if self.tmp.exists():  # left by an interrupted run: it never became a motion
             shutil.rmtree(self.tmp)
         self.tmp.mkdir(parents=True)
-        self.format, self.crf, self.fps = format, crf, fps
+        self.format, self.crf, self.fps, self.effects = format, crf, fps, effects
         self._data = open(self.tmp / "data.txt", "w")
         self._png = png_compression
         self._sinks: dict = {}
         self.count = 0     # data.txt rows
         self.frames = 0    # frames (with their backgrounds, where given)
 
-    def add(self, image: np.ndarray, row, background: np.ndarray | None = None) -> None:
+    def add(self, image: np.ndarray, row, background: np.ndarray | None = None, exposures: tuple = ()) -> None:
+        """The next frame, its data.txt row and its frame without the trash. `exposures`: the frame's
+        and the background's imaging.Exposure, which a writer with `effects` stores instead."""
         row = np.asarray(row, dtype=float)
         if row.shape != (N_COLUMNS,):
             raise DatasetError(f"a data.txt row has {N_COLUMNS} values, got {row.shape}")
-        self.add_frame(image, background)
+        self.add_frame(image, background, exposures)
         self._data.write(",".join(f"{v:.9g}" for v in row) + "\n")
         self.count += 1
 
-    def add_frame(self, image: np.ndarray, background: np.ndarray | None = None) -> None:
+    def add_frame(self, image: np.ndarray, background: np.ndarray | None = None, exposures: tuple = ()) -> None:
         """The next frame without its row (a conversion copies data.txt: `close(texts_from=...)`)."""
-        self._sink("imgs").add(image)
-        if background is not None:
-            self._sink(BACKGROUNDS).add(background)
+        views = [("imgs", image)] + ([(BACKGROUNDS, background)] if background is not None else [])
+        if self.effects is not None:
+            if len(exposures) != len(views) or any(e.delivered is not v for e, (_, v) in zip(exposures, views)):
+                raise DatasetError("a writer of image effects takes each frame with its exposure")
+            views = [(folder, self.effects.record(folder, e)) for e, (folder, _) in zip(exposures, views)]
+        for folder, view in views:
+            self._sink(folder).add(view)
         self.frames += 1
 
     def _sink(self, folder: str):
@@ -214,6 +232,8 @@ class MotionWriter:
             height, width = video.shape[:2] if video is not None else (0, 0)
             info = {"frames": self.frames, "width": width, "height": height, "fps": self.fps,
                     "codec": motion_video.CODEC, "crf": self.crf, "backgrounds": BACKGROUNDS in self._sinks}
+            if self.effects is not None:
+                info["effects"] = self.effects.as_dict()
             (self.tmp / VIDEO_INFO).write_text(json.dumps(info, indent=1) + "\n")
         os.replace(self.tmp, self.final)
         return self.final
@@ -275,7 +295,7 @@ def read_motion(path: str | Path, check_images: bool = True) -> Motion:
     sidecar = None
     if (path / SIDECAR).is_file():
         sidecar = _read_sidecar(path / SIDECAR, len(rows))
-    return Motion(path, data, sidecar, video)
+    return Motion(path, data, sidecar, video, None if video is None else _read_effects(path, video))
 
 
 def _read_video_info(path: Path, n_rows: int) -> dict:
@@ -294,6 +314,18 @@ def _read_video_info(path: Path, n_rows: int) -> dict:
         if not (path / VIDEOS[folder]).is_file():
             raise DatasetError(f"{path / VIDEOS[folder]}: missing (named by {info_path})")
     return info
+
+
+def _read_effects(path: Path, info: dict) -> EffectsTrack | None:
+    """A compact motion's image effects (frames.json's "effects"), checked; None where it has none."""
+    if "effects" not in info:
+        return None
+    folders = ("imgs", BACKGROUNDS) if info["backgrounds"] else ("imgs",)
+    try:
+        return EffectsTrack.from_dict(info["effects"], (info["height"], info["width"], 3),
+                                      {folder: info["frames"] for folder in folders})
+    except ValueError as exc:
+        raise DatasetError(f"{path / VIDEO_INFO}: {exc}") from None
 
 
 def _read_text(path: Path) -> str:

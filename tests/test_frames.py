@@ -10,7 +10,7 @@ from lwr_control.episode.frame_pipeline import FramePipeline
 from lwr_control.world import SweepWorld
 from lwr_control.world.camera import Crop
 from lwr_control.world.frames import Shot
-from lwr_control.world.imaging import Effects
+from perception.imaging import Effects
 from lwr_control.world.scenery import Scenery
 
 

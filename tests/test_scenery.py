@@ -16,11 +16,11 @@ from lwr_control.episode import Stack
 from lwr_control.episode.task import OUTSIDE_SPAN
 from lwr_control.world import Layout, SweepWorld
 from lwr_control.world import distractors as clutter
-from lwr_control.world import imaging
+from perception import imaging
 from lwr_control.world.arena import build_arena
 from lwr_control.world.camera import Camera
 from lwr_control.world.frames import FrameRenderer
-from lwr_control.world.imaging import Effects
+from perception.imaging import Effects
 from lwr_control.world.scenery import SceneOptions, Scenery, TableLook, draw_scenery
 from lwr_control.world.textures import FAMILIES, load_image, make_texture
 from perception.coords import CROP_LEFT, CROP_SIZE
@@ -205,17 +205,24 @@ def test_an_offset_camera_moves_the_trash_where_project_says(stack):
 def test_image_effects_change_the_frame_reproducibly():
     frame = np.random.default_rng(0).integers(40, 200, (48, 64, 3), dtype=np.uint8)
     frame = cv2.GaussianBlur(frame, (0, 0), 2.0)
-    effects = Effects(noise=3.0, blur=0.6, jpeg_quality=70, white_balance=(1.05, 1.0, 0.94))
-    a = imaging.apply(frame, effects, np.random.default_rng(1))
-    assert np.array_equal(a, imaging.apply(frame, effects, np.random.default_rng(1)))
-    assert not np.array_equal(a, imaging.apply(frame, effects, np.random.default_rng(2)))
-    assert imaging.apply(frame, Effects(), np.random.default_rng(1)) is frame
-    for one in (Effects(noise=2.0), Effects(blur=0.5), Effects(jpeg_quality=60), Effects(white_balance=(1.05, 1, 1))):
-        out = imaging.apply(frame, one, np.random.default_rng(1))
-        assert out.shape == frame.shape and out.dtype == np.uint8 and 0.02 < np.abs(out.astype(int) - frame).mean() < 8, one
     pool = imaging.noise_pool(frame.shape, np.random.default_rng(3))
-    noisy = imaging.add_noise(frame, 4.0, np.random.default_rng(1), pool).astype(int) - frame
+    effects = Effects(noise=3.0, blur=0.6, jpeg_quality=70, white_balance=(1.05, 1.0, 0.94))
+
+    def expose(effects, seed):
+        return imaging.expose(frame, effects, np.random.default_rng(seed), pool)
+
+    a = expose(effects, 1)
+    assert np.array_equal(a.delivered, expose(effects, 1).delivered)
+    assert not np.array_equal(a.delivered, expose(effects, 2).delivered)
+    assert a.rendered is frame and np.array_equal(imaging.develop(frame, effects, pool, a.noise_start), a.delivered)
+    assert expose(Effects(), 1).delivered is frame and expose(Effects(blur=0.5), 1).noise_start is None
+    for one in (Effects(noise=2.0), Effects(blur=0.5), Effects(jpeg_quality=60), Effects(white_balance=(1.05, 1, 1))):
+        out = expose(one, 1).delivered
+        assert out.shape == frame.shape and out.dtype == np.uint8 and 0.02 < np.abs(out.astype(int) - frame).mean() < 8, one
+    noisy = imaging.add_noise(frame, 4.0, pool, 17).astype(int) - frame
     assert 3.0 < noisy.std() < 5.0
+    with pytest.raises(ValueError, match="noise pool"):
+        imaging.expose(frame, effects, np.random.default_rng(1), None)
     with pytest.raises(ValueError, match="JPEG quality"):
         Effects(jpeg_quality=0)
 

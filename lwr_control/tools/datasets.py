@@ -28,6 +28,7 @@ from pathlib import Path
 import numpy as np
 
 from perception.dataset import FORMATS, MANIFEST, N_COLUMNS, MotionWriter, read_motion
+from perception.effects_track import EffectsTrack
 from perception.motion_video import coding_options
 from perception.outputs import prepare_folder
 from perception.preprocess import cover_as_dict
@@ -62,18 +63,28 @@ class MotionRecorder:
         self.calibrated_pixels: list[list[float]] = []   # where the calibrated camera would see it
         self._calibrated = world.camera.calibrated()
         self._image = self._background = None
+        self._exposures: tuple = ()
 
     def frame(self, image: np.ndarray, marks=()) -> None:
-        self._image = image
+        self._image, self._exposures = image, (self.world.exposure,)
         self._background = self.world.render(with_trash=False) if self.backgrounds else None
+        if self._background is not None:
+            self._exposures += (self.world.exposure,)
         trash = self.world.trash_position()
         self.trash_pixels.append(self.world.project(trash).tolist())
         self.calibrated_pixels.append(self._calibrated.project(trash).tolist())
 
     def row(self, values) -> None:
         if self._image is not None:
-            self.writer.add(self._image, values[:N_COLUMNS], background=self._background)
+            self.writer.add(self._image, values[:N_COLUMNS], background=self._background, exposures=self._exposures)
             self._image = None
+
+
+def effects_track(world) -> EffectsTrack | None:
+    """The recipe of a compact motion's image effects (perception/effects_track.py); None without effects."""
+    effects = world.scenery.effects
+    shape = (world.camera.height, world.camera.width, 3)
+    return None if effects.identity else EffectsTrack(effects, world.noise_seed, shape)
 
 
 def motion_name(index: int) -> str:
@@ -101,7 +112,8 @@ def _record_motion(stack: Stack, job: MotionJob) -> dict:
         return {"motion": name, "skipped": True}
     maybe_kill(job.index)
     world = stack.world(job.object_name, job.scenery)
-    writer = MotionWriter(job.out, name, format=job.format, crf=job.crf, fps=stack.config.camera_fps)
+    writer = MotionWriter(job.out, name, format=job.format, crf=job.crf, fps=stack.config.camera_fps,
+                          effects=effects_track(world) if job.format == "compact" else None)
     recorder = MotionRecorder(writer, world, job.backgrounds)
     try:
         summary = stack.run(DATASET_POLICY, job.object_name, job.start, recorder=recorder, scenery=job.scenery,

@@ -13,10 +13,11 @@ from pathlib import Path
 
 import numpy as np
 
+from perception.imaging import Effects
+
 from . import distractors as clutter
 from .camera import Camera
 from .distractors import Distractor
-from .imaging import Effects
 from .layout import Layout
 from .textures import FAMILIES, load_image
 

@@ -7,8 +7,10 @@ import mujoco
 import numpy as np
 from dm_control import mjcf
 
+from perception import imaging
+
 from ..robot import LWR_URDF
-from . import distractors, imaging
+from . import distractors
 from .arena import build_arena, crop_camera_name
 from .arm import Arm, ArmGains
 from .camera import Camera, Crop
@@ -80,7 +82,9 @@ class SweepWorld:
         self._renderer = None
         self._effects_rng, self._crop_effects_rng = self._new_effects_rngs()
         shape = (self.camera.height, self.camera.width, 3)
-        self._noise = imaging.noise_pool(shape, np.random.default_rng([scenery.seed, 31])) if scenery.effects.noise else None
+        self.noise_seed = [scenery.seed, 31]   # of the noise pool, which a compact dataset records
+        self._noise = imaging.noise_pool(shape, np.random.default_rng(self.noise_seed)) if scenery.effects.noise else None
+        self.exposure: imaging.Exposure | None = None   # the last frame's, as `collect` took it
         self.hand.bind(self.physics, self.arm)
 
     def _attach_fixtures(self, root) -> None:
@@ -197,10 +201,14 @@ class SweepWorld:
         (frame, crop), self._shot = self._shot, None
         images = self._renderer.collect()
         effects = self.scenery.effects
-        image = imaging.apply(images.pop(0), effects, self._effects_rng, self._noise) if frame else None
+        image = None
+        if frame:
+            self.exposure = imaging.expose(images.pop(0), effects, self._effects_rng, self._noise)
+            image = self.exposure.delivered
         if crop is None:
             return Shot(image, None)
-        return Shot(image, imaging.apply(images.pop(0), effects.scaled(crop.scale), self._crop_effects_rng, self._noise))
+        crop_effects = effects.scaled(crop.scale)
+        return Shot(image, imaging.expose(images.pop(0), crop_effects, self._crop_effects_rng, self._noise).delivered)
 
     def _set_crop(self, crop: Crop) -> None:
         """Point the crop camera at `crop` (its intrinsics in the compiled model; cheap, done when it changes)."""

@@ -1,8 +1,10 @@
 """What a real camera does to a frame after the optics: slight blur, white balance, sensor noise, JPEG.
 
-Pure functions on an HxWx3 uint8 RGB frame; the random ones take the generator. `apply` runs them
-in a camera's order (lens blur, sensor noise, the white balance of the image processor, then the
-compression of the stream); `Effects()` changes nothing.
+Pure functions on an HxWx3 uint8 RGB frame. `expose` runs them in a camera's order (lens blur,
+sensor noise, the white balance of the image processor, then the compression of the stream) and
+returns what `develop` needs to run them again on the same frame (a compact dataset stores the
+rendered frames and develops them when read: perception/effects_track.py); `Effects()` changes
+nothing.
 """
 from __future__ import annotations
 
@@ -51,17 +53,12 @@ def white_balance(frame: np.ndarray, gains) -> np.ndarray:
     return cv2.LUT(frame, table)  # a table per channel: ~20x faster than the product on the frame
 
 
-def add_noise(frame: np.ndarray, sigma: float, rng: np.random.Generator, pool: np.ndarray | None = None) -> np.ndarray:
-    """Gaussian noise of `sigma` grey levels. `pool`: unit normal values (float32, at least as many
-    as the frame has) to take a window at a random start of, instead of drawing them afresh: a
-    640x480 frame's draw took 55 ms here, a window 1 ms."""
+def add_noise(frame: np.ndarray, sigma: float, pool: np.ndarray, start: int) -> np.ndarray:
+    """Gaussian noise of `sigma` grey levels: the window of `pool` (unit normal values, float32) at
+    `start`, not values drawn afresh: a 640x480 frame's draw took 55 ms here, a window 1 ms."""
     if sigma <= 0:
         return frame
-    if pool is None:
-        noise = rng.standard_normal(frame.shape, dtype=np.float32)
-    else:
-        start = int(rng.integers(pool.size - frame.size + 1))
-        noise = pool[start:start + frame.size].reshape(frame.shape)
+    noise = pool[start:start + frame.size].reshape(frame.shape)
     return cv2.add(frame, noise * np.float32(sigma), dtype=cv2.CV_8U)  # rounded and saturated, in one pass
 
 
@@ -79,9 +76,32 @@ def noise_pool(shape, rng: np.random.Generator) -> np.ndarray:
     return rng.standard_normal(2 * int(np.prod(shape)), dtype=np.float32)
 
 
-def apply(frame: np.ndarray, effects: Effects, rng: np.random.Generator, pool: np.ndarray | None = None) -> np.ndarray:
-    """The frame as the camera delivers it; the frame itself when `effects` change nothing."""
+@dataclass(frozen=True)
+class Exposure:
+    """One frame as the camera took it: `rendered` (the optics' image), where its noise starts in the
+    noise pool (None without noise), and `delivered`, the frame after the effects. `develop(rendered,
+    effects, pool, noise_start)` gives `delivered` again, bit for bit."""
+    rendered: np.ndarray
+    noise_start: int | None
+    delivered: np.ndarray
+
+
+def expose(frame: np.ndarray, effects: Effects, rng: np.random.Generator, pool: np.ndarray | None) -> Exposure:
+    """The frame as the camera delivers it (the frame itself when `effects` change nothing); the one
+    random draw is the noise's start in `pool`, which noise needs."""
+    start = None
+    if effects.noise > 0:
+        if pool is None:
+            raise ValueError("image effects: noise needs a noise pool (noise_pool)")
+        start = int(rng.integers(pool.size - frame.size + 1))
+    return Exposure(frame, start, develop(frame, effects, pool, start))
+
+
+def develop(frame: np.ndarray, effects: Effects, pool: np.ndarray | None, noise_start: int | None) -> np.ndarray:
+    """`frame` through the effects in a camera's order, the noise from `pool` at `noise_start`."""
     if effects.identity:
         return frame
-    frame = add_noise(blur(frame, effects.blur), effects.noise, rng, pool)
+    frame = blur(frame, effects.blur)
+    if noise_start is not None:
+        frame = add_noise(frame, effects.noise, pool, noise_start)
     return jpeg_round_trip(white_balance(frame, effects.white_balance), effects.jpeg_quality)

@@ -39,6 +39,7 @@ import numpy as np
 
 from . import motion_video
 from .effects_track import EffectsTrack
+from .imaging import Exposure
 
 COLUMNS = (["s"] + [f"q{i}" for i in range(1, 8)] + ["tool_x", "tool_y", "trash_x", "trash_y"]
            + ["F1", "F2", "F3"])
@@ -99,16 +100,24 @@ class Motion:
     def _frame(self, folder: str, index: int) -> np.ndarray:
         if self.video is None:
             return _read_png(self.path / folder / f"{index}.png")
+        if self.effects is not None:
+            return self.exposure(index, folder).delivered
+        return self._rendered(folder, index)
+
+    def exposure(self, index: int, folder: str = "imgs") -> Exposure:
+        """Frame `index` of a motion that keeps its image effects as a recipe (`effects`): as
+        rendered, its noise's start and as delivered (checked against its CRC-32)."""
+        rendered = self._rendered(folder, index)
+        try:
+            return self.effects.exposure(folder, index, rendered)
+        except ValueError as exc:
+            raise DatasetError(f"{self.path / VIDEO_INFO}: {exc}") from None
+
+    def _rendered(self, folder: str, index: int) -> np.ndarray:
         if folder not in self._readers:
             shape = (self.video["height"], self.video["width"], 3)
             self._readers[folder] = motion_video.FrameReader(self.path / VIDEOS[folder], shape, self.video["frames"])
-        frame = self._readers[folder].read(index)
-        if self.effects is None:
-            return frame
-        try:
-            return self.effects.develop(folder, index, frame)
-        except ValueError as exc:
-            raise DatasetError(f"{self.path / VIDEO_INFO}: {exc}") from None
+        return self._readers[folder].read(index)
 
     def close(self) -> None:
         """Stop the decoders of a compact motion (they start again on the next read)."""
@@ -170,8 +179,9 @@ class MotionWriter:
                  crf: int = 0, fps: float = 30.0, effects: EffectsTrack | None = None):
         if format not in FORMATS:
             raise DatasetError(f"unknown dataset format {format!r}; known: {', '.join(FORMATS)}")
-        if effects is not None and format != "compact":
-            raise DatasetError("a motion's image effects are kept as a recipe in the compact format only")
+        if effects is not None and (format != "compact" or crf != 0):
+            raise DatasetError("a motion's image effects are kept as a recipe in the lossless compact format only "
+                               "(crf 0: the recipe develops the frames as rendered bit for bit)")
         self.root = Path(root)
         self.name = name
         self.final = self.root / name

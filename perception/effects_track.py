@@ -10,7 +10,7 @@ frames as rendered (frames.mkv) and, in frames.json's "effects", what develops t
     noise_starts   per stream ("imgs", "backgrounds"), each frame's window start in the pool (or null)
     crc32          per stream, each delivered frame's CRC-32, which the reader checks
 
-`develop` gives the frame the camera delivered, bit for bit; a CRC that differs (a numpy or OpenCV
+`exposure` gives the frame the camera delivered, bit for bit; a CRC that differs (a numpy or OpenCV
 that draws or codes otherwise than the one that wrote the motion) is an error naming the frame.
 """
 from __future__ import annotations
@@ -40,8 +40,8 @@ class EffectsTrack:
         self.crc32[stream].append(_crc(exposure.delivered))
         return exposure.rendered
 
-    def develop(self, stream: str, index: int, rendered: np.ndarray) -> np.ndarray:
-        """Frame `index` of `stream` as the camera delivered it; ValueError if its CRC differs."""
+    def exposure(self, stream: str, index: int, rendered: np.ndarray) -> Exposure:
+        """Frame `index` of `stream` developed again from `rendered`; ValueError if its CRC differs."""
         start = self.noise_starts[stream][index]
         if start is not None and self._pool is None:
             self._pool = noise_pool(self.shape, np.random.default_rng(self.noise_seed))
@@ -49,7 +49,11 @@ class EffectsTrack:
         if _crc(frame) != self.crc32[stream][index]:
             raise ValueError(f"frame {index} of {stream!r}: its image effects developed again do not give the "
                              "recorded frame (CRC-32 differs: another numpy or OpenCV than the writer's?)")
-        return frame
+        return Exposure(rendered, start, frame)
+
+    def fresh(self) -> "EffectsTrack":
+        """A track of the same effects and noise pool with no frame yet (for a copy of the motion)."""
+        return EffectsTrack(self.effects, list(self.noise_seed), self.shape)
 
     def as_dict(self) -> dict:
         return {"effects": {**asdict(self.effects), "white_balance": list(self.effects.white_balance)},

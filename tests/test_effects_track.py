@@ -42,6 +42,19 @@ def test_a_drawn_scene_codes_as_rendered_and_reads_as_the_camera_delivered(drawn
     assert plain_size > 5 * size, (plain_size, size)
 
 
+def test_a_lossless_copy_keeps_the_recipe_and_a_lossy_one_the_delivered_frames(drawn, tmp_path):
+    compact = read_dataset(drawn / "compact")[0]
+    convert_dataset(drawn / "compact", tmp_path / "copy", "compact")
+    convert_dataset(drawn / "compact", tmp_path / "lossy", "compact", crf=18)
+    copy, lossy = (read_dataset(tmp_path / name)[0] for name in ("copy", "lossy"))
+    assert copy.effects == compact.effects and lossy.effects is None
+    assert np.array_equal(copy.exposure(5).rendered, compact.exposure(5).rendered)
+    assert np.array_equal(copy.background(14), compact.background(14))
+    assert 0 < np.abs(lossy.image(3).astype(int) - compact.image(3)).mean() < 8
+    with pytest.raises(DatasetError, match="lossless compact format only"):
+        MotionWriter(tmp_path, "m", format="compact", crf=18, effects=compact.effects.fresh())
+
+
 def _tampered(drawn, tmp_path, change):
     motion = tmp_path / "c" / "motion_000"
     shutil.copytree(drawn / "compact", tmp_path / "c")
@@ -73,7 +86,7 @@ def test_a_malformed_recipe_is_one_named_error(drawn, tmp_path, change, field):
 
 def test_a_recipe_is_kept_by_the_compact_format_only_and_with_each_frame_s_exposure(tmp_path):
     track = EffectsTrack(Effects(noise=1.0), [0, 31], (4, 4, 3))
-    with pytest.raises(DatasetError, match="compact format only"):
+    with pytest.raises(DatasetError, match="lossless compact format only"):
         MotionWriter(tmp_path, "m", format="png", effects=track)
     writer = MotionWriter(tmp_path, "m", format="compact", effects=track)
     with pytest.raises(DatasetError, match="each frame with its exposure"):

@@ -3,7 +3,9 @@
 
 Every motion's frames (and backgrounds) are decoded and written again; its data.txt and
 motion.json, and the dataset's own files (dataset.json, episodes.jsonl), are copied byte for byte,
-so the labels stay exact and a lossless conversion gives back the frames bit for bit. The new
+so the labels stay exact and a lossless conversion gives back the frames bit for bit. A compact
+motion that keeps its image effects as a recipe (perception/effects_track.py) keeps it in a
+lossless compact copy; any other copy holds the frames as delivered. The new
 dataset is written into a temporary folder beside OUT and renamed when complete; an existing OUT
 is refused.
 """
@@ -34,10 +36,12 @@ def convert_dataset(src: str | Path, out: str | Path, format: str, crf: int = 0,
         frames = 0
         for k, motion in enumerate(motions):
             fps = float((motion.sidecar or {}).get("camera_fps", 30.0))
-            writer = MotionWriter(tmp, motion.name, format=format, crf=crf, fps=fps)
+            recipe = motion.effects is not None and (format, crf) == ("compact", 0)
+            writer = MotionWriter(tmp, motion.name, format=format, crf=crf, fps=fps,
+                                  effects=motion.effects.fresh() if recipe else None)
             try:
                 for i in range(len(motion)):
-                    writer.add_frame(motion.image(i), motion.background(i) if motion.has_backgrounds else None)
+                    _copy_frame(motion, i, writer, recipe)
             except BaseException:
                 writer.abort()
                 raise
@@ -56,6 +60,16 @@ def convert_dataset(src: str | Path, out: str | Path, format: str, crf: int = 0,
     report["bytes_in"], report["bytes_out"] = folder_bytes(src), folder_bytes(out)
     report["mb_per_motion"] = report["bytes_out"] / 1e6 / len(motions)
     return report
+
+
+def _copy_frame(motion, index: int, writer: MotionWriter, recipe: bool) -> None:
+    """Frame `index` and its background into `writer`: as delivered, or with `recipe` as rendered with
+    their image effects' recipe (a compact motion of a drawn scene into the lossless compact format)."""
+    if not recipe:
+        writer.add_frame(motion.image(index), motion.background(index) if motion.has_backgrounds else None)
+        return
+    exposures = (motion.exposure(index),) + ((motion.exposure(index, "backgrounds"),) if motion.has_backgrounds else ())
+    writer.add_frame(*(e.delivered for e in exposures), exposures=exposures)
 
 
 def folder_bytes(root: Path) -> int:

@@ -113,7 +113,7 @@ def _record_motion(stack: Stack, job: MotionJob) -> dict:
     maybe_kill(job.index)
     world = stack.world(job.object_name, job.scenery)
     writer = MotionWriter(job.out, name, format=job.format, crf=job.crf, fps=stack.config.camera_fps,
-                          effects=effects_track(world) if job.format == "compact" else None)
+                          effects=effects_track(world) if (job.format, job.crf) == ("compact", 0) else None)
     recorder = MotionRecorder(writer, world, job.backgrounds)
     try:
         summary = stack.run(DATASET_POLICY, job.object_name, job.start, recorder=recorder, scenery=job.scenery,

@@ -38,7 +38,8 @@ def add(sub) -> None:
                      help="also render every frame without the trash (DIR/<motion>/backgrounds/), for augmentation")
     _add_format(gen, "how the frames are stored: png = the thesis' layout, imgs/<i>.png (about 60 MB a "
                      "default-scene motion); compact = one H.264 video in RGB a motion, lossless at --crf 0 (about "
-                     "3 MB)")
+                     "3 MB; a drawn scene codes its frames as rendered and keeps the camera's image effects as a "
+                     "recipe that gives them back bit for bit: about 6 MB with --backgrounds)")
     add_scene_options(gen, allow_random=True)
     gen.add_argument("--disturb-rate", type=non_negative_float, default=0.0, metavar="R",
                      help="pushes of the trash per second while the arm approaches it, as in lwr eval (the teacher "
@@ -68,8 +69,8 @@ def _add_format(parser, help_text: str, required: bool = False) -> None:
                         help=help_text)
     parser.add_argument("--crf", type=crf_int, default=0,
                         help="with --format compact: x264's constant rate factor in RGB, 0-51; 0 = lossless "
-                             "(frames bit-exact); above 0 lossy, for scenes with image noise, which a lossless "
-                             "video cannot shrink (default 0)")
+                             "(frames bit-exact); above 0 lossy, the frames coded as delivered, image effects "
+                             "included (default 0)")
 
 
 def _add_lerobot(ds_sub) -> None:

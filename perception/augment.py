@@ -42,11 +42,14 @@ AUGMENTATIONS = ("none", "paste", "gallery")
 
 @dataclass(frozen=True)
 class Crop:
-    """A cut-out object: pixels (3, h, w) uint8, mask (h, w) bool, its position (column, row) in the crop."""
+    """A cut-out object: pixels (3, h, w) uint8, mask (h, w) bool, its position (column, row) in the
+    crop; `alpha` (h, w) float32 in [0, 1], where given, is the object's coverage of each pixel
+    (a gallery crop resized to the map: its edge pixels are partly table), pasted as a blend."""
     pixels: np.ndarray
     mask: np.ndarray
     centre: np.ndarray
     source: str = ""
+    alpha: np.ndarray | None = None
 
     def __post_init__(self):
         if self.pixels.ndim != 3 or self.pixels.shape[0] != 3 or self.pixels.dtype != np.uint8:
@@ -93,8 +96,9 @@ def cut_crop(frame: np.ndarray, background: np.ndarray, position, radius: int, t
                 np.array([col - left - c1, row - top - r1]), source)
 
 
-def paste(background: np.ndarray, crop: Crop, at) -> tuple[np.ndarray, np.ndarray]:
-    """Background (3, S, S) uint8 with `crop` pasted so its object lands nearest map position `at`.
+def paste(background: np.ndarray, crop: Crop, at, gain=None) -> tuple[np.ndarray, np.ndarray]:
+    """Background (3, S, S) uint8 with `crop` pasted so its object lands nearest map position `at`,
+    its colours times `gain` (3,) where given; with an alpha, image = alpha crop + (1 - alpha) background.
 
     Returns (image, label): label = crop.centre + d, the object's exact map position (column,
     row). Parts of the crop beyond the map are dropped; the label is still the object's position.
@@ -108,20 +112,31 @@ def paste(background: np.ndarray, crop: Crop, at) -> tuple[np.ndarray, np.ndarra
     r2, c2 = min(h, height - top), min(w, width - left)
     if r1 < r2 and c1 < c2:
         region = image[:, top + r1:top + r2, left + c1:left + c2]
-        m = crop.mask[r1:r2, c1:c2]
-        region[:, m] = crop.pixels[:, r1:r2, c1:c2][:, m]
+        pixels = crop.pixels[:, r1:r2, c1:c2]
+        if gain is not None:
+            pixels = np.clip(pixels * np.asarray(gain, dtype=np.float32)[:, None, None], 0, 255)
+        if crop.alpha is None:
+            m = crop.mask[r1:r2, c1:c2]
+            region[:, m] = pixels[:, m]
+        else:
+            a = crop.alpha[r1:r2, c1:c2]
+            region[:] = np.rint(a * pixels + (1.0 - a) * region)
     return image, crop.centre + d
 
 
 class Paster:
     """Composites of background maps and randomly chosen crops, in batches (for FrameDataset samples)."""
 
-    def __init__(self, crops: Sequence[Crop], size: int, margin: float = 0.25):
+    def __init__(self, crops: Sequence[Crop], size: int, margin: float = 0.25, gain_jitter: float = 0.0):
+        """`gain_jitter` j: each paste's colours times a gain drawn in [1 - j, 1 + j], and each
+        channel's in [1 - j/3, 1 + j/3] (a crop lit otherwise than the scene; 0: as cut)."""
         if not crops:
             raise ValueError("Paster: no crops to paste (were any objects visible and clear of the map's edge?)")
         if not 0.0 <= margin < 0.5:
             raise ValueError(f"Paster: margin must be in [0, 0.5), got {margin}")
-        self.crops, self.size, self.margin = list(crops), int(size), float(margin)
+        if not 0.0 <= gain_jitter < 1.0:
+            raise ValueError(f"Paster: gain_jitter must be in [0, 1), got {gain_jitter}")
+        self.crops, self.size, self.margin, self.gain_jitter = list(crops), int(size), float(margin), float(gain_jitter)
 
     def batch(self, backgrounds: np.ndarray, rng: np.random.Generator,
               positions: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
@@ -141,10 +156,14 @@ class Paster:
             at = rng.uniform(lo, hi, size=(n, 2))
         else:
             at = normalized_to_map(np.asarray(positions, dtype=float).reshape(n, 2), self.size)
+        gains = [None] * n
+        if self.gain_jitter > 0:   # drawn only then, so a paste without jitter keeps its stream
+            j = self.gain_jitter
+            gains = rng.uniform(1 - j, 1 + j, size=(n, 1)) * rng.uniform(1 - j / 3, 1 + j / 3, size=(n, 3))
         images = np.empty_like(backgrounds)
         labels = np.empty((n, 2))
         for k in range(n):
-            images[k], labels[k] = paste(backgrounds[k], self.crops[which[k]], at[k])
+            images[k], labels[k] = paste(backgrounds[k], self.crops[which[k]], at[k], gains[k])
         return images, map_to_normalized(labels, self.size)
 
 

@@ -116,12 +116,35 @@ def read_rgba(path: Path) -> np.ndarray:
     return cv2.cvtColor(image, cv2.COLOR_BGRA2RGBA)
 
 
-def rgba_to_crop(rgba: np.ndarray, centre, factor: float, source: str = "") -> Crop:
-    """An RGBA crop at `factor` times its size -> a Crop (mask: alpha >= 1/2).
+PHASES = 5   # grid phases per axis a gallery crop is resized at (at most; read_gallery)
 
-    Colours are resized premultiplied by the alpha, so the transparent surround does not bleed into
-    the object's edge; the centre moves with the pixel grid: x' = (x + 0.5) w' / w - 0.5.
+
+def grid_period(factor: float) -> int | None:
+    """The fewest source pixels that resize to a whole number of map pixels at `factor` (5 for 96
+    of 480, 12 for 200 of 480), up to 64; None when there is none."""
+    for n in range(1, 65):
+        period = n / factor
+        if abs(period - round(period)) < 1e-6 and round(period) <= 64:
+            return int(round(period))
+    return None
+
+
+def rgba_to_crop(rgba: np.ndarray, centre, factor: float, source: str = "", phase=(0, 0)) -> Crop:
+    """An RGBA crop at `factor` times its size -> a Crop (mask: alpha >= 1/2; its alpha, the resized
+    one, pasted as a blend: the map of a frame averages an object's edge with the table likewise).
+
+    `phase` (x, y): transparent source pixels put before the crop, and after it up to whole grid
+    periods, so the crop resizes exactly (x `factor`) and its object lies that far off the map's
+    pixel grid, as an object does wherever it stands in a frame. Colours are resized premultiplied
+    by the alpha, so the transparent surround does not bleed into the object's edge; the centre
+    moves with the pixel grid: x' = (x + 0.5) w' / w - 0.5.
     """
+    period = grid_period(factor) if factor < 1 else None
+    if period is not None:
+        (h, w), (left, top) = rgba.shape[:2], phase
+        padded = np.zeros((_whole(h + top, period), _whole(w + left, period), 4), np.uint8)
+        padded[top:top + h, left:left + w] = rgba
+        rgba, centre = padded, np.asarray(centre, dtype=float) + (left, top)
     h, w = rgba.shape[:2]
     size = (max(1, round(w * factor)), max(1, round(h * factor)))
     alpha = rgba[..., 3].astype(np.float32) / 255.0
@@ -132,15 +155,31 @@ def rgba_to_crop(rgba: np.ndarray, centre, factor: float, source: str = "") -> C
     mask = a >= 0.5
     if not mask.any():
         raise ValueError(f"{source}: the object vanishes at this resolution (x{factor:.3g} of {w}x{h} pixels)")
+    a = np.clip(a, 0.0, 1.0).astype(np.float32)
     pixels = np.clip(np.rint(rgb / np.maximum(a, 1e-6)[..., None]), 0, 255).astype(np.uint8)
-    pixels[~mask] = 0
+    pixels[a <= 0] = 0
     scale = np.array([size[0] / w, size[1] / h])
     return Crop(pixels.transpose(2, 0, 1).copy(), mask, (np.asarray(centre, dtype=float) + 0.5) * scale - 0.5,
-                source)
+                source, a)
+
+
+def _whole(n: int, period: int) -> int:
+    return -(-n // period) * period
+
+
+def rgba_to_crops(rgba: np.ndarray, centre, factor: float, source: str = "") -> list[Crop]:
+    """The crop at up to PHASES x PHASES phases of the map's grid, spread over its period (one
+    crop where the factor has no period, or enlarges)."""
+    period = grid_period(factor) if factor < 1 else None
+    if period is None:
+        return [rgba_to_crop(rgba, centre, factor, source)]
+    steps = range(0, period, -(-period // PHASES))
+    return [rgba_to_crop(rgba, centre, factor, source, (x, y)) for y in steps for x in steps]
 
 
 def read_gallery(directory, size: int) -> list[Crop]:
-    """Every crop of a gallery folder as a Crop of an S x S map (S = `size`), object by object.
+    """Every crop of a gallery folder as Crops of an S x S map (S = `size`), object by object, each
+    at several phases of the map's grid (rgba_to_crops).
 
     ValueError with one line naming the file for an empty gallery, a file that is not an image,
     one without alpha or with an empty alpha, a malformed gallery.json.
@@ -157,7 +196,7 @@ def read_gallery(directory, size: int) -> list[Crop]:
             else:  # the alpha's centroid
                 rows, cols = np.nonzero(rgba[..., 3] >= 128)
                 centre = (cols.mean(), rows.mean()) if rows.size else (rgba.shape[1] / 2, rgba.shape[0] / 2)
-            crops.append(rgba_to_crop(rgba, centre, size / view_pixels, str(path)))
+            crops += rgba_to_crops(rgba, centre, size / view_pixels, str(path))
     return crops
 
 

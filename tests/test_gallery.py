@@ -65,7 +65,7 @@ def test_gallery_make_writes_rgba_crops_whose_alpha_covers_the_object(gallery, c
             x, y = manifest["centres"][f"{name}/{path.name}"]
             assert 0 <= x < image.shape[1] and 0 <= y < image.shape[0]
     crops = read_gallery(gallery, 96)
-    assert len(crops) == 6 and all(c.mask.sum() >= 9 for c in crops)   # at least 3x3 map pixels at 96x96
+    assert len(crops) == 6 * 25 and all(c.mask.sum() >= 6 for c in crops)   # 25 grid phases; >= 2x3 map pixels at 96x96
     # an earlier gallery is not replaced unasked
     capsys.readouterr()
     assert main(["gallery", "make", "--out", str(gallery), "--objects", "sponge", "--per-object", "1"]) == 2
@@ -105,14 +105,18 @@ def test_read_gallery_rejects_bad_input_naming_the_file(tmp_path, case):
 def test_a_photograph_without_a_manifest_is_read_at_the_cameras_scale_centred_on_its_alpha(tmp_path):
     (tmp_path / "cup").mkdir()
     cv2.imwrite(str(tmp_path / "cup" / "photo.png"), _rgba((40, 40)))   # a 10x10 object at 480 pixels a view
-    (crop,) = read_gallery(tmp_path, 96)
+    crops = read_gallery(tmp_path, 96)
+    assert len(crops) == 25                                              # 5 x 5 phases of the map's grid
+    crop = crops[0]
     assert crop.mask.shape == (8, 8) and crop.mask.sum() == 4            # 10 pixels -> 2 at 96 / 480
     assert np.allclose(crop.centre, (1.5, 1.5))                          # (9.5 + 0.5) / 5 - 0.5
+    assert np.allclose(crops[1].centre, (1.7, 1.5))                      # one source pixel on
+    assert np.allclose(crops[1].alpha[1, :5], (0, 0.8, 1, 0.2, 0))       # its columns cover 4, 5 and 1 of 5
     assert np.all(crop.pixels[:, crop.mask] == 200)                      # no bleed of the transparent surround
     identity = gallery_identity(tmp_path)
     assert identity["objects"] == {"cup": 1}
     (tmp_path / "gallery.json").write_text('{"view_pixels": 240}')      # cut at half the camera's resolution
-    (crop,) = read_gallery(tmp_path, 96)
+    crop = read_gallery(tmp_path, 96)[0]
     assert crop.mask.sum() == 16 and gallery_identity(tmp_path)["sha256"] != identity["sha256"]
 
 
@@ -193,7 +197,7 @@ def test_a_tiny_training_with_the_gallery_runs_and_another_gallery_is_refused(ga
     assert main(["train", "--data", str(data), "--out", str(out), "--augment", "gallery", "--gallery", str(gallery),
                  *_flags(TINY), "--json"]) == 0
     report = json.loads(capsys.readouterr().out)
-    assert report["samples"]["crops"] == 6 and report["config"]["augment"] == "gallery"
+    assert report["samples"]["crops"] == 6 * 25 and report["config"]["augment"] == "gallery"   # 25 grid phases each
     assert all(report["stages"][s]["epochs"] == 1 for s in ("fc", "conv", "end_to_end"))
     assert json.loads((out / "training.json").read_text())["gallery"] == gallery_identity(gallery)
     # the same training with another gallery's crops is refused (a resume would mix them)
@@ -221,3 +225,36 @@ def test_the_gallery_settings_are_validated(settings):
 def test_gallery_make_refuses_an_unknown_object_before_writing(tmp_path, capsys):
     assert main(["gallery", "make", "--out", str(tmp_path / "g"), "--objects", "sponge,spoon"]) == 2
     assert "unknown object 'spoon'" in capsys.readouterr().err and not (tmp_path / "g").exists()
+
+
+def test_a_pasted_crop_blends_its_edge_as_the_frame_s_map_averages_it():
+    """An object on a table at 480 pixels a view, averaged to the map, against its gallery crop pasted on
+    the averaged table: the crop's alpha makes the edge pixels the same mix of object and table."""
+    table = np.broadcast_to(np.array([90, 120, 150], np.uint8), (480, 480, 3)).copy()
+    frame = table.copy()
+    frame[203:241, 117:151] = (230, 60, 20)   # edges off the 5-pixel grid of 480 -> 96
+    rgba, centre = cut_rgba(frame, table, (133.5, 221.5))
+    crop = rgba_to_crop(rgba, centre, 96 / 480, phase=(117 % 5, 203 % 5))   # where the frame's grid has it
+    assert ((crop.alpha > 0) & (crop.alpha < 1)).any()
+    small = [cv2.resize(x, (96, 96), interpolation=cv2.INTER_AREA).transpose(2, 0, 1) for x in (frame, table)]
+    at = (np.array([133.5, 221.5]) + 0.5) / 5 - 0.5
+    composite, label = paste(small[1], crop, at)
+    assert np.allclose(label, at) and np.abs(composite.astype(int) - small[0]).max() <= 1
+    hard = type(crop)(crop.pixels, crop.mask, crop.centre)   # without the alpha: the mask's hard edge
+    assert np.abs(paste(small[1], hard, at)[0].astype(int) - small[0]).max() > 40
+
+
+def test_gallery_pastes_take_a_seeded_gain_and_none_without_jitter():
+    from perception.augment import Paster
+
+    crop = _a_crop()
+    backgrounds = np.full((6, 3, 32, 32), 50, np.uint8)
+    plain = Paster([crop], 32).batch(backgrounds, np.random.default_rng(1))
+    assert np.array_equal(plain[0], Paster([crop], 32, gain_jitter=0.0).batch(backgrounds, np.random.default_rng(1))[0])
+    jittered, labels = Paster([crop], 32, gain_jitter=0.3).batch(backgrounds, np.random.default_rng(1))
+    assert np.array_equal(jittered, Paster([crop], 32, gain_jitter=0.3).batch(backgrounds, np.random.default_rng(1))[0])
+    at = np.rint(normalized_to_map(labels, 32)).astype(int)
+    values = np.array([jittered[k, :, at[k, 1], at[k, 0]] for k in range(6)]) / 200.0   # the crop is 200 grey
+    assert 0.6 <= values.min() and values.max() <= 1.4 and values.std() > 0.02
+    with pytest.raises(ValueError, match="gain_jitter"):
+        Paster([crop], 32, gain_jitter=1.0)

@@ -47,6 +47,9 @@ class TrainConfig:
     # "gallery" on frames without a background: the marker is inpainted over this radius around its
     # label, pixels of a 200x200 frame (the marker cube reaches 6.6 px from its centre's projection)
     marker_radius_px: float = 9.0
+    # "gallery": each pasted crop's colours times a gain in [1 - j, 1 + j] and per channel [1 - j/3,
+    # 1 + j/3] (the gallery's lights are not the scene's)
+    gallery_gain_jitter: float = 0.15
     # random pastes in [margin, 1 - margin] of the map; the thesis' [50, 150] of 200 is 0.25, but our
     # camera sees the dustpan (where every motion ends) at 0.84 of the map's height
     paste_margin: float = 0.1
@@ -86,6 +89,8 @@ class TrainConfig:
         check(self.gallery is None or (isinstance(self.gallery, str) and self.gallery != ""), "gallery",
               "None or a folder's path (str)")
         check(is_pos(self.marker_radius_px), "marker_radius_px", "a positive finite number")
+        check(isinstance(self.gallery_gain_jitter, (int, float)) and not isinstance(self.gallery_gain_jitter, bool)
+              and 0.0 <= self.gallery_gain_jitter < 1.0, "gallery_gain_jitter", "a number in [0, 1)")
         check(isinstance(self.paste_margin, (int, float)) and not isinstance(self.paste_margin, bool)
               and 0.0 <= self.paste_margin < 0.5, "paste_margin", "a number in [0, 0.5)")
         check(is_pos(self.crop_radius_px), "crop_radius_px", "a positive finite number")
@@ -136,7 +141,8 @@ class TrainConfig:
         # the gallery's path too: training.json records its content (perception/gallery.py's identity)
         unused = {"none": ("augment", "paste_margin", "crop_radius_px", "crop_threshold"),
                   "paste": (), "gallery": ("crop_radius_px", "crop_threshold")}[self.augment]
-        for name in unused + ("gallery",) + (("marker_radius_px",) if self.augment != "gallery" else ()):
+        gallery_only = ("marker_radius_px", "gallery_gain_jitter") if self.augment != "gallery" else ()
+        for name in unused + ("gallery",) + gallery_only:
             d.pop(name)
         if self.heatmap_weight == 0:
             d.pop("heatmap_weight")

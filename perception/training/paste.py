@@ -33,7 +33,8 @@ class PasteAugmentation:
                                        sources[int(index[0]):int(index[-1]) + 1])
         self.data, self.seed = data, config.seed
         self.backgrounds = data.backgrounds if backgrounds is None else backgrounds
-        self.paster = Paster(crops, data.input_size, config.paste_margin)
+        jitter = config.gallery_gain_jitter if config.augment == "gallery" else 0.0
+        self.paster = Paster(crops, data.input_size, config.paste_margin, jitter)
 
     def __len__(self) -> int:
         return len(self.paster.crops)

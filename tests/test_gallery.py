@@ -258,3 +258,31 @@ def test_gallery_pastes_take_a_seeded_gain_and_none_without_jitter():
     assert 0.6 <= values.min() and values.max() <= 1.4 and values.std() > 0.02
     with pytest.raises(ValueError, match="gain_jitter"):
         Paster([crop], 32, gain_jitter=1.0)
+
+
+def test_the_gallery_s_end_to_end_batches_carry_crops_at_random_places_for_the_position_term(tmp_path):
+    """Crops at the marker's place sit in front of the blade; the position term also sees them anywhere."""
+    import torch
+
+    from perception.training.cnn import CNNStages
+    from perception.training.paste import PasteAugmentation
+
+    data = FrameDataset(read_dataset(_write_marker_set(tmp_path / "m", True, 1, 4)), 96, backgrounds=True)
+    index = torch.arange(len(data))
+    augmentation = gallery_augmentation(data, TrainConfig(augment="gallery", gallery="g"), [_a_crop()])
+    rng = augmentation.rng("end_to_end", 0)
+    b = augmentation.apply(data.batch(index, images=False), index, "end_to_end", rng, "cpu")
+    assert torch.allclose(b["position"], data.position[index], atol=1.0 / 96)   # at the marker, to a map pixel
+    assert b["free_images"].shape == b["images"].shape
+    assert (b["free_position"] - b["position"]).abs().max() > 0.05
+    assert (b["free_position"].abs() <= 0.8 + 1e-6).all()                       # inside the paste margin
+    # the loss takes its position term from them, not from the crops at the marker's place
+    from perception.models import ThesisCNN
+
+    stages = CNNStages(ThesisCNN(96), TrainConfig(augment="gallery", gallery="g", input_size=96), None, augmentation)
+    with torch.no_grad():
+        loss = stages.loss("end_to_end", b)
+        assert stages.loss("end_to_end", {**b, "free_position": b["free_position"] + 0.3}) != loss
+        assert stages.loss("end_to_end", {**b, "position": b["position"] + 0.3}) == loss
+    pasted = PasteAugmentation(data, TrainConfig(augment="paste"))
+    assert "free_images" not in pasted.apply(data.batch(index, images=False), index, "end_to_end", rng, "cpu")

@@ -9,7 +9,8 @@ loss weights are TrainConfig's, perception/training/cnn_config.py):
                   (plus a heatmap term, `heatmap_weight`),
                   learning rate 0.001 halved every 3 epochs down to 0.0001
     "end_to_end"  everything: image, s -> F, MSE loss (plus a position term,
-                  `end_to_end_position_weight`), the same schedule as "conv"
+                  `end_to_end_position_weight`; with "gallery" on composites with the crops at
+                  random places), the same schedule as "conv"
 
 Where the data's camera was moved from its calibration (simulated scenes), the head is fed the
 position plus the batch's "camera_shift" (training/data.py): the image position the calibrated
@@ -161,7 +162,10 @@ class CNNStages:
             return loss
         loss = nn.functional.mse_loss(model.head(position + b["camera_shift"], b["s"]), b["forcing"])
         if config.end_to_end_position_weight:
-            loss = loss + config.end_to_end_position_weight * nn.functional.mse_loss(position, b["position"])
+            target = b["position"]
+            if "free_images" in b:   # the gallery's crops at random places (training/paste.py)
+                position, target = model.position(b["free_images"]), b["free_position"]
+            loss = loss + config.end_to_end_position_weight * nn.functional.mse_loss(position, target)
         return loss
 
     def validate(self, stage: str, device: torch.device) -> dict:

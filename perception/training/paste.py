@@ -35,6 +35,10 @@ class PasteAugmentation:
         self.backgrounds = data.backgrounds if backgrounds is None else backgrounds
         jitter = config.gallery_gain_jitter if config.augment == "gallery" else 0.0
         self.paster = Paster(crops, data.input_size, config.paste_margin, jitter)
+        # a gallery's crops pasted at the marker's place sit where the blade pushes it, in front of
+        # the blade: with the position term on those alone, the end-to-end stage taught the conv
+        # layers to answer just in front of the blade (docs/model_card_real.md); random places do not
+        self.free_pastes = config.augment == "gallery"
 
     def __len__(self) -> int:
         return len(self.paster.crops)
@@ -44,11 +48,18 @@ class PasteAugmentation:
         return np.random.default_rng([self.seed, STAGES.index(stage), epoch])
 
     def apply(self, b: dict, index: torch.Tensor, stage: str, rng: np.random.Generator, device) -> dict:
-        """Replace the batch's images (and, for "conv", positions) by composites."""
+        """Replace the batch's images (and, for "conv", positions) by composites; with `free_pastes`,
+        "end_to_end" also gets composites with the crops at random places ("free_images",
+        "free_position") for its position term."""
+        backgrounds = self.backgrounds[index].numpy()
         at = None if stage == "conv" else b["position"].cpu().numpy()
-        images, labels = self.paster.batch(self.backgrounds[index].numpy(), rng, at)
+        images, labels = self.paster.batch(backgrounds, rng, at)
         b["images"] = normalise(torch.from_numpy(images).to(device))
         b["position"] = torch.as_tensor(labels, dtype=torch.float32, device=device)
+        if self.free_pastes and stage == "end_to_end":
+            images, labels = self.paster.batch(backgrounds, rng)
+            b["free_images"] = normalise(torch.from_numpy(images).to(device))
+            b["free_position"] = torch.as_tensor(labels, dtype=torch.float32, device=device)
         return b
 
 

@@ -286,3 +286,20 @@ def test_the_gallery_s_end_to_end_batches_carry_crops_at_random_places_for_the_p
         assert stages.loss("end_to_end", {**b, "position": b["position"] + 0.3}) == loss
     pasted = PasteAugmentation(data, TrainConfig(augment="paste"))
     assert "free_images" not in pasted.apply(data.batch(index, images=False), index, "end_to_end", rng, "cpu")
+
+
+def test_gallery_crops_lit_as_drawn_scenes(gallery, tmp_path):
+    """--lights scenes: each crop in a scene of its own (table, lights), the same poses' draws seeded."""
+    out = tmp_path / "scenes"
+    assert main(["gallery", "make", "--out", str(out), "--objects", "sponge", "--per-object", "3", "--seed", "4",
+                 "--lights", "scenes", "--json"]) == 0
+    manifest = json.loads((out / "gallery.json").read_text())
+    assert manifest["lights"] == "scenes" and json.loads((gallery / "gallery.json").read_text())["lights"] == "gallery"
+    lit = [cv2.imread(str(out / "sponge" / f"{k}.png"), cv2.IMREAD_UNCHANGED) for k in range(3)]
+    plain = [cv2.imread(str(gallery / "sponge" / f"{k}.png"), cv2.IMREAD_UNCHANGED) for k in range(3)]
+    means = [img[..., :3][img[..., 3] > 0].mean() for img in lit]
+    assert max(means) - min(means) > 3 and all(a.shape != b.shape or not np.array_equal(a, b) for a, b in zip(lit, plain))
+    again = tmp_path / "again"
+    assert main(["gallery", "make", "--out", str(again), "--objects", "sponge", "--per-object", "3", "--seed", "4",
+                 "--lights", "scenes"]) == 0
+    assert all((again / "sponge" / f"{k}.png").read_bytes() == (out / "sponge" / f"{k}.png").read_bytes() for k in range(3))

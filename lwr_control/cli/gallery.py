@@ -23,6 +23,10 @@ def add(sub) -> None:
                       help=f"comma-separated objects (default: all, {','.join(OBJECTS)})")
     make.add_argument("--per-object", type=positive_int, default=50, help="crops of each object")
     make.add_argument("--seed", type=seed_int, default=0, help="seed of the poses and lights")
+    make.add_argument("--lights", choices=("gallery", "scenes"), default="gallery",
+                      help="gallery: the default scene's two lights, each at 0.5-1.5x, tinted and turned; scenes: "
+                           "each crop in a scene of its own as --scene-seed random draws them (table, lights), "
+                           "with the calibrated camera and no image effects (default: gallery)")
     make.add_argument("--overwrite", action="store_true", help="replace a gallery in --out")
     make.add_argument("--json", action="store_true", help="print one JSON object")
 
@@ -35,7 +39,8 @@ def run(args) -> int:
     bar, progress = progress_bar(args.per_object * len(args.objects), "crops", "crop", args.json)
     t0 = time.perf_counter()
     try:
-        report = make_gallery(args.out, args.objects, args.per_object, args.seed, args.overwrite, progress)
+        report = make_gallery(args.out, args.objects, args.per_object, args.seed, args.overwrite, progress,
+                              args.lights)
     finally:
         bar.close()
     report["wall_time_s"] = time.perf_counter() - t0

@@ -6,27 +6,34 @@ heading, under random lights, as the network's camera sees it: the right 480x480
 difference with the same frame rendered without the object, its centre the projection of the
 object's centre (where a recording's labels put it).
 
-The lights: each of the scene's lights at 0.5x to 1.5x its intensity, tinted from warm to cool
-and turned up to ~17 degrees off its direction; the headlight's ambient at 0.6x to 1.4x. The arm
-stands at its zero pose, clear of the start region in the camera's view.
+The lights (`lights`): "gallery", each of the scene's lights at 0.5x to 1.5x its intensity, tinted
+from warm to cool and turned up to ~17 degrees off its direction, the headlight's ambient at 0.6x
+to 1.4x; "scenes", each crop in a scene of its own drawn as `--scene-seed random` draws them
+(world/scenery.py: table, lights, ambient), with the calibrated camera and no image effects, so the
+crops are lit as the scenes they are pasted into. The arm stands at its zero pose, clear of the
+start region in the camera's view.
 """
 from __future__ import annotations
 
 import os
 import shutil
 from collections.abc import Callable, Sequence
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
 
 from perception.coords import CROP_LEFT, CROP_SIZE
 from perception.gallery import GALLERY_JSON, cut_rgba, write_crop, write_manifest
+from perception.imaging import Effects
 from perception.outputs import prepare_folder
 
+from ..world.scenery import draw_scenery
 from ..world.sim import SweepWorld
 from ..world.trash import OBJECTS, trash_spec
 
 PARTIAL = ".gallery.partial"
+LIGHTS = ("gallery", "scenes")
 WARM, COOL = np.array([1.0, 0.88, 0.75]), np.array([0.82, 0.9, 1.0])   # light tints, RGB
 ATTEMPTS = 20   # draws per crop before giving up (an object hidden or cut by the view's edge)
 
@@ -49,9 +56,11 @@ class Lights:
         self.model.vis.headlight.ambient[:] = self.ambient * rng.uniform(0.6, 1.4)
 
 
-def render_crop(world: SweepWorld, lights: Lights, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray] | None:
-    """One random view of the world's object: (RGBA crop, centre) as perception.gallery.cut_rgba, or None."""
-    lights.draw(rng)   # before the reset, whose forward pass turns the lights' world directions
+def render_crop(world: SweepWorld, lights: Lights | None, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray] | None:
+    """One random view of the world's object: (RGBA crop, centre) as perception.gallery.cut_rgba, or None;
+    `lights` None: the world's own."""
+    if lights is not None:
+        lights.draw(rng)   # before the reset, whose forward pass turns the lights' world directions
     world.reset(np.zeros(7), world.layout.region_point(*rng.uniform(0.0, 1.0, size=2)), rng.uniform(0.0, 2 * np.pi))
     view = slice(CROP_LEFT, CROP_LEFT + CROP_SIZE)
     frame, background = world.render()[:, view], world.render(with_trash=False)[:, view]
@@ -60,7 +69,8 @@ def render_crop(world: SweepWorld, lights: Lights, rng: np.random.Generator) -> 
 
 
 def make_gallery(out, objects: Sequence[str] = tuple(OBJECTS), per_object: int = 50, seed: int = 0,
-                 overwrite: bool = False, progress: Callable[[int, int], None] | None = None) -> dict:
+                 overwrite: bool = False, progress: Callable[[int, int], None] | None = None,
+                 lights: str = "gallery") -> dict:
     """Render `per_object` crops of each object into `out` (DIR/<object>/<k>.png, DIR/gallery.json).
 
     An object's draws come from the stream (seed, its index in trash.OBJECTS), so a gallery of fewer
@@ -71,6 +81,8 @@ def make_gallery(out, objects: Sequence[str] = tuple(OBJECTS), per_object: int =
     objects = list(objects)
     for name in objects:
         trash_spec(name)
+    if lights not in LIGHTS:
+        raise ValueError(f"--lights: {lights!r} is none of {', '.join(LIGHTS)}")
     if not objects or len(set(objects)) != len(objects) or per_object < 1:
         raise ValueError(f"gallery: give distinct objects and a positive count, got {objects} x {per_object}")
     out = Path(out)
@@ -79,25 +91,43 @@ def make_gallery(out, objects: Sequence[str] = tuple(OBJECTS), per_object: int =
     if tmp.exists():
         shutil.rmtree(tmp)
     centres, done = {}, 0
-    for i, name in enumerate(objects):
-        world = SweepWorld(name)
-        lights, rng = Lights(world), np.random.default_rng([seed, list(OBJECTS).index(name)])
-        try:
-            for k in range(per_object):
-                crop = next((c for c in (render_crop(world, lights, rng) for _ in range(ATTEMPTS)) if c is not None),
-                            None)
-                if crop is None:
-                    raise RuntimeError(f"gallery: no clear view of {name} in {ATTEMPTS} draws")
-                write_crop(tmp / name / f"{k}.png", crop[0])
-                centres[f"{name}/{k}.png"] = crop[1]
-                done += 1
-                if progress is not None:
-                    progress(done, per_object * len(objects))
-        finally:
-            world.close()
-    settings = {"objects": {name: per_object for name in objects}, "seed": seed, "made_by": "lwr gallery make"}
+    for name in objects:
+        rng = np.random.default_rng([seed, list(OBJECTS).index(name)])
+        for k, crop in enumerate(_crops(name, per_object, lights, rng)):
+            write_crop(tmp / name / f"{k}.png", crop[0])
+            centres[f"{name}/{k}.png"] = crop[1]
+            done += 1
+            if progress is not None:
+                progress(done, per_object * len(objects))
+    settings = {"objects": {name: per_object for name in objects}, "seed": seed, "lights": lights,
+                "made_by": "lwr gallery make"}
     write_manifest(tmp, settings, centres)
     for name in objects + [GALLERY_JSON]:
         os.replace(tmp / name, out / name)
     shutil.rmtree(tmp)
     return {**settings, "view_pixels": CROP_SIZE, "out": str(out)}
+
+
+def _crops(name: str, count: int, lights: str, rng: np.random.Generator):
+    """`count` (RGBA crop, centre) of the object `name`, one world for all ("gallery") or one per crop."""
+    world = None
+    try:
+        for _ in range(count):
+            if world is None or lights == "scenes":
+                if world is not None:
+                    world.close()
+                world = SweepWorld(name) if lights == "gallery" else _scene_world(name, rng)
+                jitter = Lights(world) if lights == "gallery" else None
+            crop = next((c for c in (render_crop(world, jitter, rng) for _ in range(ATTEMPTS)) if c is not None), None)
+            if crop is None:
+                raise RuntimeError(f"gallery: no clear view of {name} in {ATTEMPTS} draws")
+            yield crop
+    finally:
+        if world is not None:
+            world.close()
+
+
+def _scene_world(name: str, rng: np.random.Generator) -> SweepWorld:
+    """The object in a drawn scene (table, lights), seen by the calibrated camera without image effects."""
+    scenery = draw_scenery(int(rng.integers(1, 2 ** 31)))
+    return SweepWorld(name, scenery=replace(scenery, camera_offset=(0.0,) * 6, focal_scale=1.0, effects=Effects()))

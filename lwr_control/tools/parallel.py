@@ -34,6 +34,7 @@ _STACK: Stack | None = None
 _FUNC = None
 _PR_SET_PDEATHSIG = 1   # linux/prctl.h
 STOP_GRACE_S = 2.0      # a worker's SIGTERM unwinds within one control tick; SIGKILL after this
+ORPHAN_GRACE_S = 5.0    # an orphaned worker's SIGTERM cleanup, before it exits regardless
 
 
 def _init(config: SweepConfig, paths: dict, func) -> None:
@@ -61,19 +62,23 @@ def _init_worker(parent_pid: int, config: SweepConfig, paths: dict, func) -> Non
 
 
 def _die_with_parent(parent_pid: int) -> None:
-    """SIGTERM this process when its parent ends, however it ends."""
+    """SIGTERM this process when its parent ends, however it ends; end it for good if that has not
+    within ORPHAN_GRACE_S (_watch_parent)."""
     prctl = getattr(ctypes.CDLL(None, use_errno=True), "prctl", None) if sys.platform == "linux" else None
-    if prctl is None or prctl(_PR_SET_PDEATHSIG, signal.SIGTERM) != 0:
-        threading.Thread(target=_watch_parent, args=(parent_pid,), daemon=True).start()
-    elif os.getppid() != parent_pid:  # it died before prctl took effect
-        os.kill(os.getpid(), signal.SIGTERM)
+    if prctl is not None and prctl(_PR_SET_PDEATHSIG, signal.SIGTERM) == 0 and os.getppid() != parent_pid:
+        os.kill(os.getpid(), signal.SIGTERM)   # it died before prctl took effect
+    threading.Thread(target=_watch_parent, args=(parent_pid,), daemon=True).start()
 
 
 def _watch_parent(parent_pid: int) -> None:
-    """Without prctl: an orphan is adopted by another process, so its parent pid changes."""
+    """An orphan is adopted by another process, so its parent pid changes: SIGTERM (which prctl may
+    have sent already; the job cleans up), then the exit itself. Once, in a full test run, two
+    orphans outlived their SIGKILLed parent by 30 s; this thread runs whatever the main one waits on."""
     while os.getppid() == parent_pid:
         time.sleep(0.5)
     os.kill(os.getpid(), signal.SIGTERM)
+    time.sleep(ORPHAN_GRACE_S)
+    os._exit(128 + signal.SIGTERM)
 
 
 def _exit_on_sigterm(signum, frame):

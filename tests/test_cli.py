@@ -48,11 +48,16 @@ def test_ik_reports_an_unreachable_target_without_failing_loudly():
     (["run", "--object", "banana", "--no-video"], "unknown object 'banana'"),
     (["run", "--trash-xy", "3", "0", "--no-video"], "off the table"),
     (["run", "--duration", "-1", "--no-video"], "duration"),
+    (["eval", "--shard", "3/2"], "lwr eval: error: argument --shard: '3/2'"),
+    (["dataset", "generate", "--motions", "1", "--out", "unused", "--resume"], "lwr dataset generate: error: unrecognized arguments: --resume"),
+    (["gallery", "make", "--objects", "spoon"], "lwr gallery make: error: argument --objects: unknown object 'spoon'"),
+    (["eval", "--push-style", "flying"], "argument --push-style: invalid choice: 'flying'"),
 ])
 def test_user_mistakes_get_one_clear_line(args, message):
     r = lwr(*args)
     assert r.returncode == 2
     assert message in r.stderr and "Traceback" not in r.stderr
+    assert r.stderr.count("\n") == 1 and "usage:" not in r.stderr, r.stderr   # argparse's usage block left out
 
 
 def test_run_writes_video_log_and_summary(tmp_path):

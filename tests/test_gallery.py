@@ -223,8 +223,10 @@ def test_the_gallery_settings_are_validated(settings):
 
 
 def test_gallery_make_refuses_an_unknown_object_before_writing(tmp_path, capsys):
-    assert main(["gallery", "make", "--out", str(tmp_path / "g"), "--objects", "sponge,spoon"]) == 2
-    assert "unknown object 'spoon'" in capsys.readouterr().err and not (tmp_path / "g").exists()
+    with pytest.raises(SystemExit) as exc:   # argparse's check of --objects
+        main(["gallery", "make", "--out", str(tmp_path / "g"), "--objects", "sponge,spoon"])
+    assert exc.value.code == 2
+    assert "argument --objects: unknown object 'spoon'" in capsys.readouterr().err and not (tmp_path / "g").exists()
 
 
 def test_a_pasted_crop_blends_its_edge_as_the_frame_s_map_averages_it():

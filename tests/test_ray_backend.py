@@ -39,6 +39,21 @@ def test_an_address_where_nothing_listens_is_one_line_naming_it(tmp_path, capsys
     assert "--address is for --backend ray" in capsys.readouterr().err
 
 
+def test_a_port_that_answers_but_is_no_ray_head_leaves_no_output(tmp_path, capsys):
+    pytest.importorskip("ray")
+    with socket.socket() as server:   # loopback only; it never accepts, the kernel's backlog answers
+        server.bind(("127.0.0.1", 0))
+        server.listen(1)
+        address = f"127.0.0.1:{server.getsockname()[1]}"
+        out = tmp_path / "ev"
+        t = time.monotonic()
+        assert cli.main(["eval", "--policy", "straight", "--episodes", "1", "--backend", "ray", "--address",
+                         address, "--out", str(out)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert time.monotonic() - t < 30 and err.count("\n") == 0 and "no Ray head answers there (timed out)" in err, err
+    assert not out.exists()
+
+
 def test_ray_gives_the_local_records_and_retries_a_killed_actors_episode(tmp_path, monkeypatch):
     pytest.importorskip("ray")
     local = evaluate("straight", 3, seed=6, objects=["marker"], config=QUICK, workers=1)["episodes"]

@@ -131,7 +131,7 @@ def test_bad_scene_options_get_one_line_and_exit_2(tmp_path, capsys):
             code = main([*command.split(), "--out", str(tmp_path / "out"), *args] if command.startswith("d") else
                         [command, *args, *(["--out", str(tmp_path / "out")] if command == "run" else [])])
             lines = capsys.readouterr().err.strip().splitlines()
-            assert code == 2 and len(lines) == 1 and named in lines[0] and f"lwr {command.split()[0]}:" in lines[0], (command, args, lines)
+            assert code == 2 and len(lines) == 1 and named in lines[0] and f"lwr {command}:" in lines[0], (command, args, lines)
             assert not (tmp_path / "out").exists()
     with pytest.raises(SystemExit) as exc:
         main(["run", "--scene-seed", "random"])

@@ -58,6 +58,7 @@ def test_a_bad_sort_table_names_its_field(sort, message):
     (SortClass("rest", ("marker",), (0.52, 0.0), 2.1), "overlaps the start region"),
     (SortClass("rest", ("marker",), (0.4, -0.4), 2.1), "collection points of 'paper' and 'rest' overlap"),
     (SortClass("rest", ("marker",), (0.5, 0.74), 2.1), "does not lie on the table"),
+    (SortClass("rest", ("marker",), (1.5, 0.0), 2.1), r"\('rest'\): the collection point at \(1.5, 0.0\) does not lie"),
     (SortClass("rest", ("marker",), (0.75, 0.22), 1.75), "under the blade at 'sort.home'"),
 ])
 def test_collection_points_are_checked_against_the_scene(rest, message):

@@ -32,11 +32,21 @@ class DefaultsFormatter(argparse.HelpFormatter):
 
 
 class Parser(argparse.ArgumentParser):
-    """Every command's parser: defaults shown in --help."""
+    """Every command's parser: defaults shown in --help, a mistake told in one line."""
 
     def __init__(self, *args, **kwargs):
         kwargs.setdefault("formatter_class", DefaultsFormatter)
         super().__init__(*args, **kwargs)
+
+    def error(self, message: str):
+        # argparse's own prints the whole usage block before the line that names the option
+        self.exit(2, f"{self.prog}: error: {message} (see '{self.prog} --help')\n")
+
+
+def command_name(args: argparse.Namespace) -> str:
+    """The command line's command, with its action where it has one (e.g. "dataset generate")."""
+    actions = (getattr(args, name, None) for name in ("dataset_command", "gallery_command", "detector_command"))
+    return " ".join([args.command, *(a for a in actions if a)])
 
 
 # Option types: argparse reports their ArgumentTypeError as "argument --OPTION: message", exit 2.
@@ -88,12 +98,21 @@ def parsed_by(parse):
     return option
 
 
+def object_name(text: str) -> str:
+    """A trash object's name (world/trash.py), so a mistake is told with the option that gave it."""
+    from ..world.trash import OBJECTS
+
+    if text not in OBJECTS:
+        raise argparse.ArgumentTypeError(f"unknown object {text!r}; known objects: {', '.join(OBJECTS)}")
+    return text
+
+
 def object_names(text: str) -> list[str]:
-    """Comma-separated names, at least one."""
+    """Comma-separated trash objects' names, at least one."""
     names = [name.strip() for name in text.split(",") if name.strip()]
     if not names:
         raise argparse.ArgumentTypeError(f"no object name in {text!r}")
-    return names
+    return [object_name(name) for name in names]
 
 
 def torch_device(text: str) -> str:
@@ -180,13 +199,13 @@ def add_scene_options(p: argparse.ArgumentParser, allow_random: bool) -> None:
     new scene per episode or motion from the run's --seed."""
     g = p.add_argument_group("scene")
     g.add_argument("--scene-seed", type=_scene_seed(allow_random), default=0, metavar="K",
-                   help="draw the table texture, lights, camera offset and image effects from seed K; 0 is the "
-                        "default scene" + ("; 'random': a new scene per episode or motion, from --seed" if allow_random else ""))
+                   help="draw the table texture, lights, camera offset and image effects from seed K; 0: the "
+                        "calibrated scene" + ("; 'random': a new scene per episode or motion, from --seed" if allow_random else ""))
     g.add_argument("--table-texture", type=Path, metavar="PATH",
                    help="an RGB image (PNG or JPEG, e.g. a photograph of a desk) stretched over the table top")
     g.add_argument("--camera-offset", nargs=6, type=finite_float, metavar=("DX", "DY", "DZ", "DROLL", "DPITCH", "DYAW"),
                    help="camera offset from the calibrated pose in its own frame (x image right, y image down, "
-                        "z along the optical axis; m, deg; roll, then pitch, then yaw)")
+                        "z along the optical axis; m, deg; roll, then pitch, then yaw; default: the scene's, none for K = 0)")
     g.add_argument("--distractors", type=_distractors(allow_random), default=0, metavar="N",  # 0..4: SceneOptions' check
                    help="objects that are not trash (cup, pen, tape, phone) on the table off the sweep's path, 0-4"
                         + ("; 'random': 0-4 drawn with each scene" if allow_random else ""))

@@ -5,7 +5,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from .common import add_push_style_option, crf_int, add_scene_options, lazy_progress, non_negative_float, object_names, positive_int, print_json, progress_bar, scene_options, seed_int
+from .common import add_push_style_option, crf_int, add_scene_options, lazy_progress, non_negative_float, object_name, object_names, positive_int, print_json, scene_options, seed_int
 from .scale_options import add_scale_options, backend_of
 
 
@@ -24,7 +24,7 @@ def add(sub) -> None:
                                         "DIR/episodes.jsonl as it ends.")
     gen.add_argument("--motions", type=positive_int, default=50, help="number of motions (default 50)")
     objs = gen.add_mutually_exclusive_group()
-    objs.add_argument("--object", help="trash object (default marker)")
+    objs.add_argument("--object", type=object_name, help="trash object (default marker)")
     objs.add_argument("--objects", type=object_names,
                       help="comma-separated trash objects, one per motion, balanced and shuffled "
                            "with --seed (e.g. sponge,paper_ball,bottle_cap,cardboard)")
@@ -116,10 +116,8 @@ def run(args) -> int:
     require_policy_files(DATASET_POLICY, teacher, None)
     scene = scene_options(args)
     backend = backend_of(args)
-    bar, progress = progress_bar(sum(args.shard.holds(i) for i in range(args.motions)), "motions", "motion",
-                                 args.json)
     t0 = time.perf_counter()
-    try:
+    with lazy_progress("motions", "motion", args.json) as progress:
         objects = args.objects or args.object or "marker"
         report = generate(args.out, args.motions, objects, args.seed, region=args.region,
                           backgrounds=args.backgrounds,
@@ -127,8 +125,6 @@ def run(args) -> int:
                           progress=progress, overwrite=args.overwrite, scene=scene,
                           disturb_rate=args.disturb_rate, push_style=args.push_style, shard=args.shard,
                           backend=backend, format=args.format, crf=args.crf)
-    finally:
-        bar.close()
     report["wall_time_s"] = time.perf_counter() - t0
     if args.json:
         print_json(report)

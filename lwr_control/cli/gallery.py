@@ -3,7 +3,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from .common import object_names, positive_int, print_json, progress_bar, seed_int
+from .common import lazy_progress, object_names, positive_int, print_json, seed_int
 
 
 def add(sub) -> None:
@@ -36,13 +36,10 @@ def run(args) -> int:
 
     from ..tools.gallery import make_gallery
 
-    bar, progress = progress_bar(args.per_object * len(args.objects), "crops", "crop", args.json)
     t0 = time.perf_counter()
-    try:
+    with lazy_progress("crops", "crop", args.json) as progress:
         report = make_gallery(args.out, args.objects, args.per_object, args.seed, args.overwrite, progress,
                               args.lights)
-    finally:
-        bar.close()
     report["wall_time_s"] = time.perf_counter() - t0
     if args.json:
         print_json(report)

@@ -5,14 +5,14 @@ from pathlib import Path
 
 import numpy as np
 
-from .common import add_scene_options, add_trash_options, print_json, scenery_from_args, seed_int
+from .common import add_scene_options, add_trash_options, object_name, print_json, scenery_from_args, seed_int
 
 
 def add(sub) -> None:
     pc = sub.add_parser("perceive", help="render one camera frame and locate the trash in it with the CNN",
                         description="Place the trash, render one frame in the simulator and print the true and the "
                                     "predicted position (pixels of a 200x200 frame, u horizontal) and the confidence.")
-    pc.add_argument("--object", default="marker", help="trash object (default marker)")
+    pc.add_argument("--object", type=object_name, default="marker", help="trash object (default marker)")
     add_trash_options(pc)
     add_scene_options(pc, allow_random=False)
     pc.add_argument("--seed", type=seed_int, default=0, help="seed of the start when no position is given")

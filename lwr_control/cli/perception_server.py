@@ -4,7 +4,7 @@ from __future__ import annotations
 import signal
 from pathlib import Path
 
-from .common import CAMERA_POLICIES, signals_call
+from .common import CAMERA_POLICIES, object_name, signals_call
 
 
 def add(sub) -> None:
@@ -21,7 +21,7 @@ def add(sub) -> None:
                     help=f"where to listen: tcp://127.0.0.1:PORT or ipc://PATH (default {DEFAULT_ENDPOINT})")
     ps.add_argument("--policy", default="cnn", choices=CAMERA_POLICIES, help="the camera-driven policy (default cnn)")
     ps.add_argument("--weights", type=Path, help="network weights (default: the model shipped for --object)")
-    ps.add_argument("--object", default="marker", help="trash object whose shipped weights to use (default marker)")
+    ps.add_argument("--object", type=object_name, default="marker", help="trash object whose shipped weights to use (default marker)")
     ps.add_argument("--report-every", type=int, default=300, metavar="N",
                     help="print a progress line every N frames (default 300: 10 s of 30 Hz camera)")
 

@@ -3,7 +3,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from .common import print_json
+from .common import object_name, print_json
 
 
 def add(sub) -> None:
@@ -12,7 +12,7 @@ def add(sub) -> None:
                                     "interpolated to 500 Hz, passed through the safety gate into the simulated arm, "
                                     "and the tracking error is reported.")
     rp.add_argument("recording", type=Path, help="a motion folder or a log.csv")
-    rp.add_argument("--object", default="marker", help="trash object placed where the recording had it")
+    rp.add_argument("--object", type=object_name, default="marker", help="trash object placed where the recording had it")
     rp.add_argument("--json", action="store_true", help="print one JSON object")
 
 

@@ -12,7 +12,7 @@ import numpy as np
 from ..events import Disturbance, Fault
 from . import camera_check
 from .common import (MAX_DURATION_S, POLICY_CHOICES, add_push_style_option, add_scene_options, add_trash_options,
-                     duration_s, object_names, parsed_by, print_json, progress_bar, scenery_from_args, seed_int,
+                     duration_s, object_name, object_names, parsed_by, print_json, progress_bar, scenery_from_args, seed_int,
                      signals_call)
 
 
@@ -41,7 +41,7 @@ def add(sub) -> None:
     run.add_argument("--weights", type=Path, help="cnn or convrnn weights (default: the policy's model shipped "
                                                   "for --object: cnn marker or real-objects, convrnn marker)")
     run.add_argument("--teacher", type=Path, help="teacher file (default: the one shipped in the package)")
-    run.add_argument("--object", help="--task sweep: the trash object: marker (default), sponge, paper_ball, "
+    run.add_argument("--object", type=object_name, help="--task sweep: the trash object: marker (default), sponge, paper_ball, "
                                       "bottle_cap, cardboard")
     add_trash_options(run, per_object=True)
     add_scene_options(run, allow_random=False)

@@ -25,15 +25,16 @@ def add_scale_options(p: argparse.ArgumentParser, unit: str) -> None:
 
 def backend_of(args):
     """The Backend the options name, checked before anything is written: --address without
-    --backend ray, Ray missing, or an address where nothing answers is refused."""
+    --backend ray, Ray missing, or an address where no Ray cluster can be joined is refused (the
+    cluster is joined here, so a refusal leaves no output folder behind)."""
     from ..tools.backends import Backend
 
     if args.address is not None and args.backend != "ray":
         raise ValueError("--address is for --backend ray")
     if args.backend == "ray":
-        from ..tools.ray_backend import check_reachable, require_ray
+        from ..tools.ray_backend import connect, require_ray
 
-        require_ray()
+        ray = require_ray()
         if args.address is not None:
-            check_reachable(args.address)
+            connect(ray, args.address, 1)
     return Backend(args.backend, args.address)

@@ -221,6 +221,8 @@ def _motion_jobs(out: Path, motions: int, objects: list[str], seed: int, region:
 def _written(stream, todo: list[MotionJob], out: Path, progress) -> list:
     """The stream's results, each motion's line written to out/episodes.jsonl as it comes."""
     results, writer = [], RecordWriter(out / EPISODES)
+    if progress:
+        progress(0, len(todo))
     try:
         for position, result in stream:
             writer.write(_line_of(todo[position], result, out))

@@ -31,6 +31,7 @@ from perception.outputs import prepare_folder
 from ..world.scenery import draw_scenery
 from ..world.sim import SweepWorld
 from ..world.trash import OBJECTS, trash_spec
+from .jsonl_results import refuse_other_command
 
 PARTIAL = ".gallery.partial"
 LIGHTS = ("gallery", "scenes")
@@ -86,11 +87,15 @@ def make_gallery(out, objects: Sequence[str] = tuple(OBJECTS), per_object: int =
     if not objects or len(set(objects)) != len(objects) or per_object < 1:
         raise ValueError(f"gallery: give distinct objects and a positive count, got {objects} x {per_object}")
     out = Path(out)
+    if out.is_dir():
+        refuse_other_command(out, GALLERY_JSON)
     prepare_folder(out, [GALLERY_JSON, *OBJECTS], overwrite, "gallery")
     tmp = out / PARTIAL
     if tmp.exists():
         shutil.rmtree(tmp)
     centres, done = {}, 0
+    if progress is not None:
+        progress(0, per_object * len(objects))
     for name in objects:
         rng = np.random.default_rng([seed, list(OBJECTS).index(name)])
         for k, crop in enumerate(_crops(name, per_object, lights, rng)):

@@ -8,9 +8,9 @@ job one retry on a fresh actor; a second death gives a WorkerLost.
 
 Without an address a local Ray instance of `workers` CPUs starts and stops with the run; with one
 (host:port of a head started with `ray start --head`, docs/scaling.md) the driver joins that
-cluster, whose nodes must have this package installed. An address where nothing answers is one
-line (ValueError) within about CONNECT_TIMEOUT_S (refused at once; a port that answers but is
-no Ray head after Ray's tries, one a second for that long).
+cluster, whose nodes must have this package installed. An address where no Ray head answers is one
+line (ValueError) within about CONNECT_TIMEOUT_S: refused at once, silent, or not speaking
+gRPC (check_reachable); a gRPC server that is no Ray head after Ray's tries, one a second for that long.
 """
 from __future__ import annotations
 
@@ -47,20 +47,45 @@ def require_ray():
     return ray
 
 
+# HTTP/2's client preface and an empty SETTINGS frame: a Ray head's GCS is a gRPC server, which
+# answers them with a SETTINGS frame of its own (RFC 9113, sections 3.4 and 6.5)
+HTTP2_PREFACE = b"PRI * HTTP/2.0\r\n\r\nSM\r\n\r\n" + bytes([0, 0, 0, 4, 0, 0, 0, 0, 0])
+SETTINGS_FRAME = 4
+
+
 def check_reachable(address: str, timeout: float = CONNECT_TIMEOUT_S) -> None:
-    """ValueError naming `address` unless a TCP connection to its host:port opens within `timeout`."""
+    """ValueError naming `address` unless a TCP connection to its host:port opens and answers as
+    a gRPC server does within `timeout` (Ray's own join waits without end on a port that accepts
+    and says nothing)."""
     host, _, port = address.removeprefix("ray://").rpartition(":")
     if not host or not port.isdigit():
         raise ValueError(f"--address {address}: give the Ray head as HOST:PORT (e.g. 10.0.0.5:6379)")
     try:
-        socket.create_connection((host, int(port)), timeout=timeout).close()
+        with socket.create_connection((host, int(port)), timeout=timeout) as connection:
+            connection.sendall(HTTP2_PREFACE)
+            reply = _read(connection, 9)
     except OSError as exc:
         raise ValueError(f"--address {address}: no Ray head answers there ({exc.strerror or exc})") from None
+    if len(reply) < 9 or reply[3] != SETTINGS_FRAME:
+        raise ValueError(f"--address {address}: something answers there, but not as a Ray head (gRPC) does")
+
+
+def _read(connection: socket.socket, n: int) -> bytes:
+    """Up to `n` bytes, fewer where the peer closes first."""
+    data = b""
+    while len(data) < n:
+        chunk = connection.recv(n - len(data))
+        if not chunk:
+            break
+        data += chunk
+    return data
 
 
 def connect(ray, address: str | None, workers: int) -> None:
     """Join the cluster at `address`, or start a local instance of `workers` CPUs (a new one, even
-    where `ray start` left one running)."""
+    where `ray start` left one running); nothing when this process has joined already."""
+    if ray.is_initialized():   # the command joined the cluster before it wrote anything (cli/scale_options.py)
+        return
     os.environ.setdefault("RAY_USAGE_STATS_ENABLED", "0")
     quiet = {"logging_level": logging.ERROR, "log_to_driver": False, "include_dashboard": False}
     if address is None:

@@ -143,7 +143,7 @@ def test_lwr_dataset_generate_continues_refuses_and_overwrites(tmp_path, capsys,
                                                               'objects ["marker"], not ["sponge"]'),
                          (["--seed", "3", "--motions", "2"], "motions 1, not 2")):
         assert main(generate + extra) == 2
-        line = one_error_line(capsys, "dataset")
+        line = one_error_line(capsys, "dataset generate")
         assert f"--out {out} holds a dataset with other settings ({named}); use --overwrite" in line, line
     assert snapshot(out) == before
     assert main(generate + ["--seed", "3"]) == 0    # the same settings: kept, nothing recorded again

@@ -163,7 +163,8 @@ def add_trash_options(p: argparse.ArgumentParser, per_object: bool = False) -> N
     g.add_argument("--trash-rel", nargs=2, type=finite_float, metavar=("A", "B"), **each,
                    help="start position relative to the start region: (0,0) and (1,1) are its corners, "
                         "values outside [0, 1] lie outside it" + (again + " (relative to the [sort] region)"
-                                                                  if per_object else ""))
+                                                                  if per_object else "")
+                        + "; with neither, the start is drawn inside the region from --seed")
 
 
 def add_push_style_option(p: argparse.ArgumentParser) -> None:

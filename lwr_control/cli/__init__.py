@@ -50,33 +50,30 @@ def main(argv=None) -> int:
     if args.command is None:
         parser.print_help()
         return 2
-    from .common import command_name
-
-    name = command_name(args)
+    name = args.command_prog   # common.Parser's
     if unknown:   # told by the command they were given to, not by `lwr` itself
-        print(f"lwr {name}: error: unrecognized arguments: {' '.join(unknown)} (see 'lwr {name} --help')",
-              file=sys.stderr)
+        print(f"{name}: error: unrecognized arguments: {' '.join(unknown)} (see '{name} --help')", file=sys.stderr)
         return 2
     try:
         return command_module(args.command).run(args)
     except ValueError as exc:  # user-facing mistakes: one clear line, no traceback
-        print(f"lwr {name}: error: {exc}", file=sys.stderr)
+        print(f"{name}: error: {exc}", file=sys.stderr)
         return 2
     except BrokenPipeError:  # the reader of stdout left (e.g. `lwr ik --list-robots | head`): no error to tell
         sys.stdout = None  # nothing more reaches the closed pipe, not even the interpreter's final flush
         return 0
     except OSError as exc:  # the system refused a file or socket (e.g. no space, no permission): one line
-        print(f"lwr {name}: error: {exc}", file=sys.stderr)
+        print(f"{name}: error: {exc}", file=sys.stderr)
         return 1
     except KeyboardInterrupt as exc:  # Ctrl-C, or SIGTERM where parallel.Interrupted carries it (its signum)
-        print(f"lwr {name}: interrupted" + (f" ({exc})" if str(exc) else ""), file=sys.stderr)
+        print(f"{name}: interrupted" + (f" ({exc})" if str(exc) else ""), file=sys.stderr)
         return 128 + getattr(exc, "signum", signal.SIGINT)
     except RuntimeError as exc:
         from ..tools.parallel import WorkerDied
 
         if not isinstance(exc, WorkerDied):
             raise
-        print(f"lwr {name}: error: {exc}", file=sys.stderr)
+        print(f"{name}: error: {exc}", file=sys.stderr)
         return 1
 
 

@@ -37,16 +37,12 @@ class Parser(argparse.ArgumentParser):
     def __init__(self, *args, **kwargs):
         kwargs.setdefault("formatter_class", DefaultsFormatter)
         super().__init__(*args, **kwargs)
+        # the innermost parser's wins: the parsed command line's full name, e.g. "lwr dataset generate"
+        self.set_defaults(command_prog=self.prog)
 
     def error(self, message: str):
         # argparse's own prints the whole usage block before the line that names the option
         self.exit(2, f"{self.prog}: error: {message} (see '{self.prog} --help')\n")
-
-
-def command_name(args: argparse.Namespace) -> str:
-    """The command line's command, with its action where it has one (e.g. "dataset generate")."""
-    actions = (getattr(args, name, None) for name in ("dataset_command", "gallery_command", "detector_command"))
-    return " ".join([args.command, *(a for a in actions if a)])
 
 
 # Option types: argparse reports their ArgumentTypeError as "argument --OPTION: message", exit 2.

@@ -4,7 +4,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from .common import (POLICY_CHOICES, add_push_style_option, add_scene_options, command_line, finite,
-                     non_negative_float, object_names, positive_int, print_json, progress_bar, scene_options,
+                     lazy_progress, non_negative_float, object_names, positive_int, print_json, scene_options,
                      seed_int)
 from .scale_options import add_scale_options, backend_of
 
@@ -61,7 +61,6 @@ def add(sub) -> None:
 def run(args) -> int:
     from ..episode import DEFAULT_TEACHER
     from ..tools.evaluation import evaluate
-    from ..world.trash import trash_spec
 
     if args.task == "sort":
         from .sort import eval_sort_command
@@ -71,8 +70,6 @@ def run(args) -> int:
         raise ValueError("--objects-per-episode is for --task sort; --task sweep has one object per episode")
     args.policy = args.policy or "teacher"
     objects, args.region = args.objects or ["marker"], args.region or "inside"
-    for name in objects:
-        trash_spec(name)
     scene = scene_options(args)
     if args.plot is not None and (args.plot.exists() or not args.plot.parent.is_dir()):
         raise ValueError(f"--plot {args.plot}: " + ("exists; give a new name" if args.plot.exists()
@@ -80,22 +77,13 @@ def run(args) -> int:
     if args.resume and args.out is None:
         raise ValueError("--resume needs --out DIR, the folder of the evaluation to continue")
     backend = backend_of(args)
-    bars = []   # made on the first episode, after the folder was checked, so an error stays one line
-
-    def progress(k, n):
-        if not bars:
-            bars.append(progress_bar(n, f"eval {args.policy}", "episode", args.json))
-        bars[0][1](k, n)
-
-    try:
+    # the bar is made on the first episode, after the folder was checked, so an error stays one line
+    with lazy_progress(f"eval {args.policy}", "episode", args.json) as progress:
         result = evaluate(args.policy, args.episodes, args.seed, objects, region=args.region,
                           workers=args.workers, teacher_path=args.teacher or DEFAULT_TEACHER, progress=progress,
                           weights_path=args.weights, disturb_rate=args.disturb_rate, scene=scene,
                           push_style=args.push_style, out=args.out, resume=args.resume, overwrite=args.overwrite,
                           shard=args.shard, backend=backend)
-    finally:
-        for bar, _ in bars:
-            bar.close()
     result["command"] = command_line()
     if args.plot is not None:
         _plot(result, args.plot)

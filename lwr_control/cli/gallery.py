@@ -7,6 +7,7 @@ from .common import lazy_progress, object_names, positive_int, print_json, seed_
 
 
 def add(sub) -> None:
+    from ..tools.gallery import LIGHTS
     from ..world.trash import OBJECTS
 
     ga = sub.add_parser("gallery", help="object galleries for the paste augmentation",
@@ -23,7 +24,7 @@ def add(sub) -> None:
                       help=f"comma-separated objects (default: all, {','.join(OBJECTS)})")
     make.add_argument("--per-object", type=positive_int, default=50, help="crops of each object")
     make.add_argument("--seed", type=seed_int, default=0, help="seed of the poses and lights")
-    make.add_argument("--lights", choices=("gallery", "scenes"), default="gallery",
+    make.add_argument("--lights", choices=LIGHTS, default="gallery",
                       help="gallery: the default scene's two lights, each at 0.5-1.5x, tinted and turned; scenes: "
                            "each crop in a scene of its own as --scene-seed random draws them (table, lights), "
                            "with the calibrated camera and no image effects (default: gallery)")

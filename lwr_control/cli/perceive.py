@@ -26,9 +26,7 @@ def run(args) -> int:
 
     from ..episode import Stack
     from ..episode.task import trash_start
-    from ..world.trash import trash_spec
 
-    trash_spec(args.object)
     stack = Stack()
     start = trash_start(stack.layout, np.random.default_rng(args.seed), trash_xy=args.trash_xy,
                         trash_rel=args.trash_rel)

@@ -81,7 +81,6 @@ def run(args) -> int:
     from safety import StopServer
 
     from ..episode import DEFAULT_TEACHER, Stack, default_weights
-    from ..world.trash import trash_spec
     from ..episode.recorder import OUTPUTS as RUN_OUTPUTS
     from ..episode.rerun_log import rerun_recording
     from ..episode.task import trash_start
@@ -97,7 +96,6 @@ def run(args) -> int:
     out = args.out or Path("runs") / datetime.now().strftime("%Y%m%d-%H%M%S")
     disturbances, faults = args.disturb, args.fault
     check_event_times(config, disturbances, faults)
-    trash_spec(args.object)  # an unknown object is named before its weights are looked for
     _check_rerun_file(args.rerun, args.overwrite)
     scenery = scenery_from_args(args, config.scene, args.seed)
     stack = Stack(config, teacher_path=args.teacher or DEFAULT_TEACHER,

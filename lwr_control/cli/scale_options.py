@@ -32,9 +32,9 @@ def backend_of(args):
     if args.address is not None and args.backend != "ray":
         raise ValueError("--address is for --backend ray")
     if args.backend == "ray":
-        from ..tools.ray_backend import connect, require_ray
+        from ..tools.ray_backend import join, require_ray
 
         ray = require_ray()
         if args.address is not None:
-            connect(ray, args.address, 1)
+            join(ray, args.address)
     return Backend(args.backend, args.address)

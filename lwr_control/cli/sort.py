@@ -14,7 +14,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .common import command_line, print_json, progress_bar, scene_options, scenery_from_args
+from .common import command_line, lazy_progress, print_json, progress_bar, scene_options, scenery_from_args
 
 NOT_YET = "is not there yet for --task sort"
 
@@ -119,21 +119,11 @@ def eval_sort_command(args) -> int:
     backend, scene = backend_of(args), scene_options(args)
     config = SweepConfig(video=False)
     pool = args.objects or list(config.sort.members)
-    bars = []
-
-    def progress(k, n):
-        if not bars:
-            bars.append(progress_bar(n, f"eval sort {policy}", "episode", args.json))
-        bars[0][1](k, n)
-
-    try:
+    with lazy_progress(f"eval sort {policy}", "episode", args.json) as progress:
         result = evaluate_sort(args.episodes, args.seed, pool, args.objects_per_episode or 3, policy, config,
                                workers=args.workers, progress=progress, disturb_rate=args.disturb_rate,
                                weights=args.weights, out=args.out, resume=args.resume, overwrite=args.overwrite,
                                shard=args.shard, backend=backend, scene=scene)
-    finally:
-        for bar, _ in bars:
-            bar.close()
     result["command"] = command_line()
     if args.out is not None:
         write_json(args.out / "summary.json", finite(result))

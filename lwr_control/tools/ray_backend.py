@@ -23,6 +23,7 @@ from pathlib import Path
 from .parallel import RETRIES, WorkerDied, WorkerLost
 
 CONNECT_TIMEOUT_S = 10.0
+QUIET = {"logging_level": logging.ERROR, "log_to_driver": False, "include_dashboard": False}
 LOCAL_OBJECT_STORE_BYTES = 256 * 2**20   # results are small dicts: no need for Ray's default 30 % of memory
 
 
@@ -86,21 +87,27 @@ def connect(ray, address: str | None, workers: int) -> None:
     where `ray start` left one running); nothing when this process has joined already."""
     if ray.is_initialized():   # the command joined the cluster before it wrote anything (cli/scale_options.py)
         return
-    os.environ.setdefault("RAY_USAGE_STATS_ENABLED", "0")
-    quiet = {"logging_level": logging.ERROR, "log_to_driver": False, "include_dashboard": False}
     if address is None:
+        os.environ.setdefault("RAY_USAGE_STATS_ENABLED", "0")
         # the local workers import this package as the driver does, from a checkout too
         root = str(Path(__file__).resolve().parents[2])
         path = os.pathsep.join(p for p in (root, os.environ.get("PYTHONPATH")) if p)
         ray.init(address="local", num_cpus=workers, object_store_memory=LOCAL_OBJECT_STORE_BYTES,
-                 runtime_env={"env_vars": {"PYTHONPATH": path}}, **quiet)
+                 runtime_env={"env_vars": {"PYTHONPATH": path}}, **QUIET)
         return
+    join(ray, address)
+
+
+def join(ray, address: str) -> None:
+    """Join the cluster at `address`: ValueError naming it where no Ray head answers (check_reachable)
+    or Ray cannot join it."""
     check_reachable(address)
+    os.environ.setdefault("RAY_USAGE_STATS_ENABLED", "0")
     # Ray tries a port that answers but is no Ray head once a second, 20 times by default
     os.environ.setdefault("RAY_gcs_server_port_wait_time_s", str(int(CONNECT_TIMEOUT_S)))
     try:
         with _stderr_silenced():   # its native client logs each failed try there
-            ray.init(address=address, **quiet)
+            ray.init(address=address, **QUIET)
     except (ConnectionError, RuntimeError) as exc:
         raise ValueError(f"--address {address}: Ray could not join a cluster there ({exc})") from None
 

@@ -68,17 +68,18 @@ def test_the_hand_pushes_the_trash_through_contact_by_about_its_stroke(world, q_
         assert turn < 30, (xy, stroke, moved)
 
 
-def test_the_hand_is_seen_while_it_strokes_and_not_when_idle(world, q_home):
+def test_the_hand_is_seen_while_it_strokes_and_not_when_idle(world, q_home, monkeypatch):
     xy, stroke = world.layout.region_point(0.5, 0.5), (0.0, -0.05)
     path = plan_strokes(xy, stroke, outline_reach(world.spec, 0.0, stroke), world.layout)[0]
     world.reset(q_home, xy)
-    idle = world.render()
-    rgba = world.physics.model.geom_rgba
-    alpha = rgba[world.hand.geoms, 3].copy()
-    rgba[world.hand.geoms, 3] = 0.0
-    unseen = world.render()
-    rgba[world.hand.geoms, 3] = alpha
-    assert np.array_equal(idle, unseen)  # parked, the hand is in no pixel
+    assert world.hand.parked
+    idle = world.render()  # parked, the hand is left out of the scene
+    left_out = world._renderer._scene.ngeom
+    with monkeypatch.context() as patch:
+        patch.setattr(type(world.hand), "parked", property(lambda hand: False))
+        drawn = world.render()
+        assert world._renderer._scene.ngeom == left_out + len(world.hand.geoms)
+    assert np.array_equal(idle, drawn)  # drawn where it is parked, the hand is in no pixel
     for entering in plan_strokes(xy, stroke, outline_reach(world.spec, 0.0, stroke), world.layout):
         world.hand.set_pose(entering.at(0.0), entering.yaw)  # it comes into view from beyond the table's edge
         assert np.array_equal(world.render(), idle), entering.side

@@ -37,6 +37,9 @@ def run(args) -> int:
     full, agreement = result["full_render"], result["render_agreement"]
     print(f"{'... with the full 640x480 render':34s} {result['realtime_factor_full_render']:.2f} "
           f"(the crop render {result['realtime_factor'] / result['realtime_factor_full_render']:.2f} x faster)")
+    for name, episode in (("crop", result), ("full", full)):
+        parts = ", ".join(f"{part} {seconds:.2f}" for part, seconds in episode["episode_seconds"].items())
+        print(f"{'... ' + name + ' render episode, s':34s} {parts}")
     print(f"{'episodes per core-hour':34s} {result['episodes_per_core_hour']:.0f} "
           f"(full render {full['episodes_per_core_hour']:.0f})")
     print(f"{'render agreement':34s} {agreement['mean_px']:.3f} px mean, {agreement['p95_px']:.3f} p95 "

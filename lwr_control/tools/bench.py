@@ -45,6 +45,9 @@ TARGETS = {  # issue #6 (tick, real-time factor), issue #5 (perception at 200x20
     "realtime_factor_over_full_render": 2.0, "vision_tick_p99_over_median": 3.0, "render_agreement_px": 0.2,
 }
 AGREEMENT_STARTS = ((0.5, 0.5), (0.15, 0.85), (0.85, 0.15))   # relative to the start region
+# where an episode's wall time goes (its timing keys): the rest is the loop's bookkeeping, the hooks
+# and the time the renderer's threads take from the loop
+EPISODE_PARTS = {"render": "render", "perception": "perception", "control": "tick", "physics": "physics"}
 
 
 def _timed(fn, n: int, warmup: int) -> list[int]:
@@ -180,6 +183,8 @@ def run_episode_benchmark(stack: Stack, policy: str = POLICY) -> dict:
     t0, cpu0 = time.perf_counter(), time.process_time()
     summary = stack.run(policy, "marker", stack.layout.region_point(0.5, 0.5), timing=timing)
     wall, cpu = time.perf_counter() - t0, time.process_time() - cpu0
+    seconds = {part: sum(timing.get(key, ())) / 1e9 for part, key in EPISODE_PARTS.items()}
+    seconds["rest"] = wall - sum(seconds.values())
     return {
         "tick_in_vision_episode_us": latency_stats(timing["tick"]),
         "physics_us": latency_stats(timing["physics"]),
@@ -190,6 +195,7 @@ def run_episode_benchmark(stack: Stack, policy: str = POLICY) -> dict:
         # process's CPU time (all its threads: the software renderer may use both cores) does not
         "realtime_factor_cpu": summary["sim_time_s"] / cpu,
         "episodes_per_core_hour": 3600.0 / cpu,
+        "episode_seconds": seconds,
         "episode": {"policy": policy, "sim_time_s": summary["sim_time_s"], "wall_time_s": wall, "cpu_time_s": cpu,
                     "camera_fps": stack.config.camera_fps, "frames": len(timing["render"]),
                     "perceptions": len(timing.get("perception", ())), "success": summary["success"],

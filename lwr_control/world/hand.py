@@ -94,6 +94,11 @@ class Hand:
         self.set_pose(PARK, 0.0)
 
     @property
+    def parked(self) -> bool:
+        """Whether the hand is at PARK (where `park` puts it), out of the camera's view."""
+        return bool(np.array_equal(self._data.mocap_pos[self._mocap], PARK))
+
+    @property
     def pose(self) -> tuple[np.ndarray, float]:
         q = self._data.mocap_quat[self._mocap]
         return self._data.mocap_pos[self._mocap].copy(), float(2 * np.arctan2(q[3], q[0]))

@@ -77,7 +77,6 @@ class SweepWorld:
         self._crop: Crop | None = None       # the crop the crop camera is set to
         self._shot: tuple[bool, Crop | None] | None = None   # what the last capture took
         self._trash_geoms = np.array(bind(self.trash.body.find_all("geom")).element_id)
-        self._trash_rgba = self.physics.model.geom_rgba[self._trash_geoms].copy()
         self._arm_damping = self._model.dof_damping[self._arm_dof].copy()
         self._renderer = None
         self._effects_rng, self._crop_effects_rng = self._new_effects_rngs()
@@ -184,14 +183,22 @@ class SweepWorld:
         if self._renderer is None:
             self._renderer = FrameRenderer(self._model, self._model.vis.global_.offheight,
                                            self._model.vis.global_.offwidth)
+        hidden = self._hidden_geoms(with_trash)
         rgba = self.physics.model.geom_rgba
-        if not with_trash:
-            rgba[self._trash_geoms, 3] = 0.0
+        seen = rgba[hidden].copy()
+        rgba[hidden, 3] = 0.0   # MuJoCo leaves a fully transparent geom out of the scene
         try:
             self._renderer.capture(self._data, views)
         finally:
-            rgba[self._trash_geoms] = self._trash_rgba
+            rgba[hidden] = seen
         self._shot = (frame, crop)
+
+    def _hidden_geoms(self, with_trash: bool) -> np.ndarray:
+        """The geoms a capture leaves out: the trash unless `with_trash`, and the hand while it is parked
+        under the table, which hides it from the camera anyway: not drawing it changes no pixel and
+        saves its vertex work (about a sixth of the crop's draw, docs/scaling.md)."""
+        parts = ([] if with_trash else [self._trash_geoms]) + ([self.hand.geoms] if self.hand.parked else [])
+        return np.concatenate(parts) if parts else np.empty(0, dtype=int)
 
     def collect(self) -> Shot:
         """The frame and/or crop of the last `capture`, HxWx3 uint8, with the scenery's image effects

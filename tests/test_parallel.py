@@ -128,7 +128,7 @@ def test_sigterm_to_dataset_generate_keeps_complete_motions_and_a_rerun_complete
     rc, gone = run.signal_and_wait(signal.SIGTERM)
     print(f"\ndataset SIGTERM: first motion after {started:.1f} s; exit {rc}, no process left {gone:.2f} s after")
     assert rc == 143 and "Traceback" not in run.stderr
-    kept = sorted(p.name for p in out.iterdir())
+    kept = sorted(p.name for p in out.iterdir() if p.is_dir())   # beside dataset.json and episodes.jsonl
     assert kept and all(not name.startswith(".") for name in kept)  # the motions being written were removed
     assert all(len(read_motion(out / name)) == 300 for name in kept)
     t = time.monotonic()

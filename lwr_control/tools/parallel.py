@@ -35,6 +35,7 @@ _FUNC = None
 _PR_SET_PDEATHSIG = 1   # linux/prctl.h
 STOP_GRACE_S = 2.0      # a worker's SIGTERM unwinds within one control tick; SIGKILL after this
 ORPHAN_GRACE_S = 5.0    # an orphaned worker's SIGTERM cleanup, before it exits regardless
+POLL_S = 0.1            # how often the pools' loop looks for a stop signal it has noted
 
 
 def _init(config: SweepConfig, paths: dict, func) -> None:
@@ -252,6 +253,10 @@ def _stream_in_process(func, jobs: list, config: SweepConfig, paths: dict):
 
 
 def _stream_on_pools(func, jobs: list, config: SweepConfig, paths: dict, workers: int):
+    """The jobs on `workers` pools of one process each. SIGINT and SIGTERM only note themselves here
+    and the loop stops at its next check (at most POLL_S later): an exception raised by the signal
+    at any point of this process could be swallowed where Python ignores exceptions (a finalizer
+    run by the garbage collector), and the run would go on as if no stop had come."""
     ctx = mp.get_context("spawn")  # a fresh interpreter: no renderer or EGL context inherited
 
     def fresh() -> ProcessPoolExecutor:
@@ -259,7 +264,7 @@ def _stream_on_pools(func, jobs: list, config: SweepConfig, paths: dict, workers
                                    initargs=(os.getpid(), config, paths, func))
 
     waiting = list(range(len(jobs)))[::-1]   # positions, the next one last
-    deaths, running, finished = {}, {}, 0
+    deaths, running, finished, held = {}, {}, 0, []
 
     started = set()   # the pools whose worker process runs
 
@@ -275,25 +280,33 @@ def _stream_on_pools(func, jobs: list, config: SweepConfig, paths: dict, workers
             running[pool.submit(_call, jobs[position])] = (pool, position)
         started.add(pool)
 
+    def check() -> None:
+        if held:
+            raise Interrupted(held[0])
+
     try:
-        for _ in range(workers):
-            submit(fresh())
-        while running:
-            for future in wait(running, return_when=FIRST_COMPLETED)[0]:
-                pool, position = running.pop(future)
-                if isinstance(future.exception(), BrokenProcessPool):
-                    pool.shutdown()
-                    pool, deaths[position] = fresh(), deaths.get(position, 0) + 1
-                    if deaths[position] <= RETRIES:
-                        waiting.append(position)
-                        submit(pool)
-                        continue
-                    result = WorkerLost(f"its worker died {deaths[position]} times (killed, or a crash in native code)")
-                else:
-                    result = future.result()
-                finished += 1
-                submit(pool)
-                yield from _handed_over((position, result))
+        with _handling(lambda signum, frame: held.append(signum), signal.SIGINT, signal.SIGTERM):
+            for _ in range(workers):
+                submit(fresh())
+            while running:
+                done = wait(running, timeout=POLL_S, return_when=FIRST_COMPLETED)[0]
+                check()
+                for future in done:
+                    pool, position = running.pop(future)
+                    if isinstance(future.exception(), BrokenProcessPool):
+                        pool.shutdown()
+                        pool, deaths[position] = fresh(), deaths.get(position, 0) + 1
+                        if deaths[position] <= RETRIES:
+                            waiting.append(position)
+                            submit(pool)
+                            continue
+                        result = WorkerLost(f"its worker died {deaths[position]} times (killed, or a crash in native code)")
+                    else:
+                        result = future.result()
+                    finished += 1
+                    submit(pool)
+                    yield position, result   # the caller's handling of it runs with the signals noted, too
+                    check()
     except BaseException as exc:
         with _ignoring(signal.SIGINT, signal.SIGTERM):  # a second Ctrl-C must not cut the stop short
             for pool, _ in set(running.values()):

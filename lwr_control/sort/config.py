@@ -184,12 +184,13 @@ def check_scene(sort: SortConfig, scene: Layout) -> None:
         raise ValueError(f"config field 'sort.home': the blade at {sort.home} reaches over the start region")
     for i, c in enumerate(sort.classes):
         where = f"config field 'sort.classes' ({c.name!r})"
+        off_table = ValueError(f"{where}: the collection point at {c.center} does not lie on the table")
         try:
             pan = pan_layout(scene, c)
         except ValueError:   # the Layout's own check: the pan's goal off the table
-            raise ValueError(f"{where}: the collection point at {c.center} does not lie on the table") from None
+            raise off_table from None
         if not all(scene.on_table(*p) for p in pan_corners(pan)):
-            raise ValueError(f"{where}: the collection point at {c.center} does not lie on the table")
+            raise off_table
         centre = np.array(c.center)
         if np.linalg.norm(centre - np.clip(centre, lo, hi)) < r:
             raise ValueError(f"{where}: the collection point at {c.center} overlaps the start region")

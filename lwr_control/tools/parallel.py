@@ -227,15 +227,33 @@ def stream_on_stacks(func, jobs: list, config: SweepConfig, workers: int = 2, te
             yield from _stream_on_pools(func, jobs, config, paths, min(workers, len(jobs)))
 
 
+class _StopNoted:
+    """While entered, SIGINT and SIGTERM only note themselves; `check` raises the first as Interrupted.
+    The stop then comes where the stream counts its finished jobs, not at whatever the process runs
+    when the signal lands (in the caller's code it would leave the stream without that count; in a
+    finalizer run by the garbage collector Python would swallow it and the run go on)."""
+
+    def __init__(self):
+        self.held: list[int] = []
+        self._handling = _handling(lambda signum, frame: self.held.append(signum), signal.SIGINT, signal.SIGTERM)
+
+    def __enter__(self):
+        self._handling.__enter__()
+        return self
+
+    def __exit__(self, *exc):
+        return self._handling.__exit__(*exc)
+
+    def check(self) -> None:
+        if self.held:
+            raise Interrupted(self.held[0])
+
+
 def _handed_over(item):
-    """Yield `item`, holding SIGINT and SIGTERM back while the caller handles it: one that comes
-    meanwhile is raised here at the caller's next request, where the stop counts the finished jobs
-    (raised in the caller's code, it would leave the stream without that count)."""
-    held = []
-    with _handling(lambda signum, frame: held.append(signum), signal.SIGINT, signal.SIGTERM):
+    """Yield `item` with a stop that comes while the caller handles it noted, raised at the caller's next request."""
+    with _StopNoted() as stop:
         yield item
-    if held:
-        raise Interrupted(held[0])
+    stop.check()
 
 
 def _stream_in_process(func, jobs: list, config: SweepConfig, paths: dict):
@@ -253,10 +271,8 @@ def _stream_in_process(func, jobs: list, config: SweepConfig, paths: dict):
 
 
 def _stream_on_pools(func, jobs: list, config: SweepConfig, paths: dict, workers: int):
-    """The jobs on `workers` pools of one process each. SIGINT and SIGTERM only note themselves here
-    and the loop stops at its next check (at most POLL_S later): an exception raised by the signal
-    at any point of this process could be swallowed where Python ignores exceptions (a finalizer
-    run by the garbage collector), and the run would go on as if no stop had come."""
+    """The jobs on `workers` pools of one process each. A stop signal is noted (_StopNoted) for the
+    whole run and checked at least every POLL_S."""
     ctx = mp.get_context("spawn")  # a fresh interpreter: no renderer or EGL context inherited
 
     def fresh() -> ProcessPoolExecutor:
@@ -264,7 +280,7 @@ def _stream_on_pools(func, jobs: list, config: SweepConfig, paths: dict, workers
                                    initargs=(os.getpid(), config, paths, func))
 
     waiting = list(range(len(jobs)))[::-1]   # positions, the next one last
-    deaths, running, finished, held = {}, {}, 0, []
+    deaths, running, finished = {}, {}, 0
 
     started = set()   # the pools whose worker process runs
 
@@ -280,33 +296,33 @@ def _stream_on_pools(func, jobs: list, config: SweepConfig, paths: dict, workers
             running[pool.submit(_call, jobs[position])] = (pool, position)
         started.add(pool)
 
-    def check() -> None:
-        if held:
-            raise Interrupted(held[0])
+    def outcome(future):
+        """(position, result) of a finished future, the next job given to its pool; None where its
+        worker died and the job went to a fresh one to run again."""
+        pool, position = running.pop(future)
+        if not isinstance(future.exception(), BrokenProcessPool):
+            submit(pool)
+            return position, future.result()
+        pool.shutdown()
+        pool, deaths[position] = fresh(), deaths.get(position, 0) + 1
+        retry = deaths[position] <= RETRIES
+        if retry:
+            waiting.append(position)
+        submit(pool)
+        return None if retry else (position, WorkerLost(f"its worker died {deaths[position]} times (killed, or a "
+                                                        f"crash in native code)"))
 
     try:
-        with _handling(lambda signum, frame: held.append(signum), signal.SIGINT, signal.SIGTERM):
+        with _StopNoted() as stop:
             for _ in range(workers):
                 submit(fresh())
             while running:
                 done = wait(running, timeout=POLL_S, return_when=FIRST_COMPLETED)[0]
-                check()
-                for future in done:
-                    pool, position = running.pop(future)
-                    if isinstance(future.exception(), BrokenProcessPool):
-                        pool.shutdown()
-                        pool, deaths[position] = fresh(), deaths.get(position, 0) + 1
-                        if deaths[position] <= RETRIES:
-                            waiting.append(position)
-                            submit(pool)
-                            continue
-                        result = WorkerLost(f"its worker died {deaths[position]} times (killed, or a crash in native code)")
-                    else:
-                        result = future.result()
+                stop.check()
+                for item in filter(None, map(outcome, done)):
                     finished += 1
-                    submit(pool)
-                    yield position, result   # the caller's handling of it runs with the signals noted, too
-                    check()
+                    yield item   # the caller's handling of it runs with the stop noted, too
+                    stop.check()
     except BaseException as exc:
         with _ignoring(signal.SIGINT, signal.SIGTERM):  # a second Ctrl-C must not cut the stop short
             for pool, _ in set(running.values()):

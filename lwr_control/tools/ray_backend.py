@@ -41,10 +41,12 @@ class StackActor:
 
 
 def require_ray():
+    """The ray module, its usage reports off (a run here phones no one), or a ValueError saying how to get it."""
     try:
         import ray
     except ImportError:
         raise ValueError("--backend ray needs Ray: pip install 'lwr-control[ray]'") from None
+    os.environ.setdefault("RAY_USAGE_STATS_ENABLED", "0")
     return ray
 
 
@@ -88,7 +90,6 @@ def connect(ray, address: str | None, workers: int) -> None:
     if ray.is_initialized():   # the command joined the cluster before it wrote anything (cli/scale_options.py)
         return
     if address is None:
-        os.environ.setdefault("RAY_USAGE_STATS_ENABLED", "0")
         # the local workers import this package as the driver does, from a checkout too
         root = str(Path(__file__).resolve().parents[2])
         path = os.pathsep.join(p for p in (root, os.environ.get("PYTHONPATH")) if p)
@@ -102,7 +103,6 @@ def join(ray, address: str) -> None:
     """Join the cluster at `address`: ValueError naming it where no Ray head answers (check_reachable)
     or Ray cannot join it."""
     check_reachable(address)
-    os.environ.setdefault("RAY_USAGE_STATS_ENABLED", "0")
     # Ray tries a port that answers but is no Ray head once a second, 20 times by default
     os.environ.setdefault("RAY_gcs_server_port_wait_time_s", str(int(CONNECT_TIMEOUT_S)))
     try:

@@ -185,7 +185,7 @@ class SweepWorld:
                                            self._model.vis.global_.offwidth)
         hidden = self._hidden_geoms(with_trash)
         rgba = self.physics.model.geom_rgba
-        seen = rgba[hidden].copy()
+        seen = rgba[hidden]   # a copy: indexed by an array
         rgba[hidden, 3] = 0.0   # MuJoCo leaves a fully transparent geom out of the scene
         try:
             self._renderer.capture(self._data, views)

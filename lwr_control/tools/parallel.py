@@ -32,6 +32,7 @@ from ..episode import DEFAULT_TEACHER, DEFAULT_WEIGHTS, Stack
 
 _STACK: Stack | None = None
 _FUNC = None
+_IN_JOB = False   # a worker runs a job now (its SIGTERM unwinds the job; otherwise it just ends)
 _PR_SET_PDEATHSIG = 1   # linux/prctl.h
 STOP_GRACE_S = 2.0      # a worker's SIGTERM unwinds within one control tick; SIGKILL after this
 ORPHAN_GRACE_S = 5.0    # an orphaned worker's SIGTERM cleanup, before it exits regardless
@@ -83,6 +84,8 @@ def _watch_parent(parent_pid: int) -> None:
 
 
 def _exit_on_sigterm(signum, frame):
+    if not _IN_JOB:   # idle, or on the way out after the pool's shutdown: nothing to clean up, and an
+        os._exit(128 + signum)   # exception raised now could land in an exit finalizer, with a traceback
     # once: the executor terminates every worker again when it sees the first one gone, and a
     # second SystemExit would cut the job's cleanup short
     signal.signal(signum, signal.SIG_IGN)
@@ -94,10 +97,14 @@ def _exit_on_sigterm(signum, frame):
 
 
 def _call(job):
+    global _IN_JOB
+    _IN_JOB = True
     try:
         return _FUNC(_STACK, job)
     except SystemExit as exc:  # SIGTERM (_exit_on_sigterm): the job has cleaned up; end, do not take the next job
         os._exit(exc.code)
+    finally:
+        _IN_JOB = False
 
 
 class Interrupted(KeyboardInterrupt):

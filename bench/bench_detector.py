@@ -8,25 +8,16 @@ thread each, the way the control loop calls them (preprocessing included); print
 
 import argparse
 import sys
-import time
 from pathlib import Path
 
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
+from bench_perception import per_frame_us  # noqa: E402  (this folder, first on the path of a script run)
 from perception import load_model  # noqa: E402
 from perception.detection import load_detector  # noqa: E402
 from perception.shipped import SHIPPED_DETECTOR  # noqa: E402
-
-
-def per_frame_us(call, crops) -> np.ndarray:
-    out = np.empty(len(crops))
-    for i, crop in enumerate(crops):
-        start = time.perf_counter_ns()
-        call(crop)
-        out[i] = time.perf_counter_ns() - start
-    return out / 1000.0
 
 
 def main() -> None:

@@ -8,10 +8,14 @@ import pytest
 from lwr_control.config import SweepConfig
 from lwr_control.episode import Stack
 from lwr_control.episode.stepper import Hook
+from lwr_control.events import Disturbance
+from lwr_control.policies import Observation
 from lwr_control.sort.episodes import draw_episodes
 from lwr_control.sort.evaluation import evaluate_sort
 from lwr_control.sort.random_push import PushDraw, RandomPush, draw_sort_pushes
 from lwr_control.sort.runner import run_sort
+from lwr_control.sort.task import ASIDE_TIMING
+from lwr_control.sort.teacher import SortTeacher, SortTeacherForcing
 from lwr_control.world.sort_world import ON_TABLE
 
 SPACING, DT = 0.12, 0.002
@@ -142,3 +146,24 @@ def test_the_plan_follows_a_push_of_the_swept_object_and_of_another(stack, pick,
     assert np.allclose(shift[1 - names.index(moved)], 0.0, atol=1e-3)
     assert all(o["outcome"] == "sorted" for o in s["objects"]) and s["violations"] == 0
 
+
+
+def test_a_sweep_is_planned_anew_when_its_object_moves_and_a_push_aside_is_not(stack):
+    teacher = SortTeacherForcing(SortTeacher(stack.config), stack.config.sort)
+    start, goal, at = np.array([0.70, 0.0, np.pi]), np.array([0.55, -0.05, -1.2]), np.array([0.55, 0.05])
+    moved = Observation(t=1.0, s=0.7, image=None, trash_xy=at + [0.05, 0.0])
+    for follow in (True, False):
+        teacher.begin_sweep(start, 0, at, goal, 0.0, ASIDE_TIMING, follow=follow)
+        planned = teacher._F_of_s(0.7)
+        assert np.allclose(teacher.forcing(moved), planned) != follow
+
+
+def test_a_push_aside_whose_object_a_person_moves_on_the_way_ends_without_a_stop(stack):
+    # the paper ball, between the sponge and the pan of the rest, is pushed aside first; moved 5.7 cm
+    # while the blade approaches it, its push planned anew for the same end pose turned the blade by
+    # 2.3 rad in the push's last 0.2 s: a workspace stop (an evaluation's episode, seed 2)
+    names, starts = ("marker", "sponge", "paper_ball"), [(0.6165, 0.0722), (0.4704, 0.0403), (0.5751, -0.0780)]
+    s = run_sort(stack, names, starts, policy="teacher", disturbances=[Disturbance(1.67, 0.057, 0.004, "paper_ball")])
+    assert s["sweeps"][0]["object"] == "paper_ball" and s["sweeps"][0]["aside"]
+    assert s["stop_reason"] is None and s["violations"] == 0
+    assert all(o["outcome"] == "sorted" for o in s["objects"])

@@ -129,7 +129,9 @@ class SortTask(Task):
             self.predicted.setdefault(index, class_name)
         world.select(index)
         episode.seen_xy = np.array(next(o.xy for o in on_table if o.index == key))
-        g = policy.begin_sweep(start, key, episode.seen_xy, goal, t, timing)
+        # a push aside is not planned anew when its object moves: its end pose is fixed, and the way
+        # from the object's new place to it would turn the blade in the push's short last turn
+        g = policy.begin_sweep(start, key, episode.seen_xy, goal, t, timing, follow=class_name is not None)
         episode.dmp.reset(np.asarray(start, dtype=float), g)
         self.sweeps.append(Sweep(index, class_name, t, SortTeacher.duration(timing), timing))
 

@@ -92,11 +92,13 @@ class SortTeacherForcing(Policy):
         return [(world.project(positions[key]), f"{world.object_names[key]} {c}")
                 for key, _, c, _ in self.objects_on_table(world)]
 
-    def begin_sweep(self, start, key, trash_xy, goal, t0: float, timing: DemoTiming = DemoTiming()) -> np.ndarray:
+    def begin_sweep(self, start, key, trash_xy, goal, t0: float, timing: DemoTiming = DemoTiming(),
+                    follow: bool = True) -> np.ndarray:
         """A new sweep at time t0 from the pose `start` via the object `key` at trash_xy into the pose
-        `goal`, timed by `timing`; returns the DMP goal."""
+        `goal`, timed by `timing`; returns the DMP goal. `follow`: plan it anew when the object moves
+        while the blade is on its way (see forcing)."""
         self._start, self._goal, self._t0 = np.asarray(start, float), np.asarray(goal, float), t0
-        self._timing, self.tracked, self.moving = timing, key, False
+        self._timing, self.tracked, self.moving, self._follow = timing, key, False, follow
         self._trash = np.asarray(trash_xy, dtype=float)[:2].copy()
         self._F_of_s, g = self.teacher.plan(self._start, self._trash, self._goal, timing)
         return g
@@ -118,7 +120,7 @@ class SortTeacherForcing(Policy):
             return self._F_of_s(obs.s)
         xy = self.object_xy(obs)
         moved = np.hypot(*(xy - self._trash)) > REPLAN_M
-        if moved and obs.t - self._t0 < self._timing.approach:  # the plan follows the object
+        if moved and self._follow and obs.t - self._t0 < self._timing.approach:  # the plan follows the object
             self._trash = np.asarray(xy, dtype=float).copy()
             self._F_of_s, _ = self.teacher.plan(self._start, self._trash, self._goal, self._timing)
         return self._F_of_s(obs.s)

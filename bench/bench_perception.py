@@ -1,5 +1,7 @@
-"""Per-frame cost of two one-object CNNs, each on the crop it is given in closed loop (issue 13: a
-network may grow where robustness needs it if perception per frame stays within 2x today's).
+"""Per-frame cost of two one-object CNNs, each on the crop it is given in closed loop.
+
+Issue 13 lets a network grow where robustness needs it if perception per frame stays within 2x
+today's.
 
 Run: .venv/bin/python bench/bench_perception.py [--baseline W.npz] [--candidate W.npz] [--frames N] [--seed S]
 Each network sees random crops of the frame's right square rendered at 3x its own input

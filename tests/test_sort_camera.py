@@ -108,3 +108,15 @@ def test_detector_frames_are_drawn_in_the_scene_asked_for():
     assert np.abs(drawn["positions"] - default["positions"]).max() > 0
     with pytest.raises(ValueError, match="--distractors is not there yet"):
         detector_frames(1, 0, scene=SceneOptions(distractors=1))
+
+
+def test_the_readme_example_sorts_every_object_by_camera(tmp_path, capsys, monkeypatch):
+    """`lwr run --task sort --objects paper_ball,bottle_cap,sponge` (README): the paper ball's sweep
+    starts where the push aside of the sponge ended, its blade turned the short way would have
+    wound the wrist into its limit (sort/wrist.py), the blade lagged and the ball rolled off it."""
+    monkeypatch.chdir(tmp_path)
+    rc = main(["run", "--task", "sort", "--objects", "paper_ball,bottle_cap,sponge", "--no-video", "--json",
+               "--out", "run"])
+    out = json.loads(capsys.readouterr().out)
+    assert rc == 0 and out["stop_reason"] is None and out["violations"] == 0
+    assert all(o["outcome"] == "sorted" for o in out["objects"]), out["objects"]

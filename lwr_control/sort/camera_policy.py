@@ -94,10 +94,10 @@ class SortCameraForcing(SortTeacherForcing):
         self.perceive(episode.camera.still(0.0, episode.world.trash_position()).crop)
 
     def begin_sweep(self, start, key, trash_xy, goal, t0: float, timing: DemoTiming = DemoTiming(),
-                    follow: bool = True) -> np.ndarray:
+                    **how) -> np.ndarray:
         self._unseen = 0  # frames the object being swept has gone unseen since this sweep began
         self._push_end = None  # the frame its push ended at
-        return super().begin_sweep(start, key, trash_xy, goal, t0, timing, follow)
+        return super().begin_sweep(start, key, trash_xy, goal, t0, timing, **how)
 
     def forcing(self, obs: Observation) -> np.ndarray:
         self._following = not self.moving and obs.t - self._t0 < self._timing.approach

@@ -36,6 +36,7 @@ from .aside import push_aside
 from .config import SortConfig, pan_layout, pan_radius
 from .planner import OnTable, at_risk, next_object
 from .teacher import SortTeacher
+from .wrist import Wrist
 
 # (start, length) of the lift and the descent, in approach times: the blade comes down in the last
 # tenth of its way to the via point (min-jerk progress 0.9 to 1), behind the object, so a way that
@@ -131,7 +132,10 @@ class SortTask(Task):
         episode.seen_xy = np.array(next(o.xy for o in on_table if o.index == key))
         # a push aside is not planned anew when its object moves: its end pose is fixed, and the way
         # from the object's new place to it would turn the blade in the push's short last turn
-        g = policy.begin_sweep(start, key, episode.seen_xy, goal, t, timing, follow=class_name is not None)
+        push_yaw = via_point_to(goal[:2], episode.seen_xy, timing.via_distance)[1]
+        turns = Wrist.of(episode.q_ik, episode.ik).turns(start[2], push_yaw, goal[2], timing.approach)
+        g = policy.begin_sweep(start, key, episode.seen_xy, goal, t, timing, follow=class_name is not None,
+                               turns=turns)
         episode.dmp.reset(np.asarray(start, dtype=float), g)
         self.sweeps.append(Sweep(index, class_name, t, SortTeacher.duration(timing), timing))
 

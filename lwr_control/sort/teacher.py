@@ -40,10 +40,10 @@ class SortTeacher:
         """s a sweep of `timing` lasts: the demonstration's motion and its rest."""
         return timing.motion + SETTLE_S
 
-    def plan(self, start, trash_xy, goal, timing: DemoTiming = DemoTiming()):
+    def plan(self, start, trash_xy, goal, timing: DemoTiming = DemoTiming(), turns: int = 0):
         """(F_of_s, g): the forcing terms as a function of the phase, and the DMP goal (the
-        demonstration's end, its yaw continuous from the start's)."""
-        t, X = demonstration(start, goal, trash_xy, self.duration(timing), self.dt, timing)
+        demonstration's end, its yaw continuous from the start's, with `turns` full turns)."""
+        t, X = demonstration(start, goal, trash_xy, self.duration(timing), self.dt, timing, turns)
         s, F = self.dmp.fit_demo(t, X)
         return interpolate_forcing(s, F), X[-1]
 
@@ -92,15 +92,16 @@ class SortTeacherForcing(Policy):
         return [(world.project(positions[key]), f"{world.object_names[key]} {c}")
                 for key, _, c, _ in self.objects_on_table(world)]
 
-    def begin_sweep(self, start, key, trash_xy, goal, t0: float, timing: DemoTiming = DemoTiming(),
-                    follow: bool = True) -> np.ndarray:
+    def begin_sweep(self, start, key, trash_xy, goal, t0: float, timing: DemoTiming = DemoTiming(), *,
+                    follow: bool = True, turns: int = 0) -> np.ndarray:
         """A new sweep at time t0 from the pose `start` via the object `key` at trash_xy into the pose
-        `goal`, timed by `timing`; returns the DMP goal. `follow`: plan it anew when the object moves
-        while the blade is on its way (see forcing)."""
+        `goal`, timed by `timing`, the blade turning `turns` full turns more on its way (wrist.py);
+        returns the DMP goal. `follow`: plan it anew when the object moves while the blade is on
+        its way (see forcing)."""
         self._start, self._goal, self._t0 = np.asarray(start, float), np.asarray(goal, float), t0
         self._timing, self.tracked, self.moving, self._follow = timing, key, False, follow
-        self._trash = np.asarray(trash_xy, dtype=float)[:2].copy()
-        self._F_of_s, g = self.teacher.plan(self._start, self._trash, self._goal, timing)
+        self._trash, self._turns = np.asarray(trash_xy, dtype=float)[:2].copy(), turns
+        self._F_of_s, g = self.teacher.plan(self._start, self._trash, self._goal, timing, turns)
         return g
 
     def begin_move(self, start, goal, t0: float, timing: DemoTiming) -> np.ndarray:
@@ -122,5 +123,5 @@ class SortTeacherForcing(Policy):
         moved = np.hypot(*(xy - self._trash)) > REPLAN_M
         if moved and self._follow and obs.t - self._t0 < self._timing.approach:  # the plan follows the object
             self._trash = np.asarray(xy, dtype=float).copy()
-            self._F_of_s, _ = self.teacher.plan(self._start, self._trash, self._goal, self._timing)
+            self._F_of_s, _ = self.teacher.plan(self._start, self._trash, self._goal, self._timing, self._turns)
         return self._F_of_s(obs.s)

@@ -11,7 +11,7 @@ from lwr_control.episode import Stack
 from lwr_control.events import Disturbance, Fault
 from lwr_control.sort.config import pan_layout
 from lwr_control.sort.runner import run_sort
-from lwr_control.sort.task import SortTask
+from lwr_control.sort.task import ASIDE_TIMING, DESCENT_S, LIFT_DOWN, SortTask
 from lwr_control.world.sort_world import ON_TABLE, SortWorld
 
 
@@ -82,3 +82,15 @@ def test_the_plan_follows_an_object_moved_on_the_way(stack):
     s = run_sort(stack, ["cardboard"], [(0.5, 0.0)], policy="teacher", disturbances=[Disturbance(1.0, 0.12, -0.03, "cardboard")])
     assert s["objects"][0]["outcome"] == "sorted" and s["violations"] == 0
     assert s["disturbances"] == [[1.0, 0.12, -0.03, "cardboard"]]
+
+
+def test_a_short_approach_comes_down_no_faster_than_a_sweep():
+    # a push aside's 2.1 s approach came down in 0.42 s, too fast for the gate's limits (task.DESCENT_S)
+    sort = SweepConfig().sort
+    task = SortTask(sort, SweepConfig().scene, ["marker"], [(0.5, 0.0)])
+    a = ASIDE_TIMING.approach
+    end = sum(LIFT_DOWN) * a
+    assert task.lift(end - DESCENT_S - 1e-6, ASIDE_TIMING) == pytest.approx(sort.approach_lift)
+    assert 0.0 < task.lift(end - 0.5, ASIDE_TIMING) < sort.approach_lift - 1e-3  # coming down 0.5 s before its end
+    assert task.lift(end, ASIDE_TIMING) == pytest.approx(0.0, abs=1e-12)
+    assert LIFT_DOWN[1] * task.timing.approach == pytest.approx(DESCENT_S)  # a sweep's own descent is that long

@@ -42,6 +42,10 @@ from .wrist import Wrist
 # tenth of its way to the via point (min-jerk progress 0.9 to 1), behind the object, so a way that
 # passes over the object (from a pan on its far side) does not come down on it
 LIFT_UP, LIFT_DOWN = (0.0, 0.3), (0.75, 0.2)
+# s the descent lasts at least, ending where LIFT_DOWN ends (a sweep's 3 s approach: 0.6 s): a push
+# aside's 2.1 s approach came down in 0.42 s, faster than the gate's limits let the joints follow;
+# the command lagged, then overshot below the sweeping height, and the blade dragged on the table
+DESCENT_S = 0.6
 # a push aside (aside.py) is short and needs no turn at its end: a faster demonstration
 ASIDE_TIMING = DemoTiming(approach=2.1, push=1.2, turn=0.2)
 # a retreat home to look again (no object): the move in `approach`, lifted as an approach; push and
@@ -96,9 +100,12 @@ class SortTask(Task):
         self.tool_height = self.layout.tool_height + (self.lift(t - sweep.t_start, sweep.timing) if lifted else 0.0)
 
     def lift(self, tau: float, timing: DemoTiming) -> float:
-        """The blade's height over tool_height at tau s into a sweep: up, over the table, down."""
+        """The blade's height over tool_height at tau s into a sweep: up, over the table, down (in
+        DESCENT_S at least)."""
         a = timing.approach
-        up, down = ((tau - start * a) / (length * a) for start, length in (LIFT_UP, LIFT_DOWN))
+        up = (tau - LIFT_UP[0] * a) / (LIFT_UP[1] * a)
+        length = max(LIFT_DOWN[1] * a, DESCENT_S)
+        down = (tau - (sum(LIFT_DOWN) * a - length)) / length
         return self.sort.approach_lift * float(min_jerk(np.array(up)) - min_jerk(np.array(down)))
 
     def _next(self, episode: Episode, t: float, start) -> None:

@@ -3,10 +3,13 @@ wrist into its limit and the long way keeps it clear, at a speed the joint has."
 import numpy as np
 import pytest
 
+from lwr_control.config import SweepConfig
 from lwr_control.episode.task import NOMINAL_SEED
 from lwr_control.ik import IK, tool_pose
 from lwr_control.policies.demonstrator import DemoTiming, demonstration, turn_yaws
 from lwr_control.robot import LWR_URDF
+from lwr_control.sort.task import RETREAT_TIMING
+from lwr_control.sort.teacher import SortTeacher
 from lwr_control.sort.wrist import ROOM, Wrist
 
 LIMIT, V_MAX = np.deg2rad(170.0), 3.21
@@ -56,3 +59,11 @@ def test_turning_the_blade_turns_the_wrist_the_other_way():
     q0, _ = ik.solve(tool_pose(0.55, 0.0, 3.0, 0.006), NOMINAL_SEED)
     q1, info = ik.solve(tool_pose(0.55, 0.0, 3.5, 0.006), q0)
     assert info.converged and abs((q1[6] - q0[6]) + 0.5) < 0.1
+
+
+def test_a_move_home_takes_the_turns_too():
+    teacher = SortTeacher(SweepConfig())
+    start, home = np.array([0.45, 0.36, 1.753]), np.array([0.70, 0.0, np.pi])
+    _, short = teacher.plan_move(start, home, RETREAT_TIMING)
+    _, long = teacher.plan_move(start, home, RETREAT_TIMING, turns=-1)
+    assert np.allclose(long[:2], short[:2]) and np.isclose(short[2] - long[2], 2 * np.pi)

@@ -127,8 +127,9 @@ class SortTask(Task):
             self.finished = True
             return
         key, class_name, timing, goal = plan
+        wrist = Wrist.of(episode.q_ik, episode.ik)
         if key is None:
-            g = policy.begin_move(start, goal, t, timing)
+            g = policy.begin_move(start, goal, t, timing, wrist.turns(start[2], goal[2], goal[2], timing.approach))
             episode.dmp.reset(np.asarray(start, dtype=float), g)
             self.sweeps.append(Sweep(None, None, t, SortTeacher.duration(timing), timing))
             return
@@ -140,7 +141,7 @@ class SortTask(Task):
         # a push aside is not planned anew when its object moves: its end pose is fixed, and the way
         # from the object's new place to it would turn the blade in the push's short last turn
         push_yaw = via_point_to(goal[:2], episode.seen_xy, timing.via_distance)[1]
-        turns = Wrist.of(episode.q_ik, episode.ik).turns(start[2], push_yaw, goal[2], timing.approach)
+        turns = wrist.turns(start[2], push_yaw, goal[2], timing.approach)
         g = policy.begin_sweep(start, key, episode.seen_xy, goal, t, timing, follow=class_name is not None,
                                turns=turns)
         episode.dmp.reset(np.asarray(start, dtype=float), g)

@@ -15,12 +15,12 @@ from __future__ import annotations
 
 import numpy as np
 
-from dmp import interpolate_forcing, wrap
+from dmp import interpolate_forcing
 
 from ..config import SweepConfig
 from ..episode.stepper import make_dmp
 from ..policies import Observation, Policy
-from ..policies.demonstrator import DemoTiming, demonstration, min_jerk
+from ..policies.demonstrator import DemoTiming, demonstration, min_jerk, turn_yaws
 from ..world.sort_world import ON_TABLE
 from ..world.trash import trash_spec
 from .config import SortConfig
@@ -47,13 +47,13 @@ class SortTeacher:
         s, F = self.dmp.fit_demo(t, X)
         return interpolate_forcing(s, F), X[-1]
 
-    def plan_move(self, start, goal, timing: DemoTiming):
+    def plan_move(self, start, goal, timing: DemoTiming, turns: int = 0):
         """(F_of_s, g) of a move with no object: from the pose `start` straight to the pose `goal`
-        (its yaw the short way) in timing.approach s, min-jerk, then at rest."""
+        (its yaw the short way, plus `turns` full turns) in timing.approach s, min-jerk, then at rest."""
         n = int(round(self.duration(timing) / self.dt)) + 1
         t = np.arange(n) * self.dt
         start, goal = np.asarray(start, dtype=float), np.array(goal, dtype=float)
-        goal[2] = start[2] + wrap(goal[2] - start[2])
+        goal[2] = turn_yaws(start[2], goal[2], goal[2], turns)[0]
         X = start + min_jerk(t / timing.approach)[:, None] * (goal - start)
         s, F = self.dmp.fit_demo(t, X)
         return interpolate_forcing(s, F), X[-1]
@@ -104,10 +104,10 @@ class SortTeacherForcing(Policy):
         self._F_of_s, g = self.teacher.plan(self._start, self._trash, self._goal, timing, turns)
         return g
 
-    def begin_move(self, start, goal, t0: float, timing: DemoTiming) -> np.ndarray:
+    def begin_move(self, start, goal, t0: float, timing: DemoTiming, turns: int = 0) -> np.ndarray:
         """A move with no object (SortTeacher.plan_move) at time t0; returns the DMP goal."""
         self._t0, self._timing, self.moving = t0, timing, True
-        self._F_of_s, g = self.teacher.plan_move(start, goal, timing)
+        self._F_of_s, g = self.teacher.plan_move(start, goal, timing, turns)
         return g
 
     def object_xy(self, obs: Observation) -> np.ndarray:

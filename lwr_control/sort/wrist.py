@@ -7,8 +7,8 @@ vertical turns the arm's last joint by about -dyaw, and that joint stops at +-17
 object wind that joint up until it meets its limit: the gate holds it there, the blade's yaw lags
 its target (by 1.1 rad in the README's `lwr run --task sort` example) and the push fails (the
 paper ball rolled off the slanted blade) or stops. So a sweep takes the long way round to its via
-point when the short way would leave the joint too little room and the long way leaves enough, at
-a speed the joint has.
+point (a move, such as the camera's retreat home, to its goal) when the short way would leave the
+joint too little room and the long way leaves enough, at a speed the joint has.
 """
 from __future__ import annotations
 
@@ -41,8 +41,9 @@ class Wrist:
         return max(max(self.lower + ROOM - q, q - (self.upper - ROOM), 0.0) for q in predicted)
 
     def turns(self, start_yaw: float, push_yaw: float, goal_yaw: float, approach: float) -> int:
-        """The full turns (turn_yaws) of a sweep's way to V that approach s long: none, unless the
-        short way leaves the wrist without ROOM and one the other way round does not, within v_max."""
+        """The full turns (turn_yaws) of a sweep's way to V that approach s long (a move's: push_yaw =
+        goal_yaw, its goal): none, unless the short way leaves the wrist without ROOM and one the
+        other way round does not, within v_max."""
         if not self.beyond(start_yaw, turn_yaws(start_yaw, push_yaw, goal_yaw)):
             return 0
         for turns in (-1, 1):

@@ -138,10 +138,10 @@ class SortTask(Task):
             self.predicted.setdefault(index, class_name)
         world.select(index)
         episode.seen_xy = np.array(next(o.xy for o in on_table if o.index == key))
-        # a push aside is not planned anew when its object moves: its end pose is fixed, and the way
-        # from the object's new place to it would turn the blade in the push's short last turn
         push_yaw = via_point_to(goal[:2], episode.seen_xy, timing.via_distance)[1]
         turns = wrist.turns(start[2], push_yaw, goal[2], timing.approach)
+        # a push aside is not planned anew when its object moves: its end pose is fixed, and the way
+        # from the object's new place to it would turn the blade in the push's short last turn
         g = policy.begin_sweep(start, key, episode.seen_xy, goal, t, timing, follow=class_name is not None,
                                turns=turns)
         episode.dmp.reset(np.asarray(start, dtype=float), g)

@@ -9,9 +9,9 @@ from lwr_control.cli import main
 from lwr_control.config import SweepConfig
 from lwr_control.sort.config import DEFAULT_CLASSES, SortClass, SortConfig, pan_corners, pan_layout
 from lwr_control.sort.episodes import check_objects, check_starts, draw_episodes, draw_starts
-from lwr_control.sort.aside import push_aside
+from lwr_control.sort.aside import _across, clearable, push_aside
 from lwr_control.sort.planner import OnTable, at_risk, next_object, touched
-from lwr_control.sort.task import check_reach
+from lwr_control.sort.task import SortTask, check_reach
 from lwr_control.world import Layout
 
 PAPER, REST = DEFAULT_CLASSES
@@ -145,6 +145,26 @@ def test_two_objects_in_each_others_way_are_parted_by_a_push_aside():
     assert touched(rest, [moved, rest], 0.09) == []
     # no spot allowed: no push aside
     assert push_aside(rest, objects, 0.09, lambda xy, r: False, lambda xy: True) is None
+
+
+def test_a_pair_that_no_push_across_can_part_is_parted_by_a_push_round_an_object():
+    # side by side along the pushes (seed 2's episode 3 once its bottle cap was swept): a push across
+    # either corridor would end beyond the blade's reach or too near the other object
+    task = SortTask(SortConfig(), Layout(), ["sponge", "paper_ball"], [(0.59, -0.052), (0.58, 0.08)])
+    sponge = OnTable(0, (0.59, -0.052), 0.054, tuple(task.goals["rest"][:2]))
+    paper = OnTable(1, (0.58, 0.08), 0.022, tuple(task.goals["paper"][:2]))
+    objects, rules = [sponge, paper], (task.may_rest, task._reachable)
+    assert at_risk(paper, objects, 0.09)[0] == 1 and at_risk(sponge, objects, 0.09)[0] == 1
+    assert not clearable(objects, 0.09, *rules) and not list(_across(paper, objects, 0.09, *rules))
+    # one push round an object, of either, then clean sweeps clear it
+    assert clearable(objects, 0.09, *rules, 1, {0, 1}) and not clearable(objects, 0.09, *rules, 1, set())
+    index, (x, y, yaw) = push_aside(paper, objects, 0.09, *rules)
+    spot = np.array([x, y]) + (objects[index].radius + 0.005) * np.array([np.cos(yaw), np.sin(yaw)])
+    after = [OnTable(o.index, tuple(spot), o.radius, o.goal_xy) if o.index == index else o for o in objects]
+    assert task.may_rest(spot, objects[index].radius) and clearable(after, 0.09, *rules)  # clean sweeps clear it
+    # a push of objects whose time still fits one is preferred; where none fits, any object is pushed
+    assert push_aside(paper, objects, 0.09, *rules, within=set()) == (index, (x, y, yaw))
+    assert push_aside(paper, objects, 0.09, lambda xy, r: False, rules[1]) is None  # no spot allowed
 
 
 def _main(argv, capsys):

@@ -1,35 +1,92 @@
 """A push aside: when every object's way into its pan would carry an object of another class along,
-the arm first pushes that object out of the way.
+the arm first pushes an object out of the way.
 
 Two objects of different classes side by side along the pushes' direction block each other: each
 lies in the other's corridor (planner.py), so whichever goes first carries the other into the
-wrong pan. Then the chosen object's blocker B is pushed across the chosen object's corridor, just
-far enough out of it (its footprint CLEARANCE + ASIDE_MARGIN clear of the blade), straight across it or slanted by up to TURNS, to a spot S
-on the table that `allowed(S, radius)` accepts (the task keeps S off the pans and within the
-blade's reach), no closer than SPACING to another object, by a push that touches no other object
-and starts at a via point V that `reachable(V)` accepts;
-the side B already leans to is tried first. No such spot: no push aside (the planner's choice
-stands). The push ends with the tool behind S, facing along the push, B ahead of the blade.
+wrong pan. The candidate pushes: first the chosen object's blocker B pushed across the chosen
+object's corridor, just far enough out of it (its footprint CLEARANCE + ASIDE_MARGIN clear of the
+blade), straight across it or slanted by up to TURNS, the side B already leans to first (then the
+same for every other object's blockers); then every object pushed by one of SHIFTS in one of
+DIRECTIONS directions round it. Each ends at a spot S on the table that `allowed(S, radius)`
+accepts (the task keeps S off the pans and within the blade's reach), no closer than SPACING to
+another object, by a push that touches no other object and starts at a via point V that
+`reachable(V)` accepts. The push made is the first candidate after which clean sweeps (no object
+of another class in the corridor) clear the table (`clearable`), else the first after which one
+more push round an object and clean sweeps do, each push of an object whose time still fits a push
+aside and its sweep (`within`: a second push aside of one object would take it past the task's
+time per object); else the same with any object; else the first push across a corridor, as before
+pushes round an object were tried. The push ends with the tool behind S, facing along the push, the object
+ahead of the blade.
+
+Why the pushes round an object: a sponge and a paper ball side by side along the pushes at the
+start region's far edge (x 0.58-0.59 m) cannot be parted across their corridors (along +x the
+spot lies beyond the blade's reach; along -x the push touches the other object, or ends by the
+base), while a push of the sponge off its line, 14 cm towards the base, parts them. Pairs at the near edge stay blocked: every push that parts them starts from a via
+point by the base, where the blade cannot reach down.
 """
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 
 import numpy as np
 
 from ..policies.demonstrator import via_point_to
 from .config import BLADE_HALF
-from .planner import CLEARANCE, OnTable, touched
+from .planner import CLEARANCE, OnTable, at_risk, touched
 
 ASIDE_MARGIN = 0.02  # m beyond the corridor's edge a pushed-aside object comes to rest
 SPACING = 0.03       # m between the footprints of the pushed-aside object and any other
 SHORTEST = 0.03      # m the tool travels past the object's centre at least (a push, not a touch)
 TURNS = (0.0, 0.5, -0.5, 1.0, -1.0)  # rad the push may slant from straight across the corridor
+SHIFTS = (0.06, 0.10, 0.14)          # m a push round an object moves it, the shortest first
+DIRECTIONS = 16                      # directions of a push round an object, evenly spaced
 
 
-def push_aside(chosen: OnTable, on_table: list[OnTable], via_distance: float, allowed, reachable):
-    """(index, tool's end pose (x, y, yaw)) of the push that clears `chosen`'s corridor of the first
-    object of another class in it, or None where none does."""
+def push_aside(chosen: OnTable, on_table: list[OnTable], via_distance: float, allowed, reachable,
+               within=None):
+    """(index, tool's end pose (x, y, yaw)) of the push aside to make before `chosen`'s sweep, by the
+    module's rule, or None where there is no candidate. `within`: the indices of the objects whose
+    time still fits a push aside (None: all); a push that needs no others is preferred."""
+    everyone = {o.index for o in on_table}
+    others = [o for o in on_table if o is not chosen]
+    across = [m for obj in [chosen, *others] for m in _across(obj, on_table, via_distance, allowed, reachable)]
+    moves = across + _around(on_table, via_distance, allowed, reachable, everyone)
+    preferred = everyone if within is None else set(within) & everyone
+    for movable in [preferred] + ([everyone] if preferred != everyone else []):
+        for depth in (0, 1):
+            for index, pose, spot in moves:
+                if index in movable and clearable(_moved(on_table, index, spot), via_distance, allowed, reachable,
+                                                  depth, movable - {index}):
+                    return index, pose
+    return across[0][:2] if across else None
+
+
+def clearable(on_table: list[OnTable], via_distance: float, allowed, reachable, depth: int = 0,
+              movable=frozenset()) -> bool:
+    """Whether clean sweeps clear the table, after at most `depth` pushes round an object of index in
+    `movable`. A clean sweep only takes objects away, so sweeping any clean object first loses no way
+    to clear it."""
+    left = list(on_table)
+    while left:
+        clean = next((o for o in left if reachable(via_point_to(o.goal_xy, o.xy, via_distance)[0])
+                      and not at_risk(o, left, via_distance)[0]), None)
+        if clean is None:
+            break
+        gone = {clean.index, *(o.index for o in touched(clean, left, via_distance))}
+        left = [o for o in left if o.index not in gone]
+    return not left or depth > 0 and any(
+        clearable(_moved(left, index, spot), via_distance, allowed, reachable, depth - 1, movable - {index})
+        for index, _, spot in _around(left, via_distance, allowed, reachable, movable))
+
+
+def _moved(on_table: list[OnTable], index: int, spot) -> list[OnTable]:
+    """The objects with object `index` at `spot`."""
+    return [replace(o, xy=(float(spot[0]), float(spot[1]))) if o.index == index else o for o in on_table]
+
+
+def _across(chosen: OnTable, on_table: list[OnTable], via_distance: float, allowed, reachable):
+    """(index, end pose, spot) of each push of a blocker of `chosen` across its corridor."""
     via, _ = via_point_to(chosen.goal_xy, chosen.xy, via_distance)
     along = np.asarray(chosen.goal_xy, dtype=float) - via
     along /= np.linalg.norm(along)
@@ -44,14 +101,23 @@ def push_aside(chosen: OnTable, on_table: list[OnTable], via_distance: float, al
                 direction = side * np.array([c * normal[0] - s * normal[1], s * normal[0] + c * normal[1]])
                 edge = BLADE_HALF + blocker.radius + CLEARANCE + ASIDE_MARGIN
                 shift = max((edge - side * offset) / c, blocker.radius + SHORTEST)
-                pose = _aside_pose(blocker, direction, shift, on_table, via_distance, allowed, reachable)
-                if pose is not None:
-                    return blocker.index, pose
-    return None
+                move = _aside_pose(blocker, direction, shift, on_table, via_distance, allowed, reachable)
+                if move is not None:
+                    yield move
+
+
+def _around(on_table: list[OnTable], via_distance: float, allowed, reachable, movable) -> list:
+    """(index, end pose, spot) of each push of an object of index in `movable` by one of SHIFTS in
+    one of DIRECTIONS."""
+    angles = 2.0 * math.pi * np.arange(DIRECTIONS) / DIRECTIONS
+    moves = (_aside_pose(obj, np.array([math.cos(a), math.sin(a)]), shift, on_table, via_distance, allowed,
+                         reachable) for shift in SHIFTS for obj in on_table if obj.index in movable for a in angles)
+    return [move for move in moves if move is not None]
 
 
 def _aside_pose(obj: OnTable, direction: np.ndarray, shift: float, on_table, via_distance, allowed, reachable):
-    """The tool's end pose pushing `obj` by `shift` along `direction`, if its spot and way are clear."""
+    """(index, tool's end pose, spot) of the push of `obj` by `shift` along `direction`, if its spot
+    and way are clear."""
     spot = np.asarray(obj.xy, dtype=float) + shift * direction
     others = [o for o in on_table if o.index != obj.index]
     if not allowed(spot, obj.radius) or any(np.hypot(*(spot - o.xy)) < obj.radius + o.radius + SPACING
@@ -61,4 +127,4 @@ def _aside_pose(obj: OnTable, direction: np.ndarray, shift: float, on_table, via
     via, _ = via_point_to(end, obj.xy, via_distance)
     if not reachable(via) or touched(obj, others, via_distance, tuple(end)):
         return None
-    return float(end[0]), float(end[1]), math.atan2(direction[1], direction[0])
+    return obj.index, (float(end[0]), float(end[1]), math.atan2(direction[1], direction[0])), spot

@@ -63,6 +63,7 @@ class Sweep:
     t_start: float
     duration: float
     timing: DemoTiming
+    key: int | None = None   # the policy's key of the object (the index for the oracle)
     t_end: float | None = None
 
 
@@ -145,7 +146,7 @@ class SortTask(Task):
         g = policy.begin_sweep(start, key, episode.seen_xy, goal, t, timing, follow=class_name is not None,
                                turns=turns)
         episode.dmp.reset(np.asarray(start, dtype=float), g)
-        self.sweeps.append(Sweep(index, class_name, t, SortTeacher.duration(timing), timing))
+        self.sweeps.append(Sweep(index, class_name, t, SortTeacher.duration(timing), timing, key))
 
     def _may_look_again(self, policy, start) -> bool:
         """Whether a camera that sees no object to sweep should first go home and look again: the arm
@@ -159,13 +160,19 @@ class SortTask(Task):
         push aside that clears its way first (aside.py)."""
         chosen = next(o for o in on_table if o.index == key)
         if at_risk(chosen, on_table, self.timing.via_distance)[0]:  # every way carries another class along
-            # clear the chosen object's way, else another's (the chosen one may be the blocker to move)
-            for obj in [chosen, *(o for o in on_table if o is not chosen)]:
-                aside = push_aside(obj, on_table, self.timing.via_distance, self.may_rest, self._reachable)
-                if aside is not None:
-                    return aside[0], None, ASIDE_TIMING, np.array(aside[1])
+            aside = push_aside(chosen, on_table, self.timing.via_distance, self.may_rest, self._reachable,
+                               self._within(on_table))
+            if aside is not None:
+                return aside[0], None, ASIDE_TIMING, np.array(aside[1])
         class_name = classes[key]
         return key, class_name, self.timing, self.goals[class_name]
+
+    def _within(self, on_table: list[OnTable]) -> set[int]:
+        """The keys of the objects whose time so far, a push aside and a sweep fit in
+        sort.time_per_object (a second push aside of one object would not)."""
+        more = SortTeacher.duration(ASIDE_TIMING) + SortTeacher.duration(self.timing)
+        return {o.index for o in on_table
+                if sum(s.duration for s in self.sweeps if s.key == o.index) + more <= self.sort.time_per_object + 1e-9}
 
     def _reachable(self, xy) -> bool:
         """Whether a sweep may start behind an object at via point xy: on the table, within VIA_REACH."""

@@ -25,6 +25,8 @@ from safety.compiled import kernel
 
 from .robot import load_pinocchio
 
+REST_TOL = 1e-10  # rad: a step no larger than this is at rest
+
 
 @dataclass(frozen=True)
 class IKConfig:
@@ -298,6 +300,19 @@ class IK:
         c = self.config
         return _differential_step(J, e, q, self.posture, c.posture_gain, c.damping, c.singular_damping,
                                   c.manipulability_threshold, self.v_max, dt, self.q_min, self.q_max)
+
+    def rest(self, T_target, q_start, dt: float = 0.002, max_ticks: int = 5000) -> np.ndarray:
+        """The joint angles where `step` comes to rest on T_target, stepping from q_start: its posture
+        term turns the arm about the tool (the null space) until the step is zero. A full `solve`
+        ends elsewhere in the null space, so an episode started there would first swing its joints
+        about the still tool at their top speed for about 0.2 s."""
+        q = self._check_q(q_start, "q_start")
+        for _ in range(max_ticks):
+            q_next = self.step(T_target, q, dt)
+            if np.max(np.abs(q_next - q)) <= REST_TOL:
+                return q_next
+            q = q_next
+        return q
 
 
 def tool_pose(x: float, y: float, yaw: float, height: float) -> np.ndarray:

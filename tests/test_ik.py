@@ -5,6 +5,8 @@ import pytest
 
 from lwr_control.ik import IK, planar_pose, tool_pose
 from lwr_control.episode.task import NOMINAL_SEED, home_configuration
+from lwr_control.sort.config import SortConfig
+from lwr_control.sort.task import home_configuration as sort_home
 from lwr_control.world.layout import Layout
 
 
@@ -107,6 +109,17 @@ def test_home_configuration_is_elbow_up_and_flange_down(lwr_ik):
     q = home_configuration(lwr_ik, Layout())
     assert np.allclose(planar_pose(lwr_ik.forward(q)), Layout().home, atol=1e-4)
     assert np.sign(q[3]) == np.sign(NOMINAL_SEED[3])
+
+
+def test_the_sort_task_starts_where_the_control_ticks_ik_is_at_rest(lwr_ik):
+    sort, layout = SortConfig(), Layout()
+    T = tool_pose(*sort.home, layout.tool_height)
+    solved, _ = lwr_ik.solve(T, NOMINAL_SEED)
+    # a full solve ends elsewhere in the null space: the tick's posture term would swing the joints
+    assert np.max(np.abs(lwr_ik.step(T, solved, 0.002) - solved)) / 0.002 > 1.0
+    q = sort_home(lwr_ik, layout, sort)
+    assert np.max(np.abs(lwr_ik.step(T, q, 0.002) - q)) <= 1e-9
+    assert np.allclose(planar_pose(lwr_ik.forward(q)), sort.home, atol=1e-4) and np.sign(q[3]) == np.sign(NOMINAL_SEED[3])
 
 
 @pytest.mark.parametrize("bad, message", [

@@ -213,12 +213,14 @@ class SortTask(Task):
 
 
 def home_configuration(ik: IK, layout: Layout, sort: SortConfig) -> np.ndarray:
-    """Joint angles that put the tool at the sort task's home pose, as task.home_configuration finds H."""
-    q, info = ik.solve(tool_pose(*sort.home, layout.tool_height), NOMINAL_SEED)
+    """Joint angles that put the tool at the sort task's home pose, found as task.home_configuration
+    finds H, then brought to rest in the control tick's IK (IK.rest), so the arm starts still."""
+    T = tool_pose(*sort.home, layout.tool_height)
+    q, info = ik.solve(T, NOMINAL_SEED)
     if not info.converged:
         raise ValueError(f"config field 'sort.home' {sort.home} is out of the arm's reach "
                          f"(IK residual {info.position_error:.4f} m)")
-    return q
+    return ik.rest(T, q)
 
 
 def check_reach(ik: IK, layout: Layout, sort: SortConfig) -> None:

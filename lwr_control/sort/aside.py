@@ -14,15 +14,16 @@ another object, by a push that touches no other object and starts at a via point
 of another class in the corridor) clear the table (`clearable`), else the first after which one
 more push round an object and clean sweeps do, each push of an object whose time still fits a push
 aside and its sweep (`within`: a second push aside of one object would take it past the task's
-time per object); else the same with any object; else the first push across a corridor, as before
-pushes round an object were tried. The push ends with the tool behind S, facing along the push, the object
-ahead of the blade.
+time per object); else the same with any object; else the first push across a corridor, as
+before pushes round an object were tried. The push ends with the tool behind S, facing along the
+push, the object ahead of the blade.
 
 Why the pushes round an object: a sponge and a paper ball side by side along the pushes at the
 start region's far edge (x 0.58-0.59 m) cannot be parted across their corridors (along +x the
 spot lies beyond the blade's reach; along -x the push touches the other object, or ends by the
-base), while a push of the sponge off its line, 14 cm towards the base, parts them. Pairs at the near edge stay blocked: every push that parts them starts from a via
-point by the base, where the blade cannot reach down.
+base), while a push of the sponge off its line, 14 cm towards the base, parts them. Pairs at the
+near edge stay blocked: every push that parts them starts from a via point by the base, where the
+blade cannot reach down.
 """
 from __future__ import annotations
 

@@ -305,7 +305,9 @@ class IK:
         """The joint angles where `step` comes to rest on T_target, stepping from q_start: its posture
         term turns the arm about the tool (the null space) until the step is zero. A full `solve`
         ends elsewhere in the null space, so an episode started there would first swing its joints
-        about the still tool at their top speed for about 0.2 s."""
+        about the still tool at their top speed for about 0.2 s. Not at rest after max_ticks (the
+        sort task's home settles in about 300): the last angles, still on T_target, whose remaining
+        swing the gate limits as before."""
         q = self._check_q(q_start, "q_start")
         for _ in range(max_ticks):
             q_next = self.step(T_target, q, dt)

@@ -215,18 +215,24 @@ class SortTask(Task):
 def home_configuration(ik: IK, layout: Layout, sort: SortConfig) -> np.ndarray:
     """Joint angles that put the tool at the sort task's home pose, found as task.home_configuration
     finds H, then brought to rest in the control tick's IK (IK.rest), so the arm starts still."""
+    return ik.rest(*_home_solve(ik, layout, sort))
+
+
+def _home_solve(ik: IK, layout: Layout, sort: SortConfig) -> tuple[np.ndarray, np.ndarray]:
+    """(the home pose T, a full IK solve's joint angles for it from the nominal seed); out of reach:
+    a ValueError naming the field."""
     T = tool_pose(*sort.home, layout.tool_height)
     q, info = ik.solve(T, NOMINAL_SEED)
     if not info.converged:
         raise ValueError(f"config field 'sort.home' {sort.home} is out of the arm's reach "
                          f"(IK residual {info.position_error:.4f} m)")
-    return ik.rest(T, q)
+    return T, q
 
 
 def check_reach(ik: IK, layout: Layout, sort: SortConfig) -> None:
     """The home pose, every collection point's goal and the start region's corners within the arm's
     reach, the blade down, as home_configuration finds H (from the nominal elbow-up seed)."""
-    home_configuration(ik, layout, sort)
+    _home_solve(ik, layout, sort)  # its rest (IK.rest) is the episode's to find, once
     points = [(f"the collection point of {c.name!r} at {c.center}", pan_layout(layout, c).goal)
               for c in sort.classes]
     lo, hi = sort.region_min, sort.region_max

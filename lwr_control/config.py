@@ -167,6 +167,8 @@ class SweepConfig:
             raise ValueError(f"config file {path}: unknown table(s) {sorted(unknown_tables)}; "
                              f"known: episode, {', '.join(PARTS)}")
         episode = _table(path, document, "episode", cls, exclude=set(PARTS))
+        for name, kind in PARTS.items():  # the [episode] fields are checked by SweepConfig itself
+            _check_types(path, name, kind, document.get(name, {}))
         try:
             parts = {name: kind(**_tuples(_table(path, document, name, kind))) for name, kind in PARTS.items()}
             config = cls(**episode, **parts)
@@ -176,6 +178,32 @@ class SweepConfig:
 
 
 PARTS = {"gate": GateConfig, "ik": IKConfig, "filter": FilterConfig, "scene": Layout, "sort": SortConfig}
+
+
+def _number(value) -> bool:
+    return isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value)
+
+
+# what a TOML value must be, by the field's annotation: (test, what to say)
+TYPES = {"float": (_number, "a finite number"),
+         "int": (lambda v: isinstance(v, int) and not isinstance(v, bool), "an integer"),
+         "bool": (lambda v: isinstance(v, bool), "true or false"),
+         "tuple[float, float]": (lambda v: isinstance(v, list) and len(v) == 2 and all(map(_number, v)),
+                                 "a list of 2 finite numbers"),
+         "tuple[float, float, float]": (lambda v: isinstance(v, list) and len(v) == 3 and all(map(_number, v)),
+                                        "a list of 3 finite numbers")}
+
+
+def _check_types(path: Path, name: str, config_class, table: dict) -> None:
+    """Each value of the [name] table of the type its field is annotated with (the nested tables of
+    a field such as sort.classes are checked by their class; a [name] that is no table, by _table)."""
+    if not isinstance(table, dict):
+        return
+    for f in fields(config_class):
+        if f.name in table and str(f.type) in TYPES:
+            test, what = TYPES[str(f.type)]
+            if not test(table[f.name]):
+                raise ValueError(f"config file {path}: field '{name}.{f.name}' must be {what}, got {table[f.name]!r}")
 
 
 def _tuples(table: dict) -> dict:

@@ -25,6 +25,7 @@ class FaultKind(StrEnum):
 FAULT_KINDS = tuple(kind.value for kind in FaultKind)
 TARGET_JUMP = 0.5  # rad added to A1's target: past the gate's per-tick rate bound
 BLOCKED_JOINT = 0  # arm-blocked seizes A1, the joint every sweep turns most: the arm cannot follow
+MAX_PUSH_M = 0.5  # m a person's push (--disturb DX, DY) moves an object at most: across the table
 
 
 def _number(text: str, what: str, spec: str) -> float:
@@ -52,6 +53,8 @@ class Disturbance:
         t, dx, dy = (_number(p, name, spec) for p, name in zip(parts, ("time", "DX", "DY")))
         if t < 0:
             raise ValueError(f"disturbance time in {spec!r} must be >= 0")
+        if max(abs(dx), abs(dy)) > MAX_PUSH_M:
+            raise ValueError(f"disturbance {spec!r}: DX and DY must lie within {MAX_PUSH_M:g} m (a push across the table)")
         target = parts[3].strip() if len(parts) == 4 else None
         if target == "":
             raise ValueError(f"disturbance {spec!r}: the OBJECT after the third ':' is empty")

@@ -98,6 +98,45 @@ def test_a_config_file_is_named_with_its_field(tmp_path, capsys):
     assert "'duration' must be at most" in error_line(capsys, "run", "--config", str(long))
 
 
+@pytest.mark.parametrize("text, message", [
+    ("[scene]\ntable_min = [0.1]\n", "field 'scene.table_min' must be a list of 2 finite numbers"),
+    ("[scene]\nhome = [0.37, 0.40]\n", "field 'scene.home' must be a list of 3 finite numbers"),
+    ("[scene]\ndustpan_inner = [0.26]\n", "field 'scene.dustpan_inner' must be a list of 2"),
+    ("[ik]\nmax_iterations = inf\n", "field 'ik.max_iterations' must be an integer"),
+    ("[ik]\nposture_gain = \"x\"\n", "field 'ik.posture_gain' must be a finite number"),
+    ("[filter]\nalpha = \"x\"\n", "field 'filter.alpha' must be a finite number"),
+    ("[gate]\nmargin = [0.02]\n", "field 'gate.margin' must be a finite number"),
+    ("[sort]\ntime_per_object = 1e6\n", "'sort.time_per_object' .* exceeds an episode's 3600 s"),
+])
+def test_a_config_value_of_the_wrong_type_or_shape_is_named_with_its_field(tmp_path, capsys, text, message):
+    path = tmp_path / "c.toml"
+    path.write_text(text)
+    with pytest.raises(ValueError, match=message):
+        SweepConfig.from_toml(path)
+    assert str(path) in error_line(capsys, "run", "--config", str(path), "--no-video")
+
+
+def test_an_empty_shard_a_flood_of_pushes_and_a_push_off_the_table_are_refused(tmp_path, capsys):
+    assert "--shard 5/10: holds none of the 3 episodes" in error_line(capsys, "eval", "--shard", "5/10",
+                                                                     "--episodes", "3")
+    assert "--shard 5/10: holds none" in error_line(capsys, "eval", "--task", "sort", "--policy", "teacher",
+                                                    "--shard", "5/10", "--episodes", "3")
+    out = tmp_path / "ds"
+    assert "--shard 4/5: holds none of the 2 motions" in error_line(
+        capsys, "dataset", "generate", "--out", str(out), "--motions", "2", "--shard", "4/5")
+    assert "argument --disturb-rate: must be at most 10" in error_line(capsys, "eval", "--disturb-rate", "1e9")
+    assert "DX and DY must lie within 0.5 m" in error_line(capsys, "run", "--disturb", "1:5:5")
+    assert "--plot" in error_line(capsys, "eval", "--episodes", "1", "--plot", str(tmp_path / "map.txt"))
+    assert "--trash-xy: paper_ball and sponge are at the same place" in error_line(
+        capsys, "run", "--task", "sort", "--objects", "paper_ball,sponge", "--no-video",
+        "--trash-xy", "0.5", "0", "--trash-xy", "0.5", "0")
+    junk = tmp_path / "teacher.npz"
+    junk.write_bytes(b"PK not a zip")
+    assert f"teacher file {junk}" in error_line(capsys, "dataset", "generate", "--out", str(out / "sub"),
+                                                "--motions", "1", "--teacher", str(junk))
+    assert not out.exists()
+
+
 def test_a_bad_teacher_file_is_named(tmp_path, capsys):
     empty = tmp_path / "empty.npz"
     empty.write_bytes(b"")

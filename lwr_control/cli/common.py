@@ -82,6 +82,8 @@ seed_int = _integer(0, 2**32 - 1)  # the range numpy's and scikit-learn's seeds 
 crf_int = _integer(0, 51)  # libx264's constant rate factor
 finite_float, non_negative_float, positive_float = _number(), _number(minimum=0.0), _number(above=0.0)
 duration_s = _number(above=0.0, maximum=MAX_DURATION_S)
+MAX_DISTURB_RATE = 10.0  # pushes per second: past it a person does nothing but push
+disturb_rate = _number(minimum=0.0, maximum=MAX_DISTURB_RATE)
 
 
 def parsed_by(parse):

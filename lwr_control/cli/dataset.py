@@ -5,7 +5,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from .common import add_push_style_option, crf_int, add_scene_options, lazy_progress, non_negative_float, object_name, object_names, positive_int, print_json, scene_options, seed_int
+from .common import add_push_style_option, crf_int, add_scene_options, lazy_progress, disturb_rate, object_name, object_names, positive_int, print_json, scene_options, seed_int
 from .scale_options import add_scale_options, backend_of
 
 
@@ -41,7 +41,7 @@ def add(sub) -> None:
                      "3 MB; a drawn scene codes its frames as rendered and keeps the camera's image effects as a "
                      "recipe that gives them back bit for bit: about 6 MB with --backgrounds)")
     add_scene_options(gen, allow_random=True)
-    gen.add_argument("--disturb-rate", type=non_negative_float, default=0.0, metavar="R",
+    gen.add_argument("--disturb-rate", type=disturb_rate, default=0.0, metavar="R",
                      help="pushes of the trash per second while the arm approaches it, as in lwr eval (the teacher "
                           "follows the pushed trash); default 0: none")
     add_push_style_option(gen)
@@ -108,13 +108,18 @@ def run(args) -> int:
         return _run_convert(args)
     import time
 
+    from dmp import TaskParameterizedGMR
+
     from ..config import SweepConfig
     from ..tools.datasets import DATASET_POLICY, generate
+    from ..tools.shards import check_share
     from ..episode import DEFAULT_TEACHER, require_policy_files
 
     teacher = args.teacher or DEFAULT_TEACHER
     require_policy_files(DATASET_POLICY, teacher, None)
+    TaskParameterizedGMR.load(teacher)  # a file that is no teacher is refused before any folder is made
     scene = scene_options(args)
+    check_share(args.shard, args.motions, "motions")
     backend = backend_of(args)
     t0 = time.perf_counter()
     with lazy_progress("motions", "motion", args.json) as progress:

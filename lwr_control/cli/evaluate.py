@@ -4,7 +4,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from .common import (POLICY_CHOICES, add_push_style_option, add_scene_options, command_line, finite,
-                     lazy_progress, non_negative_float, object_names, positive_int, print_json, scene_options,
+                     lazy_progress, disturb_rate, object_names, positive_int, print_json, scene_options,
                      seed_int)
 from .scale_options import add_scale_options, backend_of
 
@@ -29,7 +29,7 @@ def add(sub) -> None:
     ev.add_argument("--region", choices=["inside", "outside", "all"],
                     help="where the starts are drawn: inside the region (default), in a ring around it, or both; "
                          "--task sort: always its own [sort] region")
-    ev.add_argument("--disturb-rate", type=non_negative_float, default=0.0, metavar="R",
+    ev.add_argument("--disturb-rate", type=disturb_rate, default=0.0, metavar="R",
                     help="pushes of the trash per second while the arm approaches it (0.5-3 s; each 3-6 cm in a "
                          "random direction, drawn from the seed); --task sort: pushes of the objects per second "
                          "while the arm works (teleport; docs/sorting.md); default 0: none")
@@ -58,9 +58,13 @@ def add(sub) -> None:
     ev.add_argument("--json", action="store_true", help="print one JSON object")
 
 
+PLOT_FORMATS = (".png", ".pdf", ".svg")  # what --plot writes (by its name's ending)
+
+
 def run(args) -> int:
     from ..episode import DEFAULT_TEACHER
     from ..tools.evaluation import evaluate
+    from ..tools.shards import check_share
 
     if args.task == "sort":
         from .sort import eval_sort_command
@@ -74,8 +78,11 @@ def run(args) -> int:
     if args.plot is not None and (args.plot.exists() or not args.plot.parent.is_dir()):
         raise ValueError(f"--plot {args.plot}: " + ("exists; give a new name" if args.plot.exists()
                                                      else "its folder does not exist"))
+    if args.plot is not None and args.plot.suffix.lower() not in PLOT_FORMATS:
+        raise ValueError(f"--plot {args.plot}: give a name ending in {', '.join(PLOT_FORMATS)}")
     if args.resume and args.out is None:
         raise ValueError("--resume needs --out DIR, the folder of the evaluation to continue")
+    check_share(args.shard, args.episodes)
     backend = backend_of(args)
     # the bar is made on the first episode, after the folder was checked, so an error stays one line
     with lazy_progress(f"eval {args.policy}", "episode", args.json) as progress:

@@ -71,7 +71,8 @@ def run_sort_command(args) -> int:
     stack = Stack(config)
     try:
         names = check_objects(config.sort, args.objects)
-        names, starts, _ = check_inputs(stack, names, _starts(args, config.sort, names), args.disturb)
+        names, starts, _ = check_inputs(stack, names, _starts(args, config.sort, names), args.disturb,
+                                        "--trash-xy" if args.trash_xy else "--trash-rel")
         episode_config = sort_config(config, len(names))
         check_event_times(episode_config, args.disturb, args.fault)
         scenery = scenery_from_args(args, config.scene, args.seed)
@@ -108,6 +109,7 @@ def eval_sort_command(args) -> int:
 
     from ..config import SweepConfig
     from ..sort.evaluation import evaluate_sort
+    from ..tools.shards import check_share
     from .scale_options import backend_of
 
     policy = args.policy or "cnn"
@@ -116,6 +118,7 @@ def eval_sort_command(args) -> int:
              "--teacher": args.teacher, "--plot": args.plot})
     if args.resume and args.out is None:
         raise ValueError("--resume needs --out DIR, the folder of the evaluation to continue")
+    check_share(args.shard, args.episodes)
     backend, scene = backend_of(args), scene_options(args)
     config = SweepConfig(video=False)
     pool = args.objects or list(config.sort.members)

@@ -33,6 +33,7 @@ from ..world.trash import OBJECTS
 BLADE_HALF = 0.08  # m: half the blade's length along y (urdf/lwr4plus_sweeper.urdf: 0.16 m)
 # m the blade's bottom must clear the tallest trash object by on a lifted approach
 LIFT_CLEARANCE = 0.01
+MAX_EPISODE_S = 3600.0  # s: a sort episode of max_objects objects ends within an hour, as `lwr run --duration`
 
 
 def _finite(value) -> bool:
@@ -125,6 +126,9 @@ class SortConfig:
                 raise ValueError(f"config field 'sort.{f.name}' must be a positive number, got {getattr(self, f.name)!r}")
         if isinstance(self.max_objects, bool) or not isinstance(self.max_objects, int) or not 2 <= self.max_objects <= 4:
             raise ValueError(f"config field 'sort.max_objects' must be an integer in 2..4, got {self.max_objects!r}")
+        if self.time_per_object * self.max_objects > MAX_EPISODE_S:
+            raise ValueError(f"config field 'sort.time_per_object' ({self.time_per_object:g} s) times "
+                             f"'sort.max_objects' ({self.max_objects}) exceeds an episode's {MAX_EPISODE_S:g} s")
         tallest = max(2 * spec.half_height for spec in OBJECTS.values())
         if not tallest + LIFT_CLEARANCE <= self.approach_lift <= 0.12:
             raise ValueError(f"config field 'sort.approach_lift' must lie in [{tallest + LIFT_CLEARANCE:g}, 0.12] m: "

@@ -125,12 +125,13 @@ def sort_config(config: SweepConfig, n_objects: int) -> SweepConfig:
     return replace(config, duration=n_objects * config.sort.time_per_object)
 
 
-def check_inputs(stack: Stack, names, starts, disturbances=()) -> tuple[tuple, np.ndarray, SortPushes]:
-    """The objects, their starts and the pushes, checked (a ValueError names what is wrong), and
-    every collection point and the start region within the arm's reach."""
+def check_inputs(stack: Stack, names, starts, disturbances=(), option: str = "--trash-rel"
+                 ) -> tuple[tuple, np.ndarray, SortPushes]:
+    """The objects, their starts (given by `option`) and the pushes, checked (a ValueError names what
+    is wrong), and every collection point and the start region within the arm's reach."""
     sort = stack.config.sort
     names = check_objects(sort, names)
-    starts = check_starts(sort, stack.layout, names, starts)
+    starts = check_starts(sort, stack.layout, names, starts, option)
     check_reach(stack.ik, stack.layout, sort)
     return names, starts, SortPushes(disturbances, names, stack.config.control_dt)
 

@@ -35,3 +35,11 @@ def parse_shard(text: str) -> Shard:
     if not slash or count < 1 or not 0 <= index < count:
         raise ValueError(f"{text!r}: I/N needs N >= 1 and I in 0..N-1")
     return Shard(index, count)
+
+
+def check_share(shard: Shard, total: int, what: str = "episodes") -> None:
+    """A ValueError when `shard` holds none of a run's `total` episodes (or motions): an empty share
+    is a mistake in the command, not a run."""
+    if shard.index >= total:
+        raise ValueError(f"--shard {shard}: holds none of the {total} {what} (share I holds those whose index "
+                         "modulo N is I)")

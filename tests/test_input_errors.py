@@ -56,6 +56,10 @@ def error_line(capsys, *argv) -> str:
     (["train", "--data", "x", "--out", "y", "--device", "toaster"], "argument --device"),
     (["score", "--data", "x", "--frame-stride", "0"], "argument --frame-stride"),
     (["perceive", "--seed", ""], "argument --seed"),
+    (["train", "--data", "x", "--out", "y", "--input-size", "100000"], "argument --input-size"),
+    (["sort-detector", "data", "--out", "x.npz", "--input-size", "3"], "argument --input-size"),
+    (["sort-detector", "data", "--out", "x.txt"], "--out x.txt: give a name ending in .npz"),
+    (["sort-detector", "train", "--data", "x.npz", "--out", "y"], "--out y: give a name ending in .npz"),
 ])
 def test_a_bad_option_value_is_one_line_naming_the_option(capsys, argv, named):
     assert named in error_line(capsys, *argv)
@@ -135,6 +139,20 @@ def test_an_empty_shard_a_flood_of_pushes_and_a_push_off_the_table_are_refused(t
     assert f"teacher file {junk}" in error_line(capsys, "dataset", "generate", "--out", str(out / "sub"),
                                                 "--motions", "1", "--teacher", str(junk))
     assert not out.exists()
+
+
+def test_a_checkpoint_cut_short_or_of_something_else_is_named(tmp_path):
+    from perception.training.checkpoints import read_checkpoint
+
+    garbage, cut, other = tmp_path / "g.pt", tmp_path / "c.pt", tmp_path / "o.pt"
+    garbage.write_bytes(b"garbage" * 10)
+    torch.save({"weights": torch.zeros(100)}, other)
+    cut.write_bytes(other.read_bytes()[:200])
+    for path, message in ((garbage, "not a readable checkpoint"), (cut, "not a readable checkpoint"),
+                          (other, "not a checkpoint of this training")):
+        with pytest.raises(ValueError, match=message) as info:
+            read_checkpoint(path)
+        assert str(info.value).startswith(str(path))
 
 
 def test_a_bad_teacher_file_is_named(tmp_path, capsys):

@@ -80,6 +80,7 @@ def _number(minimum: float | None = None, above: float | None = None, maximum: f
 positive_int, non_negative_int = _integer(1), _integer(0)
 seed_int = _integer(0, 2**32 - 1)  # the range numpy's and scikit-learn's seeds share
 crf_int = _integer(0, 51)  # libx264's constant rate factor
+view_size = _integer(8, 480)  # pixels a side of a network's view: the detector's maps need 8, the frame's square has 480
 finite_float, non_negative_float, positive_float = _number(), _number(minimum=0.0), _number(above=0.0)
 duration_s = _number(above=0.0, maximum=MAX_DURATION_S)
 MAX_DISTURB_RATE = 10.0  # pushes per second: past it a person does nothing but push

@@ -9,7 +9,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from .common import (add_scene_options, positive_float, positive_int, print_json, progress_bar, scene_options,
-                     seed_int)
+                     seed_int, view_size)
 
 
 def add(sub) -> None:
@@ -26,7 +26,8 @@ def add(sub) -> None:
                                                                           "for validation)")
     data.add_argument("--seed", type=seed_int, default=0, help="seed of the objects, starts and pushes")
     data.add_argument("--every", type=positive_int, default=3, help="keep every N-th camera frame")
-    data.add_argument("--input-size", type=positive_int, default=96, help="the network's input, pixels a side")
+    data.add_argument("--input-size", type=view_size, default=96, help="the network's input, pixels a side "
+                                                                        "(8 to 480, the frame's square)")
     data.add_argument("--workers", type=positive_int, default=2, help="processes")
     add_scene_options(data, allow_random=True)
     data.add_argument("--overwrite", action="store_true", help="replace an existing --out")
@@ -52,6 +53,8 @@ def run(args) -> int:
     from perception.outputs import prepare_file
 
     t0 = time.perf_counter()
+    if args.out.suffix != ".npz":
+        raise ValueError(f"--out {args.out}: give a name ending in .npz (the file numpy writes)")
     prepare_file(args.out, args.overwrite)
     report = _data(args) if args.detector_command == "data" else _train(args)
     report["wall_time_s"] = time.perf_counter() - t0

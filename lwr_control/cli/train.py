@@ -5,7 +5,7 @@ import json
 from pathlib import Path
 
 from .common import (non_negative_float, non_negative_int, positive_float, positive_int, print_json, seed_int,
-                     torch_device)
+                     torch_device, view_size)
 
 
 def add(sub) -> None:
@@ -28,7 +28,7 @@ def add(sub) -> None:
     tr.add_argument("--stages", help="comma-separated stages to run (default: all of the model's: cnn "
                                      "fc,conv,end_to_end; convrnn position,fc,end_to_end)")
     tr.add_argument("--position-epochs", type=non_negative_int, help="convrnn: override the position step's epochs")
-    for flag, kind in (("--input-size", positive_int), ("--batch-size", positive_int),
+    for flag, kind in (("--input-size", view_size), ("--batch-size", positive_int),
                        ("--fc-epochs", non_negative_int), ("--fc-lr-every", positive_int),
                        ("--conv-epochs", non_negative_int),
                        ("--end-to-end-epochs", non_negative_int), ("--frame-stride", positive_int),

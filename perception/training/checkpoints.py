@@ -2,6 +2,7 @@
 history, written every epoch; what resumes it, and what passes its weights on when it is not run."""
 from __future__ import annotations
 
+import pickle
 from collections.abc import Callable
 from pathlib import Path
 
@@ -17,6 +18,19 @@ def checkpoint_path(out_dir: Path, stage: str) -> Path:
     return out_dir / CHECKPOINTS / f"{stage}.pt"
 
 
+def read_checkpoint(ckpt_path: Path) -> dict:
+    """A checkpoint file's contents; a ValueError naming the file when it is not one (cut short, or
+    something else under its name)."""
+    try:
+        ckpt = torch.load(ckpt_path, map_location="cpu", weights_only=True)
+    except (RuntimeError, EOFError, OSError, ValueError, pickle.UnpicklingError) as exc:
+        raise ValueError(f"{ckpt_path}: not a readable checkpoint ({type(exc).__name__}); remove it to "
+                         "start this stage afresh") from None
+    if not isinstance(ckpt, dict) or not {"config", "parent", "history", "epoch"} <= set(ckpt):
+        raise ValueError(f"{ckpt_path}: not a checkpoint of this training; remove it to start this stage afresh")
+    return ckpt
+
+
 def resume_stage(ckpt_path: Path, identity: dict, parent, modules: dict[str, nn.Module], optimizer,
                  generator: torch.Generator, seed: int, stage: str,
                  log: Callable[[str], None]) -> tuple[list[dict], int]:
@@ -25,7 +39,7 @@ def resume_stage(ckpt_path: Path, identity: dict, parent, modules: dict[str, nn.
     settings is an error; one whose earlier stage has changed since (`parent`) restarts the stage."""
     generator.manual_seed(seed)
     if ckpt_path.is_file():
-        ckpt = torch.load(ckpt_path, map_location="cpu", weights_only=True)
+        ckpt = read_checkpoint(ckpt_path)
         if ckpt["config"] != identity:
             raise ValueError(f"{ckpt_path}: written with other settings ({ckpt['config']}); "
                              "use another output folder or remove it")
@@ -55,7 +69,7 @@ def save_checkpoint(ckpt_path: Path, stage: str, epoch: int, modules: dict[str, 
 
 def pass_on(ckpt_path: Path, modules: dict[str, nn.Module]) -> list[dict]:
     """Load a finished checkpoint's weights into `modules` (a stage not run this call); its history."""
-    ckpt = torch.load(ckpt_path, map_location="cpu", weights_only=True)
+    ckpt = read_checkpoint(ckpt_path)
     for key, module in modules.items():
         module.load_state_dict(ckpt[key])
     return ckpt["history"]

@@ -59,6 +59,8 @@ def error_line(capsys, *argv) -> str:
     (["train", "--data", "x", "--out", "y", "--input-size", "100000"], "argument --input-size"),
     (["sort-detector", "data", "--out", "x.npz", "--input-size", "3"], "argument --input-size"),
     (["sort-detector", "data", "--out", "x.txt"], "--out x.txt: give a name ending in .npz"),
+    (["run", "--policy", "teacher", "--weights", "w.npz"], "--weights names the network of --policy cnn or convrnn"),
+    (["eval", "--policy", "straight", "--weights", "w.npz"], "--policy straight takes none"),
     (["sort-detector", "train", "--data", "x.npz", "--out", "y"], "--out y: give a name ending in .npz"),
 ])
 def test_a_bad_option_value_is_one_line_naming_the_option(capsys, argv, named):

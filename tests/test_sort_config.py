@@ -180,7 +180,7 @@ def _main(argv, capsys):
     (["run", "--task", "sort", "--objects", "paper_ball,sponge", "--weights", "none.npz"],
      "detector weights not found: none.npz"),
     (["run", "--task", "sort", "--objects", "paper_ball,sponge", "--policy", "teacher", "--weights", "w.npz"],
-     "--weights names the object detector of --policy cnn"),
+     "--weights names the network of --policy cnn; --policy teacher takes none"),
     (["run", "--task", "sort", "--objects", "paper_ball,banana"], "unknown object 'banana'"),
     (["run", "--task", "sort", "--objects", "paper_ball,cardboard,marker,sponge,bottle_cap"], "fit on the table"),
     (["run", "--task", "sort", "--objects", "paper_ball,sponge", "--trash-rel", "0.5", "0.5", "--trash-rel", "0.5",

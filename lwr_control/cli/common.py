@@ -87,6 +87,13 @@ MAX_DISTURB_RATE = 10.0  # pushes per second: past it a person does nothing but 
 disturb_rate = _number(minimum=0.0, maximum=MAX_DISTURB_RATE)
 
 
+def check_weights(policy: str, weights, networks=("cnn", "convrnn")) -> None:
+    """--weights only with a policy of a network (`networks`): another policy would ignore it unread."""
+    if weights is not None and policy not in networks:
+        raise ValueError(f"--weights names the network of --policy {' or '.join(networks)}; --policy {policy} "
+                         "takes none")
+
+
 def parsed_by(parse):
     """An option type from a parser that raises ValueError (its message becomes argparse's)."""
     def option(text: str):

@@ -3,7 +3,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from .common import (POLICY_CHOICES, add_push_style_option, add_scene_options, command_line, finite,
+from .common import (POLICY_CHOICES, add_push_style_option, add_scene_options, check_weights, command_line, finite,
                      lazy_progress, disturb_rate, object_names, positive_int, print_json, scene_options,
                      seed_int)
 from .scale_options import add_scale_options, backend_of
@@ -73,6 +73,7 @@ def run(args) -> int:
     if args.objects_per_episode is not None:
         raise ValueError("--objects-per-episode is for --task sort; --task sweep has one object per episode")
     args.policy = args.policy or "teacher"
+    check_weights(args.policy, args.weights)
     objects, args.region = args.objects or ["marker"], args.region or "inside"
     scene = scene_options(args)
     if args.plot is not None and (args.plot.exists() or not args.plot.parent.is_dir()):

@@ -14,7 +14,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .common import command_line, lazy_progress, print_json, progress_bar, scene_options, scenery_from_args
+from .common import check_weights, command_line, lazy_progress, print_json, progress_bar, scene_options, scenery_from_args
 
 NOT_YET = "is not there yet for --task sort"
 
@@ -24,11 +24,6 @@ def _refuse(given: dict) -> None:
     for option, value in given.items():
         if value:
             raise ValueError(f"{option} {NOT_YET}")
-
-
-def _check_weights(policy: str, weights) -> None:
-    if weights is not None and policy != "cnn":
-        raise ValueError(f"--weights names the object detector of --policy cnn; --policy {policy} takes none")
 
 
 def _starts(args, sort, names) -> np.ndarray:
@@ -59,7 +54,7 @@ def run_sort_command(args) -> int:
 
     policy = args.policy or "cnn"
     check_sort_policy(policy)
-    _check_weights(policy, args.weights)
+    check_weights(policy, args.weights, ("cnn",))
     _refuse({"--object": args.object, "--teacher": args.teacher,
              "--duration (the [sort] table's time_per_object sets it)": args.duration is not None,
              "--push-style hand": args.push_style == "hand", "--rerun": args.rerun,
@@ -113,7 +108,7 @@ def eval_sort_command(args) -> int:
     from .scale_options import backend_of
 
     policy = args.policy or "cnn"
-    _check_weights(policy, args.weights)
+    check_weights(policy, args.weights, ("cnn",))
     _refuse({"--region": args.region, "--push-style hand": args.push_style == "hand",
              "--teacher": args.teacher, "--plot": args.plot})
     if args.resume and args.out is None:

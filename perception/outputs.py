@@ -115,12 +115,18 @@ def _a(noun: str) -> str:
     return ("an " if noun[:1] in "aeiou" else "a ") + noun
 
 
+# the file each command leaves in its --out, naming the command a folder belongs to
+OTHER_COMMANDS = {"run.json": "lwr eval", "dataset.json": "lwr dataset generate",
+                  "training.json": "lwr train", "log.csv": "lwr run", "gallery.json": "lwr gallery make"}
+
+
 def prepare_folder(folder, owned: Sequence[str], overwrite: bool, what: str, manifest: str | None = None,
                    settings: dict | None = None) -> bool:
     """Make `folder` ready for a command's output before its work; True if it continues an earlier one.
 
     `owned`: name patterns of everything the command writes there, `manifest` among them when
-    given; `what` names the output in messages ("run", "dataset"). Without a manifest an earlier
+    given; `what` names the output in messages ("run", "dataset"). A folder holding another
+    command's output (OTHER_COMMANDS) is refused, with `overwrite` too. Without a manifest an earlier
     output is refused; with one (and its `settings`, JSON-serialisable) it is continued if they
     are equal and refused with the differing fields named otherwise. `overwrite` removes the
     earlier output instead. ValueError (one line) for a refusal or a folder that cannot be used.
@@ -128,6 +134,9 @@ def prepare_folder(folder, owned: Sequence[str], overwrite: bool, what: str, man
     folder = Path(folder)
     if folder.exists() and not folder.is_dir():
         raise ValueError(f"--out {folder} is a file, not a folder")
+    for name, command in OTHER_COMMANDS.items():  # never mixed with, nor removed for, another command's output
+        if (folder / name).is_file() and not any(fnmatch(name, pattern) for pattern in owned):
+            raise ValueError(f"--out {folder} holds the output of {command} ({name}); give another folder")
     _make_folder(folder, folder)
     found = _owned(folder, owned)
     settings = None if settings is None else json.loads(json.dumps(settings))   # as the manifest reads back

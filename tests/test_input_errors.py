@@ -143,6 +143,24 @@ def test_an_empty_shard_a_flood_of_pushes_and_a_push_off_the_table_are_refused(t
     assert not out.exists()
 
 
+def test_a_folder_of_another_command_is_never_written_into(tmp_path, capsys):
+    from perception.outputs import prepare_folder
+
+    for marker, command in (("dataset.json", "lwr dataset generate"), ("run.json", "lwr eval"),
+                            ("training.json", "lwr train"), ("log.csv", "lwr run")):
+        folder = tmp_path / marker.replace(".", "_")
+        folder.mkdir()
+        (folder / marker).write_text("{}")
+        for overwrite in (False, True):
+            with pytest.raises(ValueError, match=f"holds the output of {command}"):
+                prepare_folder(folder, ["*.png"], overwrite, "score")
+        assert [p.name for p in folder.iterdir()] == [marker]
+    line = error_line(capsys, "run", "--policy", "straight", "--no-video", "--skip-camera-check",
+                      "--out", str(tmp_path / "dataset_json"))
+    assert "holds the output of lwr dataset generate" in line
+    assert [p.name for p in (tmp_path / "dataset_json").iterdir()] == ["dataset.json"]
+
+
 def test_a_checkpoint_cut_short_or_of_something_else_is_named(tmp_path):
     from perception.training.checkpoints import read_checkpoint
 

@@ -16,12 +16,9 @@ import json
 import os
 from pathlib import Path
 
-from perception.outputs import HINT, finite, prepare_folder, write_json
+from perception.outputs import HINT, OTHER_COMMANDS, finite, prepare_folder, write_json
 
 EPISODES = "episodes.jsonl"
-# the manifest each command writes into its --out, for naming the command of a folder
-OTHER_COMMANDS = {"run.json": "lwr eval", "dataset.json": "lwr dataset generate",
-                  "training.json": "lwr train", "log.csv": "lwr run", "gallery.json": "lwr gallery make"}
 
 
 def read_records(path: str | Path) -> dict[int, dict]:

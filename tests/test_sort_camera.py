@@ -11,7 +11,7 @@ from lwr_control.config import SweepConfig
 from lwr_control.episode.recorder import draw_marks
 from lwr_control.sort.camera_policy import LOST
 from lwr_control.sort.config import pan_layout
-from lwr_control.sort.detector_data import detector_frames
+from lwr_control.sort.detector_data import UPSIDE_DOWN, draw_upside_down, detector_frames
 from lwr_control.sort.runner import sort_policy
 from lwr_control.world.scenery import SceneOptions
 from lwr_control.world.sort_world import SortWorld
@@ -108,6 +108,43 @@ def test_detector_frames_are_drawn_in_the_scene_asked_for():
     assert np.abs(drawn["positions"] - default["positions"]).max() > 0
     with pytest.raises(ValueError, match="--distractors is not there yet"):
         detector_frames(1, 0, scene=SceneOptions(distractors=1))
+
+
+def test_an_object_turned_over_lies_upside_down_where_it_was(scene):
+    config, world = scene
+    world.reset_objects(np.zeros(7), STARTS)
+    before = world.object_positions()
+    world.turn_over(2)
+    after = world.object_positions()
+    assert np.allclose(after, before, atol=1e-3)
+    up = world._data.xmat[world._slots[2][2]].reshape(3, 3)[:, 2]  # the sponge's own z axis, in the world
+    assert up[2] == pytest.approx(-1.0)
+    world.reset_objects(np.zeros(7), STARTS)  # as the module's other tests found it
+    assert world._data.xmat[world._slots[2][2]].reshape(3, 3)[2, 2] == pytest.approx(1.0)
+
+
+def test_the_detector_sees_a_sponge_turned_over(scene):
+    """A knock turns the sponge yellow side up: the shipped detector was trained on some upside down."""
+    config, world = scene
+    world.reset_objects(np.zeros(7), STARTS)
+    world.turn_over(2)
+    try:
+        policy = sort_policy("cnn", config, config.scene)
+        policy.perceive(world.render(crop=policy.crop))
+        seen = {policy.kinds[key]: xy for key, xy, *_ in policy.objects_on_table(world)}
+        assert set(seen) == set(NAMES)
+        assert np.hypot(*(np.array(seen["sponge"]) - STARTS[2])) < 0.015
+    finally:
+        world.reset_objects(np.zeros(7), STARTS)  # as the module's other tests found it
+
+
+def test_some_objects_start_upside_down_drawn_from_the_seed_alone():
+    draws = [draw_upside_down(0, index, 3) for index in range(400)]
+    assert draws == [draw_upside_down(0, index, 3) for index in range(400)]
+    share = sum(len(d) for d in draws) / (3 * len(draws))
+    assert abs(share - UPSIDE_DOWN) < 0.05
+    assert draws != [draw_upside_down(1, index, 3) for index in range(400)]
+    assert all(set(d) <= {0, 1, 2} for d in draws)
 
 
 def test_the_readme_example_sorts_every_object_by_camera(tmp_path, capsys, monkeypatch):

@@ -4,7 +4,7 @@ The frames are those the detector will see: the network's square of the camera f
 its own (world/camera.network_crop) and made the network's view (covered, resized), taken during
 sort episodes of the teacher at the true positions (the arm in view, objects pushed, carried along
 and lying in the pans), with a person's pushes (random_push.py) so that objects also lie where no
-start is drawn. Each kept frame is labelled, for every object kind of the configuration, with its
+start is drawn, and some objects upside down from the start (UPSIDE_DOWN). Each kept frame is labelled, for every object kind of the configuration, with its
 image position (the calibrated camera's projection of its centre, normalized as perception/coords.py)
 and whether it is in view (on the table or in a pan, inside the square): a kind not on the table
 is absent. The camera is not pipelined here, so a frame shows the state its labels are read from.
@@ -33,6 +33,21 @@ from .runner import check_sort_scene, run_sort
 
 DISTURB_RATE = 0.3  # pushes per second while the frames are taken: objects away from the drawn starts
 PER_EPISODE = (2, 3)  # 4 do not fit in the start region at min_spacing (episodes.py draw_starts)
+# the share of objects that start upside down: the blade's knocks turn objects over, and a detector
+# that had seen every sponge green side up missed one turned yellow side up, in plain view, so it
+# was left on the table or carried into the wrong pan (docs/model_card_sort_detector.md)
+UPSIDE_DOWN = 0.3
+
+
+class UpsideDown(Hook):
+    """Turns the objects `which` (indices) over as the episode begins."""
+
+    def __init__(self, which):
+        self.which = tuple(which)
+
+    def initialize_episode(self, episode: Episode) -> None:
+        for index in self.which:
+            episode.world.turn_over(index)
 
 
 class LabelledFrames(Hook):
@@ -69,12 +84,19 @@ class LabelledFrames(Hook):
 
 
 def _record(stack, job) -> dict:
-    index, names, starts, pushes, kinds, size, every, scenery = job
+    index, names, starts, pushes, upturned, kinds, size, every, scenery = job
     frames = LabelledFrames(kinds, size, every)
-    run_sort(stack, names, starts, policy="teacher", hooks=[frames], scenery=scenery,
+    run_sort(stack, names, starts, policy="teacher", hooks=[UpsideDown(upturned), frames], scenery=scenery,
              person=RandomPush(pushes, names, stack.config.sort.min_spacing, stack.config.control_dt))
     return {**frames.arrays(), "episode": np.full(len(frames.views), index, dtype=np.int32),
             "cover": frames.cover}
+
+
+def draw_upside_down(seed: int, index: int, n_objects: int) -> tuple[int, ...]:
+    """The objects of episode `index` that start upside down, each with chance UPSIDE_DOWN, from a
+    stream of its own ([seed, index, 2]: the pushes' is [seed, index, 1])."""
+    draws = np.random.default_rng([seed, index, 2]).uniform(size=n_objects)
+    return tuple(int(i) for i in np.nonzero(draws < UPSIDE_DOWN)[0])
 
 
 def detector_frames(episodes: int, seed: int, input_size: int = 96, every: int = 3, workers: int = 2,
@@ -91,8 +113,8 @@ def detector_frames(episodes: int, seed: int, input_size: int = 96, every: int =
     jobs = []
     for n in PER_EPISODE:
         drawn = draw_episodes(-(-episodes // len(PER_EPISODE)), seed * len(PER_EPISODE) + n, config.sort, kinds, n)
-        jobs += [(len(jobs) + i, names, starts, draw_sort_pushes(seed, len(jobs) + i, DISTURB_RATE, n))
-                 for i, (names, starts) in enumerate(drawn)]
+        jobs += [(len(jobs) + i, names, starts, draw_sort_pushes(seed, len(jobs) + i, DISTURB_RATE, n),
+                  draw_upside_down(seed, len(jobs) + i, n)) for i, (names, starts) in enumerate(drawn)]
     jobs = [(*job, kinds, input_size, every, scene.scenery(config.scene, seed, job[0])) for job in jobs[:episodes]]
     parts = {}
     for k, (position, result) in enumerate(stream_on_stacks(_record, jobs, config, workers), 1):

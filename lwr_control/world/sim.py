@@ -104,8 +104,9 @@ class SweepWorld:
         self._data.ctrl[:] = Arm.command(q0, np.zeros_like(q0))
         self.place_trash(trash_xy, trash_yaw)
 
-    def place_trash(self, xy, yaw: float = 0.0) -> None:
-        """Put the trash at rest at (x, y) with heading yaw (a person placing or moving it)."""
+    def place_trash(self, xy, yaw: float = 0.0, upside_down: bool = False) -> None:
+        """Put the trash at rest at (x, y) with heading yaw (a person placing or moving it), turned
+        over (half a turn about its own x axis) if `upside_down`."""
         x, y = (float(c) for c in np.asarray(xy, dtype=float).reshape(2))
         r = self.spec.footprint_radius()
         if not (np.isfinite(x) and np.isfinite(y)) or not self.layout.on_table(x, y, margin=r):
@@ -114,7 +115,8 @@ class SweepWorld:
                              f"(x in [{lo[0] + r:.3f}, {hi[0] - r:.3f}], y in [{lo[1] + r:.3f}, {hi[1] - r:.3f}])")
         a = self._trash_qpos
         self._data.qpos[a:a + 3] = (x, y, self.spec.half_height + 1e-4)
-        self._data.qpos[a + 3:a + 7] = (np.cos(yaw / 2), 0.0, 0.0, np.sin(yaw / 2))
+        c, s = np.cos(yaw / 2), np.sin(yaw / 2)
+        self._data.qpos[a + 3:a + 7] = (0.0, c, s, 0.0) if upside_down else (c, 0.0, 0.0, s)
         self._data.qvel[self._trash_dof:self._trash_dof + 6] = 0.0
         mujoco.mj_forward(self._model, self._data)
 

@@ -78,6 +78,11 @@ class SortWorld(SweepWorld):
             with self.selected(i):
                 self.place_trash(starts[i])
 
+    def turn_over(self, index: int) -> None:
+        """Object `index` upside down where it lies, at rest (as a knock of the blade turns a sponge)."""
+        with self.selected(index):
+            self.place_trash(self.trash_position()[:2], upside_down=True)
+
     def move_object(self, index: int, dx: float, dy: float) -> None:
         """Displace object `index` by (dx, dy), as a person's hand would."""
         with self.selected(index):

@@ -108,18 +108,13 @@ def run(args) -> int:
         return _run_convert(args)
     import time
 
-    from dmp import TaskParameterizedGMR
-
     from ..config import SweepConfig
     from ..tools.datasets import DATASET_POLICY, generate
-    from ..tools.shards import check_share
     from ..episode import DEFAULT_TEACHER, require_policy_files
 
     teacher = args.teacher or DEFAULT_TEACHER
     require_policy_files(DATASET_POLICY, teacher, None)
-    TaskParameterizedGMR.load(teacher)  # a file that is no teacher is refused before any folder is made
     scene = scene_options(args)
-    check_share(args.shard, args.motions, "motions")
     backend = backend_of(args)
     t0 = time.perf_counter()
     with lazy_progress("motions", "motion", args.json) as progress:

@@ -64,7 +64,6 @@ PLOT_FORMATS = (".png", ".pdf", ".svg")  # what --plot writes (by its name's end
 def run(args) -> int:
     from ..episode import DEFAULT_TEACHER
     from ..tools.evaluation import evaluate
-    from ..tools.shards import check_share
 
     if args.task == "sort":
         from .sort import eval_sort_command
@@ -83,7 +82,6 @@ def run(args) -> int:
         raise ValueError(f"--plot {args.plot}: give a name ending in {', '.join(PLOT_FORMATS)}")
     if args.resume and args.out is None:
         raise ValueError("--resume needs --out DIR, the folder of the evaluation to continue")
-    check_share(args.shard, args.episodes)
     backend = backend_of(args)
     # the bar is made on the first episode, after the folder was checked, so an error stays one line
     with lazy_progress(f"eval {args.policy}", "episode", args.json) as progress:

@@ -104,7 +104,6 @@ def eval_sort_command(args) -> int:
 
     from ..config import SweepConfig
     from ..sort.evaluation import evaluate_sort
-    from ..tools.shards import check_share
     from .scale_options import backend_of
 
     policy = args.policy or "cnn"
@@ -113,7 +112,6 @@ def eval_sort_command(args) -> int:
              "--teacher": args.teacher, "--plot": args.plot})
     if args.resume and args.out is None:
         raise ValueError("--resume needs --out DIR, the folder of the evaluation to continue")
-    check_share(args.shard, args.episodes)
     backend, scene = backend_of(args), scene_options(args)
     config = SweepConfig(video=False)
     pool = args.objects or list(config.sort.members)

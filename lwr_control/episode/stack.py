@@ -43,9 +43,12 @@ def default_weights(policy: str, object_name: str = MARKER) -> Path | None:
 
 
 def require_policy_files(policy: str, teacher_path, weights_path) -> None:
-    """Fail early, with the command that makes it, when a policy's file is missing."""
+    """Fail early, with the command that makes it, when a policy's file is missing; a teacher file
+    that holds no teacher is named too (it is read here, before any output is written)."""
     if policy == "teacher" and not Path(teacher_path).is_file():
         raise ValueError(f"teacher file not found: {teacher_path} (create it with 'lwr teach')")
+    if policy == "teacher":
+        TaskParameterizedGMR.load(teacher_path)
     if policy in ("cnn", "convrnn") and not Path(weights_path).is_file():
         model = " --model convrnn" if policy == "convrnn" else ""
         raise ValueError(f"weights file not found: {weights_path} (train one with 'lwr train{model}')")
@@ -115,7 +118,7 @@ class Stack:
 
     def teacher(self) -> TaskParameterizedGMR:
         if self._teacher is None:
-            require_policy_files("teacher", self.teacher_path, self.weights_path)
+            require_policy_files("teacher", self.teacher_path, self.weights_path)  # its message and hint
             self._teacher = TaskParameterizedGMR.load(self.teacher_path)
         return self._teacher
 

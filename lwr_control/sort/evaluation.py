@@ -32,7 +32,7 @@ from ..tools.jsonl_results import EPISODES, prepare_results, read_records, store
 from ..tools.kill_switch import maybe_kill
 from ..tools.parallel import WorkerLost
 from ..tools.run_settings import digest, episode_settings, scene_settings
-from ..tools.shards import WHOLE, Shard
+from ..tools.shards import WHOLE, Shard, check_share
 from ..world.scenery import SceneOptions
 from .episodes import draw_episodes
 from .random_push import RandomPush, draw_sort_pushes
@@ -95,6 +95,7 @@ def evaluate_sort(episodes: int, seed: int, pool, per_episode: int, policy: str 
     check_sort_policy(policy)
     if episodes < 1:
         raise ValueError(f"--episodes must be at least 1, got {episodes}")
+    check_share(shard, episodes)
     drawn = draw_episodes(episodes, seed, config.sort, pool, per_episode)
     if out is not None:
         prepare_results(out, OUTPUTS, RUN_MANIFEST, sort_eval_settings(policy, episodes, seed, pool, per_episode,

@@ -41,11 +41,11 @@ from ..world.scenery import SceneOptions, Scenery
 from ..world.trash import trash_spec
 from .backends import LOCAL, Backend
 from .evaluation import episode_pushes
-from .jsonl_results import EPISODES, RecordWriter, read_records, refuse_other_command
+from .jsonl_results import EPISODES, RecordWriter, read_records
 from .kill_switch import maybe_kill
 from .parallel import WorkerLost
 from .run_settings import digest, episode_settings, scene_settings
-from .shards import WHOLE, Shard
+from .shards import WHOLE, Shard, check_share
 
 DATASET_POLICY = "teacher"
 # everything a generation writes into its folder: the manifest, motions, unfinished motions
@@ -185,8 +185,7 @@ def generate(out: str | Path, motions: int, objects: str | Sequence[str], seed: 
     for name in objects:
         trash_spec(name)
     out = Path(out)
-    if out.is_dir():
-        refuse_other_command(out, MANIFEST)
+    check_share(shard, motions, "motions")
     prepare_folder(out, OUTPUTS, overwrite, "dataset", MANIFEST,
                    dataset_settings(motions, objects, seed, region, backgrounds, config, teacher_path, scene,
                                     disturb_rate, push_style))

@@ -26,7 +26,7 @@ from .jsonl_results import EPISODES, prepare_results, read_records, store_record
 from .kill_switch import maybe_kill
 from .parallel import WorkerLost
 from .run_settings import digest, episode_settings, scene_settings
-from .shards import WHOLE, Shard
+from .shards import WHOLE, Shard, check_share
 
 
 RUN_MANIFEST = "run.json"
@@ -156,6 +156,7 @@ def evaluate(policy: str, episodes: int, seed: int, objects: list[str], region: 
         raise ValueError(f"--episodes must be at least 1, got {episodes}")
     if policy not in POLICIES:
         raise ValueError(f"unknown policy {policy!r}; known: {', '.join(POLICIES)}")
+    check_share(shard, episodes)
     for name in objects:
         require_policy_files(policy, teacher_path, weights_path or default_weights(policy, name))
     specs = [s for s in draw_episodes(episodes, seed, objects, region, config.scene, disturb_rate, scene)

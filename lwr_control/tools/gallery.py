@@ -31,7 +31,6 @@ from perception.outputs import prepare_folder
 from ..world.scenery import draw_scenery
 from ..world.sim import SweepWorld
 from ..world.trash import OBJECTS, trash_spec
-from .jsonl_results import refuse_other_command
 
 PARTIAL = ".gallery.partial"
 LIGHTS = ("gallery", "scenes")
@@ -87,8 +86,6 @@ def make_gallery(out, objects: Sequence[str] = tuple(OBJECTS), per_object: int =
     if not objects or len(set(objects)) != len(objects) or per_object < 1:
         raise ValueError(f"gallery: give distinct objects and a positive count, got {objects} x {per_object}")
     out = Path(out)
-    if out.is_dir():
-        refuse_other_command(out, GALLERY_JSON)
     prepare_folder(out, [GALLERY_JSON, *OBJECTS], overwrite, "gallery")
     tmp = out / PARTIAL
     if tmp.exists():

@@ -8,7 +8,7 @@ recorded again) counts by its last line.
 
 The folder's manifest (`manifest`, e.g. run.json) records the settings first; continuing a folder
 is allowed only with the same settings, and a folder holding another command's output is refused
-by name (OTHER_COMMANDS).
+by name (perception/outputs.py prepare_folder).
 """
 from __future__ import annotations
 
@@ -16,7 +16,7 @@ import json
 import os
 from pathlib import Path
 
-from perception.outputs import HINT, OTHER_COMMANDS, finite, prepare_folder, write_json
+from perception.outputs import HINT, finite, prepare_folder, write_json
 
 EPISODES = "episodes.jsonl"
 
@@ -78,21 +78,11 @@ def store_records(stream, n: int, out: Path | None, record_of, records: dict, pr
             writer.close()
 
 
-def refuse_other_command(folder: Path, manifest: str) -> None:
-    """One line if `folder` holds the manifest of another command than the one writing `manifest`."""
-    for name, command in OTHER_COMMANDS.items():
-        if name != manifest and (folder / name).is_file():
-            raise ValueError(f"--out {folder} holds the output of {command} ({name}), not of "
-                             f"{OTHER_COMMANDS.get(manifest, manifest)}; give another folder")
-
-
 def prepare_results(folder: Path, owned, manifest: str, settings: dict, resume: bool, overwrite: bool,
                     what: str) -> None:
     """Make `folder` ready: with `resume`, continue an output of the same settings (or start one);
     else refuse an earlier output unless `overwrite` removes it. The manifest is written first."""
     folder = Path(folder)
-    if folder.is_dir():
-        refuse_other_command(folder, manifest)
     if resume:
         prepare_folder(folder, owned, False, what, manifest, settings)
         return

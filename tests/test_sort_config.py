@@ -9,8 +9,11 @@ from lwr_control.cli import main
 from lwr_control.config import SweepConfig
 from lwr_control.sort.config import DEFAULT_CLASSES, SortClass, SortConfig, pan_corners, pan_layout
 from lwr_control.sort.episodes import check_objects, check_starts, draw_episodes, draw_starts
-from lwr_control.sort.aside import _across, clearable, push_aside
-from lwr_control.sort.planner import OnTable, at_risk, next_object, touched
+from lwr_control.policies.demonstrator import via_point_to
+from lwr_control.sort import aside
+from lwr_control.sort.aside import GRIP, OFFSETS, _across, clearable, push_aside
+from lwr_control.sort.config import BLADE_HALF
+from lwr_control.sort.planner import BACK, CLEARANCE, OnTable, at_risk, next_object, touched
 from lwr_control.sort.task import SortTask, check_reach
 from lwr_control.world import Layout
 
@@ -132,13 +135,62 @@ def test_the_next_object_is_the_one_that_pushes_no_other_into_the_wrong_pan():
     assert next_object((0.45, 0.0), [], 0.09) is None
 
 
+def test_the_blade_sweeps_a_rectangle_from_just_behind_its_via_point_to_the_goal():
+    goal = (0.45, -0.36)
+    obj = OnTable(0, (0.50, 0.05), 0.03, goal)
+    via, _ = via_point_to(goal, obj.xy, 0.09)
+    back = (via - goal) / np.linalg.norm(via - goal)   # behind the blade at its via point
+    side = np.array([-back[1], back[0]])
+
+    def other(xy, radius=0.02):
+        return OnTable(1, tuple(xy), radius, (0.45, 0.36))
+
+    reach = 0.02 + CLEARANCE  # the other's footprint and the clearance
+    # behind the blade's back at V, within BLADE_HALF of V (a rounded corridor's): out of the way
+    assert touched(obj, [obj, other(via + (BACK + reach + 0.005) * back)], 0.09) == []
+    assert touched(obj, [obj, other(via + (BACK + reach - 0.005) * back)], 0.09) != []
+    # beside the push, along all its length: in the way up to BLADE_HALF + its footprint + CLEARANCE
+    for u in (0.0, 0.2, 0.4):
+        point = via - u * back
+        assert touched(obj, [obj, other(point + (BLADE_HALF + reach - 0.005) * side)], 0.09) != []
+        assert touched(obj, [obj, other(point - (BLADE_HALF + reach + 0.005) * side)], 0.09) == []
+
+
+def test_a_push_aside_may_meet_its_object_beside_the_blades_centre(monkeypatch):
+    # seed 2's episode 8 once its sponge was swept: a paper ball and a marker side by side at the
+    # start region's near edge; every push of one centred on it touches the other with the blade
+    task = SortTask(SortConfig(), Layout(), ["paper_ball", "marker"], [(0.424, 0.06), (0.443, -0.069)])
+    paper = OnTable(0, (0.424, 0.06), 0.022, tuple(task.goals["paper"][:2]))
+    marker = OnTable(1, (0.443, -0.069), 0.028, tuple(task.goals["rest"][:2]))
+    objects, rules = [paper, marker], (task.may_rest, task._reachable)
+    assert at_risk(paper, objects, 0.09)[0] == 1 and at_risk(marker, objects, 0.09)[0] == 1
+    index, pose, aim = push_aside(marker, objects, 0.09, *rules)
+    pushed = objects[index]
+    direction = np.array([math.cos(pose[2]), math.sin(pose[2])])
+    offset = np.asarray(aim) - pushed.xy
+    # the blade's centre passes beside the object's, across the push, by one of OFFSETS, the object's
+    # footprint still GRIP inside the blade's end; its end pose lies on that line
+    assert abs(offset @ direction) < 1e-9 and np.isclose(np.linalg.norm(offset), np.abs(OFFSETS)).any()
+    assert 0 < np.linalg.norm(offset) <= BLADE_HALF - pushed.radius - GRIP
+    along = np.asarray(pose[:2]) - aim
+    assert abs(along[0] * direction[1] - along[1] * direction[0]) < 1e-9
+    # that push touches no other object, and the table is then cleared by clean sweeps
+    assert touched(OnTable(index, aim, pushed.radius, pushed.goal_xy), objects, 0.09, pose[:2]) == []
+    spot = np.asarray(pose[:2]) - offset + (pushed.radius + 0.005) * direction
+    after = [OnTable(o.index, tuple(spot), o.radius, o.goal_xy) if o.index == index else o for o in objects]
+    assert clearable(after, 0.09, *rules)
+    # with the blade centred on its object only, no push parts them
+    monkeypatch.setattr(aside, "OFFSETS", (0.0,))
+    assert push_aside(marker, objects, 0.09, *rules) is None
+
+
 def test_two_objects_in_each_others_way_are_parted_by_a_push_aside():
     goal_paper, goal_rest = (0.45, -0.36), (0.45, 0.36)
     paper = OnTable(0, (0.56, 0.053), 0.022, goal_paper)
     rest = OnTable(1, (0.619, -0.062), 0.028, goal_rest)
     objects = [paper, rest]
     assert at_risk(paper, objects, 0.09)[0] == 1 and at_risk(rest, objects, 0.09)[0] == 1
-    index, (x, y, yaw) = push_aside(rest, objects, 0.09, lambda xy, r: True, lambda xy: True)
+    index, (x, y, yaw), _ = push_aside(rest, objects, 0.09, lambda xy, r: True, lambda xy: True)
     assert index == 0  # the blocker of the rest object's way, the paper ball, moves
     # where it comes to rest (ahead of the blade's end pose) it is out of the rest object's way
     moved = OnTable(0, (x + 0.027 * np.cos(yaw), y + 0.027 * np.sin(yaw)), 0.022, goal_paper)
@@ -158,12 +210,12 @@ def test_a_pair_that_no_push_across_can_part_is_parted_by_a_push_round_an_object
     assert not clearable(objects, 0.09, *rules) and not list(_across(paper, objects, 0.09, *rules))
     # one push round an object, of either, then clean sweeps clear it
     assert clearable(objects, 0.09, *rules, 1, {0, 1}) and not clearable(objects, 0.09, *rules, 1, set())
-    index, (x, y, yaw) = push_aside(paper, objects, 0.09, *rules)
+    index, (x, y, yaw), aim = push_aside(paper, objects, 0.09, *rules)
     spot = np.array([x, y]) + (objects[index].radius + 0.005) * np.array([np.cos(yaw), np.sin(yaw)])
     after = [OnTable(o.index, tuple(spot), o.radius, o.goal_xy) if o.index == index else o for o in objects]
     assert task.may_rest(spot, objects[index].radius) and clearable(after, 0.09, *rules)  # clean sweeps clear it
     # a push of objects whose time still fits one is preferred; where none fits, any object is pushed
-    assert push_aside(paper, objects, 0.09, *rules, within=set()) == (index, (x, y, yaw))
+    assert push_aside(paper, objects, 0.09, *rules, within=set()) == (index, (x, y, yaw), aim)
     assert push_aside(paper, objects, 0.09, lambda xy, r: False, rules[1]) is None  # no spot allowed
 
 

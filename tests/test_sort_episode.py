@@ -69,6 +69,15 @@ def test_the_oracle_sorts_three_objects_in_the_default_scene(tmp_path, capsys, m
     assert sum(not s["aside"] for s in out["sweeps"]) == 3 and all(t <= 12.0 for t in out["time_per_object_s"])
 
 
+def test_the_oracle_parts_a_pair_at_the_near_edge_by_a_push_beside_the_blades_centre(stack):
+    # no push centred on either object parts them (tests/test_sort_config.py): the marker is pushed
+    # aside with the blade's centre beside it, then both are swept into their pans
+    s = run_sort(stack, ["paper_ball", "marker"], [(0.424, 0.06), (0.443, -0.069)], policy="teacher")
+    assert s["sweeps"][0]["object"] == "marker" and s["sweeps"][0]["aside"]
+    assert all(o["outcome"] == "sorted" for o in s["objects"])
+    assert s["violations"] == 0 and s["stop_reason"] is None
+
+
 def test_a_stop_stops_the_whole_task(stack):
     s = run_sort(stack, ["paper_ball", "marker"], [(0.45, 0.0), (0.6, 0.03)], policy="teacher", faults=[Fault("stop-button", 2.0)])
     assert "stop button" in s["stop_reason"] and s["violations"] == 0

@@ -159,11 +159,12 @@ def test_a_sweep_is_planned_anew_when_its_object_moves_and_a_push_aside_is_not(s
 
 
 def test_a_push_aside_whose_object_a_person_moves_on_the_way_ends_without_a_stop(stack):
-    # the paper ball, between the sponge and the pan of the rest, is pushed aside first; moved 5.7 cm
-    # while the blade approaches it, its push planned anew for the same end pose turned the blade by
-    # 2.3 rad in the push's last 0.2 s: a workspace stop (an evaluation's episode, seed 2)
+    # an evaluation's episode (seed 2): the paper ball, between the sponge and the pan of the rest,
+    # was pushed aside first; moved 5.7 cm while the blade approached it, its push planned anew for
+    # the same end pose turned the blade by 2.3 rad in the push's last 0.2 s: a workspace stop. Since
+    # the swept corridor is a rectangle (planner.in_path) the sponge is pushed aside first; it is moved
     names, starts = ("marker", "sponge", "paper_ball"), [(0.6165, 0.0722), (0.4704, 0.0403), (0.5751, -0.0780)]
-    s = run_sort(stack, names, starts, policy="teacher", disturbances=[Disturbance(1.67, 0.057, 0.004, "paper_ball")])
-    assert s["sweeps"][0]["object"] == "paper_ball" and s["sweeps"][0]["aside"]
+    s = run_sort(stack, names, starts, policy="teacher", disturbances=[Disturbance(1.67, 0.057, 0.004, "sponge")])
+    assert s["sweeps"][0]["object"] == "sponge" and s["sweeps"][0]["aside"]
     assert s["stop_reason"] is None and s["violations"] == 0
     assert all(o["outcome"] == "sorted" for o in s["objects"])

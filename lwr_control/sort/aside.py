@@ -16,14 +16,19 @@ more push round an object and clean sweeps do, each push of an object whose time
 aside and its sweep (`within`: a second push aside of one object would take it past the task's
 time per object); else the same with any object; else the first push across a corridor, as
 before pushes round an object were tried. The push ends with the tool behind S, facing along the
-push, the object ahead of the blade.
+push, the object ahead of the blade. Where a push with the blade centred on the object would touch
+another object, the blade may pass beside the object's centre by one of OFFSETS (the object still
+GRIP inside the blade's end): among three objects close together, a centred push of one touches a
+neighbour with the blade's end where a push 2-4 cm off centre clears it.
 
 Why the pushes round an object: a sponge and a paper ball side by side along the pushes at the
 start region's far edge (x 0.58-0.59 m) cannot be parted across their corridors (along +x the
 spot lies beyond the blade's reach; along -x the push touches the other object, or ends by the
-base), while a push of the sponge off its line, 14 cm towards the base, parts them. Pairs at the
-near edge stay blocked: every push that parts them starts from a via point by the base, where the
-blade cannot reach down.
+base), while a push of the sponge off its line, 14 cm towards the base, parts them. Most pairs at
+the near edge stay blocked: every push centred on an object that parts them starts from a via point
+by the base, where the blade cannot reach down, or touches the other object; some are parted by a
+push beside the blade's centre (a paper ball and a marker 13 cm apart across the pushes, at
+x 0.42-0.44 m: tests/test_sort_config.py).
 """
 from __future__ import annotations
 
@@ -42,13 +47,16 @@ SHORTEST = 0.03      # m the tool travels past the object's centre at least (a p
 TURNS = (0.0, 0.5, -0.5, 1.0, -1.0)  # rad the push may slant from straight across the corridor
 SHIFTS = (0.06, 0.10, 0.14)          # m a push round an object moves it, the shortest first
 DIRECTIONS = 16                      # directions of a push round an object, evenly spaced
+OFFSETS = (0.0, 0.02, -0.02, 0.04, -0.04)  # m the blade's centre may pass beside the object's, centred first
+GRIP = 0.015  # m of the blade kept beyond the object's footprint on an offset push
 
 
 def push_aside(chosen: OnTable, on_table: list[OnTable], via_distance: float, allowed, reachable,
                within=None):
-    """(index, tool's end pose (x, y, yaw)) of the push aside to make before `chosen`'s sweep, by the
-    module's rule, or None where there is no candidate. `within`: the indices of the objects whose
-    time still fits a push aside (None: all); a push that needs no others is preferred."""
+    """(index, tool's end pose (x, y, yaw), aim) of the push aside to make before `chosen`'s sweep, by
+    the module's rule, or None where there is no candidate; aim: the (x, y) the blade's centre passes
+    through (the object's centre, or beside it by one of OFFSETS). `within`: the indices of the
+    objects whose time still fits a push aside (None: all); a push that needs no others is preferred."""
     everyone = {o.index for o in on_table}
     others = [o for o in on_table if o is not chosen]
     across = [m for obj in [chosen, *others] for m in _across(obj, on_table, via_distance, allowed, reachable)]
@@ -56,11 +64,14 @@ def push_aside(chosen: OnTable, on_table: list[OnTable], via_distance: float, al
     preferred = everyone if within is None else set(within) & everyone
     for movable in [preferred] + ([everyone] if preferred != everyone else []):
         for depth in (0, 1):
-            for index, pose, spot in moves:
+            for index, pose, spot, aim in moves:
                 if index in movable and clearable(_moved(on_table, index, spot), via_distance, allowed, reachable,
                                                   depth, movable - {index}):
-                    return index, pose
-    return across[0][:2] if across else None
+                    return index, pose, aim
+    if not across:
+        return None
+    index, pose, _, aim = across[0]
+    return index, pose, aim
 
 
 def clearable(on_table: list[OnTable], via_distance: float, allowed, reachable, depth: int = 0,
@@ -78,7 +89,7 @@ def clearable(on_table: list[OnTable], via_distance: float, allowed, reachable, 
         left = [o for o in left if o.index not in gone]
     return not left or depth > 0 and any(
         clearable(_moved(left, index, spot), via_distance, allowed, reachable, depth - 1, movable - {index})
-        for index, _, spot in _around(left, via_distance, allowed, reachable, movable))
+        for index, _, spot, _ in _around(left, via_distance, allowed, reachable, movable))
 
 
 def _moved(on_table: list[OnTable], index: int, spot) -> list[OnTable]:
@@ -87,7 +98,7 @@ def _moved(on_table: list[OnTable], index: int, spot) -> list[OnTable]:
 
 
 def _across(chosen: OnTable, on_table: list[OnTable], via_distance: float, allowed, reachable):
-    """(index, end pose, spot) of each push of a blocker of `chosen` across its corridor."""
+    """(index, end pose, spot, aim) of each push of a blocker of `chosen` across its corridor."""
     via, _ = via_point_to(chosen.goal_xy, chosen.xy, via_distance)
     along = np.asarray(chosen.goal_xy, dtype=float) - via
     along /= np.linalg.norm(along)
@@ -108,8 +119,8 @@ def _across(chosen: OnTable, on_table: list[OnTable], via_distance: float, allow
 
 
 def _around(on_table: list[OnTable], via_distance: float, allowed, reachable, movable) -> list:
-    """(index, end pose, spot) of each push of an object of index in `movable` by one of SHIFTS in
-    one of DIRECTIONS."""
+    """(index, end pose, spot, aim) of each push of an object of index in `movable` by one of SHIFTS
+    in one of DIRECTIONS."""
     angles = 2.0 * math.pi * np.arange(DIRECTIONS) / DIRECTIONS
     moves = (_aside_pose(obj, np.array([math.cos(a), math.sin(a)]), shift, on_table, via_distance, allowed,
                          reachable) for shift in SHIFTS for obj in on_table if obj.index in movable for a in angles)
@@ -117,15 +128,20 @@ def _around(on_table: list[OnTable], via_distance: float, allowed, reachable, mo
 
 
 def _aside_pose(obj: OnTable, direction: np.ndarray, shift: float, on_table, via_distance, allowed, reachable):
-    """(index, tool's end pose, spot) of the push of `obj` by `shift` along `direction`, if its spot
-    and way are clear."""
+    """(index, tool's end pose, spot, aim) of the push of `obj` by `shift` along `direction`, if its
+    spot and way are clear: centred on the object if that way is clear, else beside it by the first
+    of OFFSETS whose way is."""
     spot = np.asarray(obj.xy, dtype=float) + shift * direction
     others = [o for o in on_table if o.index != obj.index]
     if not allowed(spot, obj.radius) or any(np.hypot(*(spot - o.xy)) < obj.radius + o.radius + SPACING
                                             for o in others):
         return None
-    end = spot - (obj.radius + 0.005) * direction  # the blade's face behind the object's footprint
-    via, _ = via_point_to(end, obj.xy, via_distance)
-    if not reachable(via) or touched(obj, others, via_distance, tuple(end)):
-        return None
-    return obj.index, (float(end[0]), float(end[1]), math.atan2(direction[1], direction[0])), spot
+    normal = np.array([-direction[1], direction[0]])
+    for offset in (e for e in OFFSETS if abs(e) <= BLADE_HALF - obj.radius - GRIP):
+        aim = np.asarray(obj.xy, dtype=float) + offset * normal  # where the blade's centre passes
+        end = spot - (obj.radius + 0.005) * direction + offset * normal  # the blade's face behind the footprint
+        via, _ = via_point_to(end, aim, via_distance)
+        if reachable(via) and not touched(replace(obj, xy=tuple(aim)), others, via_distance, tuple(end)):
+            pose = (float(end[0]), float(end[1]), math.atan2(direction[1], direction[0]))
+            return obj.index, pose, spot, (float(aim[0]), float(aim[1]))
+    return None

@@ -3,9 +3,11 @@
 The rule: least risk of pushing another object into the wrong pan, then the shortest way. A sweep
 of object i pushes it from its via point V_i (behind it, seen from its class's goal G_i:
 policies/demonstrator.py) straight to G_i, so the blade (BLADE_HALF either side of its centre)
-sweeps a corridor along the segment V_i G_i. Another object on the table is at risk when its
-footprint reaches into that corridor (its centre within BLADE_HALF + its radius + CLEARANCE of
-the segment): it would be pushed along into i's pan, or knocked aside. That is a failure for an
+sweeps a corridor along the segment V_i G_i: a rectangle, from BACK behind V_i (where the blade
+comes down) to G_i. Another object on the table is at risk when its footprint, widened by
+CLEARANCE, reaches into that corridor: it would be pushed along into i's pan, or knocked aside.
+(A rounded corridor, every point within BLADE_HALF of the segment, also took objects behind the
+blade's back at V_i as at risk, up to BLADE_HALF behind it, and left pushes aside untried.) That is a failure for an
 object of another class, and merely a less certain push for one of the same class (it belongs
 in that pan). The approach to V_i is lifted over the objects (sort/task.py), so only the push
 corridor and the blade's descent at V_i (the corridor's end) count. So the next object is the
@@ -22,6 +24,7 @@ from ..policies.demonstrator import via_point_to
 from .config import BLADE_HALF
 
 CLEARANCE = 0.01  # m kept between the blade's corridor and another object's footprint
+BACK = 0.02       # m behind the via point the blade may touch: half its thickness and its descent's drift
 
 
 @dataclass(frozen=True)
@@ -34,20 +37,24 @@ class OnTable:
     goal_xy: tuple[float, float]
 
 
-def segment_distance(p, a, b) -> float:
-    """Distance of point p from the segment a-b."""
-    p, a, b = (np.asarray(v, dtype=float) for v in (p, a, b))
-    ab = b - a
-    u = 0.0 if not ab @ ab else float(np.clip((p - a) @ ab / (ab @ ab), 0.0, 1.0))
-    return float(np.linalg.norm(p - (a + u * ab)))
-
-
 def touched(obj: OnTable, others: list[OnTable], via_distance: float, goal_xy=None) -> list[OnTable]:
     """The `others` a push of `obj` from behind it to goal_xy (None: its pan's goal) would touch."""
     goal_xy = obj.goal_xy if goal_xy is None else goal_xy
     via, _ = via_point_to(goal_xy, obj.xy, via_distance)
-    return [o for o in others if o.index != obj.index
-            and segment_distance(o.xy, via, goal_xy) < BLADE_HALF + o.radius + CLEARANCE]
+    return [o for o in others if o.index != obj.index and in_path(o, via, goal_xy)]
+
+
+def in_path(obj: OnTable, via, goal_xy) -> bool:
+    """Whether obj's footprint reaches into the rectangle the blade sweeps from via to goal_xy: across
+    the push BLADE_HALF either side of the line, along it from BACK behind via to goal_xy (the blade
+    comes down at via), each widened by the footprint and CLEARANCE."""
+    via, goal = np.asarray(via, dtype=float), np.asarray(goal_xy, dtype=float)
+    length = float(np.linalg.norm(goal - via))
+    along = (goal - via) / length
+    d = np.asarray(obj.xy, dtype=float) - via
+    u, w = float(d @ along), float(d @ np.array([-along[1], along[0]]))
+    margin = obj.radius + CLEARANCE
+    return abs(w) < BLADE_HALF + margin and -(BACK + margin) < u < length + margin
 
 
 def at_risk(obj: OnTable, others: list[OnTable], via_distance: float) -> tuple[int, int]:

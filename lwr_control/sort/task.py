@@ -123,11 +123,11 @@ class SortTask(Task):
         key = next_object(start[:2], on_table, via, reachable)
         plan = None if key is None else self._plan(key, on_table, classes)
         if plan is None and self._may_look_again(policy, start):
-            plan = None, None, RETREAT_TIMING, np.array(self.sort.home)
+            plan = None, None, RETREAT_TIMING, np.array(self.sort.home), None
         if plan is None or t + SortTeacher.duration(plan[2]) > episode.config.duration + 1e-9:
             self.finished = True
             return
-        key, class_name, timing, goal = plan
+        key, class_name, timing, goal, aim = plan
         wrist = Wrist.of(episode.q_ik, episode.ik)
         if key is None:
             g = policy.begin_move(start, goal, t, timing, wrist.turns(start[2], goal[2], goal[2], timing.approach))
@@ -139,12 +139,12 @@ class SortTask(Task):
             self.predicted.setdefault(index, class_name)
         world.select(index)
         episode.seen_xy = np.array(next(o.xy for o in on_table if o.index == key))
-        push_yaw = via_point_to(goal[:2], episode.seen_xy, timing.via_distance)[1]
+        aim = np.asarray(aim, dtype=float)  # where the blade's centre passes: the object's, or beside it
+        push_yaw = via_point_to(goal[:2], aim, timing.via_distance)[1]
         turns = wrist.turns(start[2], push_yaw, goal[2], timing.approach)
         # a push aside is not planned anew when its object moves: its end pose is fixed, and the way
         # from the object's new place to it would turn the blade in the push's short last turn
-        g = policy.begin_sweep(start, key, episode.seen_xy, goal, t, timing, follow=class_name is not None,
-                               turns=turns)
+        g = policy.begin_sweep(start, key, aim, goal, t, timing, follow=class_name is not None, turns=turns)
         episode.dmp.reset(np.asarray(start, dtype=float), g)
         self.sweeps.append(Sweep(index, class_name, t, SortTeacher.duration(timing), timing, key))
 
@@ -156,16 +156,17 @@ class SortTask(Task):
         return policy.uses_camera and away and not retreated
 
     def _plan(self, key: int, on_table: list[OnTable], classes: dict):
-        """(object key, class or None, timing, goal pose) of the sweep of the chosen object, or of the
-        push aside that clears its way first (aside.py)."""
+        """(object key, class or None, timing, goal pose, aim) of the sweep of the chosen object, or of
+        the push aside that clears its way first (aside.py); aim: the (x, y) the blade's centre
+        passes through."""
         chosen = next(o for o in on_table if o.index == key)
         if at_risk(chosen, on_table, self.timing.via_distance)[0]:  # every way carries another class along
             aside = push_aside(chosen, on_table, self.timing.via_distance, self.may_rest, self._reachable,
                                self._within(on_table))
             if aside is not None:
-                return aside[0], None, ASIDE_TIMING, np.array(aside[1])
+                return aside[0], None, ASIDE_TIMING, np.array(aside[1]), aside[2]
         class_name = classes[key]
-        return key, class_name, self.timing, self.goals[class_name]
+        return key, class_name, self.timing, self.goals[class_name], chosen.xy
 
     def _within(self, on_table: list[OnTable]) -> set[int]:
         """The keys of the objects whose time so far, a push aside and a sweep fit in

@@ -42,13 +42,19 @@ def default_weights(policy: str, object_name: str = MARKER) -> Path | None:
     return {"convrnn": DEFAULT_CONVRNN_WEIGHTS}.get(policy)
 
 
+def load_teacher(teacher_path) -> TaskParameterizedGMR:
+    """The teacher of a file; one that is missing is named with the command that makes it, one that
+    holds no teacher by TaskParameterizedGMR.load."""
+    if not Path(teacher_path).is_file():
+        raise ValueError(f"teacher file not found: {teacher_path} (create it with 'lwr teach')")
+    return TaskParameterizedGMR.load(teacher_path)
+
+
 def require_policy_files(policy: str, teacher_path, weights_path) -> None:
     """Fail early, with the command that makes it, when a policy's file is missing; a teacher file
     that holds no teacher is named too (it is read here, before any output is written)."""
-    if policy == "teacher" and not Path(teacher_path).is_file():
-        raise ValueError(f"teacher file not found: {teacher_path} (create it with 'lwr teach')")
     if policy == "teacher":
-        TaskParameterizedGMR.load(teacher_path)
+        load_teacher(teacher_path)
     if policy in ("cnn", "convrnn") and not Path(weights_path).is_file():
         model = " --model convrnn" if policy == "convrnn" else ""
         raise ValueError(f"weights file not found: {weights_path} (train one with 'lwr train{model}')")
@@ -118,8 +124,7 @@ class Stack:
 
     def teacher(self) -> TaskParameterizedGMR:
         if self._teacher is None:
-            require_policy_files("teacher", self.teacher_path, self.weights_path)  # its message and hint
-            self._teacher = TaskParameterizedGMR.load(self.teacher_path)
+            self._teacher = load_teacher(self.teacher_path)
         return self._teacher
 
     def weights_for(self, policy: str, object_name: str = MARKER) -> Path:

@@ -4,10 +4,10 @@ The frames are those the detector will see: the network's square of the camera f
 its own (world/camera.network_crop) and made the network's view (covered, resized), taken during
 sort episodes of the teacher at the true positions (the arm in view, objects pushed, carried along
 and lying in the pans), with a person's pushes (random_push.py) so that objects also lie where no
-start is drawn, and some objects upside down from the start (UPSIDE_DOWN). Each kept frame is labelled, for every object kind of the configuration, with its
-image position (the calibrated camera's projection of its centre, normalized as perception/coords.py)
-and whether it is in view (on the table or in a pan, inside the square): a kind not on the table
-is absent. The camera is not pipelined here, so a frame shows the state its labels are read from.
+start is drawn, and some objects upside down from the start (UPSIDE_DOWN). Each kept frame is
+labelled, for every object kind of the configuration, with its image position (the calibrated
+camera's projection of its centre, normalized as perception/coords.py) and whether it is in view
+(on the table or in a pan, inside the square): a kind not on the table is absent. The camera is not pipelined here, so a frame shows the state its labels are read from.
 
 Episodes have 2 and 3 objects in turn, drawn from the seed (episodes.py), so the same seed gives
 the same frames.

@@ -7,9 +7,9 @@ sweeps a corridor along the segment V_i G_i: a rectangle, from BACK behind V_i (
 comes down) to G_i. Another object on the table is at risk when its footprint, widened by
 CLEARANCE, reaches into that corridor: it would be pushed along into i's pan, or knocked aside.
 (A rounded corridor, every point within BLADE_HALF of the segment, also took objects behind the
-blade's back at V_i as at risk, up to BLADE_HALF behind it, and left pushes aside untried.) That is a failure for an
-object of another class, and merely a less certain push for one of the same class (it belongs
-in that pan). The approach to V_i is lifted over the objects (sort/task.py), so only the push
+blade's back at V_i as at risk, up to BLADE_HALF behind it, and left pushes aside untried.) That
+is a failure for an object of another class, and merely a less certain push for one of the same
+class (it belongs in that pan). The approach to V_i is lifted over the objects (sort/task.py), so only the push
 corridor and the blade's descent at V_i (the corridor's end) count. So the next object is the
 one with the fewest objects of other classes at risk, then the fewest of its own class, then the
 one whose V_i lies nearest the tool (the shortest approach); ties go to the first in the order.

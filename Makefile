@@ -9,11 +9,11 @@ export MUJOCO_GL ?= egl
 
 $(STAMP): pyproject.toml setup.py
 	$(PYTHON) -m venv $(VENV)
-	$(BIN)/pip install --quiet --upgrade pip
+	$(BIN)/pip install --quiet --no-cache-dir --upgrade pip
 	# torch first, the tested release's CPU build: the package asks only for a range (torch>=2.4,<3),
 	# which on its own may resolve to a newer CUDA build of several GB
-	$(BIN)/pip install --quiet torch==2.13.0
-	$(BIN)/pip install --quiet -e '.[test]'
+	$(BIN)/pip install --quiet --no-cache-dir torch==2.13.0
+	$(BIN)/pip install --quiet --no-cache-dir -e '.[test]'
 	touch $(STAMP)
 
 sweep: $(STAMP)  ## the main job: one simulated sweep, outputs in runs/sweep/

@@ -59,6 +59,13 @@ class VideoWriter:
             self._sink = None
 
 
+def unreadable(path: str | Path, error: Exception) -> ValueError:
+    """One line for a video ffmpeg cannot read: the file and ffmpeg's last word on it (its whole log
+    would be a page of build flags)."""
+    lines = [line.strip() for line in str(error).splitlines() if line.strip() and "===" not in line]
+    return ValueError(f"{path}: not a video that can be read ({lines[-1] if lines else type(error).__name__})")
+
+
 def read_video(path: str | Path, shape: tuple[int, int, int]) -> Iterator[np.ndarray]:
     """The frames of `path` in order, each (H, W, 3) RGB uint8 of `shape`."""
     import imageio_ffmpeg
@@ -68,6 +75,8 @@ def read_video(path: str | Path, shape: tuple[int, int, int]) -> Iterator[np.nda
         next(frames)   # the stream's metadata
         for raw in frames:
             yield np.frombuffer(raw, dtype=np.uint8).reshape(shape).copy()
+    except (OSError, RuntimeError) as error:   # imageio_ffmpeg's, for a file or a frame it cannot decode
+        raise unreadable(path, error) from None
     finally:
         frames.close()
 

@@ -113,6 +113,17 @@ def test_a_compact_motion_that_does_not_match_its_rows_is_named(compact_set, tmp
         read_motion(tmp_path / "c" / "motion_02")
 
 
+@pytest.mark.parametrize("damage", [lambda b: bytes(200) + b[200:], lambda b: b"not a video"])
+def test_a_video_that_cannot_be_decoded_is_one_line_naming_it(compact_set, tmp_path, capsys, damage):
+    shutil.copytree(compact_set, tmp_path / "c")
+    video = tmp_path / "c" / "motion_01" / "frames.mkv"
+    video.write_bytes(damage(video.read_bytes()))
+    rc = cli.main(["dataset", "convert", str(tmp_path / "c"), str(tmp_path / "png"), "--format", "png"])
+    line = capsys.readouterr().err.strip().splitlines()[-1]
+    assert rc == 2 and f"{video}: not a video that can be read (" in line, line
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["c"]   # no partial output
+
+
 def test_convert_bad_inputs_are_one_line_and_write_nothing(png_set, tmp_path, capsys):
     out = tmp_path / "out"
     assert "--format" in error_line(capsys, "dataset", "convert", str(png_set), str(out))

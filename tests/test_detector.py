@@ -5,6 +5,7 @@ import numpy as np
 import pytest
 import torch
 
+from lwr_control import cli
 from lwr_control.world.camera import Camera
 from perception.detection import DetectorPredictor, load_detector
 from perception.detector import ObjectDetector
@@ -107,6 +108,30 @@ def test_bad_files_are_one_line_errors(tmp_path):
         read_detector_data(tmp_path / "junk.npz")
     with pytest.raises(ValueError, match="detector weights not found"):
         load_detector(tmp_path / "missing.npz")
+
+
+@pytest.mark.parametrize("edit, message", [
+    (lambda d: d["positions"].__setitem__((3, 1, 0), np.nan), r"frame 3: the position of blue is \[nan, "),
+    (lambda d: (d["present"].__setitem__((5, 0), True), d["positions"].__setitem__((5, 0), (1.5, 0.0))),
+     r"frame 5: the position of red is \[1.5, 0.0\], not a point in the view"),
+    (lambda d: d.__setitem__("kinds", np.array(["red", "red"])), r"'kinds' must be distinct object names"),
+    (lambda d: d.__setitem__("episode", d["episode"] + 0.5), r"'episode' must hold integers"),
+])
+def test_hand_edited_labels_that_cannot_be_learned_are_named(tmp_path, edit, message):
+    data = _squares(20, seed=2)
+    edit(data)
+    write_detector_data(tmp_path / "data.npz", data)
+    with pytest.raises(ValueError, match=message):
+        read_detector_data(tmp_path / "data.npz")
+
+
+def test_training_on_kinds_no_class_holds_is_refused_before_it_starts(tmp_path, capsys):
+    data = _squares(20, seed=2)   # kinds red and blue: no trash object
+    write_detector_data(tmp_path / "data.npz", data)
+    rc = cli.main(["sort-detector", "train", "--data", str(tmp_path / "data.npz"), "--out", str(tmp_path / "w.npz")])
+    err = capsys.readouterr().err.strip()
+    assert rc == 2 and "data.npz: its kinds red, blue are in no [sort] class" in err and len(err.splitlines()) == 1
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["data.npz"]
 
 
 def test_a_pixel_goes_back_to_the_table_point_it_shows():

@@ -45,6 +45,8 @@ def error_line(capsys, *argv) -> str:
     (["ik", "--target", "0", "0", "0", "0", "0", "-inf"], "argument --target"),
     (["teach", "--workers", "0"], "argument --workers"),
     (["teach", "--grid", "-2"], "argument --grid"),
+    (["teach", "--grid", "1"], "argument --grid: must be an integer >= 2"),
+    (["teach", "--components", "1000"], "argument --components: must be an integer in 1..100"),
     (["eval", "--workers", "0"], "argument --workers"),
     (["eval", "--episodes", "0"], "argument --episodes"),
     (["eval", "--disturb-rate", "-0.5"], "argument --disturb-rate"),

@@ -124,6 +124,17 @@ def test_bad_input_is_one_line_and_writes_nothing(exported, tmp_path, capsys):
     assert sorted(p.name for p in tmp_path.iterdir()) == ["empty"] and not any((tmp_path / "empty").iterdir())
 
 
+def test_an_undecodable_video_is_one_line_naming_it(exported, tmp_path, capsys):
+    root, _ = exported
+    shutil.copytree(root / "le", tmp_path / "le")
+    video = next((tmp_path / "le" / "videos").glob("observation.images.camera/*/*.mp4"))
+    video.write_bytes(bytes(400) + video.read_bytes()[400:])
+    assert cli.main(["dataset", "import", str(tmp_path / "le"), str(tmp_path / "out")]) == 2
+    line = capsys.readouterr().err.strip().splitlines()[-1]
+    assert f"{video}: not a video that can be read (" in line, line
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["le"]
+
+
 def test_videos_past_the_file_size_go_on_in_a_new_file(exported, tmp_path, monkeypatch):
     root, _ = exported
     monkeypatch.setattr(fmt, "VIDEO_FILE_MB", 0)   # every episode starts a new file

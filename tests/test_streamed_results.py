@@ -48,6 +48,27 @@ def test_a_cut_short_last_line_is_dropped_and_cut_from_the_file(tmp_path):
         read_records(path)
 
 
+def test_a_line_of_an_episode_past_the_run_is_refused_by_its_number(tmp_path):
+    path = tmp_path / "episodes.jsonl"
+    path.write_text('{"index": 2}\n{"index": 0}\n')
+    assert sorted(read_records(path, range(3))) == [0, 2]
+    for index, shown in (("3", "3"), ("-1", "-1"), ("1.5", "1.5"), ('"1"', "'1'")):
+        path.write_text('{"index": 2}\n{"index": %s}\n' % index)
+        with pytest.raises(ValueError, match=f"line 2: index {shown} is not an episode of this run"):
+            read_records(path, range(3))
+
+
+def test_a_resume_with_a_line_past_the_run_is_refused_and_runs_nothing(tmp_path):
+    out = tmp_path / "ev"
+    _eval(out, episodes=2)
+    with open(out / "episodes.jsonl", "a") as lines:
+        lines.write('{"index": 5, "seed": 4, "success": true}\n')
+    before = (out / "episodes.jsonl").read_text()
+    with pytest.raises(ValueError, match=r"episodes.jsonl: line 3: index 5 is not an episode of this run \(0 to 1\)"):
+        _eval(out, episodes=2, resume=True)
+    assert (out / "episodes.jsonl").read_text() == before
+
+
 def test_a_resumed_run_and_the_shards_give_the_records_of_the_whole_run(tmp_path, crashed_copy):
     whole = _eval(tmp_path / "whole")
     lines = (tmp_path / "whole" / "episodes.jsonl").read_text().splitlines()

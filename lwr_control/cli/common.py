@@ -80,6 +80,10 @@ def _number(minimum: float | None = None, above: float | None = None, maximum: f
 positive_int, non_negative_int = _integer(1), _integer(0)
 seed_int = _integer(0, 2**32 - 1)  # the range numpy's and scikit-learn's seeds share
 crf_int = _integer(0, 51)  # libx264's constant rate factor
+grid_sides = _integer(2)   # a grid spans the region from edge to edge: two starts a side at least
+# the teacher evaluates every component in each control tick, and EM gives each one a share of the
+# demonstrations' samples: past 100 both the tick and the data per component suffer
+gmm_components = _integer(1, 100)
 view_size = _integer(8, 480)  # pixels a side of a network's view: the detector's maps need 8, the frame's square has 480
 finite_float, non_negative_float, positive_float = _number(), _number(minimum=0.0), _number(above=0.0)
 duration_s = _number(above=0.0, maximum=MAX_DURATION_S)
@@ -233,7 +237,10 @@ def scenery_from_args(args, layout, seed: int = 0, index: int = 0):
 def progress_bar(total: int, desc: str, unit: str, quiet: bool, every: int = 1):
     from tqdm import tqdm
 
-    bar = tqdm(total=total, unit=unit, desc=desc, disable=quiet, leave=False, mininterval=0.5, file=sys.stderr)
+    # on a terminal the bar is wiped when done; in a log (no terminal to wipe it) its last state ends
+    # its line, so an error printed after it starts a line of its own
+    bar = tqdm(total=total, unit=unit, desc=desc, disable=quiet, leave=not sys.stderr.isatty(), mininterval=0.5,
+               file=sys.stderr)
 
     def progress(k, n):
         if k % every == 0 or k == n:

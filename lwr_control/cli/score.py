@@ -5,7 +5,7 @@ import sys
 from datetime import datetime
 from pathlib import Path
 
-from .common import command_line, positive_int, print_json, progress_bar
+from .common import command_line, lazy_progress, positive_int, print_json
 
 
 def add(sub) -> None:
@@ -32,19 +32,13 @@ def run(args) -> int:
     from perception.scoring import score
 
     out = args.out or Path("runs") / datetime.now().strftime("score-%Y%m%d-%H%M%S")
-    bar, progress = progress_bar(0, "motions", "motion", False)
     try:
-        def on_motion(k, n):
-            bar.total = n
-            progress(k, n)
-
-        result = score(args.data, args.weights, validation_only=args.validation_only,
-                       n_validation=args.n_validation, frame_stride=args.frame_stride, plots_dir=out,
-                       progress=on_motion, overwrite=args.overwrite)
+        with lazy_progress("motions", "motion", False) as progress:   # drawn once the dataset was read
+            result = score(args.data, args.weights, validation_only=args.validation_only,
+                           n_validation=args.n_validation, frame_stride=args.frame_stride, plots_dir=out,
+                           progress=progress, overwrite=args.overwrite)
     except DatasetError as exc:
         raise ValueError(str(exc)) from None
-    finally:
-        bar.close()
     result["command"] = command_line()
     print_json(result, indent=None if args.json else 2)
     print(f"plots in {out}/", file=sys.stderr)

@@ -88,7 +88,10 @@ def _data(args) -> dict:
 def _train(args) -> dict:
     from perception.training.detector import read_detector_data, train_detector, training_frames
 
+    from ..config import SweepConfig
+
     data = read_detector_data(args.data)
+    SweepConfig().sort.check_kinds(data["kinds"], f"{args.data}: its")  # before hours of training, not at the run
     # the bar counts batches: an epoch of the default data is minutes
     n_batches = -(-int(training_frames(data)) // args.batch)
     bar, step = progress_bar(args.epochs * n_batches, "train detector", "batch", args.json, every=10)

@@ -3,7 +3,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from .common import positive_int, print_json, progress_bar, seed_int
+from .common import gmm_components, grid_sides, positive_int, print_json, progress_bar, seed_int
 
 
 def add(sub) -> None:
@@ -12,9 +12,9 @@ def add(sub) -> None:
                                        "and fit the task-parameterized GMR F(s, T); writes an .npz file.")
     teach.add_argument("--out", type=Path, help="teacher file to write (default: the package's teacher.npz)")
     teach.add_argument("--overwrite", action="store_true", help="replace an existing --out file")
-    teach.add_argument("--grid", type=positive_int, default=5,
+    teach.add_argument("--grid", type=grid_sides, default=5,
                        help="demonstrations per side of the grid (default 5: 25 demos)")
-    teach.add_argument("--components", type=positive_int, default=20, help="Gaussian components (default 20)")
+    teach.add_argument("--components", type=gmm_components, default=20, help="Gaussian components, 1-100 (default 20)")
     teach.add_argument("--seed", type=seed_int, default=0, help="seed of the EM initialisation")
     teach.add_argument("--workers", type=positive_int, default=2, help="processes (default 2)")
     teach.add_argument("--json", action="store_true", help="print one JSON object")

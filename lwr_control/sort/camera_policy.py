@@ -61,9 +61,7 @@ class SortCameraForcing(SortTeacherForcing):
         self.detector, self.layout, self.camera = detector, layout, camera.calibrated()
         self.crop = network_crop(detector.input_size)
         self.pans = [pan_layout(layout, c) for c in sort.classes]
-        unknown = [k for k in detector.kinds if k not in sort.members]
-        if unknown:
-            raise ValueError(f"the detector's kinds {', '.join(unknown)} are in no [sort] class")
+        sort.check_kinds(detector.kinds, "the detector's")
         self.kinds = detector.kinds
         self.places: dict[int, tuple] = {}        # kind -> (x, y), frames since seen, frames in a row seen then
         self.seen_uv: dict[int, np.ndarray] = {}  # kind -> pixel (u, v) in the last frame

@@ -142,6 +142,13 @@ class SortConfig:
         known = [name for c in self.classes for name in c.members]
         raise ValueError(f"object {object_name!r} is in no sort class; sorted objects: {', '.join(known)}")
 
+    def check_kinds(self, kinds, whose: str) -> None:
+        """A detector's maps must each name an object of a class: a ValueError names those that do not."""
+        unknown = [str(k) for k in kinds if str(k) not in self.members]
+        if unknown:
+            raise ValueError(f"{whose} kinds {', '.join(unknown)} are in no [sort] class; sorted objects: "
+                             f"{', '.join(self.members)}")
+
     @property
     def members(self) -> tuple[str, ...]:
         """Every object of every class, class by class."""

@@ -192,7 +192,7 @@ def generate(out: str | Path, motions: int, objects: str | Sequence[str], seed: 
     jobs, chosen = _motion_jobs(out, motions, objects, seed, region, backgrounds, config.scene, scene,
                                 disturb_rate, push_style)
     jobs = [replace(job, format=format, crf=crf) for job in jobs if shard.holds(job.index)]
-    lines = read_records(out / EPISODES)
+    lines = read_records(out / EPISODES, range(motions))
     todo = [job for job in jobs if job.index not in lines or not (out / motion_name(job.index)).is_dir()]
     # each frame and its data row are of one instant, and the backgrounds are rendered between frames
     config = replace(config, pipelined_frames=False)

@@ -21,24 +21,30 @@ from perception.outputs import HINT, finite, prepare_folder, write_json
 EPISODES = "episodes.jsonl"
 
 
-def read_records(path: str | Path) -> dict[int, dict]:
-    """{index: record} of the file's complete lines; a cut-short last line is removed from the file."""
+def read_records(path: str | Path, indices=None) -> dict[int, dict]:
+    """{index: record} of the file's complete lines; a cut-short last line is removed from the file.
+    With `indices` (the whole run's, every shard's: shards may share a folder), a line of any other
+    index is refused by number: it would be counted in the summary of a run it is not part of."""
     path = Path(path)
     if not path.is_file():
         return {}
     data = path.read_bytes()
     records, good = {}, 0
-    for line in data.splitlines(keepends=True):
+    for number, line in enumerate(data.splitlines(keepends=True), 1):
         try:
             record = json.loads(line)
         except (json.JSONDecodeError, UnicodeDecodeError):
             record = None
         if not line.endswith(b"\n") or not isinstance(record, dict) or "index" not in record:
             if good + len(line) < len(data):
-                raise ValueError(f"{path}: line {len(records) + 1} is not a JSON object (only a crash's last "
+                raise ValueError(f"{path}: line {number} is not a JSON object (only a crash's last "
                                  f"line may be cut short); {HINT}")
             break
-        records[int(record["index"])] = record
+        index = record["index"]
+        if indices is not None and (not isinstance(index, int) or index not in indices):
+            raise ValueError(f"{path}: line {number}: index {index!r} is not an episode of this run "
+                             f"(0 to {len(indices) - 1}); {HINT}")
+        records[int(index)] = record
         good += len(line)
     if good < len(data):
         os.truncate(path, good)

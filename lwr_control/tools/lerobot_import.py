@@ -16,6 +16,7 @@ from pathlib import Path
 import numpy as np
 
 from perception.dataset import COLUMNS, MANIFEST, MotionWriter
+from perception.motion_video import unreadable
 
 from . import lerobot_format as fmt
 from .new_folder import check_new_folder, write_new_folder
@@ -30,9 +31,15 @@ class VideoFrames:
     def read(self, start: int, count: int) -> list[np.ndarray]:
         import imageio.v2 as imageio
 
-        if self.reader is None or start < self.position:
-            self.close()
-            self.reader, self.position = imageio.get_reader(self.path, format="FFMPEG"), 0
+        try:
+            if self.reader is None or start < self.position:
+                self.close()
+                self.reader, self.position = imageio.get_reader(self.path, format="FFMPEG"), 0
+            return self._frames(start, count)
+        except (OSError, RuntimeError) as error:   # ffmpeg's, for a file or a frame it cannot decode
+            raise unreadable(self.path, error) from None
+
+    def _frames(self, start: int, count: int) -> list[np.ndarray]:
         frames = []
         while self.position < start + count:
             try:

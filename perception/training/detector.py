@@ -66,10 +66,27 @@ def read_detector_data(path: Path) -> dict:
             or data["positions"].shape != (n, k, 2) or data["present"].shape != (n, k) or data["episode"].shape != (n,)):
         raise ValueError(f"{path}: the arrays' shapes do not agree (views {views.shape}, positions "
                          f"{data['positions'].shape}, present {data['present'].shape}, episode {data['episode'].shape})")
+    _check_labels(path, data)
     cover = json.loads(str(data["cover"]))
     data["cover"] = None if cover is None else cover_from_dict(cover, str(path))
     data["present"] = data["present"].astype(bool)
     return data
+
+
+def _check_labels(path: Path, data: dict) -> None:
+    """The labels a hand may have edited: a ValueError names the first frame or kind that is wrong."""
+    kinds = [str(k) for k in data["kinds"]]
+    if data["kinds"].dtype.kind != "U" or "" in kinds or len(set(kinds)) != len(kinds):
+        raise ValueError(f"{path}: 'kinds' must be distinct object names, got {kinds}")
+    positions, present = data["positions"], data["present"].astype(bool)
+    # an object in view has its label in the view ([-1, 1] normalized); one out of view none that counts
+    wrong = ~np.isfinite(positions).all(-1) | (present & (np.abs(positions) > 1.0).any(-1))
+    if wrong.any():
+        frame, kind = np.argwhere(wrong)[0]
+        raise ValueError(f"{path}: frame {frame}: the position of {kinds[kind]} is "
+                         f"{positions[frame, kind].tolist()}, not a point in the view")
+    if data["episode"].dtype.kind not in "iu":
+        raise ValueError(f"{path}: 'episode' must hold integers, got {data['episode'].dtype}")
 
 
 def soft_targets(positions: torch.Tensor, present: torch.Tensor, size: int) -> torch.Tensor:

@@ -249,9 +249,23 @@ def _main(argv, capsys):
     (["eval", "--task", "sort", "--address", "127.0.0.1:1"], "--address is for --backend ray"),
     (["eval", "--task", "sort", "--disturb-rate", "0.5", "--push-style", "hand"], "--push-style hand is not there"),
     (["eval", "--objects-per-episode", "3"], "is for --task sort"),
+    (["run", "--task", "sort", "--objects", "paper_ball,sponge", "--trash-xy", "0.5", "0", "--trash-xy", "0.02", "0"],
+     "--trash-xy: sponge at (0.020, 0.000) m overlaps the arm's base"),
 ])
 def test_bad_sort_input_is_one_line_and_exit_2(argv, message, capsys, tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)
     rc, err = _main(argv, capsys)
     assert rc == 2 and message in err and len(err.strip().splitlines()) == 1, err
     assert not any(tmp_path.iterdir())  # nothing written
+
+
+def test_an_object_the_sort_table_of_config_leaves_out_is_named_with_its_option(capsys, tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "two.toml").write_text("\n".join([
+        "[[sort.classes]]", 'name = "paper"', 'members = ["paper_ball", "cardboard"]',
+        "center = [0.45, -0.38]", "heading = -1.753",
+        "[[sort.classes]]", 'name = "rest"', 'members = ["bottle_cap", "sponge"]',
+        "center = [0.45, 0.38]", "heading = 1.753", ""]))
+    rc, err = _main(["run", "--task", "sort", "--config", "two.toml", "--objects", "sponge,marker"], capsys)
+    assert rc == 2 and "--objects: object 'marker' is in no sort class" in err and len(err.strip().splitlines()) == 1
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["two.toml"]

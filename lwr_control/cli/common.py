@@ -177,6 +177,16 @@ def add_trash_options(p: argparse.ArgumentParser, per_object: bool = False) -> N
                         + "; with neither, the start is drawn inside the region from --seed")
 
 
+def check_trash_start(args, layout, start, object_name: str) -> None:
+    """A start given by --trash-xy or --trash-rel where the object can stand, or one line naming the option."""
+    from ..world.trash import trash_spec
+
+    given = "--trash-xy" if args.trash_xy else "--trash-rel" if args.trash_rel else None
+    problem = given and layout.start_problem(*start, margin=trash_spec(object_name).footprint_radius())
+    if problem:
+        raise ValueError(f"{given}: {object_name} at ({start[0]:.3f}, {start[1]:.3f}) m {problem}")
+
+
 def add_push_style_option(p: argparse.ArgumentParser) -> None:
     p.add_argument("--push-style", default="teleport", choices=["teleport", "hand"],
                    help="how a push moves the trash: teleport = it is put at its new place between two ticks, "

@@ -23,7 +23,8 @@ def add(sub) -> None:
     ev.add_argument("--seed", type=seed_int, default=0, help="seed of the starts, objects and pushes")
     ev.add_argument("--objects", type=object_names,
                     help="comma-separated object names, one drawn per episode (default marker); --task sort: the "
-                         "pool each episode's objects are drawn from (default: every object of the [sort] classes)")
+                         "pool each episode's objects are drawn from, of two classes at least: each episode holds "
+                         "two (default: every object of the [sort] classes)")
     ev.add_argument("--objects-per-episode", type=positive_int, metavar="N",
                     help="--task sort: objects on the table in each episode, 2-4 (default 3)")
     ev.add_argument("--region", choices=["inside", "outside", "all"],

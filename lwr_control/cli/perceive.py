@@ -5,7 +5,8 @@ from pathlib import Path
 
 import numpy as np
 
-from .common import add_scene_options, add_trash_options, object_name, print_json, scenery_from_args, seed_int
+from .common import (add_scene_options, add_trash_options, check_trash_start, object_name, print_json,
+                     scenery_from_args, seed_int)
 
 
 def add(sub) -> None:
@@ -30,6 +31,7 @@ def run(args) -> int:
     stack = Stack()
     start = trash_start(stack.layout, np.random.default_rng(args.seed), trash_xy=args.trash_xy,
                         trash_rel=args.trash_rel)
+    check_trash_start(args, stack.layout, start, args.object)
     scenery = scenery_from_args(args, stack.layout, args.seed)
     model = load_model(args.weights, object_name=args.object)
     try:

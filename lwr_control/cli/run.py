@@ -12,7 +12,7 @@ import numpy as np
 from ..events import Disturbance, Fault
 from . import camera_check
 from .common import (MAX_DURATION_S, POLICY_CHOICES, add_push_style_option, add_scene_options, add_trash_options,
-                     check_weights,
+                     check_trash_start, check_weights,
                      duration_s, object_name, object_names, parsed_by, print_json, progress_bar, scenery_from_args, seed_int,
                      signals_call)
 
@@ -95,6 +95,7 @@ def run(args) -> int:
     config = _sweep_config(args)
     start = trash_start(config.scene, np.random.default_rng(args.seed), trash_xy=args.trash_xy and args.trash_xy[0],
                         trash_rel=args.trash_rel and args.trash_rel[0])
+    check_trash_start(args, config.scene, start, args.object)
     out = args.out or Path("runs") / datetime.now().strftime("%Y%m%d-%H%M%S")
     disturbances, faults = args.disturb, args.fault
     check_event_times(config, disturbances, faults)

@@ -17,7 +17,10 @@ def check_objects(sort: SortConfig, names, option: str = "--objects", at_once: b
     names = tuple(names)
     for name in names:
         trash_spec(name)
-        sort.class_of(name)
+        try:
+            sort.class_of(name)
+        except ValueError as exc:   # an object the [sort] table of --config leaves out
+            raise ValueError(f"{option}: {exc}") from None
     twice = sorted({name for name in names if names.count(name) > 1})
     if twice:
         raise ValueError(f"{option}: each object at most once, {', '.join(twice)} given twice")
@@ -28,14 +31,15 @@ def check_objects(sort: SortConfig, names, option: str = "--objects", at_once: b
 
 
 def check_starts(sort: SortConfig, layout: Layout, names, starts, option: str = "--trash-rel") -> np.ndarray:
-    """The starts (n, 2), each on the table and out of every pan, no two at the same place."""
+    """The starts (n, 2), each on the table, off the base and out of every pan, no two at the same place."""
     starts = np.asarray(starts, dtype=float)
     if starts.shape != (len(names), 2) or not np.all(np.isfinite(starts)):
         raise ValueError(f"{option}: give one start per object ({len(names)}), got {len(starts)}")
     radii = [trash_spec(name).footprint_radius() for name in names]
     for name, (x, y), r in zip(names, starts, radii):
-        if not layout.on_table(x, y, margin=r):
-            raise ValueError(f"{option}: {name} at ({x:.3f}, {y:.3f}) m is off the table")
+        problem = layout.start_problem(x, y, margin=r)
+        if problem:
+            raise ValueError(f"{option}: {name} at ({x:.3f}, {y:.3f}) m {problem}")
         for c in sort.classes:
             if pan_layout(layout, c).in_dustpan(x, y):
                 raise ValueError(f"{option}: {name} at ({x:.3f}, {y:.3f}) m starts in the collection point "

@@ -14,6 +14,9 @@ from dataclasses import dataclass
 import numpy as np
 
 
+BASE_RADIUS = 0.08   # m: the arm's base, a cylinder on the table round the origin (urdf/lwr4plus_sweeper.urdf)
+
+
 @dataclass(frozen=True)
 class Layout:
     table_min: tuple[float, float] = (-0.12, -0.75)   # table top corners (x, y)
@@ -57,6 +60,14 @@ class Layout:
     def on_table(self, x: float, y: float, margin: float = 0.0) -> bool:
         return (self.table_min[0] + margin <= x <= self.table_max[0] - margin
                 and self.table_min[1] + margin <= y <= self.table_max[1] - margin)
+
+    def start_problem(self, x: float, y: float, margin: float = 0.0) -> str | None:
+        """Why an object of footprint radius `margin` cannot be put at (x, y), or None where it can."""
+        if not self.on_table(x, y, margin):
+            return "is off the table"
+        if np.hypot(x, y) < BASE_RADIUS + margin:
+            return f"overlaps the arm's base (a cylinder of radius {BASE_RADIUS:g} m round the origin)"
+        return None
 
     def in_dustpan(self, x: float, y: float) -> bool:
         """Whether (x, y) lies inside the dustpan's inner footprint."""

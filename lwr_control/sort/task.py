@@ -1,10 +1,10 @@
 """The sort task: what an episode of several objects means, sweep by sweep.
 
-The arm starts at rest at the task's home pose (sort.home). At the start of every sweep the task asks the policy for each
-object's class (the oracle reads it from the configuration: class_predicted is then the true
-class), picks the next object (planner.py: least risk of pushing another, then the shortest
-way) among those still on the table, and restarts the DMP from the commanded tool pose towards
-the goal of that class's collection point; the policy gives the forcing terms (teacher.py). Each
+The arm starts at rest at the task's home pose (sort.home). At the start of every sweep the task
+asks the policy for each object's class (the oracle reads it from the configuration:
+class_predicted is then the true class), picks the next object (planner.py: least risk of pushing
+another, then the shortest way) among those still on the table, and restarts the DMP from the
+commanded tool pose towards the goal of that class's collection point; the policy gives the forcing terms (teacher.py). Each
 sweep lasts the teacher's sweep time; then the next begins, until no object is left on the table
 (within the blade's reach) or the next sweep would not end within the episode. An object still on
 the table after its sweep (a miss, or knocked by another sweep) is a candidate again. Where every
@@ -54,6 +54,20 @@ RETREAT_TIMING = DemoTiming(approach=2.4, push=0.1, turn=0.1)
 HOME_M = 0.05  # m from home within which the arm already is home
 REACH = (0.42, 0.68)  # m from the base where a pushed-aside object may come to rest: its next sweep stays reachable
 VIA_REACH = (0.40, 0.72)  # m from the base a sweep's via point may lie: the blade reaches down there
+
+
+@dataclass(frozen=True)
+class Plan:
+    """What the next sweep does: it sweeps the object `key` (None: a retreat home, no object) into
+    the class `class_name`'s pan (None: a push aside, or a retreat), timed by `timing`, towards the
+    tool's goal pose (x, y, yaw), its blade's centre passing through `aim` (x, y): the object's
+    centre, or beside it (aside.py); None for a retreat."""
+
+    key: int | None
+    class_name: str | None
+    timing: DemoTiming
+    goal: np.ndarray
+    aim: tuple[float, float] | None = None
 
 
 @dataclass
@@ -123,30 +137,30 @@ class SortTask(Task):
         key = next_object(start[:2], on_table, via, reachable)
         plan = None if key is None else self._plan(key, on_table, classes)
         if plan is None and self._may_look_again(policy, start):
-            plan = None, None, RETREAT_TIMING, np.array(self.sort.home), None
-        if plan is None or t + SortTeacher.duration(plan[2]) > episode.config.duration + 1e-9:
+            plan = Plan(None, None, RETREAT_TIMING, np.array(self.sort.home))
+        if plan is None or t + SortTeacher.duration(plan.timing) > episode.config.duration + 1e-9:
             self.finished = True
             return
-        key, class_name, timing, goal, aim = plan
+        timing, goal = plan.timing, plan.goal
         wrist = Wrist.of(episode.q_ik, episode.ik)
-        if key is None:
+        if plan.key is None:
             g = policy.begin_move(start, goal, t, timing, wrist.turns(start[2], goal[2], goal[2], timing.approach))
             episode.dmp.reset(np.asarray(start, dtype=float), g)
             self.sweeps.append(Sweep(None, None, t, SortTeacher.duration(timing), timing))
             return
-        index = policy.world_index(key, world)
-        if class_name is not None:
-            self.predicted.setdefault(index, class_name)
+        index = policy.world_index(plan.key, world)
+        if plan.class_name is not None:
+            self.predicted.setdefault(index, plan.class_name)
         world.select(index)
-        episode.seen_xy = np.array(next(o.xy for o in on_table if o.index == key))
-        aim = np.asarray(aim, dtype=float)  # where the blade's centre passes: the object's, or beside it
+        episode.seen_xy = np.array(next(o.xy for o in on_table if o.index == plan.key))
+        aim = np.asarray(plan.aim, dtype=float)
         push_yaw = via_point_to(goal[:2], aim, timing.via_distance)[1]
         turns = wrist.turns(start[2], push_yaw, goal[2], timing.approach)
         # a push aside is not planned anew when its object moves: its end pose is fixed, and the way
         # from the object's new place to it would turn the blade in the push's short last turn
-        g = policy.begin_sweep(start, key, aim, goal, t, timing, follow=class_name is not None, turns=turns)
+        g = policy.begin_sweep(start, plan.key, aim, goal, t, timing, follow=plan.class_name is not None, turns=turns)
         episode.dmp.reset(np.asarray(start, dtype=float), g)
-        self.sweeps.append(Sweep(index, class_name, t, SortTeacher.duration(timing), timing, key))
+        self.sweeps.append(Sweep(index, plan.class_name, t, SortTeacher.duration(timing), timing, plan.key))
 
     def _may_look_again(self, policy, start) -> bool:
         """Whether a camera that sees no object to sweep should first go home and look again: the arm
@@ -155,18 +169,15 @@ class SortTask(Task):
         away = np.hypot(*(np.asarray(start[:2]) - self.sort.home[:2])) > HOME_M
         return policy.uses_camera and away and not retreated
 
-    def _plan(self, key: int, on_table: list[OnTable], classes: dict):
-        """(object key, class or None, timing, goal pose, aim) of the sweep of the chosen object, or of
-        the push aside that clears its way first (aside.py); aim: the (x, y) the blade's centre
-        passes through."""
+    def _plan(self, key: int, on_table: list[OnTable], classes: dict) -> Plan:
+        """The sweep of the chosen object, or the push aside that clears its way first (aside.py)."""
         chosen = next(o for o in on_table if o.index == key)
         if at_risk(chosen, on_table, self.timing.via_distance)[0]:  # every way carries another class along
             aside = push_aside(chosen, on_table, self.timing.via_distance, self.may_rest, self._reachable,
                                self._within(on_table))
             if aside is not None:
-                return aside[0], None, ASIDE_TIMING, np.array(aside[1]), aside[2]
-        class_name = classes[key]
-        return key, class_name, self.timing, self.goals[class_name], chosen.xy
+                return Plan(aside[0], None, ASIDE_TIMING, np.array(aside[1]), aside[2])
+        return Plan(key, classes[key], self.timing, self.goals[classes[key]], chosen.xy)
 
     def _within(self, on_table: list[OnTable]) -> set[int]:
         """The keys of the objects whose time so far, a push aside and a sweep fit in

@@ -162,6 +162,10 @@ class TaskParameterizedGMR:
     def load(cls, path) -> "TaskParameterizedGMR":
         """Read a model written by `save`; a ValueError names the file of anything else."""
         try:
+            with open(path, "rb") as head:   # numpy takes any other file for a pickle, and says so
+                magic = head.read(6)
+            if magic and not magic.startswith((b"PK", b"\x93NUMPY")):
+                raise ValueError("not an .npz archive (a teacher file is written by 'lwr teach')")
             archive = np.load(path, allow_pickle=False)
             if not hasattr(archive, "files"):  # a single .npy array
                 raise ValueError("an .npy array, not an .npz archive")

@@ -28,6 +28,18 @@ FILTER_BOUNDS = {
     "max_rejections": (2, 60),      # two seconds of 30 Hz frames at most before a new fix is taken
 }
 MAX_TABLE_M = 1.5  # the table's corners, from the base: the LWR 4+ reaches less than 1 m
+# the episode's clock and its DMP: outside these an episode is hours of ticks, or a DMP that ends
+# (or whose phase decays) in a fraction of a tick
+EPISODE_BOUNDS = {
+    "control_dt": (0.0005, 0.05),   # s: 20 Hz to 2 kHz
+    "physics_dt": (0.0001, 0.05),
+    "camera_fps": (1.0, 2000.0),    # at most the control rate too (_check_rates)
+    "dmp_K": (1.0, 1e4),
+    "dmp_tau": (0.5, 60.0),         # s
+    "dmp_alpha": (0.5, 50.0),
+}
+# the dustpan's inner size and walls (scene.dustpan_*), each side in m: a pan the blade fits into
+DUSTPAN_BOUNDS = {"dustpan_inner": (0.05, 0.6), "dustpan_wall": (0.002, 0.2)}
 
 
 @dataclass(frozen=True)
@@ -89,6 +101,10 @@ class SweepConfig:
             if not isinstance(getattr(self, name), kind):
                 raise ValueError(f"config field {name!r} must be a {kind.__name__}, got {getattr(self, name)!r}")
         self._check_rates()
+        for name, (lower, upper) in EPISODE_BOUNDS.items():
+            if not lower <= getattr(self, name) <= upper:
+                raise ValueError(f"config field {name!r} = {getattr(self, name)!r} lies outside "
+                                 f"[{lower:g}, {upper:g}]")
         self._check_filters()
         self._check_scene()
 
@@ -127,6 +143,10 @@ class SweepConfig:
             if not all(math.isfinite(v) and abs(v) <= MAX_TABLE_M for v in getattr(self.scene, name)):
                 raise ValueError(f"config field 'scene.{name}' must lie within {MAX_TABLE_M} m of the base: the "
                                  "table bounds the workspace box")
+        for name, (lower, upper) in DUSTPAN_BOUNDS.items():
+            if not all(lower <= v <= upper for v in getattr(self.scene, name)):
+                raise ValueError(f"config field 'scene.{name}' = {list(getattr(self.scene, name))} must lie in "
+                                 f"[{lower:g}, {upper:g}] m each")
         check_sort_scene(self.sort, self.scene)
 
     @property

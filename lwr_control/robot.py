@@ -33,12 +33,20 @@ def check_urdf(path: str | Path) -> Path:
     return path
 
 
+MIN_JOINTS = 2
+
+
 def load_pinocchio(path: str | Path = LWR_URDF):
     """Build a fixed-base Pinocchio model from a URDF; errors name the file."""
     import pinocchio as pin
 
     path = check_urdf(path)
     try:
-        return pin.buildModelFromUrdf(str(path))
+        model = pin.buildModelFromUrdf(str(path))
     except (RuntimeError, ValueError) as exc:
         raise ValueError(f"URDF {path} could not be loaded by Pinocchio: {exc}") from None
+    # an arm of one joint or none is no arm: Pinocchio's data of a model without joints crashes the
+    # process, and the IK's Jacobian of one joint is a vector where it takes a matrix
+    if model.nq < MIN_JOINTS:
+        raise ValueError(f"URDF {path}: {model.nq} moving joint(s); an arm needs at least {MIN_JOINTS}")
+    return model

@@ -162,11 +162,14 @@ def prepare_folder(folder, owned: Sequence[str], overwrite: bool, what: str, man
     return False
 
 
-def prepare_file(path, overwrite: bool, option: str = "--out") -> Path:
+def prepare_file(path, overwrite: bool, option: str = "--out", suffix: str | None = None) -> Path:
     """Check that `path` can take a command's output file before its work: an existing file is
     refused unless `overwrite` (then the caller replaces it atomically, so a failed run keeps the
-    old one); a folder there, or a parent that cannot be made, is one line naming `option`."""
+    old one); a folder there, a parent that cannot be made, or a name not ending in `suffix` (the
+    one numpy's writers add) is one line naming `option`."""
     path = Path(path)
+    if suffix is not None and path.suffix != suffix:
+        raise ValueError(f"{option} {path}: give a name ending in {suffix} (the file numpy writes)")
     if path.is_dir():
         raise ValueError(f"{option} {path} is a folder, not a file")
     if path.exists() and not overwrite:

@@ -71,6 +71,10 @@ def load_npz(path) -> torch.nn.Module:
     """Rebuild the model written by save_npz and load its weights."""
     path = Path(path)
     try:
+        with open(path, "rb") as head:   # numpy takes any other file for a pickle, and says so
+            magic = head.read(6)
+        if magic and not magic.startswith((b"PK", b"\x93NUMPY")):
+            raise WeightsError(f"{path}: not an .npz archive (weights are written by 'lwr train')")
         archive = np.load(path, allow_pickle=False)
         if not hasattr(archive, "files"):  # a single .npy array
             raise WeightsError(f"{path}: an .npy array, not an .npz archive written by save_npz")

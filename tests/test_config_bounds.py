@@ -113,6 +113,11 @@ def test_a_part_that_would_switch_a_protection_off_or_break_the_rates_is_refused
     ("[scene]\ntable_min = [-1e9, -0.75]\n", "'scene.table_min' must lie within 1.5 m"),
     ("[episode]\nperception_timeout = 0.05\n", "must exceed the age of a frame"),
     ("[episode]\ncontrol_dt = 0.05\nphysics_dt = 0.05\ncamera_fps = 10.0\n", "'gate.following_time'"),
+    ("[episode]\ncontrol_dt = 1e-6\nphysics_dt = 1e-6\n", "'control_dt' = 1e-06 lies outside"),
+    ("[episode]\ndmp_tau = 1e-9\n", "'dmp_tau' = 1e-09 lies outside"),
+    ("[episode]\ndmp_alpha = 1e9\n", "'dmp_alpha' = 1000000000.0 lies outside"),
+    ("[scene]\ndustpan_wall = [0.0, 0.0]\n", "'scene.dustpan_wall' = \\[0.0, 0.0\\] must lie in"),
+    ("[scene]\ndustpan_inner = [-0.2, -0.1]\n", "'scene.dustpan_inner'"),
 ])
 def test_no_filter_scene_or_rate_setting_opens_a_protection(tmp_path, text, message):
     path = tmp_path / "bad.toml"

@@ -140,3 +140,12 @@ def test_a_pixel_goes_back_to_the_table_point_it_shows():
     for _ in range(20):
         point = np.array([*rng.uniform([0.3, -0.4], [0.8, 0.4]), rng.uniform(0.0, 0.05)])
         assert np.allclose(camera.table_point(camera.project(point), point[2]), point[:2], atol=1e-9)
+
+
+def test_a_training_that_diverges_stops_before_it_writes_weights(tmp_path, monkeypatch):
+    import perception.training.detector as training
+
+    monkeypatch.setattr(training, "detector_loss", lambda *a: torch.tensor(float("nan"), requires_grad=True))
+    with pytest.raises(ValueError, match=r"detector training diverged: loss nan in epoch 1, batch 1; try a smaller --lr"):
+        train_detector(_squares(80, seed=1), tmp_path / "w.npz", 1, 16, 1e-2, 0)
+    assert not (tmp_path / "w.npz").exists() and not (tmp_path / "w.npz.ckpt").exists()

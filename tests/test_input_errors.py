@@ -51,6 +51,14 @@ def error_line(capsys, *argv) -> str:
     (["teach", "--grid", "-2"], "argument --grid"),
     (["teach", "--grid", "1"], "argument --grid: must be an integer >= 2"),
     (["teach", "--components", "1000"], "argument --components: must be an integer in 1..100"),
+    (["teach", "--out", "x.txt"], "--out x.txt: give a name ending in .npz"),
+    (["run", "--out", ""], "argument --out: an empty path"),
+    (["eval", "--out", " "], "argument --out: an empty path"),
+    (["run", "--task", "sort", "--objects", "marker,,sponge"], "argument --objects: an empty name in 'marker,,sponge'"),
+    (["run", "--policy", "straight", "--teacher", "none.npz"], "teacher file not found: none.npz"),
+    (["eval", "--policy", "straight", "--teacher", "none.npz"], "teacher file not found: none.npz"),
+    (["sort-detector", "train", "--data", "x.npz", "--out", "x.npz"], "--out x.npz is the --data file"),
+    (["sort-detector", "train", "--data", "x.npz", "--out", "y.npz", "--lr", "2"], "argument --lr: must be at most 1"),
     (["eval", "--workers", "0"], "argument --workers"),
     (["eval", "--episodes", "0"], "argument --episodes"),
     (["eval", "--disturb-rate", "-0.5"], "argument --disturb-rate"),
@@ -309,3 +317,31 @@ def test_a_reader_that_leaves_is_no_error(capsys, monkeypatch):
     monkeypatch.setattr(sys, "stdout", sys.stdout)   # main drops the closed stdout; this puts it back
     assert cli.main(["stop"]) == 0
     assert capsys.readouterr().err == ""
+
+
+def test_a_file_of_another_kind_as_teacher_or_weights_is_named_as_not_an_npz(tmp_path, capsys):
+    png = tmp_path / "photo.png"
+    png.write_bytes(b"\x89PNG\r\n\x1a\n" + bytes(200))
+    line = error_line(capsys, "run", "--policy", "teacher", "--teacher", str(png), "--no-video")
+    assert line.endswith(f"teacher file {png}: not an .npz archive (a teacher file is written by 'lwr teach')")
+    line = error_line(capsys, "run", "--weights", str(png), "--no-video", "--out", str(tmp_path / "r"))
+    assert f"{png}: not an .npz archive (weights are written by 'lwr train')" in line
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["photo.png"]
+
+
+def test_an_arm_of_fewer_than_two_joints_is_one_line(tmp_path, capsys):
+    one = tmp_path / "one.urdf"
+    one.write_text('<robot name="r"><link name="a"/><link name="b"/><joint name="j" type="revolute"><parent link="a"/>'
+                   '<child link="b"/><axis xyz="0 0 1"/><limit lower="-1" upper="1" effort="1" velocity="1"/>'
+                   '</joint></robot>')
+    none = tmp_path / "none.urdf"
+    none.write_text('<robot name="r"><link name="a"/></robot>')
+    for path, frame, joints in ((one, "b", 1), (none, "a", 0)):
+        line = error_line(capsys, "ik", "--urdf", str(path), "--frame", frame, "--target", "0.3", "0", "0.3", "0", "0", "0")
+        assert f"URDF {path}: {joints} moving joint(s); an arm needs at least 2" in line
+
+
+def test_a_replay_whose_trash_starts_on_the_base_is_one_line(tmp_path, capsys):
+    path = tmp_path / "log.csv"
+    path.write_text(LOG_HEADER + "\n" + "".join(f"{t},0,0,0,0,0,0,0,0.01,0\n" for t in (0.0, 0.1, 0.2)))
+    assert "its trash start (0.010, 0.000) m overlaps the arm's base" in error_line(capsys, "replay", str(path))

@@ -84,10 +84,11 @@ def test_training_with_paste_runs_every_stage_and_reports_the_crops(data_dir, tm
         train(data_dir, tmp_path, TrainConfig(**{**TINY, "paste_margin": 0.3}), progress=False)
 
 
-def test_paste_needs_background_frames(tmp_path):
+def test_paste_needs_background_frames_and_is_refused_before_the_training_folder_is_made(tmp_path):
     _write(tmp_path / "plain", backgrounds=False, n_motions=3, n_frames=2)
     with pytest.raises(ValueError, match="--backgrounds"):
         train(tmp_path / "plain", tmp_path / "out", TrainConfig(**TINY), progress=False)
+    assert not (tmp_path / "out").exists()   # so the same command without paste is not refused by it
 
 
 @pytest.mark.parametrize("name, value", [("augment", "mixup"), ("paste_margin", 0.5), ("crop_radius_px", 0.0),

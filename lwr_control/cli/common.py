@@ -87,8 +87,18 @@ gmm_components = _integer(1, 100)
 view_size = _integer(8, 480)  # pixels a side of a network's view: the detector's maps need 8, the frame's square has 480
 finite_float, non_negative_float, positive_float = _number(), _number(minimum=0.0), _number(above=0.0)
 duration_s = _number(above=0.0, maximum=MAX_DURATION_S)
+learning_rate = _number(above=0.0, maximum=1.0)  # Adam's steps past 1 throw the weights to infinity
 MAX_DISTURB_RATE = 10.0  # pushes per second: past it a person does nothing but push
 disturb_rate = _number(minimum=0.0, maximum=MAX_DISTURB_RATE)
+
+
+def check_teacher(teacher) -> None:
+    """A --teacher given is read before any work, whatever the policy: it is also the reference that
+    every policy's forcing is compared with (an episode's forcing_error)."""
+    from ..episode.stack import load_teacher
+
+    if teacher is not None:
+        load_teacher(teacher)
 
 
 def check_weights(policy: str, weights, networks=("cnn", "convrnn")) -> None:
@@ -108,6 +118,13 @@ def parsed_by(parse):
     return option
 
 
+def output_path(text: str) -> Path:
+    """An output's path: an empty one would be the current folder, whatever it holds."""
+    if not text.strip():
+        raise argparse.ArgumentTypeError("an empty path; give the name of the output")
+    return Path(text)
+
+
 def object_name(text: str) -> str:
     """A trash object's name (world/trash.py), so a mistake is told with the option that gave it."""
     from ..world.trash import OBJECTS
@@ -119,9 +136,11 @@ def object_name(text: str) -> str:
 
 def object_names(text: str) -> list[str]:
     """Comma-separated trash objects' names, at least one."""
-    names = [name.strip() for name in text.split(",") if name.strip()]
-    if not names:
+    names = [name.strip() for name in text.split(",")]
+    if not any(names):
         raise argparse.ArgumentTypeError(f"no object name in {text!r}")
+    if not all(names):   # "a,,b" or a trailing comma: a name left out by mistake, not to be guessed
+        raise argparse.ArgumentTypeError(f"an empty name in {text!r}")
     return [object_name(name) for name in names]
 
 

@@ -5,7 +5,8 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from .common import add_push_style_option, crf_int, add_scene_options, lazy_progress, disturb_rate, object_name, object_names, positive_int, print_json, scene_options, seed_int
+from .common import (add_push_style_option, add_scene_options, crf_int, disturb_rate, lazy_progress, object_name,
+                     object_names, output_path, positive_int, print_json, scene_options, seed_int)
 from .scale_options import add_scale_options, backend_of
 
 
@@ -28,7 +29,7 @@ def add(sub) -> None:
     objs.add_argument("--objects", type=object_names,
                       help="comma-separated trash objects, one per motion, balanced and shuffled "
                            "with --seed (e.g. sponge,paper_ball,bottle_cap,cardboard)")
-    gen.add_argument("--out", type=Path, required=True, help="dataset folder")
+    gen.add_argument("--out", type=output_path, required=True, help="dataset folder")
     gen.add_argument("--overwrite", action="store_true",
                      help="replace the dataset in --out (else one of other settings is refused)")
     gen.add_argument("--seed", type=seed_int, default=0, help="seed of the start positions (default 0)")

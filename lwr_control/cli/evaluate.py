@@ -3,9 +3,9 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from .common import (POLICY_CHOICES, add_push_style_option, add_scene_options, check_weights, command_line, finite,
-                     lazy_progress, disturb_rate, object_names, positive_int, print_json, scene_options,
-                     seed_int)
+from .common import (POLICY_CHOICES, add_push_style_option, add_scene_options, check_teacher, check_weights,
+                     command_line, disturb_rate, finite, lazy_progress, object_names, output_path, positive_int,
+                     print_json, scene_options, seed_int)
 from .scale_options import add_scale_options, backend_of
 
 def add(sub) -> None:
@@ -43,7 +43,7 @@ def add(sub) -> None:
     ev.add_argument("--plot", type=Path, metavar="PNG",
                     help="also draw success and pixel error per scene condition (texture, light, camera offset, "
                          "distractors, noise) into this PNG; refused if it exists")
-    ev.add_argument("--out", type=Path, metavar="DIR",
+    ev.add_argument("--out", type=output_path, metavar="DIR",
                     help="also write DIR/run.json (the settings, first), DIR/episodes.jsonl (one JSON line per "
                          "episode as it ends: index, seed, success, final_distance_m, ...), then DIR/summary.json "
                          "(the JSON object --json prints) and DIR/success_map.png (the start positions on the table "
@@ -74,6 +74,7 @@ def run(args) -> int:
         raise ValueError("--objects-per-episode is for --task sort; --task sweep has one object per episode")
     args.policy = args.policy or "teacher"
     check_weights(args.policy, args.weights)
+    check_teacher(args.teacher)
     objects, args.region = args.objects or ["marker"], args.region or "inside"
     scene = scene_options(args)
     if args.plot is not None and (args.plot.exists() or not args.plot.parent.is_dir()):

@@ -1,9 +1,7 @@
 """`lwr gallery make`: RGBA crops of the simulated objects for the "gallery" augmentation of `lwr train`."""
 from __future__ import annotations
 
-from pathlib import Path
-
-from .common import lazy_progress, object_names, positive_int, print_json, seed_int
+from .common import lazy_progress, object_names, output_path, positive_int, print_json, seed_int
 
 
 def add(sub) -> None:
@@ -19,7 +17,7 @@ def add(sub) -> None:
                              description="Render each object at random places of the start region, headings and "
                                          "lights, cut from the frame's right 480x480 square at the camera's "
                                          "resolution, the alpha from the difference with the frame without it.")
-    make.add_argument("--out", type=Path, required=True, help="gallery folder")
+    make.add_argument("--out", type=output_path, required=True, help="gallery folder")
     make.add_argument("--objects", type=object_names, default=list(OBJECTS),
                       help=f"comma-separated objects (default: all, {','.join(OBJECTS)})")
     make.add_argument("--per-object", type=positive_int, default=50, help="crops of each object")

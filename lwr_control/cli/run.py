@@ -12,9 +12,8 @@ import numpy as np
 from ..events import Disturbance, Fault
 from . import camera_check
 from .common import (MAX_DURATION_S, POLICY_CHOICES, add_push_style_option, add_scene_options, add_trash_options,
-                     check_trash_start, check_weights,
-                     duration_s, object_name, object_names, parsed_by, print_json, progress_bar, scenery_from_args, seed_int,
-                     signals_call)
+                     check_teacher, check_trash_start, check_weights, duration_s, object_name, object_names,
+                     output_path, parsed_by, print_json, progress_bar, scenery_from_args, seed_int, signals_call)
 
 
 def add(sub) -> None:
@@ -47,7 +46,7 @@ def add(sub) -> None:
     add_trash_options(run, per_object=True)
     add_scene_options(run, allow_random=False)
     run.add_argument("--seed", type=seed_int, default=0, help="seed of every random choice (default 0)")
-    run.add_argument("--out", type=Path, help="output folder (default runs/<timestamp>/)")
+    run.add_argument("--out", type=output_path, help="output folder (default runs/<timestamp>/)")
     run.add_argument("--overwrite", action="store_true",
                      help="replace an earlier run's files in --out (and an existing --rerun file)")
     run.add_argument("--rerun", type=Path, metavar="FILE.rrd",
@@ -92,6 +91,7 @@ def run(args) -> int:
         return run_sort_command(args)
     args.object, args.policy = _sweep_options(args)
     check_weights(args.policy, args.weights)
+    check_teacher(args.teacher)
     config = _sweep_config(args)
     start = trash_start(config.scene, np.random.default_rng(args.seed), trash_xy=args.trash_xy and args.trash_xy[0],
                         trash_rel=args.trash_rel and args.trash_rel[0])

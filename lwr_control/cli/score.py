@@ -5,7 +5,7 @@ import sys
 from datetime import datetime
 from pathlib import Path
 
-from .common import command_line, lazy_progress, positive_int, print_json
+from .common import command_line, lazy_progress, output_path, positive_int, print_json
 
 
 def add(sub) -> None:
@@ -22,7 +22,7 @@ def add(sub) -> None:
                     help="score every motion as validation (a dataset the model never saw)")
     sc.add_argument("--n-validation", type=positive_int, default=5, help="validation motions of the split (default 5)")
     sc.add_argument("--frame-stride", type=positive_int, default=1, help="score every k-th frame (default 1: all)")
-    sc.add_argument("--out", type=Path, help="folder for the plots (default runs/score-<timestamp>/)")
+    sc.add_argument("--out", type=output_path, help="folder for the plots (default runs/score-<timestamp>/)")
     sc.add_argument("--overwrite", action="store_true", help="replace an earlier score's plots in --out")
     sc.add_argument("--json", action="store_true", help="print only the JSON object")
 

@@ -8,8 +8,8 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from .common import (add_scene_options, positive_float, positive_int, print_json, progress_bar, scene_options,
-                     seed_int, view_size)
+from .common import (add_scene_options, learning_rate, output_path, positive_int, print_json, progress_bar,
+                     scene_options, seed_int, view_size)
 
 
 def add(sub) -> None:
@@ -21,7 +21,7 @@ def add(sub) -> None:
                               description="Run sort episodes of the teacher (2 and 3 objects, a person's pushes at "
                                           "0.3/s) and keep every --every-th camera frame as the network's view, "
                                           "with every object kind's image position and presence.")
-    data.add_argument("--out", type=Path, required=True, help="the data file to write (.npz)")
+    data.add_argument("--out", type=output_path, required=True, help="the data file to write (.npz)")
     data.add_argument("--episodes", type=positive_int, default=120, help="sort episodes (every 10th is held out "
                                                                           "for validation)")
     data.add_argument("--seed", type=seed_int, default=0, help="seed of the objects, starts and pushes")
@@ -37,10 +37,10 @@ def add(sub) -> None:
                                            "its label (perception/training/detector.py); a checkpoint OUT.ckpt "
                                            "after every epoch, which a run of the same settings resumes.")
     train.add_argument("--data", type=Path, required=True, help="a file written by 'lwr sort-detector data'")
-    train.add_argument("--out", type=Path, required=True, help="the weights file to write (.npz)")
+    train.add_argument("--out", type=output_path, required=True, help="the weights file to write (.npz)")
     train.add_argument("--epochs", type=positive_int, default=15, help="passes over the training frames")
     train.add_argument("--batch", type=positive_int, default=64, help="frames per step")
-    train.add_argument("--lr", type=positive_float, default=3e-3, help="Adam's learning rate at the start "
+    train.add_argument("--lr", type=learning_rate, default=3e-3, help="Adam's learning rate at the start "
                                                                             "(cosine-decayed)")
     train.add_argument("--seed", type=seed_int, default=0, help="seed of the initial weights and the shuffling")
     train.add_argument("--overwrite", action="store_true", help="replace an existing --out")
@@ -53,9 +53,9 @@ def run(args) -> int:
     from perception.outputs import prepare_file
 
     t0 = time.perf_counter()
-    if args.out.suffix != ".npz":
-        raise ValueError(f"--out {args.out}: give a name ending in .npz (the file numpy writes)")
-    prepare_file(args.out, args.overwrite)
+    if args.detector_command == "train" and args.out.resolve() == args.data.resolve():
+        raise ValueError(f"--out {args.out} is the --data file: the weights would replace the frames")
+    prepare_file(args.out, args.overwrite, suffix=".npz")
     report = _data(args) if args.detector_command == "data" else _train(args)
     report["wall_time_s"] = time.perf_counter() - t0
     if args.json:

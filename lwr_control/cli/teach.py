@@ -1,16 +1,14 @@
 """`lwr teach`: scripted demonstrations and the GMR teacher fitted on them."""
 from __future__ import annotations
 
-from pathlib import Path
-
-from .common import gmm_components, grid_sides, positive_int, print_json, progress_bar, seed_int
+from .common import gmm_components, grid_sides, lazy_progress, output_path, positive_int, print_json, seed_int
 
 
 def add(sub) -> None:
     teach = sub.add_parser("teach", help="record scripted demonstrations and fit the GMR teacher",
                            description="Run demonstrations on a grid of trash starts over the region (both cores) "
                                        "and fit the task-parameterized GMR F(s, T); writes an .npz file.")
-    teach.add_argument("--out", type=Path, help="teacher file to write (default: the package's teacher.npz)")
+    teach.add_argument("--out", type=output_path, help="teacher file to write (default: the package's teacher.npz)")
     teach.add_argument("--overwrite", action="store_true", help="replace an existing --out file")
     teach.add_argument("--grid", type=grid_sides, default=5,
                        help="demonstrations per side of the grid (default 5: 25 demos)")
@@ -24,12 +22,9 @@ def run(args) -> int:
     from ..episode import DEFAULT_TEACHER
     from ..tools.teaching import teach
 
-    bar, progress = progress_bar(args.grid ** 2, "demonstrations", "demo", args.json)
-    try:
+    with lazy_progress("demonstrations", "demo", args.json) as progress:   # drawn once --out was checked
         report = teach(args.out or DEFAULT_TEACHER, per_side=args.grid, n_components=args.components,
                        seed=args.seed, workers=args.workers, progress=progress, overwrite=args.overwrite)
-    finally:
-        bar.close()
     if args.json:
         print_json(report)
     else:

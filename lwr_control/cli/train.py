@@ -4,8 +4,8 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
-from .common import (non_negative_float, non_negative_int, positive_float, positive_int, print_json, seed_int,
-                     torch_device, view_size)
+from .common import (non_negative_float, non_negative_int, output_path, positive_float, positive_int, print_json,
+                     seed_int, torch_device, view_size)
 
 
 def add(sub) -> None:
@@ -16,7 +16,7 @@ def add(sub) -> None:
                                     "history.json and report.json into --out.")
     tr.add_argument("--data", type=Path, required=True,
                     help="dataset folder (lwr dataset generate), in the PNG layout or the compact format")
-    tr.add_argument("--out", type=Path, required=True, help="training folder (checkpoints, weights, curves)")
+    tr.add_argument("--out", type=output_path, required=True, help="training folder (checkpoints, weights, curves)")
     tr.add_argument("--overwrite", action="store_true",
                     help="replace the training in --out (else one of other settings or data is refused)")
     tr.add_argument("--config", choices=["cpu", "thesis"], default="cpu",

@@ -105,7 +105,7 @@ def _run_one(stack: Stack, job) -> dict:
         "final_distance_m": float(np.hypot(*(final - np.array(layout.dustpan_center)))),
         "disturbances": summary["disturbances"], "pushes_skipped": summary["pushes_skipped"],
         "pixel_error": summary["pixel_error"],
-        "forcing_error": summary["forcing_error"],
+        "forcing_error": summary.get("forcing_error"),  # none without a teacher file to compare with
         "stop_reason": summary["stop_reason"], "held_s": summary["held_s"], "violations": summary["violations"],
         "following_error_max_rad": summary["following_error"]["max_rad"],
         "limit_interventions": summary["statuses"].get("limited", 0),

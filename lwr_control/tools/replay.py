@@ -19,6 +19,7 @@ from perception.dataset import DatasetError, read_motion
 
 from ..episode import Episode, Stack, Task
 from ..policies import ZeroForcing
+from ..world.trash import trash_spec
 
 MAX_SPAN_S = 3600.0  # s: as `lwr run --duration`; a longer time column is not a run's log
 
@@ -130,6 +131,10 @@ def replay(stack: Stack, path: str | Path, object_name: str = "marker", progress
         t_rec, q_rec, trash_start, rate = load_joint_path(path)
     except DatasetError as exc:
         raise ValueError(str(exc)) from None
+    r = trash_spec(object_name).footprint_radius()
+    problem = stack.layout.start_problem(*trash_start, margin=r)
+    if problem:
+        raise ValueError(f"{path}: its trash start ({trash_start[0]:.3f}, {trash_start[1]:.3f}) m {problem}")
     dt = stack.config.control_dt
     t = t_rec[0] + np.arange(int(round((t_rec[-1] - t_rec[0]) / dt)) + 1) * dt
     if len(t) < 2:

@@ -72,7 +72,7 @@ def teach(out: str | Path, config: SweepConfig = SweepConfig(video=False), per_s
     """Record the demonstrations, fit the teacher, write it to `out` (atomically); a report.
     An existing `out` is refused before any demonstration, unless `overwrite`."""
     starts = demo_starts(config.scene, per_side)
-    out = prepare_file(out, overwrite)
+    out = prepare_file(out, overwrite, suffix=".npz")
     demos = map_on_stacks(record_demonstration, list(starts), config, workers=workers, progress=progress)
     teacher = fit_teacher(demos, n_components=n_components, seed=seed)
     atomic_write(out, teacher.save)

@@ -209,7 +209,9 @@ def train(data_dir, out_dir, config: TrainConfig | None = None, stages: Sequence
     out_dir = Path(out_dir)
     gallery = read_gallery(config.gallery, config.input_size) if config.augment == "gallery" else None
     inputs = {"gallery": gallery_identity(config.gallery)} if gallery is not None else None
-    motions = open_training(data_dir, out_dir, config, STAGES, stages, "ThesisCNN", overwrite, inputs=inputs)
+    paste = config.augment == "paste" and any(s != "fc" for s in stages)   # as _load decides
+    motions = open_training(data_dir, out_dir, config, STAGES, stages, "ThesisCNN", overwrite, inputs=inputs,
+                            backgrounds=paste)
     config = with_dataset_cover(config, motions)
     with torch_threads(config.threads):
         sets, augmentation = _load(motions, config, stages, labels, progress, gallery, out_dir)

@@ -63,6 +63,14 @@ def data_identity(motions: Sequence[Motion]) -> dict:
     return {"motions": len(motions), "sha256": digest.hexdigest()[:16]}
 
 
+
+def check_backgrounds(motions: Sequence[Motion]) -> None:
+    """Every motion has its frames without the trash (the paste augmentation needs them)."""
+    missing = [m.name for m in motions if not m.has_backgrounds]
+    if missing:
+        raise ValueError(f"{motions[0].path.parent}: motions without background frames ({', '.join(missing)}); "
+                         "record them with 'lwr dataset generate --backgrounds'")
+
 class FrameDataset:
     """Preprocessed frames of some motions, with their labels in memory.
 
@@ -87,10 +95,7 @@ class FrameDataset:
                  cover: Cover | None = None, labels: LabelFn | None = None, progress: bool = False,
                  backgrounds: bool = False, frames: str = "memory", folder=None, workers: int = 0):
         if backgrounds:
-            missing = [m.name for m in motions if not m.has_backgrounds]
-            if missing:
-                raise ValueError(f"{motions[0].path.parent}: motions without background frames ({', '.join(missing)}); "
-                                 "record them with 'lwr dataset generate --backgrounds'")
+            check_backgrounds(motions)
         index = [(k, i) for k, m in enumerate(motions) for i in range(0, len(m), frame_stride)]
         pixels = {k: _labels(m, labels) for k, m in enumerate(motions)}
         shifts = {k: _camera_shift(m, pixels[k]) for k, m in enumerate(motions)}

@@ -170,6 +170,9 @@ def train_detector(data: dict, out: Path, epochs: int = 15, batch: int = 64, lr:
             index = np.sort(order[b * batch:(b + 1) * batch])
             loss = detector_loss(model, _batch(data["views"], index),
                                  soft_targets(positions[index], present[index], size))
+            if not torch.isfinite(loss):   # before the step spreads it to the weights and the checkpoint
+                raise ValueError(f"detector training diverged: loss {loss.item()} in epoch {epoch + 1}, batch "
+                                 f"{b + 1}; try a smaller --lr than {lr:g}")
             optimizer.zero_grad()
             loss.backward()
             optimizer.step()

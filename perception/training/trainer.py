@@ -25,7 +25,7 @@ from ..dataset import Motion, read_dataset
 from ..outputs import atomic_write, prepare_folder, write_json
 from .checkpoints import CHECKPOINTS, checkpoint_path, pass_on, resume_stage, save_checkpoint
 from .curves import plot_curves
-from .data import Sets, data_identity
+from .data import Sets, check_backgrounds, data_identity
 from .settings import check_stage
 
 MANIFEST = "training.json"
@@ -70,15 +70,18 @@ def default_log(progress: bool, log: Log | None) -> Log:
 
 def open_training(data_dir, out_dir: Path, config, all_stages: tuple[str, ...], stages: Sequence[str],
                   model_name: str, overwrite: bool, what: str = "training stage",
-                  inputs: dict | None = None) -> list[Motion]:
+                  inputs: dict | None = None, backgrounds: bool = False) -> list[Motion]:
     """Check `stages`, read the motions and make out_dir ready (perception/outputs.py: other settings
     or data refused unless `overwrite`) before any work; the motions. `inputs`: the identities of
-    further inputs (e.g. {"gallery": ...}), recorded and checked like the data's."""
+    further inputs (e.g. {"gallery": ...}), recorded and checked like the data's; `backgrounds`:
+    every motion must have its background frames."""
     for stage in stages:
         check_stage(stage, all_stages, what)
     motions = read_dataset(data_dir)
     if config.n_validation >= len(motions):
         raise ValueError(f"{data_dir}: {len(motions)} motions, too few for n_validation={config.n_validation}")
+    if backgrounds:
+        check_backgrounds(motions)
     prepare_folder(out_dir, OUTPUTS, overwrite, "training", MANIFEST,
                    {"model": model_name, "config": config._identity(), "data": data_identity(motions), **(inputs or {})})
     (out_dir / CHECKPOINTS).mkdir(exist_ok=True)

@@ -33,6 +33,8 @@ from .preprocess import preprocess
 from .shipped import shipped_weights
 from .training.data import validation_split
 
+N_VALIDATION = 5  # motions held out of a dataset's split when scoring it
+
 FRAME_PX = 200.0  # the reference of eq. (3.1)
 # the plots `score` writes into plots_dir, temporary names included (perception.score_plots)
 PLOTS = ("forcing_fit_validation.png", "forcing_fit_training.png", "feature_maps.png", "conditions.png",
@@ -117,8 +119,9 @@ def _quantiles(x: np.ndarray) -> dict:
     return {"min": float(np.min(x)), "p01": float(np.percentile(x, 1)), "median": float(np.median(x))}
 
 
-def score(data_dir, weights=None, validation_only: bool = False, n_validation: int = 5, frame_stride: int = 1,
-          plots_dir=None, progress: Callable[[int, int], None] | None = None, overwrite: bool = False) -> dict:
+def score(data_dir, weights=None, validation_only: bool = False, n_validation: int = N_VALIDATION,
+          frame_stride: int = 1, plots_dir=None, progress: Callable[[int, int], None] | None = None,
+          overwrite: bool = False) -> dict:
     """{"training": {...} or None, "validation": {...}} for the model on the dataset (see the module doc).
 
     Plots of an earlier score in `plots_dir` are refused before any frame is scored, unless `overwrite`."""

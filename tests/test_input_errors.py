@@ -53,6 +53,8 @@ def error_line(capsys, *argv) -> str:
     (["teach", "--components", "1000"], "argument --components: must be an integer in 1..100"),
     (["teach", "--out", "x.txt"], "--out x.txt: give a name ending in .npz"),
     (["run", "--out", ""], "argument --out: an empty path"),
+    (["gallery", "make", "--out", "g", "--per-object", "1000000000"], "argument --per-object: must be an integer in"),
+    (["score", "--data", "x", "--validation-only", "--n-validation", "3"], "--validation-only scores every motion"),
     (["eval", "--out", " "], "argument --out: an empty path"),
     (["run", "--task", "sort", "--objects", "marker,,sponge"], "argument --objects: an empty name in 'marker,,sponge'"),
     (["run", "--policy", "straight", "--teacher", "none.npz"], "teacher file not found: none.npz"),

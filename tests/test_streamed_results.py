@@ -58,6 +58,16 @@ def test_a_line_of_an_episode_past_the_run_is_refused_by_its_number(tmp_path):
             read_records(path, range(3))
 
 
+def test_a_line_of_another_seed_or_with_a_success_not_true_or_false_is_refused(tmp_path):
+    path = tmp_path / "episodes.jsonl"
+    path.write_text('{"index": 0, "seed": 4, "success": true}\n{"index": 1, "seed": 5, "success": true}\n')
+    with pytest.raises(ValueError, match="line 2: seed 5, not this run's 4"):
+        read_records(path, range(3), seed=4)
+    path.write_text('{"index": 0, "seed": 4, "success": "maybe"}\n')
+    with pytest.raises(ValueError, match="line 1: 'success' is 'maybe', not true or false"):
+        read_records(path, range(3), seed=4)
+
+
 def test_a_resume_with_a_line_past_the_run_is_refused_and_runs_nothing(tmp_path):
     out = tmp_path / "ev"
     _eval(out, episodes=2)

@@ -1,7 +1,7 @@
 """`lwr gallery make`: RGBA crops of the simulated objects for the "gallery" augmentation of `lwr train`."""
 from __future__ import annotations
 
-from .common import lazy_progress, object_names, output_path, positive_int, print_json, seed_int
+from .common import crops_per_object, lazy_progress, object_names, output_path, print_json, seed_int
 
 
 def add(sub) -> None:
@@ -20,7 +20,7 @@ def add(sub) -> None:
     make.add_argument("--out", type=output_path, required=True, help="gallery folder")
     make.add_argument("--objects", type=object_names, default=list(OBJECTS),
                       help=f"comma-separated objects (default: all, {','.join(OBJECTS)})")
-    make.add_argument("--per-object", type=positive_int, default=50, help="crops of each object")
+    make.add_argument("--per-object", type=crops_per_object, default=50, help="crops of each object, 1-10000")
     make.add_argument("--seed", type=seed_int, default=0, help="seed of the poses and lights")
     make.add_argument("--lights", choices=LIGHTS, default="gallery",
                       help="gallery: the default scene's two lights, each at 0.5-1.5x, tinted and turned; scenes: "

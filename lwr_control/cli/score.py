@@ -20,7 +20,8 @@ def add(sub) -> None:
     sc.add_argument("--weights", type=Path, help="weights file (default: the shipped model for the dataset's object)")
     sc.add_argument("--validation-only", action="store_true",
                     help="score every motion as validation (a dataset the model never saw)")
-    sc.add_argument("--n-validation", type=positive_int, default=5, help="validation motions of the split (default 5)")
+    sc.add_argument("--n-validation", type=positive_int, help="validation motions of the split (default 5; not "
+                                                                  "with --validation-only)")
     sc.add_argument("--frame-stride", type=positive_int, default=1, help="score every k-th frame (default 1: all)")
     sc.add_argument("--out", type=output_path, help="folder for the plots (default runs/score-<timestamp>/)")
     sc.add_argument("--overwrite", action="store_true", help="replace an earlier score's plots in --out")
@@ -29,13 +30,15 @@ def add(sub) -> None:
 
 def run(args) -> int:
     from perception.dataset import DatasetError
-    from perception.scoring import score
+    from perception.scoring import N_VALIDATION, score
 
+    if args.validation_only and args.n_validation is not None:
+        raise ValueError("--n-validation sets the split; --validation-only scores every motion, without one")
     out = args.out or Path("runs") / datetime.now().strftime("score-%Y%m%d-%H%M%S")
     try:
         with lazy_progress("motions", "motion", False) as progress:   # drawn once the dataset was read
             result = score(args.data, args.weights, validation_only=args.validation_only,
-                           n_validation=args.n_validation, frame_stride=args.frame_stride, plots_dir=out,
+                           n_validation=args.n_validation or N_VALIDATION, frame_stride=args.frame_stride, plots_dir=out,
                            progress=progress, overwrite=args.overwrite)
     except DatasetError as exc:
         raise ValueError(str(exc)) from None

@@ -100,7 +100,7 @@ def evaluate_sort(episodes: int, seed: int, pool, per_episode: int, policy: str 
     if out is not None:
         prepare_results(out, OUTPUTS, RUN_MANIFEST, sort_eval_settings(policy, episodes, seed, pool, per_episode,
                         disturb_rate, weights, config, scene), resume, overwrite, "evaluation")
-    records = read_records(out / EPISODES, range(episodes)) if out is not None else {}
+    records = read_records(out / EPISODES, range(episodes), seed) if out is not None else {}
     jobs = [(i, names, starts, draw_sort_pushes(seed, i, disturb_rate, len(names)), policy, weights,
              scene.scenery(config.scene, seed, i))
             for i, (names, starts) in enumerate(drawn) if shard.holds(i) and i not in records]

@@ -166,7 +166,7 @@ def evaluate(policy: str, episodes: int, seed: int, objects: list[str], region: 
     if out is not None:
         prepare_results(out, OUTPUTS, RUN_MANIFEST, eval_settings(policy, episodes, seed, objects, region, config,
                         teacher_path, weights_path, disturb_rate, scene, push_style), resume, overwrite, "evaluation")
-    records = read_records(out / EPISODES, range(episodes)) if out is not None else {}
+    records = read_records(out / EPISODES, range(episodes), seed) if out is not None else {}
     todo = [spec for spec in specs if spec.index not in records]
     t0 = time.perf_counter()
     stream = backend.stream(_run_one, [(policy, spec, push_style) for spec in todo], config, workers,

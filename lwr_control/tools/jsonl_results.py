@@ -21,10 +21,11 @@ from perception.outputs import HINT, finite, prepare_folder, write_json
 EPISODES = "episodes.jsonl"
 
 
-def read_records(path: str | Path, indices=None) -> dict[int, dict]:
+def read_records(path: str | Path, indices=None, seed: int | None = None) -> dict[int, dict]:
     """{index: record} of the file's complete lines; a cut-short last line is removed from the file.
     With `indices` (the whole run's, every shard's: shards may share a folder), a line of any other
-    index is refused by number: it would be counted in the summary of a run it is not part of."""
+    index is refused by number: it would be counted in the summary of a run it is not part of; so
+    is one of another `seed`, or whose "success" is not true or false (a hand's edit)."""
     path = Path(path)
     if not path.is_file():
         return {}
@@ -40,15 +41,23 @@ def read_records(path: str | Path, indices=None) -> dict[int, dict]:
                 raise ValueError(f"{path}: line {number} is not a JSON object (only a crash's last "
                                  f"line may be cut short); {HINT}")
             break
-        index = record["index"]
-        if indices is not None and (not isinstance(index, int) or index not in indices):
-            raise ValueError(f"{path}: line {number}: index {index!r} is not an episode of this run "
-                             f"(0 to {len(indices) - 1}); {HINT}")
-        records[int(index)] = record
+        _check_record(f"{path}: line {number}", record, indices, seed)
+        records[int(record["index"])] = record
         good += len(line)
     if good < len(data):
         os.truncate(path, good)
     return records
+
+
+def _check_record(where: str, record: dict, indices, seed: int | None) -> None:
+    """A line that belongs to this run (read_records), or a ValueError naming it at `where`."""
+    index = record["index"]
+    if indices is not None and (not isinstance(index, int) or index not in indices):
+        raise ValueError(f"{where}: index {index!r} is not an episode of this run (0 to {len(indices) - 1}); {HINT}")
+    if seed is not None and record.get("seed") != seed:
+        raise ValueError(f"{where}: seed {record.get('seed')!r}, not this run's {seed}; {HINT}")
+    if "success" in record and not isinstance(record["success"], bool):
+        raise ValueError(f"{where}: 'success' is {record['success']!r}, not true or false; {HINT}")
 
 
 class RecordWriter:

@@ -168,10 +168,10 @@ def prepare_file(path, overwrite: bool, option: str = "--out", suffix: str | Non
     old one); a folder there, a parent that cannot be made, or a name not ending in `suffix` (the
     one numpy's writers add) is one line naming `option`."""
     path = Path(path)
-    if suffix is not None and path.suffix != suffix:
-        raise ValueError(f"{option} {path}: give a name ending in {suffix} (the file numpy writes)")
     if path.is_dir():
         raise ValueError(f"{option} {path} is a folder, not a file")
+    if suffix is not None and path.suffix != suffix:
+        raise ValueError(f"{option} {path}: give a name ending in {suffix} (the file numpy writes)")
     if path.exists() and not overwrite:
         raise ValueError(f"{option} {path} exists; {HINT}")
     _make_folder(path.parent, path, option)

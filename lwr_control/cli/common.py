@@ -84,11 +84,11 @@ grid_sides = _integer(2)   # a grid spans the region from edge to edge: two star
 # the teacher evaluates every component in each control tick, and EM gives each one a share of the
 # demonstrations' samples: past 100 both the tick and the data per component suffer
 gmm_components = _integer(1, 100)
-crops_per_object = _integer(1, 10000)  # a crop is a render (about 0.1 s): 10000 are most of an hour an object
+crops_per_object = _integer(1, 10000)  # each crop is a render of its own; the default gallery has 50
 view_size = _integer(8, 480)  # pixels a side of a network's view: the detector's maps need 8, the frame's square has 480
 finite_float, non_negative_float, positive_float = _number(), _number(minimum=0.0), _number(above=0.0)
 duration_s = _number(above=0.0, maximum=MAX_DURATION_S)
-learning_rate = _number(above=0.0, maximum=1.0)  # Adam's steps past 1 throw the weights to infinity
+learning_rate = _number(above=0.0, maximum=1.0)  # Adam's step: past 1 one step outgrows a weight
 MAX_DISTURB_RATE = 10.0  # pushes per second: past it a person does nothing but push
 disturb_rate = _number(minimum=0.0, maximum=MAX_DISTURB_RATE)
 

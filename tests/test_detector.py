@@ -149,3 +149,13 @@ def test_a_training_that_diverges_stops_before_it_writes_weights(tmp_path, monke
     with pytest.raises(ValueError, match=r"detector training diverged: loss nan in epoch 1, batch 1; try a smaller --lr"):
         train_detector(_squares(80, seed=1), tmp_path / "w.npz", 1, 16, 1e-2, 0)
     assert not (tmp_path / "w.npz").exists() and not (tmp_path / "w.npz.ckpt").exists()
+
+
+def test_data_of_one_episode_is_refused_in_one_line_before_the_bar(tmp_path, capsys):
+    data = _squares(20, seed=2)
+    data["episode"] = np.zeros(20, dtype=int)   # all held out: nothing left to train on
+    data["kinds"] = np.array(["sponge", "marker"])
+    write_detector_data(tmp_path / "one.npz", data)
+    rc = cli.main(["sort-detector", "train", "--data", str(tmp_path / "one.npz"), "--out", str(tmp_path / "w.npz")])
+    err = capsys.readouterr().err.strip()
+    assert rc == 2 and err.endswith("needs frames of at least two episodes (one is held out)") and "\n" not in err, err

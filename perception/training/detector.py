@@ -139,7 +139,11 @@ def held_out(episodes: np.ndarray) -> np.ndarray:
 
 
 def training_frames(data: dict) -> int:
-    return int((~held_out(data["episode"])).sum())
+    """How many frames are trained on (the episodes not held out); a ValueError where none are."""
+    n = int((~held_out(data["episode"])).sum())
+    if not n:
+        raise ValueError("detector data: needs frames of at least two episodes (one is held out)")
+    return n
 
 
 def train_detector(data: dict, out: Path, epochs: int = 15, batch: int = 64, lr: float = 3e-3, seed: int = 0,
@@ -148,10 +152,9 @@ def train_detector(data: dict, out: Path, epochs: int = 15, batch: int = 64, lr:
     and return the last validation figures with the history. `progress(epoch, batch_index,
     n_batches, loss)`."""
     kinds, size = [str(k) for k in data["kinds"]], int(data["views"].shape[1])
+    training_frames(data)
     held = held_out(data["episode"])
     train_index, val_index = np.flatnonzero(~held), np.flatnonzero(held)
-    if not len(train_index):
-        raise ValueError("detector data: needs frames of at least two episodes (one is held out)")
     model = ObjectDetector(kinds, size, seed)
     optimizer = torch.optim.Adam(model.parameters(), lr=lr)
     generator = torch.Generator()

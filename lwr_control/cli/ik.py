@@ -64,6 +64,9 @@ def run(args) -> int:
     import pinocchio as pin
 
     if args.list_robots:
+        given = [o for o, v in (("--target", args.target), ("--seed-q", args.seed_q)) if v is not None]
+        if given:   # a pose to solve for would be dropped unread
+            raise ValueError(f"--list-robots lists the robots only; it takes no {' or '.join(given)}")
         return _list_robots(args.json)
     if args.target is None:
         raise ValueError("--target X Y Z ROLL PITCH YAW is required (or --list-robots)")
@@ -76,6 +79,11 @@ def run(args) -> int:
         if len(args.seed_q) != ik.nq:
             raise ValueError(f"--seed-q: {len(args.seed_q)} joint angles given, the robot has {ik.nq} joints")
         seed = np.array(args.seed_q)
+        outside = np.flatnonzero((seed < ik.q_min) | (seed > ik.q_max))
+        if len(outside):   # the IK starts from the limits' nearest point, not from the angle given
+            j = outside[0]
+            raise ValueError(f"--seed-q: joint {j + 1} at {seed[j]:g} rad lies outside its limits "
+                             f"[{ik.q_min[j]:g}, {ik.q_max[j]:g}]")
     q, info = ik.solve(T, seed)
     robot = None if args.urdf is not None else args.robot
     result = {"q": q.tolist(), "info": info.as_dict(), "robot": robot, "frame": ik.frame, "urdf": urdf}

@@ -64,7 +64,7 @@ def _run_training(args, train, config_class, all_stages, names, model: str) -> d
 
     overrides = {n: getattr(args, n) for n in names if getattr(args, n) is not None}
     config = config_class.thesis(**overrides) if args.config == "thesis" else config_class(**overrides)
-    if args.stages is not None and not args.stages.strip(","  " "):
+    if args.stages is not None and not args.stages.replace(",", " ").strip():
         raise ValueError(f"--stages {args.stages!r}: names no stage; known: {', '.join(all_stages)}")
     stages = [x.strip() for x in (args.stages or ",".join(all_stages)).split(",") if x.strip()]
     unknown = [x for x in stages if x not in all_stages]

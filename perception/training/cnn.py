@@ -178,13 +178,17 @@ class CNNStages:
         save_npz(self.model, path, self.config.cover)
 
 
+def _pastes(config: TrainConfig, stages: Sequence[str]) -> bool:
+    """Whether the image stages among `stages` paste crops cut from the dataset's own frames."""
+    return config.augment == "paste" and any(s != "fc" for s in stages)
+
+
 def _load(motions, config: TrainConfig, stages: Sequence[str], labels: LabelFn | None, progress: bool,
           gallery, folder: Path) -> tuple[Sets, PasteAugmentation | None]:
     """The split frames (config.frames "disk": in `folder`) and the augmentation of the image stages,
     if any (with `gallery`, its crops). "gallery" loads the background frames where every motion has
     them (else it inpaints)."""
-    images = any(s != "fc" for s in stages)
-    paste, pasting_gallery = images and config.augment == "paste", images and gallery is not None
+    paste, pasting_gallery = _pastes(config, stages), any(s != "fc" for s in stages) and gallery is not None
     backgrounds = paste or (pasting_gallery and all(m.has_backgrounds for m in motions))
     sets = Sets.load(motions, config, labels, progress, backgrounds=backgrounds, folder=folder)
     if paste:
@@ -209,9 +213,8 @@ def train(data_dir, out_dir, config: TrainConfig | None = None, stages: Sequence
     out_dir = Path(out_dir)
     gallery = read_gallery(config.gallery, config.input_size) if config.augment == "gallery" else None
     inputs = {"gallery": gallery_identity(config.gallery)} if gallery is not None else None
-    paste = config.augment == "paste" and any(s != "fc" for s in stages)   # as _load decides
     motions = open_training(data_dir, out_dir, config, STAGES, stages, "ThesisCNN", overwrite, inputs=inputs,
-                            backgrounds=paste)
+                            backgrounds=_pastes(config, stages))
     config = with_dataset_cover(config, motions)
     with torch_threads(config.threads):
         sets, augmentation = _load(motions, config, stages, labels, progress, gallery, out_dir)

@@ -78,6 +78,16 @@ def test_the_oracle_parts_a_pair_at_the_near_edge_by_a_push_beside_the_blades_ce
     assert s["violations"] == 0 and s["stop_reason"] is None
 
 
+def test_the_blades_back_face_pushes_where_the_wrist_cannot_turn_its_front(stack):
+    # the marker pushed aside along +x, half a turn from home: the wrist cannot turn the blade's front
+    # there either way, and with it held at its limit the arm stopped (workspace; sort/wrist.py)
+    s = run_sort(stack, ["marker", "paper_ball", "cardboard"], [(0.522, -0.078), (0.604, 0.014), (0.456, 0.037)],
+                 policy="teacher")
+    assert any(w["back_face"] for w in s["sweeps"])
+    assert all(o["outcome"] == "sorted" for o in s["objects"])
+    assert s["violations"] == 0 and s["stop_reason"] is None
+
+
 def test_a_stop_stops_the_whole_task(stack):
     s = run_sort(stack, ["paper_ball", "marker"], [(0.45, 0.0), (0.6, 0.03)], policy="teacher", faults=[Fault("stop-button", 2.0)])
     assert "stop button" in s["stop_reason"] and s["violations"] == 0

@@ -71,25 +71,28 @@ def sweep_demonstration(layout: Layout, trash_xy, duration: float, dt: float,
     return demonstration(layout.home, layout.goal, trash_xy, duration, dt, timing)
 
 
-def turn_yaws(start_yaw: float, push_yaw: float, goal_yaw: float, turns: int = 0) -> tuple[float, float]:
+def turn_yaws(start_yaw: float, push_yaw: float, goal_yaw: float, half_turns: int = 0) -> tuple[float, float]:
     """The blade's yaw at V and at the goal, continuous from `start_yaw`: each heading taken the short
-    way from the previous one, plus `turns` full turns on the way to V (the long way round)."""
-    yaw_v = start_yaw + wrap(push_yaw - start_yaw) + 2.0 * np.pi * int(turns)
-    return yaw_v, yaw_v + wrap(goal_yaw - yaw_v)
+    way from the previous one, plus `half_turns` half turns on the way to V. An even number is the
+    long way round; an odd one pushes with the blade's back face (a flat plate centred on the tool,
+    urdf/lwr4plus_sweeper.urdf: both faces push alike), and the goal's heading turns with it."""
+    half = np.pi * int(half_turns)
+    yaw_v = start_yaw + wrap(push_yaw - start_yaw) + half
+    return yaw_v, yaw_v + wrap(goal_yaw + half - yaw_v)
 
 
 def demonstration(start, goal, trash_xy, duration: float, dt: float,
-                  timing: DemoTiming = DemoTiming(), turns: int = 0) -> tuple[np.ndarray, np.ndarray]:
+                  timing: DemoTiming = DemoTiming(), half_turns: int = 0) -> tuple[np.ndarray, np.ndarray]:
     """The demonstrator's path from the pose `start` (x, y, yaw) via the trash into the goal pose
     `goal`: times t (N,) on the control grid and X (N, 3), yaw continuous from start's (turn_yaws,
-    with `turns` full turns on the way to V)."""
+    with `half_turns` half turns on the way to V)."""
     n = int(round(duration / dt)) + 1
     if timing.motion > duration:
         raise ValueError(f"the demonstration needs {timing.motion:.2f} s, more than the duration {duration} s")
     t = np.arange(n) * dt
     H, G = np.array(start, dtype=float), np.array(goal, dtype=float)
     V_xy, push_yaw = via_point_to(G[:2], trash_xy, timing.via_distance)
-    yaw_v, yaw_g = turn_yaws(H[2], push_yaw, G[2], turns)
+    yaw_v, yaw_g = turn_yaws(H[2], push_yaw, G[2], half_turns)
     V = np.array([V_xy[0], V_xy[1], yaw_v])
     G_push = np.array([G[0], G[1], yaw_v])
     G_end = np.array([G[0], G[1], yaw_g])

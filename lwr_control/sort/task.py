@@ -79,6 +79,7 @@ class Sweep:
     timing: DemoTiming
     key: int | None = None   # the policy's key of the object (the index for the oracle)
     t_end: float | None = None
+    half_turns: int = 0      # of the blade on its way (wrist.py); odd: its back face pushes
 
 
 class SortTask(Task):
@@ -144,9 +145,10 @@ class SortTask(Task):
         timing, goal = plan.timing, plan.goal
         wrist = Wrist.of(episode.q_ik, episode.ik)
         if plan.key is None:
-            g = policy.begin_move(start, goal, t, timing, wrist.turns(start[2], goal[2], goal[2], timing.approach))
+            half_turns = wrist.half_turns(start[2], goal[2], goal[2], timing.approach)
+            g = policy.begin_move(start, goal, t, timing, half_turns)
             episode.dmp.reset(np.asarray(start, dtype=float), g)
-            self.sweeps.append(Sweep(None, None, t, SortTeacher.duration(timing), timing))
+            self.sweeps.append(Sweep(None, None, t, SortTeacher.duration(timing), timing, half_turns=half_turns))
             return
         index = policy.world_index(plan.key, world)
         if plan.class_name is not None:
@@ -155,12 +157,14 @@ class SortTask(Task):
         episode.seen_xy = np.array(next(o.xy for o in on_table if o.index == plan.key))
         aim = np.asarray(plan.aim, dtype=float)
         push_yaw = via_point_to(goal[:2], aim, timing.via_distance)[1]
-        turns = wrist.turns(start[2], push_yaw, goal[2], timing.approach)
+        half_turns = wrist.half_turns(start[2], push_yaw, goal[2], timing.approach)
         # a push aside is not planned anew when its object moves: its end pose is fixed, and the way
         # from the object's new place to it would turn the blade in the push's short last turn
-        g = policy.begin_sweep(start, plan.key, aim, goal, t, timing, follow=plan.class_name is not None, turns=turns)
+        g = policy.begin_sweep(start, plan.key, aim, goal, t, timing, follow=plan.class_name is not None,
+                               half_turns=half_turns)
         episode.dmp.reset(np.asarray(start, dtype=float), g)
-        self.sweeps.append(Sweep(index, plan.class_name, t, SortTeacher.duration(timing), timing, plan.key))
+        self.sweeps.append(Sweep(index, plan.class_name, t, SortTeacher.duration(timing), timing, plan.key,
+                                 half_turns=half_turns))
 
     def _may_look_again(self, policy, start) -> bool:
         """Whether a camera that sees no object to sweep should first go home and look again: the arm
@@ -219,7 +223,8 @@ class SortTask(Task):
         return {"task": "sort", "objects": objects, "time_per_object_s": times,
                 "sweeps": [{"object": None if s.index is None else self.names[s.index], "class": s.class_name,
                             "aside": s.class_name is None and s.index is not None, "retreat": s.index is None,
-                            "t_start_s": s.t_start, "t_end_s": s.t_end} for s in self.sweeps],
+                            "back_face": s.half_turns % 2 == 1, "t_start_s": s.t_start, "t_end_s": s.t_end}
+                           for s in self.sweeps],
                 "all_sorted": n_sorted == len(objects), "success": n_sorted == len(objects),
                 "objects_sorted": n_sorted}
 

@@ -40,20 +40,20 @@ class SortTeacher:
         """s a sweep of `timing` lasts: the demonstration's motion and its rest."""
         return timing.motion + SETTLE_S
 
-    def plan(self, start, trash_xy, goal, timing: DemoTiming = DemoTiming(), turns: int = 0):
+    def plan(self, start, trash_xy, goal, timing: DemoTiming = DemoTiming(), half_turns: int = 0):
         """(F_of_s, g): the forcing terms as a function of the phase, and the DMP goal (the
-        demonstration's end, its yaw continuous from the start's, with `turns` full turns)."""
-        t, X = demonstration(start, goal, trash_xy, self.duration(timing), self.dt, timing, turns)
+        demonstration's end, its yaw continuous from the start's, with `half_turns` half turns)."""
+        t, X = demonstration(start, goal, trash_xy, self.duration(timing), self.dt, timing, half_turns)
         s, F = self.dmp.fit_demo(t, X)
         return interpolate_forcing(s, F), X[-1]
 
-    def plan_move(self, start, goal, timing: DemoTiming, turns: int = 0):
+    def plan_move(self, start, goal, timing: DemoTiming, half_turns: int = 0):
         """(F_of_s, g) of a move with no object: from the pose `start` straight to the pose `goal`
-        (its yaw the short way, plus `turns` full turns) in timing.approach s, min-jerk, then at rest."""
+        (its yaw the short way, plus `half_turns` half turns) in timing.approach s, min-jerk, then at rest."""
         n = int(round(self.duration(timing) / self.dt)) + 1
         t = np.arange(n) * self.dt
         start, goal = np.asarray(start, dtype=float), np.array(goal, dtype=float)
-        goal[2] = turn_yaws(start[2], goal[2], goal[2], turns)[0]
+        goal[2] = turn_yaws(start[2], goal[2], goal[2], half_turns)[0]
         X = start + min_jerk(t / timing.approach)[:, None] * (goal - start)
         s, F = self.dmp.fit_demo(t, X)
         return interpolate_forcing(s, F), X[-1]
@@ -93,21 +93,21 @@ class SortTeacherForcing(Policy):
                 for key, _, c, _ in self.objects_on_table(world)]
 
     def begin_sweep(self, start, key, trash_xy, goal, t0: float, timing: DemoTiming = DemoTiming(), *,
-                    follow: bool = True, turns: int = 0) -> np.ndarray:
+                    follow: bool = True, half_turns: int = 0) -> np.ndarray:
         """A new sweep at time t0 from the pose `start` via the object `key` at trash_xy into the pose
-        `goal`, timed by `timing`, the blade turning `turns` full turns more on its way (wrist.py);
+        `goal`, timed by `timing`, the blade turning `half_turns` half turns more on its way (wrist.py);
         returns the DMP goal. `follow`: plan it anew when the object moves while the blade is on
         its way (see forcing)."""
         self._start, self._goal, self._t0 = np.asarray(start, float), np.asarray(goal, float), t0
         self._timing, self.tracked, self.moving, self._follow = timing, key, False, follow
-        self._trash, self._turns = np.asarray(trash_xy, dtype=float)[:2].copy(), turns
-        self._F_of_s, g = self.teacher.plan(self._start, self._trash, self._goal, timing, turns)
+        self._trash, self._half_turns = np.asarray(trash_xy, dtype=float)[:2].copy(), half_turns
+        self._F_of_s, g = self.teacher.plan(self._start, self._trash, self._goal, timing, half_turns)
         return g
 
-    def begin_move(self, start, goal, t0: float, timing: DemoTiming, turns: int = 0) -> np.ndarray:
+    def begin_move(self, start, goal, t0: float, timing: DemoTiming, half_turns: int = 0) -> np.ndarray:
         """A move with no object (SortTeacher.plan_move) at time t0; returns the DMP goal."""
         self._t0, self._timing, self.moving = t0, timing, True
-        self._F_of_s, g = self.teacher.plan_move(start, goal, timing, turns)
+        self._F_of_s, g = self.teacher.plan_move(start, goal, timing, half_turns)
         return g
 
     def object_xy(self, obs: Observation) -> np.ndarray:
@@ -123,5 +123,5 @@ class SortTeacherForcing(Policy):
         moved = np.hypot(*(xy - self._trash)) > REPLAN_M
         if moved and self._follow and obs.t - self._t0 < self._timing.approach:  # the plan follows the object
             self._trash = np.asarray(xy, dtype=float).copy()
-            self._F_of_s, _ = self.teacher.plan(self._start, self._trash, self._goal, self._timing, self._turns)
+            self._F_of_s, _ = self.teacher.plan(self._start, self._trash, self._goal, self._timing, self._half_turns)
         return self._F_of_s(obs.s)

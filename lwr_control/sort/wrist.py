@@ -9,6 +9,12 @@ its target (by 1.1 rad in the README's `lwr run --task sort` example) and the pu
 paper ball rolled off the slanted blade) or stops. So a sweep takes the long way round to its via
 point (a move, such as the camera's retreat home, to its goal) when the short way would leave the
 joint too little room and the long way leaves enough, at a speed the joint has.
+
+The joint's 340 deg, less the room at both ends, leave about 55 deg of headings that neither way
+reaches: pushes along +x, away from the base, when the blade left home facing it. The blade is a
+flat plate centred on the tool, so there its back face pushes instead (half a turn, either way):
+with the wrist held at its limit, the other joints made up the yaw, the blade rose and slanted,
+and the gate stopped the arm (4 of the oracle's 8 stops on seeds 1-10, docs/sorting.md).
 """
 from __future__ import annotations
 
@@ -40,14 +46,16 @@ class Wrist:
         predicted = [self.q - (yaw - start_yaw) for yaw in yaws]
         return max(max(self.lower + ROOM - q, q - (self.upper - ROOM), 0.0) for q in predicted)
 
-    def turns(self, start_yaw: float, push_yaw: float, goal_yaw: float, approach: float) -> int:
-        """The full turns (turn_yaws) of a sweep's way to V that approach s long (a move's: push_yaw =
-        goal_yaw, its goal): none, unless the short way leaves the wrist without ROOM and one the
-        other way round does not, within v_max."""
+    def half_turns(self, start_yaw: float, push_yaw: float, goal_yaw: float, approach: float) -> int:
+        """The half turns (turn_yaws) of a sweep's way to V that approach s long (a move's: push_yaw =
+        goal_yaw, its goal): none, unless the short way leaves the wrist without ROOM; then the first
+        that leaves ROOM at a speed the joint has, of a full turn either way and the blade's back face
+        (the shorter half turn first)."""
         if not self.beyond(start_yaw, turn_yaws(start_yaw, push_yaw, goal_yaw)):
             return 0
-        for turns in (-1, 1):
-            yaws = turn_yaws(start_yaw, push_yaw, goal_yaw, turns)
+        back = sorted((-1, 1), key=lambda h: abs(turn_yaws(start_yaw, push_yaw, goal_yaw, h)[0] - start_yaw))
+        for half_turns in (-2, 2, *back):
+            yaws = turn_yaws(start_yaw, push_yaw, goal_yaw, half_turns)
             if not self.beyond(start_yaw, yaws) and PEAK * abs(yaws[0] - start_yaw) / approach <= self.v_max:
-                return turns
+                return half_turns
         return 0

@@ -75,7 +75,8 @@ def test_the_camera_sorts_three_objects_in_the_default_scene(tmp_path, capsys, m
                "--trash-xy", "0.428", "0.062", "--trash-xy", "0.584", "-0.073", "--no-video", "--json", "--out", "run"])
     out = json.loads(capsys.readouterr().out)
     assert rc == 0 and out["policy"] == "cnn"
-    assert all(o["outcome"] == "sorted" and o["class_predicted"] == o["class_true"] for o in out["objects"]), \
+    # an object may go along into its own pan with another's sweep, never swept as its own class
+    assert all(o["outcome"] == "sorted" and o["class_predicted"] in (None, o["class_true"]) for o in out["objects"]), \
         out["objects"]
     assert out["violations"] == 0 and out["stop_reason"] is None
     assert out["pixel_error"]["horizontal"] < 1.0 and out["pixel_error"]["vertical"] < 1.5

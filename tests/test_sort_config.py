@@ -129,6 +129,13 @@ def test_the_next_object_is_the_one_that_pushes_no_other_into_the_wrong_pan():
     assert next_object((0.50, 0.05), objects, 0.09, candidates=[paper, rest]) == 0  # equal risk: nearer
     # an object of the pan's own class on the way is a lesser risk: it belongs there
     assert at_risk(paper, [paper, OnTable(1, (0.49, -0.06), 0.03, goal_paper)], 0.09) == (0, 1)
+    # unless the blade's end would knock it aside: at the corridor's edge, or across the via point
+    via, _ = via_point_to(goal_paper, paper.xy, 0.09)
+    along = (np.array(goal_paper) - via) / np.linalg.norm(np.array(goal_paper) - via)
+    side = np.array([-along[1], along[0]])
+    edge = OnTable(1, tuple(via + 0.2 * along + (BLADE_HALF - 0.01) * side), 0.03, goal_paper)
+    behind = OnTable(1, tuple(via + 0.01 * along), 0.03, goal_paper)
+    assert at_risk(paper, [paper, edge], 0.09) == (1, 0) and at_risk(paper, [paper, behind], 0.09) == (1, 0)
     # no risk: the shortest way
     near, far = OnTable(0, (0.45, 0.0), 0.03, goal_paper), OnTable(1, (0.62, 0.0), 0.03, goal_paper)
     assert next_object((0.60, 0.30), [far, near], 0.09) == 1 and next_object((0.45, 0.1), [far, near], 0.09) == 0

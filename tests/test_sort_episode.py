@@ -64,9 +64,11 @@ def test_the_oracle_sorts_three_objects_in_the_default_scene(tmp_path, capsys, m
     assert rc == 0
     assert out == json.loads((tmp_path / "run" / "summary.json").read_text())
     assert [o["name"] for o in out["objects"]] == ["paper_ball", "bottle_cap", "sponge"]
-    assert all(o["outcome"] == "sorted" and o["class_predicted"] == o["class_true"] for o in out["objects"])
+    assert all(o["outcome"] == "sorted" for o in out["objects"])
+    # an object may go along into its own pan with another's sweep, never swept as its own class
+    assert all(o["class_predicted"] in (None, o["class_true"]) for o in out["objects"])
     assert out["all_sorted"] and out["violations"] == 0 and out["stop_reason"] is None
-    assert sum(not s["aside"] for s in out["sweeps"]) == 3 and all(t <= 12.0 for t in out["time_per_object_s"])
+    assert all(t is None or t <= 12.0 for t in out["time_per_object_s"])
 
 
 def test_the_oracle_parts_a_pair_at_the_near_edge_by_a_push_beside_the_blades_centre(stack):

@@ -8,8 +8,10 @@ comes down) to G_i. Another object on the table is at risk when its footprint, w
 CLEARANCE, reaches into that corridor: it would be pushed along into i's pan, or knocked aside.
 (A rounded corridor, every point within BLADE_HALF of the segment, also took objects behind the
 blade's back at V_i as at risk, up to BLADE_HALF behind it, and left pushes aside untried.) That
-is a failure for an object of another class, and merely a less certain push for one of the same
-class (it belongs in that pan). The approach to V_i is lifted over the objects (sort/task.py), so only the push
+is a failure for an object of another class. One of the same class is carried along into the pan
+it belongs in when its whole footprint lies ahead of V_i and within the blade's span; otherwise
+the blade's end knocks it, often into another object's way or beyond the reach, so it is at risk
+as one of another class is. The approach to V_i is lifted over the objects (sort/task.py), so only the push
 corridor and the blade's descent at V_i (the corridor's end) count. So the next object is the
 one with the fewest objects of other classes at risk, then the fewest of its own class, then the
 one whose V_i lies nearest the tool (the shortest approach); ties go to the first in the order.
@@ -48,19 +50,33 @@ def in_path(obj: OnTable, via, goal_xy) -> bool:
     """Whether obj's footprint reaches into the rectangle the blade sweeps from via to goal_xy: across
     the push BLADE_HALF either side of the line, along it from BACK behind via to goal_xy (the blade
     comes down at via), each widened by the footprint and CLEARANCE."""
-    via, goal = np.asarray(via, dtype=float), np.asarray(goal_xy, dtype=float)
-    length = float(np.linalg.norm(goal - via))
-    along = (goal - via) / length
-    d = np.asarray(obj.xy, dtype=float) - via
-    u, w = float(d @ along), float(d @ np.array([-along[1], along[0]]))
+    u, w = _push_frame(obj, via, goal_xy)
     margin = obj.radius + CLEARANCE
+    length = float(np.linalg.norm(np.subtract(goal_xy, via)))
     return abs(w) < BLADE_HALF + margin and -(BACK + margin) < u < length + margin
 
 
+def _push_frame(obj: OnTable, via, goal_xy) -> tuple[float, float]:
+    """obj's centre along the push from via to goal_xy (from via) and across it (to its left)."""
+    via, goal = np.asarray(via, dtype=float), np.asarray(goal_xy, dtype=float)
+    along = (goal - via) / float(np.linalg.norm(goal - via))
+    d = np.asarray(obj.xy, dtype=float) - via
+    return float(d @ along), float(d @ np.array([-along[1], along[0]]))
+
+
+def carried(obj: OnTable, via, goal_xy) -> bool:
+    """Whether obj's whole footprint lies ahead of via and within the blade's span on the way to
+    goal_xy: the blade pushes it along, not aside."""
+    u, w = _push_frame(obj, via, goal_xy)
+    return u > obj.radius and abs(w) + obj.radius < BLADE_HALF
+
+
 def at_risk(obj: OnTable, others: list[OnTable], via_distance: float) -> tuple[int, int]:
-    """How many of `others` of another goal, and of the same goal, the sweep of `obj` would touch."""
+    """How many of `others` the sweep of `obj` would touch and not carry along into its pan (of
+    another goal, or of its own but knocked: see the module), and how many of its own it carries."""
+    via, _ = via_point_to(obj.goal_xy, obj.xy, via_distance)
     near = touched(obj, others, via_distance)
-    same = sum(o.goal_xy == obj.goal_xy for o in near)
+    same = sum(o.goal_xy == obj.goal_xy and carried(o, via, obj.goal_xy) for o in near)
     return len(near) - same, same
 
 

@@ -11,10 +11,11 @@ point (a move, such as the camera's retreat home, to its goal) when the short wa
 joint too little room and the long way leaves enough, at a speed the joint has.
 
 The joint's 340 deg, less the room at both ends, leave about 55 deg of headings that neither way
-reaches: pushes along +x, away from the base, when the blade left home facing it. The blade is a
-flat plate centred on the tool, so there its back face pushes instead (half a turn, either way):
-with the wrist held at its limit, the other joints made up the yaw, the blade rose and slanted,
-and the gate stopped the arm (4 of the oracle's 8 stops on seeds 1-10, docs/sorting.md).
+reaches (for the arm as it leaves the sort task's home: pushes roughly along +x, away from the
+base). The blade is a flat plate centred on the tool, so there its back face pushes instead (half
+a turn, the shorter way first): with the wrist held at its limit, the other joints made up the yaw
+and the blade left its path until the gate stopped the arm (4 of the oracle's 8 stops on seeds
+1-10, docs/sorting.md).
 """
 from __future__ import annotations
 

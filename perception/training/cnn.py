@@ -178,9 +178,14 @@ class CNNStages:
         save_npz(self.model, path, self.config.cover)
 
 
+def _images(stages: Sequence[str]) -> bool:
+    """Whether `stages` hold an image stage (every one but the FC head's, which sees no frame)."""
+    return any(s != "fc" for s in stages)
+
+
 def _pastes(config: TrainConfig, stages: Sequence[str]) -> bool:
     """Whether the image stages among `stages` paste crops cut from the dataset's own frames."""
-    return config.augment == "paste" and any(s != "fc" for s in stages)
+    return config.augment == "paste" and _images(stages)
 
 
 def _load(motions, config: TrainConfig, stages: Sequence[str], labels: LabelFn | None, progress: bool,
@@ -188,7 +193,7 @@ def _load(motions, config: TrainConfig, stages: Sequence[str], labels: LabelFn |
     """The split frames (config.frames "disk": in `folder`) and the augmentation of the image stages,
     if any (with `gallery`, its crops). "gallery" loads the background frames where every motion has
     them (else it inpaints)."""
-    paste, pasting_gallery = _pastes(config, stages), any(s != "fc" for s in stages) and gallery is not None
+    paste, pasting_gallery = _pastes(config, stages), _images(stages) and gallery is not None
     backgrounds = paste or (pasting_gallery and all(m.has_backgrounds for m in motions))
     sets = Sets.load(motions, config, labels, progress, backgrounds=backgrounds, folder=folder)
     if paste:

@@ -63,13 +63,13 @@ def data_identity(motions: Sequence[Motion]) -> dict:
     return {"motions": len(motions), "sha256": digest.hexdigest()[:16]}
 
 
-
 def check_backgrounds(motions: Sequence[Motion]) -> None:
     """Every motion has its frames without the trash (the paste augmentation needs them)."""
     missing = [m.name for m in motions if not m.has_backgrounds]
     if missing:
         raise ValueError(f"{motions[0].path.parent}: motions without background frames ({', '.join(missing)}); "
                          "record them with 'lwr dataset generate --backgrounds'")
+
 
 class FrameDataset:
     """Preprocessed frames of some motions, with their labels in memory.

@@ -9,6 +9,8 @@ import pytest
 from lwr_control.cli import main
 from lwr_control.config import SweepConfig
 from lwr_control.episode.recorder import draw_marks
+from lwr_control.policies import Observation
+from lwr_control.policies.demonstrator import DemoTiming
 from lwr_control.sort.camera_policy import LOST
 from lwr_control.sort.config import pan_layout
 from lwr_control.sort.detector_data import UPSIDE_DOWN, draw_upside_down, detector_frames
@@ -57,6 +59,30 @@ def test_frames_without_objects_see_none_and_soon_are_no_answer(scene):
     assert policy.seen_uv == {} and policy.objects_on_table(None) == []
     # the object followed may go unseen for LOST frames (behind the arm), then the perception ages
     assert all(a is not None for a in answers[:-1]) and answers[-1] is None
+
+
+def test_objects_last_seen_in_a_push_count_again_only_once_seen_after_it(scene):
+    # the bottle cap pushed into the rest pan from behind: its corridor reaches the cardboard ahead
+    # of it (carried along) and the sponge behind its via point (where the blade comes down), not the
+    # paper ball; each of them hidden since is not where it was last seen
+    config, world = scene
+    policy = sort_policy("cnn", config, config.scene)
+    frame = world.render(crop=policy.crop)
+    policy.perceive(frame)
+    grey = np.full_like(frame, 128)
+    kind = {name: policy.kinds.index(name) for name in NAMES}
+    goal = np.array(pan_layout(config.scene, config.sort.class_of("bottle_cap")).goal)
+    timing = DemoTiming()
+    policy.begin_sweep(np.array(config.sort.home), kind["bottle_cap"], STARTS[1], goal, 0.0, timing)
+    on_table = lambda: {policy.kinds[key] for key, *_ in policy.objects_on_table(world)}  # noqa: E731
+    for t in (1.0, timing.approach + timing.push - 0.1, timing.approach + timing.push + 0.1):
+        policy.perceive(grey)
+        policy.forcing(Observation(t, 0.5, grey, np.zeros(2)))
+        if t < timing.approach + timing.push:
+            assert on_table() == set(NAMES), t   # the push goes on: every object where it was seen
+    assert on_table() == {"paper_ball"}
+    policy.perceive(frame)
+    assert on_table() == set(NAMES)
 
 
 def test_marks_carry_their_labels():

@@ -1,6 +1,7 @@
 """The sort task's inputs: its [sort] table, the objects and starts of an episode, the next-object rule,
 and the command line's answer to bad input (one line, exit 2, nothing written)."""
 import math
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -16,6 +17,7 @@ from lwr_control.sort.config import BLADE_HALF
 from lwr_control.sort.planner import BACK, CLEARANCE, OnTable, at_risk, next_object, touched
 from lwr_control.sort.task import SortTask, check_reach
 from lwr_control.world import Layout
+from lwr_control.world.trash import trash_spec
 
 PAPER, REST = DEFAULT_CLASSES
 
@@ -37,6 +39,68 @@ def test_the_default_classes_and_pans():
         to_region = np.mean([sort.region_min, sort.region_max], axis=0) - np.array(c.center)
         heading = np.array([math.cos(c.heading), math.sin(c.heading)])
         assert to_region @ heading / np.linalg.norm(to_region) < -0.95
+
+
+def test_a_place_just_past_a_pans_back_or_side_wall_may_count_as_in_it_and_one_before_its_opening_not():
+    layout = Layout()
+    pan = pan_layout(layout, SweepConfig().sort.classes[1])
+    w, d = pan.dustpan_inner
+    c, s = math.cos(pan.dustpan_heading), math.sin(pan.dustpan_heading)
+
+    def at(along, across):
+        return pan.dustpan_center[0] + c * along - s * across, pan.dustpan_center[1] + s * along + c * across
+
+    for along, across in [(d / 2 + 0.015, 0.0), (0.0, w / 2 + 0.015), (0.0, -w / 2 - 0.015)]:
+        assert not pan.in_dustpan(*at(along, across)) and pan.in_dustpan(*at(along, across), beyond_walls=0.02)
+        assert not pan.in_dustpan(*at(along + 0.01 * np.sign(along), across + 0.01 * np.sign(across)), 0.02)
+    assert not pan.in_dustpan(*at(-d / 2 - 0.005, 0.0), beyond_walls=0.02)  # before the opening
+    assert pan.in_dustpan(*at(-d / 2 + 0.005, 0.0))
+
+
+def test_no_push_comes_down_with_its_blade_on_a_pans_wall():
+    layout, sort = Layout(), SweepConfig().sort
+    pan = pan_layout(layout, sort.classes[0])
+    (w, d), (t, _) = pan.dustpan_inner, pan.dustpan_wall
+    c, s = math.cos(pan.dustpan_heading), math.sin(pan.dustpan_heading)
+
+    def at(along, across):
+        return pan.dustpan_center[0] + c * along - s * across, pan.dustpan_center[1] + s * along + c * across
+
+    assert pan.dustpan_wall_gap(*at(d / 2 + t / 2, 0.0)) == 0.0 and pan.dustpan_wall_gap(*at(0.0, w / 2 + t / 2)) == 0.0
+    assert pan.dustpan_wall_gap(*at(d / 2 + t + 0.03, 0.0)) == pytest.approx(0.03)      # behind the back wall
+    assert pan.dustpan_wall_gap(*at(0.0, -w / 2 - t - 0.05)) == pytest.approx(0.05)     # beside a side wall
+    assert pan.dustpan_wall_gap(*at(0.0, 0.0)) == pytest.approx(min(d / 2, w / 2))      # on its floor
+    assert pan.dustpan_wall_gap(*at(-d / 2 - 0.03, w / 2 + t + 0.04)) == pytest.approx(0.05)  # off a front corner
+    task = SortTask(sort, layout, ["marker", "sponge"], [(0.45, 0.0), (0.55, 0.05)])
+    # seed 2's episode 10 (oracle): a marker knocked beside the paper pan, swept towards the rest pan
+    # from a via point by the pan's front corner; the blade, across that push, came down on the side
+    # wall (a following-error stop)
+    rest_goal = task.goals["rest"][:2]
+    assert not task._reachable((0.639, -0.311), rest_goal)
+    assert task._reachable((0.639, -0.20), rest_goal)
+    # 4 cm in front of a side wall's end: with the blade along the opening, no wall in the way; with
+    # the blade along the side wall, on it
+    corner = np.array(at(-d / 2 - 0.04, w / 2 + t / 2))
+    assert task._reachable(corner, corner + 0.3 * np.array([-c, -s]))
+    assert not task._reachable(corner, corner + 0.3 * np.array([s, -c]))
+
+
+def test_no_push_aside_starts_with_the_arm_stretched_out():
+    # pushes aside are quick: from via points 0.69-0.70 m out, the brake's rest pose left the workspace
+    config = SweepConfig()
+    pool = [m for c in config.sort.classes for m in c.members]
+    asides = 0
+    for names, starts in draw_episodes(40, 10, config.sort, pool, 3):
+        task = SortTask(config.sort, config.scene, names, starts)
+        objects = [OnTable(i, tuple(xy), trash_spec(name).footprint_radius(),
+                           tuple(task.goals[config.sort.class_of(name).name][:2]))
+                   for i, (name, xy) in enumerate(zip(names, starts))]
+        for obj in objects:
+            for move in aside._around(objects, 0.09, task.may_rest, task._reachable, {obj.index}):
+                _, pose, _, aim, via = move
+                asides += 1
+                assert np.hypot(*via_point_to(pose[:2], aim, via)[0]) <= aside.ASIDE_REACH
+    assert asides > 1000
 
 
 @pytest.mark.parametrize("sort, message", [
@@ -171,7 +235,7 @@ def test_a_push_aside_may_meet_its_object_beside_the_blades_centre(monkeypatch):
     marker = OnTable(1, (0.443, -0.069), 0.028, tuple(task.goals["rest"][:2]))
     objects, rules = [paper, marker], (task.may_rest, task._reachable)
     assert at_risk(paper, objects, 0.09)[0] == 1 and at_risk(marker, objects, 0.09)[0] == 1
-    index, pose, aim = push_aside(marker, objects, 0.09, *rules)
+    index, pose, aim, via = push_aside(marker, objects, 0.09, *rules)
     pushed = objects[index]
     direction = np.array([math.cos(pose[2]), math.sin(pose[2])])
     offset = np.asarray(aim) - pushed.xy
@@ -186,9 +250,36 @@ def test_a_push_aside_may_meet_its_object_beside_the_blades_centre(monkeypatch):
     spot = np.asarray(pose[:2]) - offset + (pushed.radius + 0.005) * direction
     after = [OnTable(o.index, tuple(spot), o.radius, o.goal_xy) if o.index == index else o for o in objects]
     assert clearable(after, 0.09, *rules)
-    # with the blade centred on its object only, no push parts them
+    assert via == 0.09
+    # with the blade centred on its object only, coming down as far behind it as a sweep's, no push
+    # parts them
     monkeypatch.setattr(aside, "OFFSETS", (0.0,))
+    monkeypatch.setattr(aside, "CLOSE_VIA", 0.09)
     assert push_aside(marker, objects, 0.09, *rules) is None
+
+
+def test_a_push_aside_comes_down_closer_behind_its_object_where_a_sweeps_way_touches_another(monkeypatch):
+    # seed 1's episode 8: three objects about 13 cm apart, each in another's way; coming down 9 cm
+    # behind any of them, the blade touches another, and the rule's sweep carried the cardboard
+    # into the rest pan
+    names, starts = ["cardboard", "marker", "sponge"], [(0.575, 0.079), (0.469, 0.008), (0.595, -0.058)]
+    task = SortTask(SortConfig(), Layout(), names, starts)
+    objects = [OnTable(i, xy, trash_spec(name).footprint_radius(), tuple(task.goals[task.sort.class_of(name).name][:2]))
+               for i, (name, xy) in enumerate(zip(names, starts))]
+    rules = (task.may_rest, task._reachable)
+    assert all(at_risk(o, objects, 0.09)[0] for o in objects) and not clearable(objects, 0.09, *rules)
+    index, pose, aim, via = push_aside(objects[0], objects, 0.09, *rules)
+    assert via == aside.CLOSE_VIA < 0.09
+    pushed = objects[index]
+    direction = np.array([math.cos(pose[2]), math.sin(pose[2])])
+    # its way, from CLOSE_VIA behind its aim, touches no other object; then one more push round an
+    # object and clean sweeps clear the table
+    assert touched(replace(pushed, xy=aim), objects, via, pose[:2]) == []
+    spot = np.asarray(pose[:2]) - (np.asarray(aim) - pushed.xy) + (pushed.radius + 0.005) * direction
+    after = [replace(o, xy=tuple(spot)) if o.index == index else o for o in objects]
+    assert clearable(after, 0.09, *rules, 1, {0, 1, 2} - {index})
+    monkeypatch.setattr(aside, "CLOSE_VIA", 0.09)
+    assert push_aside(objects[0], objects, 0.09, *rules) is None
 
 
 def test_two_objects_in_each_others_way_are_parted_by_a_push_aside():
@@ -197,13 +288,13 @@ def test_two_objects_in_each_others_way_are_parted_by_a_push_aside():
     rest = OnTable(1, (0.619, -0.062), 0.028, goal_rest)
     objects = [paper, rest]
     assert at_risk(paper, objects, 0.09)[0] == 1 and at_risk(rest, objects, 0.09)[0] == 1
-    index, (x, y, yaw), _ = push_aside(rest, objects, 0.09, lambda xy, r: True, lambda xy: True)
+    index, (x, y, yaw), _, _ = push_aside(rest, objects, 0.09, lambda xy, r: True, lambda xy, toward: True)
     assert index == 0  # the blocker of the rest object's way, the paper ball, moves
     # where it comes to rest (ahead of the blade's end pose) it is out of the rest object's way
     moved = OnTable(0, (x + 0.027 * np.cos(yaw), y + 0.027 * np.sin(yaw)), 0.022, goal_paper)
     assert touched(rest, [moved, rest], 0.09) == []
     # no spot allowed: no push aside
-    assert push_aside(rest, objects, 0.09, lambda xy, r: False, lambda xy: True) is None
+    assert push_aside(rest, objects, 0.09, lambda xy, r: False, lambda xy, toward: True) is None
 
 
 def test_a_pair_that_no_push_across_can_part_is_parted_by_a_push_round_an_object():
@@ -214,15 +305,15 @@ def test_a_pair_that_no_push_across_can_part_is_parted_by_a_push_round_an_object
     paper = OnTable(1, (0.58, 0.08), 0.022, tuple(task.goals["paper"][:2]))
     objects, rules = [sponge, paper], (task.may_rest, task._reachable)
     assert at_risk(paper, objects, 0.09)[0] == 1 and at_risk(sponge, objects, 0.09)[0] == 1
-    assert not clearable(objects, 0.09, *rules) and not list(_across(paper, objects, 0.09, *rules))
+    assert not clearable(objects, 0.09, *rules) and not list(_across(paper, objects, 0.09, 0.09, *rules))
     # one push round an object, of either, then clean sweeps clear it
     assert clearable(objects, 0.09, *rules, 1, {0, 1}) and not clearable(objects, 0.09, *rules, 1, set())
-    index, (x, y, yaw), aim = push_aside(paper, objects, 0.09, *rules)
+    index, (x, y, yaw), aim, via = push_aside(paper, objects, 0.09, *rules)
     spot = np.array([x, y]) + (objects[index].radius + 0.005) * np.array([np.cos(yaw), np.sin(yaw)])
     after = [OnTable(o.index, tuple(spot), o.radius, o.goal_xy) if o.index == index else o for o in objects]
     assert task.may_rest(spot, objects[index].radius) and clearable(after, 0.09, *rules)  # clean sweeps clear it
     # a push of objects whose time still fits one is preferred; where none fits, any object is pushed
-    assert push_aside(paper, objects, 0.09, *rules, within=set()) == (index, (x, y, yaw), aim)
+    assert push_aside(paper, objects, 0.09, *rules, within=set()) == (index, (x, y, yaw), aim, via)
     assert push_aside(paper, objects, 0.09, lambda xy, r: False, rules[1]) is None  # no spot allowed
 
 

@@ -4,16 +4,20 @@ At every camera frame the object detector (perception/detector.py: one reduced m
 with presence) gives each kind's image position, confidence and probability of being in view. A kind
 is seen in a frame when both pass their gates (PRESENT, CONFIDENT); its place on the table is where
 the calibrated camera's ray through that position meets the plane of the kind's centre (its resting
-height). What the task plans with (`objects_on_table`) is every kind seen within the last FORGET
-frames, or within REMEMBER frames if it was last seen STEADY frames in a row, whose place lies on the
-table and in no pan, of the class the configuration gives that kind: the arm at a pan hides objects
-behind it for seconds, just when the next object is chosen, while a stray detection lasts a frame or
-two. Two kinds held within SAME_PLACE of each other are one object seen as two (a map that fired on
-another kind's object): the one seen last is kept. The object just swept counts only once seen since
-its push ended: pushed towards a pan away from the camera, it is hidden behind the blade, and its
-place from before is stale. The next object, the push aside and each sweep's goal are chosen from these (task.py), and each
-sweep's forcing terms are the sort teacher's (teacher.py) for the swept object's perceived place,
-planned anew when it moves while the blade is on its way, as the oracle's plan follows the truth.
+height on the table). What the task plans with (`objects_on_table`) is every kind seen within the
+last FORGET frames, or within REMEMBER frames if it was last seen STEADY frames in a row, whose
+place lies on the table and in no pan (nor IN_PAN past its walls), of the class the configuration
+gives that kind: the arm at a pan hides objects behind it for seconds, just when the next object is
+chosen, while a stray detection lasts a frame or two. Two kinds held within SAME_PLACE of each other
+are one object seen as two (a map that fired on another kind's object): the one seen last is kept.
+The object just swept, and every object last seen where its push's blade passed (planner.in_path),
+counts only once seen since that push ended: pushed towards a pan away from the camera, it is hidden
+behind the blade, and its place from before is stale (an object carried along into the pan, held at
+its old place for REMEMBER frames, was swept again: the blade pressed into the full pan,
+following-error stops). The next object, the push aside and each sweep's goal are chosen from these
+(task.py), and each sweep's forcing terms are the sort teacher's (teacher.py) for the swept object's
+perceived place, planned anew when it moves while the blade is on its way, as the oracle's plan
+follows the truth.
 
 The watchdog: while the plan follows the object (the approach), a frame is no answer once that
 object has gone unseen for LOST frames (2 s: behind the arm leaving a pan), counted from its
@@ -32,11 +36,12 @@ from perception.coords import from_normalized, to_normalized
 from perception.detection import DetectorPredictor
 
 from ..policies import Observation, Percept
-from ..policies.demonstrator import DemoTiming
+from ..policies.demonstrator import DemoTiming, via_point_to
 from ..world.camera import Camera, network_crop
 from ..world.layout import Layout
 from ..world.trash import trash_spec
 from .config import SortConfig, pan_layout
+from .planner import OnTable, in_path
 from .teacher import SortTeacher, SortTeacherForcing
 
 PRESENT = 0.5     # the probability of being in view a detection needs
@@ -46,6 +51,10 @@ STEADY = 10       # frames in a row: a kind seen so steadily is no stray detecti
 REMEMBER = 150    # frames (5 s): for so long, as the arm at a pan hides objects behind it for seconds,
                   # at the very moment the next object is chosen
 SAME_PLACE = 0.03  # m: two kinds seen closer than this are one object seen twice (no two fit there)
+IN_PAN = 0.02     # m past a pan's back and side walls a place still counts as in it: an object lying in a
+                  # pan rests higher than on the table (against a wall, on another object), so the ray
+                  # through it meets the plane of its resting height beyond it (a marker in the back of
+                  # its pan, seen 1 mm behind the inner back wall, was swept again: a following-error stop)
 LOST = 60         # frames (2 s) the object being approached may go unseen (behind the arm, which hides it
                   # for up to 1.5 s as it leaves a pan): it must be seen again before the blade comes down
                   # behind it (from 0.75 of the 3 s approach, task.py LIFT_DOWN)
@@ -111,15 +120,24 @@ class SortCameraForcing(SortTeacherForcing):
         kept = []
         for key, (xy, age, streak) in sorted(self.places.items(), key=lambda item: (item[1][1], -item[1][2])):
             held = age <= FORGET or streak >= STEADY  # an object seen steadily is remembered for longer
-            # the object just pushed is not where it was seen before its push ended (hidden behind the
-            # blade on its way): it counts again once seen
-            if key == self.tracked and self._push_end is not None and self._frames - age < self._push_end:
+            # the object just pushed, or one in its push's way, is not where it was seen before that
+            # push ended (hidden behind the blade on its way): it counts again once seen
+            stale = self._push_end is not None and self._frames - age < self._push_end
+            if stale and (key == self.tracked or self._in_last_push(key, xy)):
                 continue
-            if (held and self.layout.on_table(*xy) and not any(pan.in_dustpan(*xy) for pan in self.pans)
+            if (held and self.layout.on_table(*xy) and not any(pan.in_dustpan(*xy, IN_PAN) for pan in self.pans)
                     and all(np.hypot(*(xy - other)) >= SAME_PLACE for _, other in kept)):
                 kept.append((key, xy))
         return [(key, (float(xy[0]), float(xy[1])), self.sort.class_of(self.kinds[key]).name,
                  trash_spec(self.kinds[key]).footprint_radius()) for key, xy in sorted(kept, key=lambda k: k[0])]
+
+    def _in_last_push(self, key: int, xy) -> bool:
+        """Whether the footprint of kind `key` at xy lies in the rectangle the blade swept on its last
+        push (planner.in_path, no clearance): from behind the place last aimed at to the last goal."""
+        goal = tuple(self._goal[:2])
+        via, _ = via_point_to(goal, self._trash, self._timing.via_distance)
+        obj = OnTable(key, tuple(xy), trash_spec(self.kinds[key]).footprint_radius(), goal)
+        return in_path(obj, via, goal, clearance=0.0)
 
     def world_index(self, key: int, world) -> int:
         """The physics' object nearest the perceived place of kind `key` (for the account only)."""

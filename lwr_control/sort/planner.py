@@ -46,12 +46,12 @@ def touched(obj: OnTable, others: list[OnTable], via_distance: float, goal_xy=No
     return [o for o in others if o.index != obj.index and in_path(o, via, goal_xy)]
 
 
-def in_path(obj: OnTable, via, goal_xy) -> bool:
+def in_path(obj: OnTable, via, goal_xy, clearance: float = CLEARANCE) -> bool:
     """Whether obj's footprint reaches into the rectangle the blade sweeps from via to goal_xy: across
     the push BLADE_HALF either side of the line, along it from BACK behind via to goal_xy (the blade
-    comes down at via), each widened by the footprint and CLEARANCE."""
+    comes down at via), each widened by the footprint and `clearance`."""
     u, w = _push_frame(obj, via, goal_xy)
-    margin = obj.radius + CLEARANCE
+    margin = obj.radius + clearance
     length = float(np.linalg.norm(np.subtract(goal_xy, via)))
     return abs(w) < BLADE_HALF + margin and -(BACK + margin) < u < length + margin
 

@@ -22,7 +22,7 @@ wrong_bin, on_table or off_table.
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -33,8 +33,8 @@ from ..policies.demonstrator import DemoTiming, min_jerk, via_point_to
 from ..world.layout import Layout
 from ..world.sort_world import ON_TABLE, OFF_TABLE
 from .aside import push_aside
-from .config import SortConfig, pan_layout, pan_radius
-from .planner import OnTable, at_risk, next_object
+from .config import BLADE_HALF, SortConfig, pan_layout, pan_radius
+from .planner import BACK, OnTable, at_risk, next_object
 from .teacher import SortTeacher
 from .wrist import Wrist
 
@@ -134,7 +134,7 @@ class SortTask(Task):
         classes = {key: c for key, _, c, _ in seen}
         via = self.timing.via_distance
         # an object knocked beyond the blade's reach stays where it is: no sweep could start behind it
-        reachable = [o for o in on_table if self._reachable(via_point_to(o.goal_xy, o.xy, via)[0])]
+        reachable = [o for o in on_table if self._reachable(via_point_to(o.goal_xy, o.xy, via)[0], o.goal_xy)]
         key = next_object(start[:2], on_table, via, reachable)
         plan = None if key is None else self._plan(key, on_table, classes)
         if plan is None and self._may_look_again(policy, start):
@@ -180,7 +180,8 @@ class SortTask(Task):
             aside = push_aside(chosen, on_table, self.timing.via_distance, self.may_rest, self._reachable,
                                self._within(on_table))
             if aside is not None:
-                return Plan(aside[0], None, ASIDE_TIMING, np.array(aside[1]), aside[2])
+                index, pose, aim, via = aside
+                return Plan(index, None, replace(ASIDE_TIMING, via_distance=via), np.array(pose), aim)
         return Plan(key, classes[key], self.timing, self.goals[classes[key]], chosen.xy)
 
     def _within(self, on_table: list[OnTable]) -> set[int]:
@@ -190,9 +191,17 @@ class SortTask(Task):
         return {o.index for o in on_table
                 if sum(s.duration for s in self.sweeps if s.key == o.index) + more <= self.sort.time_per_object + 1e-9}
 
-    def _reachable(self, xy) -> bool:
-        """Whether a sweep may start behind an object at via point xy: on the table, within VIA_REACH."""
-        return self.layout.on_table(*xy) and VIA_REACH[0] <= np.hypot(*xy) <= VIA_REACH[1]
+    def _reachable(self, xy, toward) -> bool:
+        """Whether a push towards `toward` may start at via point xy: on the table, within VIA_REACH,
+        the blade (BLADE_HALF either side of xy, across the push) at least BACK clear of every pan's
+        walls as it comes down there: coming down on a pan's side wall, behind an object knocked
+        beside the pan, the blade was held there (a following-error stop)."""
+        xy = np.asarray(xy, dtype=float)
+        along = np.asarray(toward, dtype=float) - xy
+        side = np.array([-along[1], along[0]]) / np.linalg.norm(along)
+        blade = xy + np.linspace(-BLADE_HALF, BLADE_HALF, 9)[:, None] * side
+        return (self.layout.on_table(*xy) and VIA_REACH[0] <= np.hypot(*xy) <= VIA_REACH[1]
+                and all(pan.dustpan_wall_gap(*p) >= BACK for pan in self.pans.values() for p in blade))
 
     def may_rest(self, xy, radius: float) -> bool:
         """Whether an object may be pushed (aside, or by a person: random_push.py) to xy: on the

@@ -69,10 +69,25 @@ class Layout:
             return f"overlaps the arm's base (a cylinder of radius {BASE_RADIUS:g} m round the origin)"
         return None
 
-    def in_dustpan(self, x: float, y: float) -> bool:
-        """Whether (x, y) lies inside the dustpan's inner footprint."""
+    def in_dustpan(self, x: float, y: float, beyond_walls: float = 0.0) -> bool:
+        """Whether (x, y) lies inside the dustpan's inner footprint, widened by `beyond_walls` past its
+        back and side walls (not its opening)."""
+        along, across = self._in_dustpan_frame(x, y)
+        w, d = self.dustpan_inner
+        return abs(across) <= w / 2 + beyond_walls and -d / 2 <= along <= d / 2 + beyond_walls
+
+    def dustpan_wall_gap(self, x: float, y: float) -> float:
+        """Distance (m) from (x, y) to the nearest of the dustpan's walls (world/dustpan.py: a back wall
+        and two side walls round the inner footprint; its open side and its floor stop nothing); 0 on one."""
+        along, across = self._in_dustpan_frame(x, y)
+        (w, d), (t, _) = self.dustpan_inner, self.dustpan_wall
+        walls = [((d / 2, d / 2 + t), (-w / 2 - t, w / 2 + t)),   # back
+                 ((-d / 2, d / 2), (w / 2, w / 2 + t)), ((-d / 2, d / 2), (-w / 2 - t, -w / 2))]  # sides
+        return min(float(np.hypot(max(a0 - along, 0.0, along - a1), max(c0 - across, 0.0, across - c1)))
+                   for (a0, a1), (c0, c1) in walls)
+
+    def _in_dustpan_frame(self, x: float, y: float) -> tuple[float, float]:
+        """(x, y) along the way into the dustpan and across it, from its centre."""
         dx, dy = x - self.dustpan_center[0], y - self.dustpan_center[1]
         c, s = np.cos(self.dustpan_heading), np.sin(self.dustpan_heading)
-        along, across = c * dx + s * dy, -s * dx + c * dy
-        w, d = self.dustpan_inner
-        return abs(across) <= w / 2 and abs(along) <= d / 2
+        return c * dx + s * dy, -s * dx + c * dy

@@ -96,10 +96,10 @@ def test_no_push_aside_starts_with_the_arm_stretched_out():
                            tuple(task.goals[config.sort.class_of(name).name][:2]))
                    for i, (name, xy) in enumerate(zip(names, starts))]
         for obj in objects:
-            for move in aside._around(objects, 0.09, task.may_rest, task._reachable, {obj.index}):
-                _, pose, _, aim, via = move
-                asides += 1
-                assert np.hypot(*via_point_to(pose[:2], aim, via)[0]) <= aside.ASIDE_REACH
+            for via in aside._vias(0.09):
+                for _, pose, _, aim in aside._around(objects, via, task.may_rest, task._reachable, {obj.index}):
+                    asides += 1
+                    assert np.hypot(*via_point_to(pose[:2], aim, via)[0]) <= aside.ASIDE_REACH
     assert asides > 1000
 
 

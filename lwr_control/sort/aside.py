@@ -70,17 +70,26 @@ def push_aside(chosen: OnTable, on_table: list[OnTable], via_distance: float, al
     aside (None: all); a push that needs no others is preferred."""
     everyone = {o.index for o in on_table}
     others = [o for o in on_table if o is not chosen]
-    across = [m for via in _vias(via_distance) for obj in [chosen, *others]
-              for m in _across(obj, on_table, via_distance, via, allowed, reachable)]
-    moves = across + _around(on_table, via_distance, allowed, reachable, everyone)
-    moves.sort(key=lambda move: -move[4])  # stable: every push from the sweeps' via distance first
+    made = {}
+
+    def moves(via: float) -> tuple[list, list]:
+        """(the pushes across a corridor, all the pushes) coming down `via` behind their aim, made
+        when first asked for: most searches end among the sweeps' via distance's."""
+        if via not in made:
+            across = [m for obj in [chosen, *others]
+                      for m in _across(obj, on_table, via_distance, via, allowed, reachable)]
+            made[via] = across, across + list(_around(on_table, via, allowed, reachable, everyone))
+        return made[via]
+
     preferred = everyone if within is None else set(within) & everyone
     for movable in [preferred] + ([everyone] if preferred != everyone else []):
         for depth in (0, 1):
-            for index, pose, spot, aim, via in moves:
-                if index in movable and clearable(_moved(on_table, index, spot), via_distance, allowed, reachable,
-                                                  depth, movable - {index}):
-                    return index, pose, aim, via
+            for via in _vias(via_distance):
+                for index, pose, spot, aim in moves(via)[1]:
+                    if index in movable and clearable(_moved(on_table, index, spot), via_distance, allowed,
+                                                      reachable, depth, movable - {index}):
+                        return index, pose, aim, via
+    across = [(*move, via) for via in _vias(via_distance) for move in moves(via)[0]]
     if not across:
         return None
     index, pose, _, aim, via = across[0]
@@ -107,7 +116,7 @@ def clearable(on_table: list[OnTable], via_distance: float, allowed, reachable, 
         left = [o for o in left if o.index not in gone]
     return not left or depth > 0 and any(
         clearable(_moved(left, index, spot), via_distance, allowed, reachable, depth - 1, movable - {index})
-        for index, _, spot, _, _ in _around(left, via_distance, allowed, reachable, movable))
+        for via in _vias(via_distance) for index, _, spot, _ in _around(left, via, allowed, reachable, movable))
 
 
 def _moved(on_table: list[OnTable], index: int, spot) -> list[OnTable]:
@@ -116,7 +125,7 @@ def _moved(on_table: list[OnTable], index: int, spot) -> list[OnTable]:
 
 
 def _across(chosen: OnTable, on_table: list[OnTable], via_distance: float, aside_via: float, allowed, reachable):
-    """(index, end pose, spot, aim, via) of each push of a blocker of `chosen` across its corridor (of
+    """(index, end pose, spot, aim) of each push of a blocker of `chosen` across its corridor (of
     `via_distance`), coming down `aside_via` behind its aim."""
     via, _ = via_point_to(chosen.goal_xy, chosen.xy, via_distance)
     along = np.asarray(chosen.goal_xy, dtype=float) - via
@@ -137,20 +146,20 @@ def _across(chosen: OnTable, on_table: list[OnTable], via_distance: float, aside
                     yield move
 
 
-def _around(on_table: list[OnTable], via_distance: float, allowed, reachable, movable) -> list:
-    """(index, end pose, spot, aim, via) of each push of an object of index in `movable` by one of
-    SHIFTS in one of DIRECTIONS, coming down at one of _vias(via_distance) behind its aim."""
+def _around(on_table: list[OnTable], aside_via: float, allowed, reachable, movable):
+    """(index, end pose, spot, aim) of each push of an object of index in `movable` by one of SHIFTS
+    in one of DIRECTIONS, coming down `aside_via` behind its aim; made as they are asked for (a search
+    that stops at the first found makes few)."""
     angles = 2.0 * math.pi * np.arange(DIRECTIONS) / DIRECTIONS
-    moves = (_aside_pose(obj, np.array([math.cos(a), math.sin(a)]), shift, on_table, via, allowed, reachable)
-             for via in _vias(via_distance) for shift in SHIFTS for obj in on_table if obj.index in movable
-             for a in angles)
-    return [move for move in moves if move is not None]
+    moves = (_aside_pose(obj, np.array([math.cos(a), math.sin(a)]), shift, on_table, aside_via, allowed,
+                         reachable) for shift in SHIFTS for obj in on_table if obj.index in movable for a in angles)
+    return (move for move in moves if move is not None)
 
 
 def _aside_pose(obj: OnTable, direction: np.ndarray, shift: float, on_table, via_distance, allowed, reachable):
-    """(index, tool's end pose, spot, aim, via_distance) of the push of `obj` by `shift` along
-    `direction`, coming down via_distance behind its aim, if its spot and way are clear: centred on
-    the object if that way is clear, else beside it by the first of OFFSETS whose way is."""
+    """(index, tool's end pose, spot, aim) of the push of `obj` by `shift` along `direction`, coming
+    down via_distance behind its aim, if its spot and way are clear: centred on the object if that way
+    is clear, else beside it by the first of OFFSETS whose way is."""
     spot = np.asarray(obj.xy, dtype=float) + shift * direction
     others = [o for o in on_table if o.index != obj.index]
     if not allowed(spot, obj.radius) or any(np.hypot(*(spot - o.xy)) < obj.radius + o.radius + SPACING
@@ -164,5 +173,5 @@ def _aside_pose(obj: OnTable, direction: np.ndarray, shift: float, on_table, via
         if reachable(via, end) and math.hypot(*via) <= ASIDE_REACH and \
                 not touched(replace(obj, xy=tuple(aim)), others, via_distance, tuple(end)):
             pose = (float(end[0]), float(end[1]), math.atan2(direction[1], direction[0]))
-            return obj.index, pose, spot, (float(aim[0]), float(aim[1])), via_distance
+            return obj.index, pose, spot, (float(aim[0]), float(aim[1]))
     return None

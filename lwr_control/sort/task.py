@@ -22,6 +22,7 @@ wrong_bin, on_table or off_table.
 """
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, replace
 
 import numpy as np
@@ -53,6 +54,7 @@ ASIDE_TIMING = DemoTiming(approach=2.1, push=1.2, turn=0.2)
 RETREAT_TIMING = DemoTiming(approach=2.4, push=0.1, turn=0.1)
 HOME_M = 0.05  # m from home within which the arm already is home
 REACH = (0.42, 0.68)  # m from the base where a pushed-aside object may come to rest: its next sweep stays reachable
+BLADE_POINTS = np.linspace(-BLADE_HALF, BLADE_HALF, 9)  # m along the blade from its centre, where it may meet a wall
 VIA_REACH = (0.40, 0.72)  # m from the base a sweep's via point may lie: the blade reaches down there
 
 
@@ -196,12 +198,19 @@ class SortTask(Task):
         the blade (BLADE_HALF either side of xy, across the push) at least BACK clear of every pan's
         walls as it comes down there: coming down on a pan's side wall, behind an object knocked
         beside the pan, the blade was held there (a following-error stop)."""
-        xy = np.asarray(xy, dtype=float)
-        along = np.asarray(toward, dtype=float) - xy
+        x, y = float(xy[0]), float(xy[1])
+        if not (self.layout.on_table(x, y) and VIA_REACH[0] <= math.hypot(x, y) <= VIA_REACH[1]):
+            return False
+        # a pan farther than this from xy is clear of the whole blade (its walls lie within pan_radius)
+        far = pan_radius(self.layout) + BLADE_HALF + BACK
+        near = [pan for pan in self.pans.values()
+                if math.hypot(x - pan.dustpan_center[0], y - pan.dustpan_center[1]) < far]
+        if not near:
+            return True
+        along = np.asarray(toward, dtype=float) - (x, y)
         side = np.array([-along[1], along[0]]) / np.linalg.norm(along)
-        blade = xy + np.linspace(-BLADE_HALF, BLADE_HALF, 9)[:, None] * side
-        return (self.layout.on_table(*xy) and VIA_REACH[0] <= np.hypot(*xy) <= VIA_REACH[1]
-                and all(pan.dustpan_wall_gap(*p) >= BACK for pan in self.pans.values() for p in blade))
+        blade = np.array([x, y]) + BLADE_POINTS[:, None] * side
+        return all(pan.dustpan_wall_gap(blade[:, 0], blade[:, 1]).min() >= BACK for pan in near)
 
     def may_rest(self, xy, radius: float) -> bool:
         """Whether an object may be pushed (aside, or by a person: random_push.py) to xy: on the

@@ -76,17 +76,19 @@ class Layout:
         w, d = self.dustpan_inner
         return abs(across) <= w / 2 + beyond_walls and -d / 2 <= along <= d / 2 + beyond_walls
 
-    def dustpan_wall_gap(self, x: float, y: float) -> float:
-        """Distance (m) from (x, y) to the nearest of the dustpan's walls (world/dustpan.py: a back wall
-        and two side walls round the inner footprint; its open side and its floor stop nothing); 0 on one."""
-        along, across = self._in_dustpan_frame(x, y)
+    def dustpan_wall_gap(self, x, y) -> np.ndarray:
+        """Distance (m) from each point (x, y) (numbers or arrays) to the nearest of the dustpan's walls
+        (world/dustpan.py: a back wall and two side walls round the inner footprint; its open side and
+        its floor stop nothing); 0 on one."""
+        along, across = self._in_dustpan_frame(np.asarray(x, dtype=float), np.asarray(y, dtype=float))
         (w, d), (t, _) = self.dustpan_inner, self.dustpan_wall
         walls = [((d / 2, d / 2 + t), (-w / 2 - t, w / 2 + t)),   # back
                  ((-d / 2, d / 2), (w / 2, w / 2 + t)), ((-d / 2, d / 2), (-w / 2 - t, -w / 2))]  # sides
-        return min(float(np.hypot(max(a0 - along, 0.0, along - a1), max(c0 - across, 0.0, across - c1)))
-                   for (a0, a1), (c0, c1) in walls)
+        return np.min([np.hypot(np.maximum(np.maximum(a0 - along, along - a1), 0.0),
+                                np.maximum(np.maximum(c0 - across, across - c1), 0.0))
+                       for (a0, a1), (c0, c1) in walls], axis=0)
 
-    def _in_dustpan_frame(self, x: float, y: float) -> tuple[float, float]:
+    def _in_dustpan_frame(self, x, y) -> tuple:
         """(x, y) along the way into the dustpan and across it, from its centre."""
         dx, dy = x - self.dustpan_center[0], y - self.dustpan_center[1]
         c, s = np.cos(self.dustpan_heading), np.sin(self.dustpan_heading)

@@ -1,5 +1,6 @@
 """The sort task's inputs: its [sort] table, the objects and starts of an episode, the next-object rule,
 and the command line's answer to bad input (one line, exit 2, nothing written)."""
+import json
 import math
 from dataclasses import replace
 
@@ -357,13 +358,40 @@ def test_bad_sort_input_is_one_line_and_exit_2(argv, message, capsys, tmp_path, 
     assert not any(tmp_path.iterdir())  # nothing written
 
 
-def test_an_object_the_sort_table_of_config_leaves_out_is_named_with_its_option(capsys, tmp_path, monkeypatch):
-    monkeypatch.chdir(tmp_path)
-    (tmp_path / "two.toml").write_text("\n".join([
+def _two_classes(path, rest_center=(0.45, 0.38), rest_heading=1.753) -> None:
+    """A [sort] table of two classes, the marker in neither."""
+    path.write_text("\n".join([
         "[[sort.classes]]", 'name = "paper"', 'members = ["paper_ball", "cardboard"]',
         "center = [0.45, -0.38]", "heading = -1.753",
         "[[sort.classes]]", 'name = "rest"', 'members = ["bottle_cap", "sponge"]',
-        "center = [0.45, 0.38]", "heading = 1.753", ""]))
+        f"center = [{rest_center[0]}, {rest_center[1]}]", f"heading = {rest_heading}", ""]))
+
+
+def test_an_object_the_sort_table_of_config_leaves_out_is_named_with_its_option(capsys, tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    _two_classes(tmp_path / "two.toml")
     rc, err = _main(["run", "--task", "sort", "--config", "two.toml", "--objects", "sponge,marker"], capsys)
     assert rc == 2 and "--objects: object 'marker' is in no sort class" in err and len(err.strip().splitlines()) == 1
     assert sorted(p.name for p in tmp_path.iterdir()) == ["two.toml"]
+
+
+def test_lwr_eval_sorts_into_the_collection_points_of_config(capsys, tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    _two_classes(tmp_path / "two.toml")
+    rc, err = _main(["eval", "--task", "sort", "--policy", "teacher", "--config", "two.toml", "--episodes", "1",
+                     "--objects-per-episode", "2", "--workers", "1", "--out", "ev"], capsys)
+    assert rc == 0, err
+    settings, summary = (json.loads((tmp_path / "ev" / name).read_text()) for name in ("run.json", "summary.json"))
+    assert settings["sort"]["classes"][1]["center"] == [0.45, 0.38]
+    assert summary["objects"] == ["paper_ball", "cardboard", "bottle_cap", "sponge"]   # the file's members
+    assert summary["safety"]["violations"] == 0
+
+
+def test_lwr_eval_refuses_a_config_whose_collection_point_is_out_of_reach_before_any_episode(capsys, tmp_path,
+                                                                                             monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    _two_classes(tmp_path / "far.toml", rest_center=(0.9, 0.5), rest_heading=2.6)
+    rc, err = _main(["eval", "--task", "sort", "--config", "far.toml", "--episodes", "1", "--out", "ev"], capsys)
+    assert rc == 2 and len(err.strip().splitlines()) == 1, err
+    assert "config file far.toml:" in err and "collection point of 'rest' at (0.9, 0.5) is out of the arm's reach" in err
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["far.toml"]

@@ -118,6 +118,31 @@ def test_a_resume_with_other_settings_or_of_another_command_is_refused(tmp_path,
     assert exc.value.code == 2 and "argument --shard" in capsys.readouterr().err
 
 
+def test_eval_runs_the_settings_of_config_and_a_resume_under_the_shipped_ones_is_refused(tmp_path, capsys):
+    (tmp_path / "short.toml").write_text("[episode]\nduration = 2.0\n")   # QUICK's
+    out, api = tmp_path / "ev", _eval(tmp_path / "api", episodes=1)
+    argv = ["eval", "--policy", "straight", "--episodes", "1", "--seed", "4", "--workers", "1", "--out", str(out)]
+    assert cli.main([*argv, "--config", str(tmp_path / "short.toml")]) == 0
+    summary = json.loads((out / "summary.json").read_text())
+    assert _timeless(summary["episodes"]) == _timeless(api["episodes"])
+    capsys.readouterr()
+    assert cli.main([*argv, "--resume"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.count("\n") == 0 and "episode.duration 2.0, not 10.0" in err
+
+
+def test_generate_records_the_settings_of_config_and_a_resume_under_the_shipped_ones_is_refused(tmp_path, capsys):
+    (tmp_path / "short.toml").write_text("[episode]\nduration = 2.0\n")
+    out = tmp_path / "ds"
+    argv = ["dataset", "generate", "--motions", "1", "--seed", "3", "--workers", "1", "--out", str(out)]
+    assert cli.main([*argv, "--config", str(tmp_path / "short.toml")]) == 0
+    assert read_records(out / "episodes.jsonl")[0]["frames"] == 60   # 2 s at 30 frames a second, not 10 s
+    capsys.readouterr()
+    assert cli.main(argv) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.count("\n") == 0 and "episode.duration 2.0, not 10.0" in err
+
+
 def test_a_killed_worker_costs_one_retried_episode_and_twice_a_worker_died_record(tmp_path, monkeypatch):
     reference = _eval(None, episodes=3)["episodes"]
     monkeypatch.setenv(ENV, f"1:{tmp_path / 'killed-once'}")

@@ -93,6 +93,28 @@ MAX_DISTURB_RATE = 10.0  # pushes per second: past it a person does nothing but 
 disturb_rate = _number(minimum=0.0, maximum=MAX_DISTURB_RATE)
 
 
+def add_config_option(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--config", type=Path,
+                   help="TOML file of settings: the [episode], [gate], [ik], [filter], [scene] and [sort] tables "
+                        "(lwr_control/config.py; a table left out keeps the shipped settings); default: the shipped "
+                        "settings")
+
+
+def sweep_config(path: Path | None, duration: float | None = None, video: bool = True):
+    """The settings of the --config file `path` (or the shipped ones), with the command line's duration
+    and video; every field checked where SweepConfig is."""
+    from dataclasses import replace
+
+    from ..config import SweepConfig
+
+    overrides = {} if duration is None else {"duration": duration}
+    config = SweepConfig.from_toml(path, **overrides) if path else SweepConfig(**overrides)
+    if config.duration > MAX_DURATION_S:
+        raise ValueError(f"config file {path}: field 'duration' must be at most {MAX_DURATION_S:g} s, "
+                         f"got {config.duration:g}")
+    return config if video else replace(config, video=False)
+
+
 def check_teacher(teacher) -> None:
     """A --teacher given is read before any work, whatever the policy: it is also the reference that
     every policy's forcing is compared with (an episode's forcing_error)."""

@@ -5,8 +5,9 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from .common import (add_push_style_option, add_scene_options, crf_int, disturb_rate, lazy_progress, object_name,
-                     object_names, output_path, positive_int, print_json, scene_options, seed_int)
+from .common import (add_config_option, add_push_style_option, add_scene_options, crf_int, disturb_rate,
+                     lazy_progress, object_name, object_names, output_path, positive_int, print_json, scene_options,
+                     seed_int, sweep_config)
 from .scale_options import add_scale_options, backend_of
 
 
@@ -47,6 +48,7 @@ def add(sub) -> None:
                           "follows the pushed trash); default 0: none")
     add_push_style_option(gen)
     gen.add_argument("--teacher", type=Path, help="teacher file (default: the one shipped in the package)")
+    add_config_option(gen)
     gen.add_argument("--workers", type=positive_int, default=2, help="processes (default 2)")
     add_scale_options(gen, "motion")
     gen.add_argument("--json", action="store_true", help="print one JSON object")
@@ -109,7 +111,6 @@ def run(args) -> int:
         return _run_convert(args)
     import time
 
-    from ..config import SweepConfig
     from ..tools.datasets import DATASET_POLICY, generate
     from ..episode import DEFAULT_TEACHER, require_policy_files
 
@@ -122,7 +123,8 @@ def run(args) -> int:
         objects = args.objects or args.object or "marker"
         report = generate(args.out, args.motions, objects, args.seed, region=args.region,
                           backgrounds=args.backgrounds,
-                          config=SweepConfig(video=False), workers=args.workers, teacher_path=teacher,
+                          config=sweep_config(args.config, video=False), workers=args.workers,
+                          teacher_path=teacher,
                           progress=progress, overwrite=args.overwrite, scene=scene,
                           disturb_rate=args.disturb_rate, push_style=args.push_style, shard=args.shard,
                           backend=backend, format=args.format, crf=args.crf)

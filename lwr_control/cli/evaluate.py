@@ -3,9 +3,9 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from .common import (POLICY_CHOICES, add_push_style_option, add_scene_options, check_teacher, check_weights,
-                     command_line, disturb_rate, finite, lazy_progress, object_names, output_path, positive_int,
-                     print_json, scene_options, seed_int)
+from .common import (POLICY_CHOICES, add_config_option, add_push_style_option, add_scene_options, check_teacher,
+                     check_weights, command_line, disturb_rate, finite, lazy_progress, object_names, output_path,
+                     positive_int, print_json, scene_options, seed_int, sweep_config)
 from .scale_options import add_scale_options, backend_of
 
 def add(sub) -> None:
@@ -39,6 +39,7 @@ def add(sub) -> None:
     ev.add_argument("--teacher", type=Path, help="teacher file (default: the one shipped in the package)")
     ev.add_argument("--weights", type=Path, help="cnn or convrnn weights (default: the policy's model shipped "
                                                  "for each episode's object)")
+    add_config_option(ev)
     ev.add_argument("--workers", type=positive_int, default=2, help="processes (default 2)")
     ev.add_argument("--plot", type=Path, metavar="PNG",
                     help="also draw success and pixel error per scene condition (texture, light, camera offset, "
@@ -76,7 +77,7 @@ def run(args) -> int:
     check_weights(args.policy, args.weights)
     check_teacher(args.teacher)
     objects, args.region = args.objects or ["marker"], args.region or "inside"
-    scene = scene_options(args)
+    scene, config = scene_options(args), sweep_config(args.config, video=False)
     if args.plot is not None and (args.plot.exists() or not args.plot.parent.is_dir()):
         raise ValueError(f"--plot {args.plot}: " + ("exists; give a new name" if args.plot.exists()
                                                      else "its folder does not exist"))
@@ -87,7 +88,7 @@ def run(args) -> int:
     backend = backend_of(args)
     # the bar is made on the first episode, after the folder was checked, so an error stays one line
     with lazy_progress(f"eval {args.policy}", "episode", args.json) as progress:
-        result = evaluate(args.policy, args.episodes, args.seed, objects, region=args.region,
+        result = evaluate(args.policy, args.episodes, args.seed, objects, region=args.region, config=config,
                           workers=args.workers, teacher_path=args.teacher or DEFAULT_TEACHER, progress=progress,
                           weights_path=args.weights, disturb_rate=args.disturb_rate, scene=scene,
                           push_style=args.push_style, out=args.out, resume=args.resume, overwrite=args.overwrite,

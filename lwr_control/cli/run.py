@@ -3,7 +3,6 @@ from __future__ import annotations
 
 import signal
 import sys
-from dataclasses import replace
 from datetime import datetime
 from pathlib import Path
 
@@ -11,9 +10,10 @@ import numpy as np
 
 from ..events import Disturbance, Fault
 from . import camera_check
-from .common import (MAX_DURATION_S, POLICY_CHOICES, add_push_style_option, add_scene_options, add_trash_options,
+from .common import (POLICY_CHOICES, add_config_option, add_push_style_option, add_scene_options, add_trash_options,
                      check_teacher, check_trash_start, check_weights, duration_s, object_name, object_names,
-                     output_path, parsed_by, print_json, progress_bar, scenery_from_args, seed_int, signals_call)
+                     output_path, parsed_by, print_json, progress_bar, scenery_from_args, seed_int, signals_call,
+                     sweep_config)
 
 
 def add(sub) -> None:
@@ -53,7 +53,7 @@ def add(sub) -> None:
                      help="also record the episode for the Rerun viewer ('rerun FILE.rrd'): the arm from the URDF "
                           "moving, the camera frames with the predicted trash position, the forcing terms beside "
                           "the teacher's, the safety gate's status and stops; needs the extra 'viewer'")
-    run.add_argument("--config", type=Path, help="TOML file with an [episode] table (see lwr_control/config.py)")
+    add_config_option(run)
     run.add_argument("--duration", type=duration_s, help="simulated seconds (default 10)")
     run.add_argument("--disturb", action="append", default=[], metavar="T:DX:DY[:OBJECT]",
                      type=parsed_by(Disturbance.parse),
@@ -92,7 +92,7 @@ def run(args) -> int:
     args.object, args.policy = _sweep_options(args)
     check_weights(args.policy, args.weights)
     check_teacher(args.teacher)
-    config = _sweep_config(args)
+    config = sweep_config(args.config, args.duration, video=not args.no_video)
     start = trash_start(config.scene, np.random.default_rng(args.seed), trash_xy=args.trash_xy and args.trash_xy[0],
                         trash_rel=args.trash_rel and args.trash_rel[0])
     check_trash_start(args, config.scene, start, args.object)
@@ -126,18 +126,6 @@ def run(args) -> int:
         bar.close()
         stack.close()
     return _report(summary, out, args.json)
-
-
-def _sweep_config(args):
-    """The episode's settings: the config file's (or the defaults), with the command line's duration and video."""
-    from ..config import SweepConfig
-
-    config = (SweepConfig.from_toml(args.config, duration=args.duration) if args.config
-              else SweepConfig(**({"duration": args.duration} if args.duration is not None else {})))
-    if config.duration > MAX_DURATION_S:
-        raise ValueError(f"config file {args.config}: field 'duration' must be at most {MAX_DURATION_S:g} s, "
-                         f"got {config.duration:g}")
-    return replace(config, video=False) if args.no_video else config
 
 
 def _report(summary: dict, out: Path, as_json: bool) -> int:

@@ -8,13 +8,13 @@ distractors) are refused with one line.
 from __future__ import annotations
 
 import signal
-from dataclasses import replace
 from datetime import datetime
 from pathlib import Path
 
 import numpy as np
 
-from .common import check_weights, command_line, lazy_progress, print_json, progress_bar, scene_options, scenery_from_args
+from .common import (check_weights, command_line, lazy_progress, print_json, progress_bar, scene_options,
+                     scenery_from_args, sweep_config)
 
 NOT_YET = "is not there yet for --task sort"
 
@@ -40,11 +40,23 @@ def _starts(args, sort, names) -> np.ndarray:
     return np.asarray(given, dtype=float)
 
 
+def check_sort_reach(config, path: Path) -> None:
+    """Every collection point of the --config file's [sort] table and its start region within the
+    arm's reach, before any episode starts (a worker would meet it only in its first episode)."""
+    from ..ik import IK
+    from ..robot import LWR_URDF
+    from ..sort.task import check_reach
+
+    try:
+        check_reach(IK.from_urdf(LWR_URDF, "tool", config.ik), config.scene, config.sort)
+    except ValueError as exc:
+        raise ValueError(f"config file {path}: {exc}") from None
+
+
 def run_sort_command(args) -> int:
     from perception.outputs import prepare_folder
     from safety import StopServer
 
-    from ..config import SweepConfig
     from ..episode import Stack
     from ..episode.recorder import OUTPUTS
     from ..sort.episodes import check_objects
@@ -61,9 +73,8 @@ def run_sort_command(args) -> int:
              "--remote-perception": args.remote_perception, "--distractors": args.distractors})
     if args.objects is None:
         raise ValueError("--task sort needs --objects A,B,... (e.g. --objects paper_ball,bottle_cap,sponge)")
-    config = SweepConfig.from_toml(args.config) if args.config else SweepConfig()
-    config = replace(config, video=False) if args.no_video else config
-    stack = Stack(config)
+    stack = Stack(sweep_config(args.config, video=not args.no_video))
+    config = stack.config
     try:
         names = check_objects(config.sort, args.objects)
         names, starts, _ = check_inputs(stack, names, _starts(args, config.sort, names), args.disturb,
@@ -102,7 +113,6 @@ def run_sort_command(args) -> int:
 def eval_sort_command(args) -> int:
     from perception.outputs import finite, write_json
 
-    from ..config import SweepConfig
     from ..sort.evaluation import evaluate_sort
     from .scale_options import backend_of
 
@@ -113,7 +123,9 @@ def eval_sort_command(args) -> int:
     if args.resume and args.out is None:
         raise ValueError("--resume needs --out DIR, the folder of the evaluation to continue")
     backend, scene = backend_of(args), scene_options(args)
-    config = SweepConfig(video=False)
+    config = sweep_config(args.config, video=False)
+    if args.config is not None:  # the shipped [sort] table is checked by the tests
+        check_sort_reach(config, args.config)
     pool = args.objects or list(config.sort.members)
     with lazy_progress(f"eval sort {policy}", "episode", args.json) as progress:
         result = evaluate_sort(args.episodes, args.seed, pool, args.objects_per_episode or 3, policy, config,

@@ -16,6 +16,7 @@ from perception import FilterConfig
 from safety.bounds import bounded
 
 from .ik import IKConfig
+from .limits import MAX_EPISODE_S
 from .sort.config import SortConfig, check_scene as check_sort_scene
 from .world.layout import Layout
 
@@ -105,6 +106,8 @@ class SweepConfig:
             if not lower <= getattr(self, name) <= upper:
                 raise ValueError(f"config field {name!r} = {getattr(self, name)!r} lies outside "
                                  f"[{lower:g}, {upper:g}]")
+        if self.duration > MAX_EPISODE_S:
+            raise ValueError(f"config field 'duration' must be at most {MAX_EPISODE_S:g} s, got {self.duration:g}")
         self._check_filters()
         self._check_scene()
 

@@ -79,6 +79,17 @@ def test_camera_check_limits_are_bounded_options(capsys):
     assert exc.value.code == 2 and "--max-shift: must be at most 0.05" in capsys.readouterr().err
 
 
+def test_camera_check_looks_for_the_table_edges_of_config(tmp_path, capsys):
+    (tmp_path / "table.toml").write_text("[scene]\ntable_max = [0.95, 0.75]\n")   # the far edge 10 cm shorter
+    results = []
+    for extra in ([], ["--config", str(tmp_path / "table.toml")]):
+        assert main(["camera-check", "--json", *extra]) == 0
+        results.append(json.loads(capsys.readouterr().out))
+    shipped, configured = results
+    assert configured["within"] and configured["residuals_px"]["table far edge"] < 1.0, configured
+    assert configured["points"]["table far edge"] < shipped["points"]["table far edge"]
+
+
 def lwr(*args, timeout=300):
     return subprocess.run([sys.executable, "-m", "lwr_control.cli", *args], capture_output=True, text=True,
                           timeout=timeout)

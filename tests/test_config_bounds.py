@@ -116,6 +116,7 @@ def test_a_part_that_would_switch_a_protection_off_or_break_the_rates_is_refused
     ("[episode]\ncontrol_dt = 1e-6\nphysics_dt = 1e-6\n", "'control_dt' = 1e-06 lies outside"),
     ("[episode]\ndmp_tau = 1e-9\n", "'dmp_tau' = 1e-09 lies outside"),
     ("[episode]\ndmp_alpha = 1e9\n", "'dmp_alpha' = 1000000000.0 lies outside"),
+    ("[episode]\nduration = 5000.0\n", "'duration' must be at most 3600 s, got 5000"),
     ("[scene]\ndustpan_wall = [0.0, 0.0]\n", "'scene.dustpan_wall' = \\[0.0, 0.0\\] must lie in"),
     ("[scene]\ndustpan_inner = [-0.2, -0.1]\n", "'scene.dustpan_inner'"),
 ])

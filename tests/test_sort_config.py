@@ -345,6 +345,8 @@ def _main(argv, capsys):
     (["eval", "--task", "sort", "--objects", "marker,sponge"], "of one class"),
     (["eval", "--task", "sort", "--objects-per-episode", "5"], "--objects-per-episode: 5"),
     (["eval", "--task", "sort", "--policy", "demo"], "runs with --policy cnn"),
+    (["eval", "--task", "sort", "--policy", "convrnn", "--weights", "w.npz"], "runs with --policy cnn"),
+    (["eval", "--task", "sort", "--weights", "none.npz", "--out", "ev"], "detector weights not found: none.npz"),
     (["eval", "--task", "sort", "--address", "127.0.0.1:1"], "--address is for --backend ray"),
     (["eval", "--task", "sort", "--disturb-rate", "0.5", "--push-style", "hand"], "--push-style hand is not there"),
     (["eval", "--objects-per-episode", "3"], "is for --task sort"),

@@ -3,7 +3,7 @@ from __future__ import annotations
 
 import sys
 
-from .common import _number, add_scene_options, print_json, scenery_from_args
+from .common import _number, add_config_option, add_scene_options, print_json, scenery_from_args, sweep_config
 
 REFUSED = 3   # exit status of a check that fails, and of `lwr run` refusing to move
 
@@ -17,6 +17,7 @@ def add(sub) -> None:
                                    "and the features' pixel residuals; exit 0 within the limits, 3 outside them or "
                                    "when the marker is not found.")
     add_scene_options(p, allow_random=False)
+    add_config_option(p)
     p.add_argument("--max-shift", type=_number(above=0.0, maximum=MAX_SHIFT_LIMIT), default=CheckLimits.shift_m,
                    metavar="M", help="largest offset across the image (dx, dy) in metres; along the optical axis "
                                      "the focal length's uncertainty is added (see lwr_control/world/camera_check.py)")
@@ -33,7 +34,7 @@ def check(stack, object_name: str, scenery, trash_xy, limits=None) -> dict:
     return check_camera(world, stack.q_home, trash_xy, limits or CheckLimits())
 
 
-def report(result: dict, as_json: bool, out=sys.stdout) -> int:
+def report(result: dict, as_json: bool) -> int:
     """Print the result; the exit status (0 within the limits, REFUSED not)."""
     from ..world.camera_check import describe
 
@@ -41,7 +42,7 @@ def report(result: dict, as_json: bool, out=sys.stdout) -> int:
         print_json({k: result[k] for k in ("offset", "residuals_px", "points", "within", "limits", "reason")})
     elif result["offset"] is not None:
         residuals = ", ".join(f"{name} {rms:.2f} px" for name, rms in result["residuals_px"].items())
-        print(f"camera offset: {describe(result['offset'])}\nresiduals (RMS): {residuals}", file=out)
+        print(f"camera offset: {describe(result['offset'])}\nresiduals (RMS): {residuals}")
     if not result["within"]:
         print(result["reason"], file=sys.stderr)
         return REFUSED
@@ -49,11 +50,10 @@ def report(result: dict, as_json: bool, out=sys.stdout) -> int:
 
 
 def run(args) -> int:
-    from ..config import SweepConfig
     from ..episode import Stack
     from ..world.camera_check import CheckLimits
 
-    config = SweepConfig()
+    config = sweep_config(args.config, video=False)   # the table whose edges it looks for: as lwr run --config's
     limits = CheckLimits(args.max_shift, args.max_turn)
     scenery = scenery_from_args(args, config.scene)
     stack = Stack(config)

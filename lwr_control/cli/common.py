@@ -5,6 +5,7 @@ import argparse
 import contextlib
 import json
 import math
+import re
 import shlex
 import signal
 import sys
@@ -12,12 +13,12 @@ from pathlib import Path
 
 from perception.outputs import finite
 
+from ..limits import MAX_EPISODE_S
 from ..policies import POLICIES
 
 EPILOG = "Run 'lwr COMMAND --help' for the options of a command."
 POLICY_CHOICES = list(POLICIES)
 CAMERA_POLICIES = ["cnn", "convrnn"]  # the ones a perception server can host
-MAX_DURATION_S = 3600.0  # an hour of simulated time: far past any sweep, and it still ends
 
 
 class DefaultsFormatter(argparse.HelpFormatter):
@@ -26,7 +27,7 @@ class DefaultsFormatter(argparse.HelpFormatter):
     def _get_help_string(self, action):
         text = action.help or ""
         unset = action.default is None or action.default is False or action.default == argparse.SUPPRESS
-        if not action.option_strings or unset or "default" in text:
+        if not action.option_strings or unset or re.search(r"\bdefault(?![-\w])", text):   # not "default-scene"
             return text
         return text + " (default: %(default)s)"
 
@@ -87,7 +88,7 @@ gmm_components = _integer(1, 100)
 crops_per_object = _integer(1, 10000)  # each crop is a render of its own; the default gallery has 50
 view_size = _integer(8, 480)  # pixels a side of a network's view: the detector's maps need 8, the frame's square has 480
 finite_float, non_negative_float, positive_float = _number(), _number(minimum=0.0), _number(above=0.0)
-duration_s = _number(above=0.0, maximum=MAX_DURATION_S)
+duration_s = _number(above=0.0, maximum=MAX_EPISODE_S)
 learning_rate = _number(above=0.0, maximum=1.0)  # Adam's step: past 1 one step outgrows a weight
 MAX_DISTURB_RATE = 10.0  # pushes per second: past it a person does nothing but push
 disturb_rate = _number(minimum=0.0, maximum=MAX_DISTURB_RATE)
@@ -109,9 +110,6 @@ def sweep_config(path: Path | None, duration: float | None = None, video: bool =
 
     overrides = {} if duration is None else {"duration": duration}
     config = SweepConfig.from_toml(path, **overrides) if path else SweepConfig(**overrides)
-    if config.duration > MAX_DURATION_S:
-        raise ValueError(f"config file {path}: field 'duration' must be at most {MAX_DURATION_S:g} s, "
-                         f"got {config.duration:g}")
     return config if video else replace(config, video=False)
 
 
@@ -195,6 +193,36 @@ def signals_call(handler):
             signal.signal(sig, previous)
 
 
+@contextlib.contextmanager
+def stoppable(stack):
+    """While the block runs, Ctrl-C, SIGTERM and the stop button (safety.StopServer) stop the stack's
+    episode under control: the arm brakes, the log is completed, then the run ends."""
+    from safety import StopServer
+
+    def on_signal(signum, frame):
+        stack.stop(f"signal {signal.Signals(signum).name}")
+
+    with signals_call(on_signal), StopServer(on_stop=stack.stop):
+        yield
+
+
+def run_folder(out: Path | None, prefix: str = "") -> Path:
+    """--out, or a new folder runs/<prefix><date>-<time>."""
+    from datetime import datetime
+
+    return out or Path("runs") / datetime.now().strftime(f"{prefix}%Y%m%d-%H%M%S")
+
+
+def stop_note(summary: dict) -> str:
+    """The end of a run's line: its controlled stop, if there was one."""
+    return f"; controlled stop: {summary['stop_reason']}" if summary["stop_reason"] else ""
+
+
+def check_resume(args) -> None:
+    if args.resume and args.out is None:
+        raise ValueError("--resume needs --out DIR, the folder of the evaluation to continue")
+
+
 def command_line() -> str:
     """The command as it was typed, for results to name what made them (docs/results/)."""
     return shlex.join(["lwr", *sys.argv[1:]])
@@ -241,7 +269,8 @@ def _scene_seed(allow_random: bool):
     def parse(text: str):
         if text == "random":
             if not allow_random:
-                raise argparse.ArgumentTypeError("'random' is for lwr eval and lwr dataset generate; give an integer")
+                raise argparse.ArgumentTypeError("'random' is for lwr eval, lwr dataset generate and "
+                                                 "lwr sort-detector data; give an integer")
             return None
         return seed_int(text)
     return parse
@@ -281,9 +310,10 @@ def scene_options(args):
     return SceneOptions(args.scene_seed, args.table_texture, args.camera_offset, args.distractors)
 
 
-def scenery_from_args(args, layout, seed: int = 0, index: int = 0):
-    """The scenery of episode `index` of a run seeded `seed` (the same for all but with --scene-seed random)."""
-    return scene_options(args).scenery(layout, seed, index)
+def scenery_from_args(args, layout):
+    """The one scenery of a command that takes no 'random' scene options (add_scene_options' allow_random
+    False): neither the run's seed nor the episode draws it."""
+    return scene_options(args).scenery(layout)
 
 
 def progress_bar(total: int, desc: str, unit: str, quiet: bool, every: int = 1):

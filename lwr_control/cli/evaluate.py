@@ -3,9 +3,9 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from .common import (POLICY_CHOICES, add_config_option, add_push_style_option, add_scene_options, check_teacher,
-                     check_weights, command_line, disturb_rate, finite, lazy_progress, object_names, output_path,
-                     positive_int, print_json, scene_options, seed_int, sweep_config)
+from .common import (POLICY_CHOICES, add_config_option, add_push_style_option, add_scene_options, check_resume,
+                     check_teacher, check_weights, command_line, disturb_rate, finite, lazy_progress, object_names,
+                     output_path, positive_int, print_json, scene_options, seed_int, sweep_config)
 from .scale_options import add_scale_options, backend_of
 
 def add(sub) -> None:
@@ -38,12 +38,13 @@ def add(sub) -> None:
     add_scene_options(ev, allow_random=True)
     ev.add_argument("--teacher", type=Path, help="teacher file (default: the one shipped in the package)")
     ev.add_argument("--weights", type=Path, help="cnn or convrnn weights (default: the policy's model shipped "
-                                                 "for each episode's object)")
+                                                 "for each episode's object); --task sort: the object detector's "
+                                                 "(default: the shipped one)")
     add_config_option(ev)
     ev.add_argument("--workers", type=positive_int, default=2, help="processes (default 2)")
-    ev.add_argument("--plot", type=Path, metavar="PNG",
+    ev.add_argument("--plot", type=Path, metavar="FILE",
                     help="also draw success and pixel error per scene condition (texture, light, camera offset, "
-                         "distractors, noise) into this PNG; refused if it exists")
+                         "distractors, noise) into this file (.png, .pdf or .svg); refused if it exists")
     ev.add_argument("--out", type=output_path, metavar="DIR",
                     help="also write DIR/run.json (the settings, first), DIR/episodes.jsonl (one JSON line per "
                          "episode as it ends: index, seed, success, final_distance_m, ...), then DIR/summary.json "
@@ -83,8 +84,7 @@ def run(args) -> int:
                                                      else "its folder does not exist"))
     if args.plot is not None and args.plot.suffix.lower() not in PLOT_FORMATS:
         raise ValueError(f"--plot {args.plot}: give a name ending in {', '.join(PLOT_FORMATS)}")
-    if args.resume and args.out is None:
-        raise ValueError("--resume needs --out DIR, the folder of the evaluation to continue")
+    check_resume(args)
     backend = backend_of(args)
     # the bar is made on the first episode, after the folder was checked, so an error stays one line
     with lazy_progress(f"eval {args.policy}", "episode", args.json) as progress:

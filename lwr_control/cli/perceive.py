@@ -32,7 +32,7 @@ def run(args) -> int:
     start = trash_start(stack.layout, np.random.default_rng(args.seed), trash_xy=args.trash_xy,
                         trash_rel=args.trash_rel)
     check_trash_start(args, stack.layout, start, args.object)
-    scenery = scenery_from_args(args, stack.layout, args.seed)
+    scenery = scenery_from_args(args, stack.layout)
     model = load_model(args.weights, object_name=args.object)
     try:
         world = stack.world(args.object, scenery)

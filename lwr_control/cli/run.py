@@ -1,9 +1,7 @@
 """`lwr run`: one simulated sweep with its video, log, plot and summary."""
 from __future__ import annotations
 
-import signal
 import sys
-from datetime import datetime
 from pathlib import Path
 
 import numpy as np
@@ -12,8 +10,8 @@ from ..events import Disturbance, Fault
 from . import camera_check
 from .common import (POLICY_CHOICES, add_config_option, add_push_style_option, add_scene_options, add_trash_options,
                      check_teacher, check_trash_start, check_weights, duration_s, object_name, object_names,
-                     output_path, parsed_by, print_json, progress_bar, scenery_from_args, seed_int, signals_call,
-                     sweep_config)
+                     output_path, parsed_by, print_json, progress_bar, run_folder, scenery_from_args, seed_int,
+                     stop_note, stoppable, sweep_config)
 
 
 def add(sub) -> None:
@@ -39,7 +37,8 @@ def add(sub) -> None:
                           "cnn (its default) = the object detector on the camera frame; teacher = the sort teacher "
                           "at the true positions and classes")
     run.add_argument("--weights", type=Path, help="cnn or convrnn weights (default: the policy's model shipped "
-                                                  "for --object: cnn marker or real-objects, convrnn marker)")
+                                                  "for --object: cnn marker or real-objects, convrnn marker); "
+                                                  "--task sort: the object detector's (default: the shipped one)")
     run.add_argument("--teacher", type=Path, help="teacher file (default: the one shipped in the package)")
     run.add_argument("--object", type=object_name, help="--task sweep: the trash object: marker (default), sponge, paper_ball, "
                                       "bottle_cap, cardboard")
@@ -78,7 +77,6 @@ def add(sub) -> None:
 
 def run(args) -> int:
     from perception.outputs import prepare_folder
-    from safety import StopServer
 
     from ..episode import DEFAULT_TEACHER, Stack, default_weights
     from ..episode.recorder import OUTPUTS as RUN_OUTPUTS
@@ -96,11 +94,11 @@ def run(args) -> int:
     start = trash_start(config.scene, np.random.default_rng(args.seed), trash_xy=args.trash_xy and args.trash_xy[0],
                         trash_rel=args.trash_rel and args.trash_rel[0])
     check_trash_start(args, config.scene, start, args.object)
-    out = args.out or Path("runs") / datetime.now().strftime("%Y%m%d-%H%M%S")
+    out = run_folder(args.out)
     disturbances, faults = args.disturb, args.fault
     check_event_times(config, disturbances, faults)
     _check_rerun_file(args.rerun, args.overwrite)
-    scenery = scenery_from_args(args, config.scene, args.seed)
+    scenery = scenery_from_args(args, config.scene)
     stack = Stack(config, teacher_path=args.teacher or DEFAULT_TEACHER,
                   weights_path=args.weights or default_weights(args.policy, args.object), remote=args.remote_perception)
     # fail on a missing teacher or weights file, or on no perception server, before anything is written
@@ -113,12 +111,8 @@ def run(args) -> int:
                                                     "trash_start": [float(v) for v in start],
                                                     "scenery": scenery.as_dict()}, args.json)
     bar, progress = progress_bar(config.n_ticks, "episode", "tick", args.json, every=250)
-
-    def on_signal(signum, frame):  # a controlled stop, a complete log, then exit
-        stack.stop(f"signal {signal.Signals(signum).name}")
-
     try:
-        with signals_call(on_signal), StopServer(on_stop=stack.stop), rerun_recording(args.rerun) as hooks:
+        with stoppable(stack), rerun_recording(args.rerun) as hooks:
             summary = stack.run(args.policy, args.object, start, out_dir=out, progress=progress,
                                 meta={"seed": args.seed}, disturbances=disturbances, faults=faults,
                                 realtime=args.realtime, scenery=scenery, push_style=args.push_style, hooks=hooks)
@@ -134,8 +128,7 @@ def _report(summary: dict, out: Path, as_json: bool) -> int:
         print_json(summary)
     else:
         verdict = "trash in the dustpan" if summary["success"] else "trash NOT in the dustpan"
-        stopped = f"; controlled stop: {summary['stop_reason']}" if summary["stop_reason"] else ""
-        print(f"{summary['policy']} policy, {summary['object']}: {verdict}{stopped}; outputs in {out}/")
+        print(f"{summary['policy']} policy, {summary['object']}: {verdict}{stop_note(summary)}; outputs in {out}/")
     if summary["refused"]:
         print(f"lwr run: refused: {summary['reason']}", file=sys.stderr)
         return camera_check.REFUSED

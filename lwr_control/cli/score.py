@@ -2,10 +2,9 @@
 from __future__ import annotations
 
 import sys
-from datetime import datetime
 from pathlib import Path
 
-from .common import command_line, lazy_progress, output_path, positive_int, print_json
+from .common import command_line, lazy_progress, output_path, positive_int, print_json, run_folder
 
 
 def add(sub) -> None:
@@ -34,7 +33,7 @@ def run(args) -> int:
 
     if args.validation_only and args.n_validation is not None:
         raise ValueError("--n-validation sets the split; --validation-only scores every motion, without one")
-    out = args.out or Path("runs") / datetime.now().strftime("score-%Y%m%d-%H%M%S")
+    out = run_folder(args.out, "score-")
     try:
         with lazy_progress("motions", "motion", False) as progress:   # drawn once the dataset was read
             result = score(args.data, args.weights, validation_only=args.validation_only,

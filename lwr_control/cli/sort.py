@@ -7,14 +7,12 @@ distractors) are refused with one line.
 """
 from __future__ import annotations
 
-import signal
-from datetime import datetime
 from pathlib import Path
 
 import numpy as np
 
-from .common import (check_weights, command_line, lazy_progress, print_json, progress_bar, scene_options,
-                     scenery_from_args, sweep_config)
+from .common import (check_resume, check_weights, command_line, lazy_progress, print_json, progress_bar,
+                     run_folder, scene_options, scenery_from_args, stop_note, stoppable, sweep_config)
 
 NOT_YET = "is not there yet for --task sort"
 
@@ -55,13 +53,11 @@ def check_sort_reach(config, path: Path) -> None:
 
 def run_sort_command(args) -> int:
     from perception.outputs import prepare_folder
-    from safety import StopServer
 
     from ..episode import Stack
     from ..episode.recorder import OUTPUTS
     from ..sort.episodes import check_objects
     from ..sort.runner import check_inputs, check_sort_policy, run_sort, sort_config, sort_policy
-    from .common import signals_call
     from .run import check_event_times
 
     policy = args.policy or "cnn"
@@ -81,17 +77,13 @@ def run_sort_command(args) -> int:
                                         "--trash-xy" if args.trash_xy else "--trash-rel")
         episode_config = sort_config(config, len(names))
         check_event_times(episode_config, args.disturb, args.fault)
-        scenery = scenery_from_args(args, config.scene, args.seed)
+        scenery = scenery_from_args(args, config.scene)
         sort_policy(policy, episode_config, stack.layout, args.weights)  # a bad weights file: nothing written
-        out = args.out or Path("runs") / datetime.now().strftime("%Y%m%d-%H%M%S")
+        out = run_folder(args.out)
         prepare_folder(out, OUTPUTS, args.overwrite, "run")
         bar, progress = progress_bar(episode_config.n_ticks, "sort", "tick", args.json, every=250)
-
-        def on_signal(signum, frame):  # a controlled stop, a complete log, then exit
-            stack.stop(f"signal {signal.Signals(signum).name}")
-
         try:
-            with signals_call(on_signal), StopServer(on_stop=stack.stop):
+            with stoppable(stack):
                 summary = run_sort(stack, names, starts, policy=policy, weights=args.weights, out_dir=out,
                                    progress=progress,
                                    disturbances=args.disturb, faults=args.fault, scenery=scenery,
@@ -104,9 +96,8 @@ def run_sort_command(args) -> int:
         print_json(summary)
     else:
         each = ", ".join(f"{o['name']} {o['outcome']}" for o in summary["objects"])
-        stopped = f"; controlled stop: {summary['stop_reason']}" if summary["stop_reason"] else ""
-        print(f"{policy} policy, sort: {summary['objects_sorted']}/{len(names)} objects sorted ({each}){stopped}; "
-              f"outputs in {out}/")
+        print(f"{policy} policy, sort: {summary['objects_sorted']}/{len(names)} objects sorted ({each})"
+              f"{stop_note(summary)}; outputs in {out}/")
     return 0
 
 
@@ -114,14 +105,15 @@ def eval_sort_command(args) -> int:
     from perception.outputs import finite, write_json
 
     from ..sort.evaluation import evaluate_sort
+    from ..sort.runner import check_sort_policy
     from .scale_options import backend_of
 
     policy = args.policy or "cnn"
+    check_sort_policy(policy)   # first: a policy of the sweep task would otherwise be told about its --weights
     check_weights(policy, args.weights, ("cnn",))
     _refuse({"--region": args.region, "--push-style hand": args.push_style == "hand",
              "--teacher": args.teacher, "--plot": args.plot})
-    if args.resume and args.out is None:
-        raise ValueError("--resume needs --out DIR, the folder of the evaluation to continue")
+    check_resume(args)
     backend, scene = backend_of(args), scene_options(args)
     config = sweep_config(args.config, video=False)
     if args.config is not None:  # the shipped [sort] table is checked by the tests

@@ -17,8 +17,8 @@ EXTRA_COLUMNS = (["t", "x_ref", "y_ref", "yaw_ref", "tool_yaw"] + [f"q{i}_cmd" f
                  + ["status", "F1_teacher", "F2_teacher", "F3_teacher"])
 
 
-def _at_ticks(events, dt: float) -> dict[int, list]:
-    """Events by the control tick at or after their time."""
+def at_ticks(events, dt: float) -> dict[int, list]:
+    """Events (each with a time `t`, s) by the control tick at or after their time."""
     by_tick: dict[int, list] = {}
     for event in events:
         by_tick.setdefault(int(np.ceil(event.t / dt - 1e-9)), []).append(event)
@@ -30,7 +30,7 @@ class Faults(Hook):
 
     def __init__(self, faults: tuple[Fault, ...], dt: float):
         self.faults = tuple(faults)
-        self._at = _at_ticks(self.faults, dt)
+        self._at = at_ticks(self.faults, dt)
 
     def before_step(self, episode: Episode, k: int) -> None:
         for f in self._at.get(k, ()):
@@ -55,7 +55,7 @@ class Pushes(Hook):
 
     def __init__(self, disturbances: tuple[Disturbance, ...], dt: float):
         self.disturbances = tuple(disturbances)
-        self._at = _at_ticks(self.disturbances, dt)
+        self._at = at_ticks(self.disturbances, dt)
 
     def before_step(self, episode: Episode, k: int) -> None:
         for d in self._at.get(k, ()):

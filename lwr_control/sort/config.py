@@ -27,13 +27,14 @@ from dataclasses import dataclass, fields, replace
 
 import numpy as np
 
+from ..limits import MAX_EPISODE_S
 from ..world.layout import Layout
 from ..world.trash import OBJECTS
 
 BLADE_HALF = 0.08  # m: half the blade's length along y (urdf/lwr4plus_sweeper.urdf: 0.16 m)
+BLADE_POINTS = np.linspace(-BLADE_HALF, BLADE_HALF, 9)  # m along the blade from its centre, where it may meet a wall
 # m the blade's bottom must clear the tallest trash object by on a lifted approach
 LIFT_CLEARANCE = 0.01
-MAX_EPISODE_S = 3600.0  # s: a sort episode of max_objects objects ends within an hour, as `lwr run --duration`
 
 
 def _finite(value) -> bool:
@@ -217,7 +218,7 @@ def _blade_distance(pose, lo, hi) -> float:
     lo = hi), over points along its length (it runs across the yaw)."""
     x, y, yaw = pose
     along = np.array([-math.sin(yaw), math.cos(yaw)])
-    points = np.array([x, y]) + np.linspace(-BLADE_HALF, BLADE_HALF, 9)[:, None] * along
+    points = np.array([x, y]) + BLADE_POINTS[:, None] * along
     return float(np.min(np.linalg.norm(points - np.clip(points, lo, hi), axis=1)))
 
 

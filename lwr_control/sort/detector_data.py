@@ -9,8 +9,8 @@ labelled, for every object kind of the configuration, with its image position (t
 camera's projection of its centre, normalized as perception/coords.py) and whether it is in view
 (on the table or in a pan, inside the square): a kind not on the table is absent. The camera is not pipelined here, so a frame shows the state its labels are read from.
 
-Episodes have 2 and 3 objects in turn, drawn from the seed (episodes.py), so the same seed gives
-the same frames.
+The first half of the episodes (rounded up) have 2 objects, the rest 3 (PER_EPISODE), drawn from
+the seed (episodes.py), so the same seed gives the same frames.
 """
 from __future__ import annotations
 
@@ -23,7 +23,7 @@ from perception.preprocess import crop_view
 
 from ..config import SweepConfig
 from ..episode.stepper import Episode, Hook
-from ..tools.parallel import WorkerLost, stream_on_stacks
+from ..tools.parallel import WorkerDied, WorkerLost, stream_on_stacks
 from ..world.camera import network_crop
 from ..world.scenery import SceneOptions
 from ..world.sort_world import OFF_TABLE
@@ -119,7 +119,8 @@ def detector_frames(episodes: int, seed: int, input_size: int = 96, every: int =
     parts = {}
     for k, (position, result) in enumerate(stream_on_stacks(_record, jobs, config, workers), 1):
         if isinstance(result, WorkerLost):
-            raise RuntimeError(f"detector frames, episode {position}: its worker died ({result.message})")
+            # frames with an episode missing are not the set asked for: one line, exit 1 (cli/__init__.py)
+            raise WorkerDied(f"detector frames, episode {position}: its worker died ({result.message})")
         parts[position] = result
         if progress:
             progress(k, len(jobs))

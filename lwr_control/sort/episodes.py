@@ -3,7 +3,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..world.layout import Layout
+from ..world.layout import Layout, relative_point
 from ..world.trash import trash_spec
 from .config import SortConfig, pan_layout
 
@@ -54,8 +54,7 @@ def check_starts(sort: SortConfig, layout: Layout, names, starts, option: str = 
 
 def region_point(sort: SortConfig, a: float, b: float) -> np.ndarray:
     """A point given relative to the sort task's start region: (0, 0) and (1, 1) its corners."""
-    lo, hi = np.array(sort.region_min), np.array(sort.region_max)
-    return lo + np.array([a, b], dtype=float) * (hi - lo)
+    return relative_point(sort.region_min, sort.region_max, a, b)
 
 
 def draw_starts(rng: np.random.Generator, sort: SortConfig, n: int) -> np.ndarray:

@@ -22,8 +22,6 @@ from pathlib import Path
 
 import numpy as np
 
-from perception.shipped import SHIPPED_DETECTOR
-
 from ..config import SweepConfig
 from ..episode import DEFAULT_TEACHER, DEFAULT_WEIGHTS
 from ..tools.backends import LOCAL, Backend
@@ -36,7 +34,7 @@ from ..tools.shards import WHOLE, Shard, check_share
 from ..world.scenery import SceneOptions
 from .episodes import draw_episodes
 from .random_push import RandomPush, draw_sort_pushes
-from .runner import check_sort_policy, check_sort_scene, run_sort
+from .runner import check_sort_policy, check_sort_scene, detector_path, load_sort_detector, run_sort
 
 OUTCOMES = ("sorted", "wrong_bin", "on_table", "off_table")
 
@@ -73,7 +71,7 @@ def sort_eval_settings(policy: str, episodes: int, seed: int, pool, per_episode:
                        weights, config: SweepConfig, scene: SceneOptions) -> dict:
     """What defines a sort evaluation's records (its run.json): the options, the detector's digest,
     the episode settings and the [sort] table; not the workers or the shard."""
-    detector = None if policy == "teacher" else Path(SHIPPED_DETECTOR if weights is None else weights)
+    detector = None if policy == "teacher" else detector_path(weights)
     return {"command": "lwr eval", "task": "sort", "policy": policy, "episodes": episodes, "seed": seed,
             "objects": list(pool), "objects_per_episode": per_episode, "disturb_rate": disturb_rate,
             "push_style": "teleport", "scene": scene_settings(scene),
@@ -93,6 +91,8 @@ def evaluate_sort(episodes: int, seed: int, pool, per_episode: int, policy: str 
     `scene`: each episode's scenery (one for all, or with seed None one per episode), no distractors."""
     check_sort_scene(scene)
     check_sort_policy(policy)
+    if policy != "teacher":   # a missing or foreign weights file: refused before anything is written
+        load_sort_detector(weights)
     if episodes < 1:
         raise ValueError(f"--episodes must be at least 1, got {episodes}")
     check_share(shard, episodes)

@@ -21,16 +21,17 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..episode.hooks import at_ticks
 from ..episode.stepper import Episode, Hook
 from ..policies.demonstrator import DemoTiming
-from ..tools.evaluation import PUSH_DISTANCE_M
+from ..tools.evaluation import PUSH_DISTANCE_M, PUSH_WINDOW_S
 from ..world.sort_world import ON_TABLE
 from ..world.trash import trash_spec
 from .config import BLADE_HALF
 from .planner import CLEARANCE
 from .teacher import SortTeacher
 
-PUSH_FROM_S = 0.5  # s: not before the arm has set off (the sweeping task's pushes start then too)
+PUSH_FROM_S = PUSH_WINDOW_S[0]  # s: not before the arm has set off, as in the sweeping task
 TRIES = 20         # directions and lengths tried for a push before it is skipped
 
 
@@ -69,9 +70,7 @@ class RandomPush(Hook):
     def __init__(self, draws, names, min_spacing: float, dt: float):
         self.draws, self.names, self.min_spacing = tuple(draws), tuple(names), min_spacing
         self.radii = [trash_spec(name).footprint_radius() for name in self.names]
-        self._at: dict[int, list[PushDraw]] = {}
-        for draw in self.draws:
-            self._at.setdefault(int(np.ceil(draw.t / dt - 1e-9)), []).append(draw)
+        self._at = at_ticks(self.draws, dt)
 
     def initialize_episode(self, episode: Episode) -> None:
         self.made = []

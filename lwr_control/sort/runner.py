@@ -15,7 +15,7 @@ from perception.detection import load_detector
 from perception.shipped import SHIPPED_DETECTOR
 
 from ..config import SweepConfig
-from ..episode.hooks import EXTRA_COLUMNS, Faults, Recording, mean_error
+from ..episode.hooks import EXTRA_COLUMNS, Faults, Recording, at_ticks, mean_error
 from ..episode.plots import plot_forcing
 from ..episode.recorder import EpisodeRecorder
 from ..episode.stack import Stack
@@ -42,9 +42,7 @@ class SortPushes(Hook):
             if d.target is not None and d.target not in self.names:
                 raise ValueError(f"--disturb {d.t:g}:{d.dx:g}:{d.dy:g}:{d.target}: {d.target!r} is not one of "
                                  f"the episode's objects ({', '.join(self.names)})")
-        self._at: dict[int, list] = {}
-        for d in self.disturbances:
-            self._at.setdefault(int(np.ceil(d.t / dt - 1e-9)), []).append(d)
+        self._at = at_ticks(self.disturbances, dt)
 
     def before_step(self, episode: Episode, k: int) -> None:
         for d in self._at.get(k, ()):
@@ -102,6 +100,11 @@ def check_sort_policy(policy: str) -> None:
                          "camera frame) or teacher (the sort teacher at the true positions)")
 
 
+def detector_path(weights=None) -> Path:
+    """The detector's weights file: `weights`, or the shipped one."""
+    return Path(SHIPPED_DETECTOR if weights is None else weights)
+
+
 def sort_policy(policy: str, config: SweepConfig, layout, weights=None):
     """The sort task's policy by name; `weights`: the detector's (default: the shipped one). The
     camera policy assumes the calibrated camera (world/camera.py Camera)."""
@@ -109,8 +112,13 @@ def sort_policy(policy: str, config: SweepConfig, layout, weights=None):
     teacher = SortTeacher(config)
     if policy == "teacher":
         return SortTeacherForcing(teacher, config.sort)
-    return SortCameraForcing(teacher, config.sort, _detector(Path(SHIPPED_DETECTOR if weights is None else weights)),
-                             layout)
+    return SortCameraForcing(teacher, config.sort, load_sort_detector(weights), layout)
+
+
+def load_sort_detector(weights=None):
+    """The detector of `weights` (detector_path), loaded once per process; a ValueError naming the file
+    when it is missing or not a detector's."""
+    return _detector(detector_path(weights))
 
 
 @lru_cache(maxsize=4)

@@ -34,7 +34,7 @@ from ..policies.demonstrator import DemoTiming, min_jerk, via_point_to
 from ..world.layout import Layout
 from ..world.sort_world import ON_TABLE, OFF_TABLE
 from .aside import push_aside
-from .config import BLADE_HALF, SortConfig, pan_layout, pan_radius
+from .config import BLADE_HALF, BLADE_POINTS, SortConfig, pan_layout, pan_radius
 from .planner import BACK, OnTable, at_risk, next_object
 from .teacher import SortTeacher
 from .wrist import Wrist
@@ -54,7 +54,6 @@ ASIDE_TIMING = DemoTiming(approach=2.1, push=1.2, turn=0.2)
 RETREAT_TIMING = DemoTiming(approach=2.4, push=0.1, turn=0.1)
 HOME_M = 0.05  # m from home within which the arm already is home
 REACH = (0.42, 0.68)  # m from the base where a pushed-aside object may come to rest: its next sweep stays reachable
-BLADE_POINTS = np.linspace(-BLADE_HALF, BLADE_HALF, 9)  # m along the blade from its centre, where it may meet a wall
 VIA_REACH = (0.40, 0.72)  # m from the base a sweep's via point may lie: the blade reaches down there
 
 

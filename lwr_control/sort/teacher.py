@@ -3,7 +3,7 @@
 In the sweeping task the start H and the goal G are fixed, so the teacher (dmp/teacher.py) is a
 mixture over the trash position alone. In the sort task every sweep starts where the last one
 ended (a collection point, or H) and ends at the collection point of its object's class, so start
-pose P, object position T and goal pose G all vary: seven numbers. A mixture over them would need
+pose P, object position T and goal pose G all vary: eight numbers (x, y, yaw; x, y; x, y, yaw). A mixture over them would need
 hundreds of demonstrations to cover that space and would interpolate worse between them; the
 demonstrator (policies/demonstrator.py) is a closed form in exactly these parameters. So this
 teacher synthesizes the demonstration for (P, T, G) when a sweep begins, and again whenever the

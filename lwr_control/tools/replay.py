@@ -18,10 +18,9 @@ import numpy as np
 from perception.dataset import DatasetError, read_motion
 
 from ..episode import Episode, Stack, Task
+from ..limits import MAX_EPISODE_S
 from ..policies import ZeroForcing
 from ..world.trash import trash_spec
-
-MAX_SPAN_S = 3600.0  # s: as `lwr run --duration`; a longer time column is not a run's log
 
 
 def load_joint_path(path: str | Path) -> tuple[np.ndarray, np.ndarray, np.ndarray, float]:
@@ -33,9 +32,9 @@ def load_joint_path(path: str | Path) -> tuple[np.ndarray, np.ndarray, np.ndarra
         q = motion.data[:, 1:8]
         if len(q) < 2:
             raise ValueError(f"{path / 'data.txt'}: fewer than two rows")
-        if (len(q) - 1) / fps > MAX_SPAN_S:
+        if (len(q) - 1) / fps > MAX_EPISODE_S:
             raise ValueError(f"{path / 'motion.json'}: {len(q)} frames at camera_fps {fps:g} span more "
-                             f"than {MAX_SPAN_S:g} s")
+                             f"than {MAX_EPISODE_S:g} s")
         return np.arange(len(q)) / fps, q, motion.data[0, 10:12], fps
     if not path.is_file():
         raise ValueError(f"{path}: neither a recorded motion folder nor a log file")
@@ -68,8 +67,8 @@ def _log_rows(path: Path, reader: csv.DictReader) -> list[list[float]]:
         if not all(math.isfinite(v) for v in values):
             raise ValueError(f"{path}, line {line}: non-finite value")
         t = values[0]
-        if t < 0 or t > MAX_SPAN_S:
-            raise ValueError(f"{path}, line {line}: time {t:g} s outside 0..{MAX_SPAN_S:g} s")
+        if t < 0 or t > MAX_EPISODE_S:
+            raise ValueError(f"{path}, line {line}: time {t:g} s outside 0..{MAX_EPISODE_S:g} s")
         if rows and t <= rows[-1][0]:
             raise ValueError(f"{path}, line {line}: time {t:g} s does not follow {rows[-1][0]:g} s "
                              "(the time column must increase)")

@@ -17,6 +17,12 @@ import numpy as np
 BASE_RADIUS = 0.08   # m: the arm's base, a cylinder on the table round the origin (urdf/lwr4plus_sweeper.urdf)
 
 
+def relative_point(corner_min, corner_max, a: float, b: float) -> np.ndarray:
+    """The point (a, b) of the rectangle between two corners: (0, 0) and (1, 1) are the corners."""
+    lo, hi = np.array(corner_min), np.array(corner_max)
+    return lo + np.array([a, b], dtype=float) * (hi - lo)
+
+
 @dataclass(frozen=True)
 class Layout:
     table_min: tuple[float, float] = (-0.12, -0.75)   # table top corners (x, y)
@@ -51,8 +57,7 @@ class Layout:
     def region_point(self, a: float, b: float) -> np.ndarray:
         """Point of the table given relative to the start region: (0, 0) and (1, 1) are its corners;
         values outside [0, 1] lie outside it."""
-        lo, hi = np.array(self.region_min), np.array(self.region_max)
-        return lo + np.array([a, b], dtype=float) * (hi - lo)
+        return relative_point(self.region_min, self.region_max, a, b)
 
     def in_region(self, x: float, y: float) -> bool:
         return self.region_min[0] <= x <= self.region_max[0] and self.region_min[1] <= y <= self.region_max[1]

@@ -52,7 +52,6 @@ class GaussianMixtureRegression:
         # The 2 pi normalisation is common to all components and cancels in h_k.
         self._log_prior = np.log(weights) - 0.5 * log_det
         self.n_inputs = n_inputs
-        self.n_outputs = n_features - n_inputs
 
     def _maps(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Unnormalised h (N, n_components) and local means (N, n_components, n_outputs) for x (N, n_inputs)."""

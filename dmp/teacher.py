@@ -192,7 +192,7 @@ class TaskParameterizedGMR:
         # a truncated or foreign file fails in numpy's zip reader (a damaged header can claim an
         # unsupported zip version), a missing entry, a cast or the Cholesky factorisation of a
         # covariance (LinAlgError is a ValueError)
-        except (OSError, EOFError, KeyError, TypeError, ValueError, NotImplementedError, zipfile.BadZipFile,
-                zlib.error) as exc:
+        except (OSError, EOFError, KeyError, TypeError, ValueError, OverflowError, NotImplementedError,
+                zipfile.BadZipFile, zlib.error) as exc:   # OverflowError: an integer field of inf
             raise ValueError(f"teacher file {path}: {' '.join(str(exc).split())}") from None
         return teacher

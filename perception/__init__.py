@@ -1,7 +1,7 @@
 """Perception: from camera frames to the task parameter, the trash's image position.
 
-The torch-based names load on first use, so that importing the coordinate helpers (as the safety
-and control code does) does not pull in torch and OpenCV. The function preprocess is not exported
+The torch-based names load on first use, so that importing the coordinate helpers (as the control
+code does) does not pull in torch and OpenCV. The function preprocess is not exported
 here: its name is also its submodule's, which Python binds on the package once imported; use
 `from perception.preprocess import preprocess`.
 """

@@ -22,9 +22,9 @@ from pathlib import Path
 import numpy as np
 import torch
 
+from .inference import window_for
 from .models import ConvRNN
 from .preprocess import preprocess
-from .softargmax import DEFAULT_WINDOW
 from .training.probe import load_probe, probe_path
 from .weights import load_weights, weights_cover
 
@@ -48,7 +48,7 @@ class ConvRNNPredictor:
         self.model = model.eval()
         self.size = int(model.input_size)
         # the window covers on the conv3 map what the CNN's 41 pixels cover on a 200x200 map
-        self._window = max(3, round(DEFAULT_WINDOW * model.map_size / 200) | 1)
+        self._window = window_for(model.map_size)
         w1 = model.fc1.weight.detach().double().numpy()
         n_enc = 2 * ConvRNN.HIDDEN
         self._w1_encoding, self._w1_s = w1[:, :n_enc], w1[:, n_enc]

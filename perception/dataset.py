@@ -38,6 +38,7 @@ from pathlib import Path
 import numpy as np
 
 from . import motion_video
+from .conditions import levels
 from .effects_track import EffectsTrack
 from .imaging import Exposure
 
@@ -379,6 +380,12 @@ def _read_sidecar(path: Path, n_frames: int) -> dict:
         if pixels is None or pixels.shape != (n_frames, 2) or not np.all(np.isfinite(pixels)):
             raise DatasetError(f"{path}: field '{key}' must hold one finite (u, v) pair per frame "
                                f"({n_frames} frames in data.txt)")
+    if sidecar.get("scenery") is not None:   # scored per condition (conditions.py): read now, not after scoring
+        try:
+            levels(sidecar["scenery"])
+        except (KeyError, TypeError, ValueError, AttributeError, IndexError) as exc:
+            raise DatasetError(f"{path}: field 'scenery' is not a recorded scenery ({type(exc).__name__}: "
+                               f"{exc})") from None
     return sidecar
 
 

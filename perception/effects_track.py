@@ -73,8 +73,11 @@ class EffectsTrack:
         if not (isinstance(seed, list) and seed and all(_natural(v) for v in seed)):
             raise ValueError(f"field 'effects.noise_seed' must be a list of integers >= 0, got {seed!r}")
         size = int(np.prod(shape))   # the pool holds twice a frame: a window starts at most here
+        for key in ("noise_starts", "crc32"):
+            if not isinstance(d.get(key), dict):
+                raise ValueError(f"field 'effects.{key}' must be an object of lists per stream, got {d.get(key)!r}")
         for stream, count in frames.items():
-            starts, crcs = d.get("noise_starts", {}).get(stream), d.get("crc32", {}).get(stream)
+            starts, crcs = d["noise_starts"].get(stream), d["crc32"].get(stream)
             if not (isinstance(starts, list) and len(starts) == count
                     and all(v is None or (_natural(v) and v <= size) for v in starts)):
                 raise ValueError(f"field 'effects.noise_starts.{stream}' must list {count} window starts in 0..{size} or null")

@@ -9,6 +9,7 @@ import numpy as np
 import torch
 
 from .coords import from_normalized
+from .grid import normalized_to_map
 from .inference import Predictor
 from .outputs import atomic_write
 from .preprocess import preprocess
@@ -67,9 +68,6 @@ def plot_feature_maps(predictor: Predictor, prediction, path: Path) -> None:
     k = int(np.searchsorted(prediction.frames, index))
     size = predictor.input_size
 
-    def to_map(uv):  # normalized -> map pixel coordinates
-        return (np.asarray(uv) + 1.0) * size / 2.0 - 0.5
-
     fig = plt.figure(figsize=(13, 6.2))
     grid = fig.add_gridspec(4, 12)
     ax = fig.add_subplot(grid[:2, :4])
@@ -81,10 +79,10 @@ def plot_feature_maps(predictor: Predictor, prediction, path: Path) -> None:
     ax.axis("off")
     ax = fig.add_subplot(grid[2:, :4])
     ax.imshow(reduced, cmap="viridis")
-    pu, pv = to_map(prediction.position[k])
+    pu, pv = normalized_to_map(prediction.position[k], size)
     ax.plot([pu], [pv], "o", mfc="none", mec="red", ms=10, label="predicted")
     if prediction.true_position is not None:
-        tu, tv = to_map(prediction.true_position[k])
+        tu, tv = normalized_to_map(prediction.true_position[k], size)
         ax.plot([tu], [tv], "+", color="white", ms=10, label="true")
     ax.legend(fontsize=7, loc="lower left")
     ax.set_title(f"reduced map (channel mean), {size}x{size}", fontsize=9)

@@ -76,7 +76,6 @@ class SpatialSoftArgmax(nn.Module):
         if inverse_temperature <= 0:
             raise ValueError(f"inverse_temperature must be positive, got {inverse_temperature}")
         log_beta = torch.tensor(math.log(inverse_temperature))
-        self.learnable = learnable
         if learnable:
             self.log_beta = nn.Parameter(log_beta)
         else:

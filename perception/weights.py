@@ -24,6 +24,10 @@ META_KEY = "__model__"
 # the camera's 480x480 crop is resized to the input size: far past it only costs memory (a 2048x2048
 # map of the CNN's 32 channels is half a gigabyte)
 MAX_INPUT_SIZE = 2048
+# what a truncated or foreign .npz fails with in numpy's zip reader (a damaged header can claim an
+# unsupported zip version), a missing entry or a cast
+NPZ_ERRORS = (OSError, EOFError, KeyError, TypeError, ValueError, OverflowError, NotImplementedError,
+              zipfile.BadZipFile, zlib.error)
 
 
 class WeightsError(ValueError):
@@ -62,7 +66,7 @@ def weights_cover(path) -> Cover | None:
     try:
         with np.load(path, allow_pickle=False) as archive:
             meta = json.loads(str(archive[META_KEY]))
-    except (OSError, EOFError, KeyError, TypeError, ValueError, zipfile.BadZipFile, zlib.error) as exc:
+    except NPZ_ERRORS as exc:
         raise ValueError(f"{path}: not a readable weights file ({type(exc).__name__})") from exc
     return cover_from_dict(meta["cover"], str(path)) if isinstance(meta, dict) and "cover" in meta else None
 
@@ -97,10 +101,8 @@ def load_npz(path) -> torch.nn.Module:
         model.load_state_dict(state)
     except WeightsError:
         raise
-    # a truncated or foreign file fails in numpy's zip reader (a damaged header can claim an
-    # unsupported zip version), json or load_state_dict (whose message spans lines: one line here)
-    except (OSError, EOFError, KeyError, TypeError, ValueError, RuntimeError, NotImplementedError,
-            zipfile.BadZipFile, zlib.error) as exc:
+    # or load_state_dict (whose message spans lines: one line here)
+    except (*NPZ_ERRORS, RuntimeError) as exc:
         detail = " ".join(str(exc).split())
         raise ValueError(f"{path}: not a readable weights file ({type(exc).__name__}: {detail})") from exc
     return model

@@ -233,7 +233,7 @@ class SafetyGate:
         if self._stop is None and measured is not None:
             q_measured = _vector(measured)
             for check in self.measurement_checks:
-                message = check.fault(q_measured, self._state, t)
+                message = check.fault(q_measured, self._state)
                 if message is not None:
                     self._latch(check.name, message, fault(check.name))
                     break

@@ -35,6 +35,7 @@ from __future__ import annotations
 import argparse
 import contextlib
 import logging
+import math
 import os
 import selectors
 import socket
@@ -52,6 +53,7 @@ logger = logging.getLogger(__name__)
 MAX_MESSAGE = 1024
 CLIENT_DEADLINE = 1.0  # s from accept to a complete line; press_stop sends its line at once
 MAX_CLIENTS = 128
+MAX_PRESS_TIMEOUT = 60.0  # s a press waits for its acknowledgement at most: a stop that waits longer is no stop
 POLL = 0.05  # s between looks at close()
 
 
@@ -260,6 +262,8 @@ def press_stop(reason: str = "stop button", path: str | os.PathLike | None = Non
     StopHookUnsafe, before sending anything, if the folder, the socket or the
     process listening is not this user's own.
     """
+    if not (isinstance(timeout, (int, float)) and math.isfinite(timeout) and 0 < timeout <= MAX_PRESS_TIMEOUT):
+        raise ValueError(f"stop hook: timeout must be a number of seconds in (0, {MAX_PRESS_TIMEOUT:g}], got {timeout!r}")
     path = Path(path) if path is not None else default_stop_path()
     message = b"STOP " + " ".join(str(reason).split()).encode("utf-8")[: MAX_MESSAGE - 8] + b"\n"
     if not (_check_directory(path.parent) and _check_socket(path)):
@@ -278,15 +282,30 @@ def press_stop(reason: str = "stop button", path: str | os.PathLike | None = Non
     return reply.strip() == b"ACK"
 
 
+class _Parser(argparse.ArgumentParser):
+    """A mistake in the command line told in one line, exit 2."""
+
+    def error(self, message: str):
+        self.exit(2, f"python -m safety: error: {message}\n")
+
+
+def seconds(text: str) -> float:
+    value = float(text)   # a ValueError: argparse names the option
+    if not (math.isfinite(value) and 0 < value <= MAX_PRESS_TIMEOUT):
+        raise argparse.ArgumentTypeError(f"must be a number of seconds in (0, {MAX_PRESS_TIMEOUT:g}], got {text!r}")
+    return value
+
+
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(description="Press the controller's virtual stop button.")
+    parser = _Parser(description="Press the controller's virtual stop button.")
     parser.add_argument("reason", nargs="?", default="stop button pressed from a shell")
     parser.add_argument("--path", default=None, help=f"socket (default {default_stop_path()})")
-    parser.add_argument("--timeout", type=float, default=1.0, help="seconds to wait for the acknowledgement")
+    parser.add_argument("--timeout", type=seconds, default=1.0,
+                        help="seconds to wait for the acknowledgement (default 1.0)")
     args = parser.parse_args(argv)
     try:
         received = press_stop(args.reason, args.path, args.timeout)
-    except StopHookUnsafe as error:
+    except (StopHookUnsafe, OSError) as error:   # OSError: a path the system refuses (too long, no access)
         print(f"python -m safety: error: {error}", file=sys.stderr)
         return 2
     print("stop acknowledged" if received else "no controller acknowledged the stop")

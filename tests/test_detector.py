@@ -108,6 +108,16 @@ def test_bad_files_are_one_line_errors(tmp_path):
         read_detector_data(tmp_path / "junk.npz")
     with pytest.raises(ValueError, match="detector weights not found"):
         load_detector(tmp_path / "missing.npz")
+    write_detector_data(tmp_path / "data.npz", _squares(20, seed=2))   # compressed: a flipped byte fails in zlib
+    raw = bytearray((tmp_path / "data.npz").read_bytes())
+    for k, at in enumerate(np.random.default_rng(3).integers(200, len(raw) - 200, size=8)):
+        bad = bytearray(raw)
+        bad[at] ^= 0xFF
+        (tmp_path / f"flipped{k}.npz").write_bytes(bytes(bad))
+        try:
+            read_detector_data(tmp_path / f"flipped{k}.npz")
+        except ValueError as exc:
+            assert f"flipped{k}.npz" in str(exc) and "\n" not in str(exc)
 
 
 @pytest.mark.parametrize("edit, message", [
@@ -116,6 +126,8 @@ def test_bad_files_are_one_line_errors(tmp_path):
      r"frame 5: the position of red is \[1.5, 0.0\], not a point in the view"),
     (lambda d: d.__setitem__("kinds", np.array(["red", "red"])), r"'kinds' must be distinct object names"),
     (lambda d: d.__setitem__("episode", d["episode"] + 0.5), r"'episode' must hold integers"),
+    (lambda d: d.__setitem__("kinds", np.array("red")), r"kinds hold\(s\) one value, not one per frame or kind"),
+    (lambda d: d.__setitem__("positions", d["positions"].astype(str)), r"'positions' must hold numbers"),
 ])
 def test_hand_edited_labels_that_cannot_be_learned_are_named(tmp_path, edit, message):
     data = _squares(20, seed=2)

@@ -79,6 +79,15 @@ def test_load_rejects_a_foreign_npz(tmp_path):
         TaskParameterizedGMR.load(path)
 
 
+def test_load_rejects_an_integer_field_of_infinity(tmp_path, teacher):
+    teacher.save(tmp_path / "teacher.npz")
+    with np.load(tmp_path / "teacher.npz") as f:
+        arrays = {**f, "n_components": np.array(np.inf)}
+    np.savez(tmp_path / "inf.npz", **arrays)
+    with pytest.raises(ValueError, match="teacher file .*inf.npz: cannot convert float infinity"):
+        TaskParameterizedGMR.load(tmp_path / "inf.npz")
+
+
 def test_scalar_phase_gives_one_forcing_vector(teacher):
     batch = teacher.predict(PHASE, [0.6, -0.1])
     single = teacher.predict(float(PHASE[17]), [0.6, -0.1])

@@ -78,6 +78,8 @@ def test_a_frame_whose_recipe_does_not_give_it_is_named(drawn, tmp_path):
     (lambda e: e["noise_starts"]["imgs"].__setitem__(0, 10 ** 9), r"effects.noise_starts.imgs' must list 15 window starts"),
     (lambda e: e["effects"].__setitem__("noise", -1), r"effects.effects' is not a set of image effects"),
     (lambda e: e.__setitem__("noise_seed", "x"), r"effects.noise_seed' must be a list"),
+    (lambda e: e.__setitem__("noise_starts", []), r"effects.noise_starts' must be an object of lists"),
+    (lambda e: e.__setitem__("crc32", None), r"effects.crc32' must be an object of lists"),
 ])
 def test_a_malformed_recipe_is_one_named_error(drawn, tmp_path, change, field):
     with pytest.raises(DatasetError, match=r"frames.json: field '" + field):

@@ -9,7 +9,7 @@ from gymnasium.utils.env_checker import check_env
 
 import lwr_control.env as lwr_env
 from lwr_control.config import SweepConfig
-from lwr_control.env.reward import DISTANCE_SCALE, distance_to_pan
+from lwr_control.env.reward import DISTANCE_SCALE
 from lwr_control.episode import Stack
 from lwr_control.tools.evaluation import draw_episodes
 
@@ -135,7 +135,7 @@ def test_zero_forcing_is_evals_straight_policy_bit_for_bit():
     assert info["trash_xy"].tolist() == summary["trash_final"]
     assert env.episode.world.tool_pose()[:3, 3].tolist() == summary["tool_final"]
     start = draw_episodes(1, 0, ["marker"], "inside", config.scene, 2.0)[0].trash_xy
-    gained = distance_to_pan(start, env.layout) - distance_to_pan(info["trash_xy"], env.layout)
+    gained = env.layout.dustpan_distance(start) - env.layout.dustpan_distance(info["trash_xy"])
     assert math.isclose(total, gained / DISTANCE_SCALE, abs_tol=1e-9)
     env.close()
 

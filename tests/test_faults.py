@@ -77,3 +77,23 @@ def test_bad_faults_are_named(spec, message):
     with pytest.raises(ValueError, match=message):
         Fault.parse(spec)
     assert Fault.parse("target-jump@2.5") == Fault("target-jump", 2.5)
+
+
+@pytest.mark.parametrize("stage", ["after_frame", "after_step"])
+def test_a_hook_that_fails_stops_the_arm_under_control_whatever_its_stage(stack, stage):
+    from lwr_control.episode.stepper import Hook
+
+    class Broken(Hook):
+        def __init__(self):
+            self.calls = 0
+
+        def _maybe(self, episode, *args):
+            self.calls += 1
+            if episode.k * stack.config.control_dt >= 2.0:
+                raise RuntimeError("hook broke")
+
+    broken = Broken()
+    setattr(broken, stage, broken._maybe)
+    summary = stack.run("cnn", "marker", stack.layout.region_point(0.33, 0.55), hooks=[broken])
+    assert summary["stop_reason"] == "Broken failed: hook broke" and summary["violations"] == 0
+    assert 2.0 <= summary["stop"]["t_request_s"] <= 2.1 and summary["sim_time_s"] < 3.0

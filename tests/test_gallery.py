@@ -79,7 +79,12 @@ def _rgba(shape=(20, 20), alpha=255):
     return image
 
 
-@pytest.mark.parametrize("case", ["empty", "not_an_image", "no_alpha", "empty_alpha", "bad_json", "bad_scale"])
+MANIFESTS = {"bad_json": "{not json", "bad_scale": '{"view_pixels": -3}', "tiny_scale": '{"view_pixels": 1e-6}',
+             "huge_scale": '{"view_pixels": 1' + "0" * 400 + "}",
+             "huge_centre": '{"centres": {"sponge/0.png": [1' + "0" * 400 + ", 1]}}"}
+
+
+@pytest.mark.parametrize("case", ["empty", "not_an_image", "no_alpha", "empty_alpha", *MANIFESTS])
 def test_read_gallery_rejects_bad_input_naming_the_file(tmp_path, case):
     folder = tmp_path / "sponge"
     folder.mkdir()
@@ -96,7 +101,7 @@ def test_read_gallery_rejects_bad_input_naming_the_file(tmp_path, case):
         cv2.imwrite(str(bad), _rgba(alpha=0))
     else:
         bad = tmp_path / "gallery.json"
-        bad.write_text("{not json" if case == "bad_json" else '{"view_pixels": -3}')
+        bad.write_text(MANIFESTS[case])
     with pytest.raises(ValueError, match=str(bad)) as error:
         read_gallery(tmp_path, 96)
     assert "\n" not in str(error.value)

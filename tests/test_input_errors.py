@@ -260,6 +260,8 @@ def write_motion(folder, sidecar=None, rows=5):
     ('{"trash_pixels": [[1, 2, 3]]}', "field 'trash_pixels' must hold one finite"),
     ('{"trash_pixels": "none"}', "field 'trash_pixels' must hold one finite"),
     ('{"object": 3}', "field 'object' must be a string"),
+    ('{"scenery": {"lights": []}}', "field 'scenery' is not a recorded scenery"),
+    ('{"scenery": 5}', "field 'scenery' is not a recorded scenery"),
     ('[1, 2]', "not a JSON object"),
     ('{"camera_fps": 30', "not valid JSON"),
 ])

@@ -124,6 +124,28 @@ def test_bad_input_is_one_line_and_writes_nothing(exported, tmp_path, capsys):
     assert sorted(p.name for p in tmp_path.iterdir()) == ["empty"] and not any((tmp_path / "empty").iterdir())
 
 
+@pytest.mark.parametrize("edit, message", [
+    (lambda info, episodes: info.pop("video_path"), "field 'video_path' must be a path pattern"),
+    (lambda info, episodes: info.__setitem__("features", [1, 2]), "field 'features' must map each feature"),
+    (lambda info, episodes: info["features"].__setitem__(fmt.CAMERA, "video"), "field 'features' must map"),
+    (lambda info, episodes: info.__setitem__("fps", "fast"), "field 'fps' must be a positive number"),
+    (lambda info, episodes: episodes.append("dataset_from_index"), "do not read as LeRobot's version 3 format "
+                                                                  "(KeyError: 'dataset_from_index')"),
+])
+def test_a_dataset_whose_info_or_episodes_lack_what_is_read_is_one_line(exported, tmp_path, capsys, edit, message):
+    root, _ = exported
+    le = tmp_path / "le"
+    shutil.copytree(root / "le", le)
+    info, dropped = json.loads((le / fmt.INFO).read_text()), []
+    edit(info, dropped)
+    (le / fmt.INFO).write_text(json.dumps(info))
+    for path in (le / "meta" / "episodes").glob("*/*.parquet"):
+        pq.write_table(pq.read_table(path).drop_columns(dropped), path)
+    assert cli.main(["dataset", "import", str(le), str(tmp_path / "out")]) == 2
+    assert message in capsys.readouterr().err.strip().splitlines()[-1]   # after the progress bar, if it began
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["le"]
+
+
 def test_an_undecodable_video_is_one_line_naming_it(exported, tmp_path, capsys):
     root, _ = exported
     shutil.copytree(root / "le", tmp_path / "le")

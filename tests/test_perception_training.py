@@ -277,3 +277,16 @@ def test_train_and_resume_on_cuda(data_dir, tmp_path):
     train(data_dir, tmp_path, TrainConfig(**cfg), progress=False)
     r = train(data_dir, tmp_path, TrainConfig(**{**cfg, "end_to_end_epochs": 2}), progress=False)
     assert [r["stages"][s]["epochs_run"] for s in STAGES] == [0, 0, 1]
+
+
+def test_a_training_folder_owns_the_partial_files_of_a_write_cut_short(tmp_path):
+    from perception.outputs import atomic_write, prepare_folder
+    from perception.training.trainer import MANIFEST, OUTPUTS
+
+    (tmp_path / MANIFEST).write_text("{}")
+    with pytest.raises(RuntimeError):   # killed mid-write: the partial file stays under its temporary name
+        atomic_write(tmp_path / "history.json",
+                     lambda tmp: (tmp.write_text("[1,"), (_ for _ in ()).throw(RuntimeError)))
+    assert [p.name for p in tmp_path.glob(".*")] == [".history.partial.json"]
+    prepare_folder(tmp_path, OUTPUTS, True, "training", MANIFEST, {})   # --overwrite: removed with the rest
+    assert [p.name for p in tmp_path.iterdir()] == [MANIFEST]

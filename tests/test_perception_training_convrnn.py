@@ -154,6 +154,10 @@ def test_the_probe_file_round_trips_and_a_wrong_one_is_named(tmp_path):
     (tmp_path / "junk.npz").write_bytes(b"not a zip")
     with pytest.raises(ValueError, match="not a readable probe file"):
         load_probe(tmp_path / "junk.npz")
+    data = (tmp_path / "p.npz").read_bytes()
+    (tmp_path / "cut.npz").write_bytes(data[:len(data) // 2])   # a zip whose directory is gone
+    with pytest.raises(ValueError, match="cut.npz: not a readable probe file"):
+        load_probe(tmp_path / "cut.npz")
 
 
 @pytest.mark.skipif(not torch.cuda.is_available(), reason="needs a CUDA device")

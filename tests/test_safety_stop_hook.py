@@ -252,6 +252,29 @@ def test_a_listener_of_another_user_is_refused_and_refuses(sock_path, capsys, mo
     assert received == []
 
 
+@pytest.mark.parametrize("argv, message", [
+    (["--timeout", "-1"], "argument --timeout: must be a number of seconds in (0, 60]"),
+    (["--timeout", "nan"], "argument --timeout: must be a number of seconds in (0, 60]"),
+    (["--timeout", "soon"], "argument --timeout: invalid seconds value"),
+])
+def test_a_bad_timeout_is_one_line_and_exit_2_with_a_controller_listening(sock_path, argv, message, capsys):
+    received = []
+    with StopServer(on_stop=received.append, path=sock_path):
+        with pytest.raises(SystemExit) as exc:
+            main([*argv, "--path", str(sock_path)])
+    err = capsys.readouterr().err
+    assert exc.value.code == 2 and err.startswith(f"python -m safety: error: {message}") and err.count("\n") == 1
+    with pytest.raises(ValueError, match="timeout must be a number of seconds"):
+        press_stop("api", path=sock_path, timeout=float("inf"))
+    assert received == []
+
+
+def test_a_path_the_system_refuses_is_one_line_and_exit_2(tmp_path, capsys):
+    assert main(["--path", str(tmp_path / ("x" * 300) / "stop.sock")]) == 2   # a name too long for the system
+    err = capsys.readouterr().err
+    assert err.startswith("python -m safety: error:") and "File name too long" in err and err.count("\n") == 1
+
+
 def test_lwr_stop_refuses_a_planted_folder_in_one_line(tmp_path):
     (tmp_path / "lwr-safety").mkdir(mode=0o755)
     (tmp_path / "lwr-safety").chmod(0o755)

@@ -13,9 +13,9 @@ from dm_control import mjcf
 
 from lwr_control.cli import main
 from lwr_control.episode import Stack
-from lwr_control.episode.task import OUTSIDE_SPAN
 from lwr_control.world import Layout, SweepWorld
 from lwr_control.world import distractors as clutter
+from lwr_control.world.layout import OUTSIDE_SPAN
 from perception import imaging
 from lwr_control.world.arena import build_arena
 from lwr_control.world.camera import Camera
@@ -143,7 +143,6 @@ def test_bad_scene_options_get_one_line_and_exit_2(tmp_path, capsys):
 
 def test_distractors_lie_on_the_table_in_view_and_off_the_path():
     layout = Layout()
-    assert clutter.RING_SPAN == OUTSIDE_SPAN
     lo = layout.region_point(-OUTSIDE_SPAN, -OUTSIDE_SPAN)
     hi = layout.region_point(1 + OUTSIDE_SPAN, 1 + OUTSIDE_SPAN)
     for seed in range(1, 16):

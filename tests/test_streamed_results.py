@@ -44,8 +44,13 @@ def test_a_cut_short_last_line_is_dropped_and_cut_from_the_file(tmp_path):
     assert read_records(path) == {2: {"index": 2, "success": True}}
     assert path.read_text() == '{"index": 2, "success": true}\n'
     path.write_text('{"index": 2}\nnot json\n{"index": 0}\n')
-    with pytest.raises(ValueError, match="line 2 is not a JSON object"):
+    with pytest.raises(ValueError, match="line 2 is not a record of a run"):
         read_records(path)
+    complete = '{"index": 2}\n{"note": "a hand\'s, complete"}\n'   # not cut short: named, and the file kept
+    path.write_text(complete)
+    with pytest.raises(ValueError, match="line 2 is not a record of a run"):
+        read_records(path)
+    assert path.read_text() == complete
 
 
 def test_a_line_of_an_episode_past_the_run_is_refused_by_its_number(tmp_path):
@@ -77,6 +82,16 @@ def test_a_resume_with_a_line_past_the_run_is_refused_and_runs_nothing(tmp_path)
     with pytest.raises(ValueError, match=r"episodes.jsonl: line 3: index 5 is not an episode of this run \(0 to 1\)"):
         _eval(out, episodes=2, resume=True)
     assert (out / "episodes.jsonl").read_text() == before
+
+
+def test_a_resume_with_a_line_a_hand_cut_down_is_one_line_naming_the_file(tmp_path):
+    out = tmp_path / "ev"
+    _eval(out, episodes=2)
+    lines = (out / "episodes.jsonl").read_text().splitlines()
+    (out / "episodes.jsonl").write_text(lines[0] + '\n{"index": 1, "seed": 4, "success": true}\n')
+    with pytest.raises(ValueError, match=r"episodes.jsonl: a line lacks a field of a record") as info:
+        _eval(out, episodes=2, resume=True)
+    assert "\n" not in str(info.value)
 
 
 def test_a_resumed_run_and_the_shards_give_the_records_of_the_whole_run(tmp_path, crashed_copy):

@@ -5,8 +5,9 @@ import pytest
 
 from lwr_control.config import SweepConfig
 from lwr_control.episode import Stack
-from lwr_control.episode.task import OUTSIDE_SPAN, home_configuration, trash_start
+from lwr_control.episode.task import home_configuration, trash_start
 from lwr_control.world import Layout, SweepWorld
+from lwr_control.world.layout import OUTSIDE_SPAN
 from lwr_control.world.camera import Camera
 from perception.coords import CROP_LEFT, CROP_SIZE
 from lwr_control.world.trash import OBJECTS

@@ -97,7 +97,7 @@ def run(args) -> int:
     if args.plot is not None:
         _plot(result, args.plot)
     if args.out is not None:
-        _write_out(result, args.out)
+        _write_out(result, args.out, config.scene)
     if args.json:
         print_json(result)
     else:
@@ -111,13 +111,14 @@ def run(args) -> int:
     return 0
 
 
-def _write_out(result: dict, out: Path) -> None:
+def _write_out(result: dict, out: Path, layout) -> None:
+    """summary.json and the success map, drawn on the table of the evaluation's `layout` (its [scene])."""
     from perception.outputs import write_json
 
     from ..tools.success_map import plot_success_map
 
     write_json(out / "summary.json", finite(result))
-    plot_success_map(result, out / "success_map.png")
+    plot_success_map(result, out / "success_map.png", layout)
 
 
 def _plot(result: dict, path: Path) -> None:

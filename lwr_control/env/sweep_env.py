@@ -104,7 +104,7 @@ class SweepEnv(gym.Env):
                                SweepTask(self.layout, spec.trash_xy), hooks)
         self.episode.reset()
         self._sensed = self.episode.sense()
-        self._distance = rewards.distance_to_pan(world.trash_position(), self.layout)
+        self._distance = self.layout.dustpan_distance(world.trash_position())
         self._over = False
         return self._observation(), self._info()
 
@@ -125,7 +125,7 @@ class SweepEnv(gym.Env):
         self._over = terminated or truncated
         if self._over:
             episode.finish()
-        distance = rewards.distance_to_pan(episode.world.trash_position(), self.layout)
+        distance = self.layout.dustpan_distance(episode.world.trash_position())
         reward = rewards.reward(self._distance, distance, self._over and success)
         self._distance = distance
         return self._observation(), reward, terminated, truncated, self._info()

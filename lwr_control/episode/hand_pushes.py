@@ -19,6 +19,7 @@ import numpy as np
 
 from ..events import Disturbance
 from .hand_stroke import HandPath, outline_reach, plan_strokes, retreat
+from .hooks import tick_of
 from .stepper import Episode, Hook
 
 PLAN_CLEARANCE = 0.08    # m between the arm and any pose along a path, for the push to start
@@ -38,7 +39,7 @@ class HandPushes(Hook):
 
     def initialize_episode(self, episode: Episode) -> None:
         order = sorted(range(len(self.disturbances)), key=lambda i: self.disturbances[i].t)
-        self.queue = [(int(np.ceil(self.disturbances[i].t / self.dt - 1e-9)), i) for i in order]  # (tick, index)
+        self.queue = [(tick_of(self.disturbances[i].t, self.dt), i) for i in order]  # (tick, index)
         self.records = [{"t": d.t, "dx": d.dx, "dy": d.dy, "outcome": "not reached"} for d in self.disturbances]
         self.path: HandPath | None = None
         self.retreating = False

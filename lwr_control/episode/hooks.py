@@ -17,11 +17,16 @@ EXTRA_COLUMNS = (["t", "x_ref", "y_ref", "yaw_ref", "tool_yaw"] + [f"q{i}_cmd" f
                  + ["status", "F1_teacher", "F2_teacher", "F3_teacher"])
 
 
+def tick_of(t: float, dt: float) -> int:
+    """The control tick at or after time t (s): an event's, as every hook times it."""
+    return int(np.ceil(t / dt - 1e-9))
+
+
 def at_ticks(events, dt: float) -> dict[int, list]:
     """Events (each with a time `t`, s) by the control tick at or after their time."""
     by_tick: dict[int, list] = {}
     for event in events:
-        by_tick.setdefault(int(np.ceil(event.t / dt - 1e-9)), []).append(event)
+        by_tick.setdefault(tick_of(event.t, dt), []).append(event)
     return by_tick
 
 

@@ -14,10 +14,10 @@ import numpy as np
 
 from perception.outputs import write_json
 
-# the thesis' data.txt columns (Table 2.1), then ours
 FLUSH_ROWS = 50
 # what a run leaves in its folder (forcing.png is plots.py's), temporary names included
 OUTPUTS = ("summary.json", "log.csv", "episode.mp4", "forcing.png", "*.partial", "*.partial.*")
+# the thesis' data.txt columns (Table 2.1), then ours
 THESIS_COLUMNS = (["s"] + [f"q{i}" for i in range(1, 8)] + ["tool_x", "tool_y", "trash_x", "trash_y"]
                   + ["F1", "F2", "F3"])
 

@@ -256,7 +256,7 @@ class Episode:
             render_ns += time.perf_counter_ns() - t_render
         if frame is not None:
             for hook in self.hooks:
-                hook.after_frame(self, frame, percept)
+                self._guarded(hook, hook.after_frame, self, frame, percept)
         return (render_ns if self.renders else None), perception_ns
 
     def perceived(self, frame: Frame) -> np.ndarray:
@@ -308,7 +308,7 @@ class Episode:
         last = self.camera.flush()
         if last is not None:
             for hook in self.hooks:
-                hook.after_frame(self, last, None)
+                self._guarded(hook, hook.after_frame, self, last, None)
 
     def summary(self) -> dict:
         """The stop and the audit of every command sent, the task's account and the hooks' keys."""

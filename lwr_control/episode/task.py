@@ -4,7 +4,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..ik import IK, tool_pose
-from ..world.layout import Layout
+from ..world.layout import OUTSIDE_SPAN, Layout
 from .stepper import Episode, Task
 
 
@@ -51,7 +51,6 @@ def home_configuration(ik: IK, layout: Layout) -> np.ndarray:
 
 
 REGIONS = ("inside", "outside", "all")
-OUTSIDE_SPAN = 0.5  # "outside" starts lie within this share of the region's size around it
 
 
 def sample_relative(rng: np.random.Generator, region: str = "inside") -> np.ndarray:

@@ -26,7 +26,7 @@ from ..config import SweepConfig
 from ..episode import DEFAULT_TEACHER, DEFAULT_WEIGHTS
 from ..tools.backends import LOCAL, Backend
 from ..tools.evaluation import OUTPUTS, RUN_MANIFEST, mean_of_episodes
-from ..tools.jsonl_results import EPISODES, prepare_results, read_records, store_records
+from ..tools.jsonl_results import EPISODES, prepare_results, read_records, store_records, summarised
 from ..tools.kill_switch import maybe_kill
 from ..tools.parallel import WorkerLost
 from ..tools.run_settings import digest, episode_settings, scene_settings
@@ -113,10 +113,9 @@ def evaluate_sort(episodes: int, seed: int, pool, per_episode: int, policy: str 
 
     stream = backend.stream(_run_one, jobs, config, workers, DEFAULT_TEACHER, DEFAULT_WEIGHTS)
     store_records(stream, len(jobs), out, record_of, records, progress)
-    results = [records[i] for i in sorted(records)]
     return {"task": "sort", "policy": policy, "seed": seed, "objects": list(pool), "objects_per_episode": per_episode,
             "disturb_rate": disturb_rate, "push_style": "teleport", "scene": scene.as_dict(),
-            **summarise(results, time.perf_counter() - t0, len(jobs))}
+            **summarised(summarise, records, out, time.perf_counter() - t0, len(jobs))}
 
 
 def summarise(results: list[dict], wall: float, ran: int) -> dict:

@@ -122,7 +122,7 @@ def _record_motion(stack: Stack, job: MotionJob) -> dict:
         writer.abort()
         raise
     config = stack.config
-    distance = float(np.hypot(*(np.array(summary["trash_final"]) - np.array(stack.layout.dustpan_center))))
+    distance = stack.layout.dustpan_distance(summary["trash_final"])
     moved = {"trash_pixels_calibrated": recorder.calibrated_pixels} if world.camera != world.camera.calibrated() else {}
     pushes = {"disturbances": summary["disturbances"], "push_style": job.push_style,
               "pushes_skipped": summary["pushes_skipped"]} if job.disturbances else {}

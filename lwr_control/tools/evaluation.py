@@ -22,7 +22,7 @@ from ..events import Disturbance
 from ..world import Layout
 from ..world.scenery import SceneOptions, Scenery
 from .backends import LOCAL, Backend
-from .jsonl_results import EPISODES, prepare_results, read_records, store_records
+from .jsonl_results import EPISODES, prepare_results, read_records, store_records, summarised
 from .kill_switch import maybe_kill
 from .parallel import WorkerLost
 from .run_settings import digest, episode_settings, scene_settings
@@ -102,7 +102,7 @@ def _run_one(stack: Stack, job) -> dict:
     return {
         **_start_of(spec, layout),
         "success": summary["success"],
-        "final_distance_m": float(np.hypot(*(final - np.array(layout.dustpan_center)))),
+        "final_distance_m": layout.dustpan_distance(final),
         "disturbances": summary["disturbances"], "pushes_skipped": summary["pushes_skipped"],
         "pixel_error": summary["pixel_error"],
         "forcing_error": summary.get("forcing_error"),  # none without a teacher file to compare with
@@ -178,7 +178,7 @@ def evaluate(policy: str, episodes: int, seed: int, objects: list[str], region: 
         return {"index": spec.index, "seed": seed, **record}
 
     store_records(stream, len(todo), out, record_of, records, progress)
-    summary = summarise([records[i] for i in sorted(records)], time.perf_counter() - t0, len(todo))
+    summary = summarised(summarise, records, out, time.perf_counter() - t0, len(todo))
     return {"policy": policy, "seed": seed, "region": region, "objects": objects, "disturb_rate": disturb_rate,
             "scene": scene.as_dict(), "push_style": push_style, **summary}
 

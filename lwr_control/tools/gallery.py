@@ -7,7 +7,8 @@ difference with the same frame rendered without the object, its centre the proje
 object's centre (where a recording's labels put it).
 
 The lights (`lights`): "gallery", each of the scene's lights at 0.5x to 1.5x its intensity, tinted
-from warm to cool and turned up to ~17 degrees off its direction, the headlight's ambient at 0.6x
+from warm to cool and turned off its direction (each component of the unit direction moved by up to
+0.3: about 13 degrees at the median, up to about 30), the headlight's ambient at 0.6x
 to 1.4x; "scenes", each crop in a scene of its own drawn as `--scene-seed random` draws them
 (world/scenery.py: table, lights, ambient), with the calibrated camera and no image effects, so the
 crops are lit as the scenes they are pasted into. The arm stands at its zero pose, clear of the

@@ -36,11 +36,11 @@ def read_records(path: str | Path, indices=None, seed: int | None = None) -> dic
             record = json.loads(line)
         except (json.JSONDecodeError, UnicodeDecodeError):
             record = None
-        if not line.endswith(b"\n") or not isinstance(record, dict) or "index" not in record:
-            if good + len(line) < len(data):
-                raise ValueError(f"{path}: line {number} is not a JSON object (only a crash's last "
-                                 f"line may be cut short); {HINT}")
+        if not line.endswith(b"\n"):   # only the last line can lack its end: a crash cut its write short
             break
+        if not isinstance(record, dict) or "index" not in record:
+            raise ValueError(f"{path}: line {number} is not a record of a run (a JSON object with an 'index'; "
+                             f"only a crash's last line may be cut short); {HINT}")
         _check_record(f"{path}: line {number}", record, indices, seed)
         records[int(record["index"])] = record
         good += len(line)
@@ -58,6 +58,19 @@ def _check_record(where: str, record: dict, indices, seed: int | None) -> None:
         raise ValueError(f"{where}: seed {record.get('seed')!r}, not this run's {seed}; {HINT}")
     if "success" in record and not isinstance(record["success"], bool):
         raise ValueError(f"{where}: 'success' is {record['success']!r}, not true or false; {HINT}")
+
+
+def summarised(summarise, records: dict[int, dict], out, *args) -> dict:
+    """summarise(the records in index order, *args). Where they were read back from `out`'s file (a
+    resumed or sharded run), one that lacks a field or holds one of another type (a hand's edit:
+    read_records checks the index, seed and success only) is named by the file, in one line."""
+    try:
+        return summarise([records[i] for i in sorted(records)], *args)
+    except (KeyError, TypeError, AttributeError) as exc:
+        if out is None:
+            raise
+        raise ValueError(f"{Path(out) / EPISODES}: a line lacks a field of a record or holds one of another "
+                         f"kind ({type(exc).__name__}: {exc}); {HINT}") from None
 
 
 class RecordWriter:

@@ -116,6 +116,15 @@ def read_info(root: Path) -> dict:
     for key in ("fps", "features", "data_path"):
         if key not in meta:
             raise ValueError(f"{path}: field {key!r} missing")
+    fps, features = meta["fps"], meta["features"]
+    if isinstance(fps, bool) or not isinstance(fps, (int, float)) or not 0 < fps < float("inf"):
+        raise ValueError(f"{path}: field 'fps' must be a positive number, got {fps!r}")
+    if not (isinstance(features, dict) and all(isinstance(f, dict) for f in features.values())):
+        raise ValueError(f"{path}: field 'features' must map each feature's name to an object")
+    videos = any(f.get("dtype") == "video" for f in features.values())
+    for key in ("data_path",) + (("video_path",) if videos else ()):
+        if not isinstance(meta.get(key), str):
+            raise ValueError(f"{path}: field {key!r} must be a path pattern, got {meta.get(key)!r}")
     return meta
 
 

@@ -107,7 +107,17 @@ def import_lerobot(src: str | Path, out: str | Path, progress=None) -> dict:
     sources = row_sources(features)
     if fmt.CAMERA not in features or features[fmt.CAMERA].get("dtype") != "video":
         raise ValueError(f"{src / fmt.INFO}: no video feature {fmt.CAMERA}")
-    return write_new_folder(out, lambda tmp: _write(src, tmp, meta, sources, progress))
+    return write_new_folder(out, lambda tmp: _read_episodes(src, tmp, meta, sources, progress))
+
+
+def _read_episodes(src: Path, root: Path, meta: dict, sources, progress) -> dict:
+    """_write, with a table that lacks a column or holds one of another type (a dataset this does not
+    read) named in one line."""
+    try:
+        return _write(src, root, meta, sources, progress)
+    except (KeyError, TypeError, AttributeError, IndexError) as exc:
+        raise ValueError(f"{src}: its episodes or data do not read as LeRobot's version 3 format "
+                         f"({type(exc).__name__}: {exc})") from None
 
 
 def _write(src: Path, root: Path, meta: dict, sources, progress) -> dict:

@@ -17,13 +17,12 @@ from perception.coords import CROP_LEFT, CROP_SIZE
 
 from .base_marker import BaseMarker
 from .camera import Camera
-from .layout import Layout
+from .layout import OUTSIDE_SPAN, Layout
 
 KINDS = ("cup", "pen", "tape", "phone")
 MAX_DISTRACTORS = len(KINDS)
 FOOTPRINT = {"cup": 0.056, "pen": 0.075, "tape": 0.05, "phone": 0.085}   # m, radius seen from above
 HEIGHT = {"cup": 0.095, "pen": 0.01, "tape": 0.048, "phone": 0.009}
-RING_SPAN = 0.5          # the "outside" starts' ring around the region (episode.task.OUTSIDE_SPAN)
 PATH_CLEARANCE = 0.10    # m beyond the sweep's area: the blade's half width (8 cm) and some
 MARKER_CLEARANCE = 0.02
 BASE_CLEARANCE = 0.20    # m around the arm's base axis: its lowest links
@@ -86,7 +85,7 @@ def mjcf_model(distractors) -> mjcf.RootElement:
 def sweep_area(layout: Layout) -> np.ndarray:
     """The convex outline (N, 2) of where the sweep goes: H, the start region with its outside
     ring, G and the dustpan."""
-    ring = (-RING_SPAN, 1.0 + RING_SPAN)
+    ring = (-OUTSIDE_SPAN, 1.0 + OUTSIDE_SPAN)   # the "outside" starts' ring around the region
     points = [layout.home[:2], layout.goal[:2]] + [layout.region_point(a, b) for a in ring for b in ring]
     (w, d), (t, _) = layout.dustpan_inner, layout.dustpan_wall
     c, s = np.cos(layout.dustpan_heading), np.sin(layout.dustpan_heading)

@@ -15,6 +15,7 @@ import numpy as np
 
 
 BASE_RADIUS = 0.08   # m: the arm's base, a cylinder on the table round the origin (urdf/lwr4plus_sweeper.urdf)
+OUTSIDE_SPAN = 0.5   # "outside" starts lie within this share of the region's size around it (episode/task.py)
 
 
 def relative_point(corner_min, corner_max, a: float, b: float) -> np.ndarray:
@@ -73,6 +74,11 @@ class Layout:
         if np.hypot(x, y) < BASE_RADIUS + margin:
             return f"overlaps the arm's base (a cylinder of radius {BASE_RADIUS:g} m round the origin)"
         return None
+
+    def dustpan_distance(self, xy) -> float:
+        """Distance (m) of the table point xy (x, y, ...: the first two) from the dustpan's centre:
+        an episode's final_distance_m, the Gym env's progress."""
+        return float(np.hypot(*(np.asarray(xy[:2], dtype=float) - np.array(self.dustpan_center))))
 
     def in_dustpan(self, x: float, y: float, beyond_walls: float = 0.0) -> bool:
         """Whether (x, y) lies inside the dustpan's inner footprint, widened by `beyond_walls` past its

@@ -139,10 +139,6 @@ class SweepWorld:
 
     # --- state -------------------------------------------------------------------------------
     @property
-    def time(self) -> float:
-        return float(self._data.time)
-
-    @property
     def q(self) -> np.ndarray:
         return self._data.qpos[self._arm_qpos].copy()
 

@@ -4,7 +4,8 @@ Stages, in order (each starts from the weights the previous one ended with; the 
 loss weights are TrainConfig's, perception/training/cnn_config.py):
 
     "fc"          the FC head alone: (true normalized trash position, s) -> F, MAE loss,
-                  learning rate 0.01 -> 0.001 -> 0.0001 switching every 20 epochs
+                  learning rate 0.01 -> 0.001 -> 0.0001 switching every `fc_lr_every` epochs
+                  (80 by default, 20 in the thesis' setting)
     "conv"        conv layers + soft-argmax alone: image -> normalized position, MSE loss
                   (plus a heatmap term, `heatmap_weight`),
                   learning rate 0.001 halved every 3 epochs down to 0.0001

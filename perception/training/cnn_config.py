@@ -106,7 +106,8 @@ class TrainConfig:
         """The thesis' setting (Table 2.3): 200x200, batch 100, every frame, on a GPU.
 
         The thesis gives no epoch counts; 60 FC epochs run its three learning rates 20 epochs
-        each, 20 conv and 10 end-to-end epochs reach the 0.0001 floor and stay there a while.
+        each, 20 conv epochs reach the 0.0001 floor (at epoch 12) and stay there a while, and 10
+        end-to-end epochs come down to 0.000125.
         """
         settings = {"input_size": 200, "batch_size": 100, "fc_epochs": 60, "fc_lr_every": 20, "conv_epochs": 20,
                     "end_to_end_epochs": 10, "frame_stride": 1, "heatmap_weight": 0.0,

@@ -66,7 +66,7 @@ class ConvRNNTrainConfig:
     def thesis(cls, **overrides) -> ConvRNNTrainConfig:
         """Table 2.2: 200x200, batch 100, every frame, 5 validation motions, on a GPU.
 
-        The thesis gives no epoch counts: 24 position epochs halve its rate three times, 60 FC
+        The thesis gives no epoch counts: 24 position epochs halve its rate twice, 60 FC
         epochs run its three rates 20 each, 15 end-to-end epochs halve twice.
         """
         settings = {"input_size": 200, "batch_size": 100, "position_epochs": 24, "fc_epochs": 60,

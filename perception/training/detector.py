@@ -20,7 +20,6 @@ from __future__ import annotations
 
 import json
 import math
-import zipfile
 from pathlib import Path
 
 import numpy as np
@@ -32,8 +31,9 @@ from ..grid import coordinate_grid
 from ..inference import window_for
 from ..outputs import atomic_write
 from ..preprocess import cover_as_dict, cover_from_dict
-from ..weights import save_npz
+from ..weights import NPZ_ERRORS, save_npz
 from .checkpoints import resume_stage, save_checkpoint
+from .data import normalise
 
 DATA_KEYS = ("views", "positions", "present", "episode", "kinds", "cover")
 SIGMA = 1.0      # map pixels: the target's spread around the label
@@ -55,11 +55,17 @@ def read_detector_data(path: Path) -> dict:
         archive = np.load(path, allow_pickle=False)
         with archive:
             data = {k: archive[k] for k in DATA_KEYS if k in archive.files}
-    except (OSError, EOFError, ValueError, AttributeError, zipfile.BadZipFile) as exc:
+    except (*NPZ_ERRORS, AttributeError) as exc:
         raise ValueError(f"{path}: not a readable detector data file ({type(exc).__name__})") from None
     missing = [k for k in DATA_KEYS if k not in data]
     if missing:
         raise ValueError(f"{path}: not detector data (no {', '.join(missing)}); write it with 'lwr sort-detector data'")
+    single = [key for key in DATA_KEYS[:-1] if data[key].ndim == 0]
+    if single:
+        raise ValueError(f"{path}: {', '.join(single)} hold(s) one value, not one per frame or kind")
+    if data["positions"].dtype.kind != "f" or data["present"].dtype.kind not in "biu":
+        raise ValueError(f"{path}: 'positions' must hold numbers and 'present' true or false, got "
+                         f"{data['positions'].dtype} and {data['present'].dtype}")
     n, k = len(data["views"]), len(data["kinds"])
     views = data["views"]
     if (views.dtype != np.uint8 or views.ndim != 4 or views.shape[1] != views.shape[2] or views.shape[3] != 3
@@ -67,7 +73,10 @@ def read_detector_data(path: Path) -> dict:
         raise ValueError(f"{path}: the arrays' shapes do not agree (views {views.shape}, positions "
                          f"{data['positions'].shape}, present {data['present'].shape}, episode {data['episode'].shape})")
     _check_labels(path, data)
-    cover = json.loads(str(data["cover"]))
+    try:
+        cover = json.loads(str(data["cover"]))
+    except json.JSONDecodeError as exc:
+        raise ValueError(f"{path}: 'cover' is not JSON ({exc})") from None
     data["cover"] = None if cover is None else cover_from_dict(cover, str(path))
     data["present"] = data["present"].astype(bool)
     return data
@@ -107,8 +116,7 @@ def detector_loss(model: ObjectDetector, images: torch.Tensor, targets: torch.Te
 
 
 def _batch(views: np.ndarray, index) -> torch.Tensor:
-    x = torch.from_numpy(views[index]).permute(0, 3, 1, 2).float()
-    return (x - 128.0) / 128.0  # eq. (2.16), as preprocess.normalize
+    return normalise(torch.from_numpy(views[index]).permute(0, 3, 1, 2))
 
 
 def evaluate(model: ObjectDetector, data: dict, index: np.ndarray) -> dict:

@@ -11,6 +11,7 @@ from torch import nn
 
 from ..models import ConvRNN
 from ..outputs import atomic_write
+from ..weights import NPZ_ERRORS
 
 
 def probe_path(weights) -> Path:
@@ -48,7 +49,7 @@ def load_probe(path) -> tuple[np.ndarray, np.ndarray]:
     try:
         with np.load(path, allow_pickle=False) as archive:
             weight, bias = archive["weight"].astype(float), archive["bias"].astype(float)
-    except (OSError, EOFError, KeyError, ValueError) as exc:
+    except NPZ_ERRORS as exc:
         raise ValueError(f"{path}: not a readable probe file ({type(exc).__name__}: {exc})") from exc
     if weight.shape != (2, 2 * ConvRNN.HIDDEN) or bias.shape != (2,):
         raise ValueError(f"{path}: probe weight {weight.shape} and bias {bias.shape}, "

@@ -29,8 +29,9 @@ from .data import Sets, check_backgrounds, data_identity
 from .settings import check_stage
 
 MANIFEST = "training.json"
-# everything a training writes into its folder (both models'), temporary files included
-OUTPUTS = (MANIFEST, CHECKPOINTS, "*.npz", "history.json", "curves.png", "report.json", ".*.tmp")
+# everything a training writes into its folder (both models'), the partial files of a write cut
+# short included (outputs.atomic_write's names)
+OUTPUTS = (MANIFEST, CHECKPOINTS, "*.npz", "history.json", "curves.png", "report.json", ".*.partial.*")
 Log = Callable[[str], None]
 
 

@@ -42,7 +42,7 @@ class MeasurementCheck(abc.ABC):
     name: str
 
     @abc.abstractmethod
-    def fault(self, q_measured: np.ndarray, commanded: JointState, t: float) -> str | None:
+    def fault(self, q_measured: np.ndarray, commanded: JointState) -> str | None:
         """A message saying how the measured arm departs from its command, or None."""
 
     def rearm(self, q: np.ndarray) -> None:

@@ -37,7 +37,7 @@ class FollowingErrorCheck(MeasurementCheck):
         self.bound, self.ticks = float(bound), int(ticks)
         self._over = 0
 
-    def fault(self, q_measured: np.ndarray, commanded: JointState, t: float) -> str | None:
+    def fault(self, q_measured: np.ndarray, commanded: JointState) -> str | None:
         if q_measured.shape != commanded.q.shape or q_measured.dtype != np.float64:
             return f"unreadable joint measurement {q_measured}"
         worst = _worst_lag(q_measured, commanded.q)

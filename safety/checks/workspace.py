@@ -80,7 +80,7 @@ class MeasuredWorkspaceCheck(MeasurementCheck):
     def __init__(self, workspace: WorkspaceCheck):
         self.workspace = workspace
 
-    def fault(self, q_measured: np.ndarray, commanded: JointState, t: float) -> str | None:
+    def fault(self, q_measured: np.ndarray, commanded: JointState) -> str | None:
         if q_measured.shape != commanded.q.shape:
             return f"unreadable joint measurement {q_measured}"
         if self.workspace.inside(q_measured):

@@ -190,3 +190,24 @@ def test_help_shows_every_default_once():
     assert "number of episodes (default: 20)" in text and "(default: 0)" in text
     assert "processes (default 2)" in text and "(default 2) (default" not in text
     assert "{cnn,convrnn,teacher,demo,straight}" in text  # the choices are the policies the stack knows
+
+
+def test_teach_records_its_demonstrations_in_the_region_of_config(tmp_path, monkeypatch):
+    from lwr_control import cli
+    from lwr_control.tools import teaching
+
+    class Asked(Exception):
+        pass
+
+    def demonstrations(func, starts, config, **kwargs):   # what would run: the starts and the layout
+        raise Asked(np.array(starts), config.scene)
+
+    monkeypatch.setattr(teaching, "map_on_stacks", demonstrations)
+    (tmp_path / "near.toml").write_text("[scene]\nregion_min = [0.46, -0.10]\nregion_max = [0.58, 0.12]\n")
+    with pytest.raises(Asked) as asked:
+        cli.main(["teach", "--config", str(tmp_path / "near.toml"), "--grid", "2", "--out", str(tmp_path / "t.npz")])
+    starts, layout = asked.value.args
+    assert layout.region_min == (0.46, -0.10) and layout.region_max == (0.58, 0.12)
+    # a 2 x 2 grid over the region widened by a tenth of its size on every side
+    assert np.allclose(sorted(set(np.round(starts[:, 0], 4))), [0.448, 0.592])
+    assert np.allclose(sorted(set(np.round(starts[:, 1], 4))), [-0.122, 0.142])

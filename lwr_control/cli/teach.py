@@ -1,7 +1,8 @@
 """`lwr teach`: scripted demonstrations and the GMR teacher fitted on them."""
 from __future__ import annotations
 
-from .common import gmm_components, grid_sides, lazy_progress, output_path, positive_int, print_json, seed_int
+from .common import (add_config_option, gmm_components, grid_sides, lazy_progress, output_path, positive_int,
+                     print_json, seed_int, sweep_config)
 
 
 def add(sub) -> None:
@@ -14,6 +15,7 @@ def add(sub) -> None:
                        help="demonstrations per side of the grid (default 5: 25 demos)")
     teach.add_argument("--components", type=gmm_components, default=20, help="Gaussian components, 1-100 (default 20)")
     teach.add_argument("--seed", type=seed_int, default=0, help="seed of the EM initialisation")
+    add_config_option(teach)   # its [scene]: the demonstrations' H, G and region (lwr run --config F --teacher T)
     teach.add_argument("--workers", type=positive_int, default=2, help="processes (default 2)")
     teach.add_argument("--json", action="store_true", help="print one JSON object")
 
@@ -22,8 +24,9 @@ def run(args) -> int:
     from ..episode import DEFAULT_TEACHER
     from ..tools.teaching import teach
 
+    config = sweep_config(args.config, video=False)
     with lazy_progress("demonstrations", "demo", args.json) as progress:   # drawn once --out was checked
-        report = teach(args.out or DEFAULT_TEACHER, per_side=args.grid, n_components=args.components,
+        report = teach(args.out or DEFAULT_TEACHER, config, per_side=args.grid, n_components=args.components,
                        seed=args.seed, workers=args.workers, progress=progress, overwrite=args.overwrite)
     if args.json:
         print_json(report)

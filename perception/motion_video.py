@@ -74,6 +74,9 @@ def read_video(path: str | Path, shape: tuple[int, int, int]) -> Iterator[np.nda
     try:
         next(frames)   # the stream's metadata
         for raw in frames:
+            if len(raw) != int(np.prod(shape)):   # a video of another size than its frames.json says
+                raise ValueError(f"{path}: a frame of {len(raw)} bytes, not {shape[1]}x{shape[0]} RGB "
+                                 "(its frames.json's width and height)")
             yield np.frombuffer(raw, dtype=np.uint8).reshape(shape).copy()
     except (OSError, RuntimeError) as error:   # imageio_ffmpeg's, for a file or a frame it cannot decode
         raise unreadable(path, error) from None

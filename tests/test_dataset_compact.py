@@ -111,6 +111,10 @@ def test_a_compact_motion_that_does_not_match_its_rows_is_named(compact_set, tmp
     (tmp_path / "c" / "motion_02" / "backgrounds.mkv").unlink()
     with pytest.raises(DatasetError, match=r"motion_02/backgrounds.mkv: missing"):
         read_motion(tmp_path / "c" / "motion_02")
+    info = tmp_path / "c" / "motion_00" / "frames.json"   # a width the video does not have
+    info.write_text(json.dumps({**json.loads(info.read_text()), "width": 12}))
+    with pytest.raises(ValueError, match=r"motion_00/frames.mkv: a frame of \d+ bytes, not 12x\d+ RGB"):
+        read_motion(tmp_path / "c" / "motion_00").image(0)
 
 
 @pytest.mark.parametrize("damage", [lambda b: bytes(200) + b[200:], lambda b: b"not a video"])

@@ -13,6 +13,7 @@ from dataclasses import dataclass, field, fields, replace
 from pathlib import Path
 
 from perception import FilterConfig
+from perception.outputs import finite_number
 from safety.bounds import bounded
 
 from .ik import IKConfig
@@ -203,17 +204,13 @@ class SweepConfig:
 PARTS = {"gate": GateConfig, "ik": IKConfig, "filter": FilterConfig, "scene": Layout, "sort": SortConfig}
 
 
-def _number(value) -> bool:
-    return isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value)
-
-
 # what a TOML value must be, by the field's annotation: (test, what to say)
-TYPES = {"float": (_number, "a finite number"),
+TYPES = {"float": (finite_number, "a finite number"),
          "int": (lambda v: isinstance(v, int) and not isinstance(v, bool), "an integer"),
          "bool": (lambda v: isinstance(v, bool), "true or false"),
-         "tuple[float, float]": (lambda v: isinstance(v, list) and len(v) == 2 and all(map(_number, v)),
+         "tuple[float, float]": (lambda v: isinstance(v, list) and len(v) == 2 and all(map(finite_number, v)),
                                  "a list of 2 finite numbers"),
-         "tuple[float, float, float]": (lambda v: isinstance(v, list) and len(v) == 3 and all(map(_number, v)),
+         "tuple[float, float, float]": (lambda v: isinstance(v, list) and len(v) == 3 and all(map(finite_number, v)),
                                         "a list of 3 finite numbers")}
 
 

@@ -21,7 +21,6 @@ what differs); `read_gallery` turns a folder into perception.augment Crops at a 
 from __future__ import annotations
 
 import hashlib
-import math
 from pathlib import Path
 
 import cv2
@@ -29,7 +28,7 @@ import numpy as np
 
 from .augment import Crop
 from .coords import CROP_SIZE
-from .outputs import read_json_object, write_json
+from .outputs import finite_number, read_json_object, write_json
 
 GALLERY_JSON = "gallery.json"
 VIEW_PIXELS = (16, 16384)   # the sizes of the view a crop may come from: beyond, its resize to a map fails
@@ -79,24 +78,14 @@ def _manifest(directory: Path) -> tuple[float, dict]:
     doc = read_json_object(path)
     scale = doc.get("view_pixels", CROP_SIZE)
     lo, hi = VIEW_PIXELS
-    if not (_finite(scale) and lo <= scale <= hi):
+    if not (finite_number(scale) and lo <= scale <= hi):
         raise ValueError(f"{path}: view_pixels must be a number of pixels in {lo}..{hi}, got {scale!r}")
     centres = doc.get("centres", {})
     ok = isinstance(centres, dict) and all(
-        isinstance(c, list) and len(c) == 2 and all(_finite(x) for x in c) for c in centres.values())
+        isinstance(c, list) and len(c) == 2 and all(finite_number(x) for x in c) for c in centres.values())
     if not ok:
         raise ValueError(f"{path}: centres must map '<object>/<file>' to [x, y] pixel positions")
     return float(scale), centres
-
-
-def _finite(x) -> bool:
-    """A JSON number that is a finite float (an integer too large for one is not)."""
-    if isinstance(x, bool) or not isinstance(x, (int, float)):
-        return False
-    try:
-        return math.isfinite(x)
-    except OverflowError:
-        return False
 
 
 def gallery_files(directory) -> dict[str, list[Path]]:

@@ -72,11 +72,11 @@ def read_video(path: str | Path, shape: tuple[int, int, int]) -> Iterator[np.nda
 
     frames = imageio_ffmpeg.read_frames(str(path), pix_fmt="rgb24")
     try:
-        next(frames)   # the stream's metadata
+        size = tuple(next(frames)["size"])   # the stream's metadata: (width, height)
+        if size != (shape[1], shape[0]):
+            raise ValueError(f"{path}: frames of {size[0]}x{size[1]}, not the {shape[1]}x{shape[0]} of its "
+                             "frames.json's width and height")
         for raw in frames:
-            if len(raw) != int(np.prod(shape)):   # a video of another size than its frames.json says
-                raise ValueError(f"{path}: a frame of {len(raw)} bytes, not {shape[1]}x{shape[0]} RGB "
-                                 "(its frames.json's width and height)")
             yield np.frombuffer(raw, dtype=np.uint8).reshape(shape).copy()
     except (OSError, RuntimeError) as error:   # imageio_ffmpeg's, for a file or a frame it cannot decode
         raise unreadable(path, error) from None

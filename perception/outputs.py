@@ -37,6 +37,17 @@ def atomic_write(path: str | Path, write: Callable[[Path], None]) -> None:
     os.replace(tmp, path)
 
 
+def finite_number(value) -> bool:
+    """Whether a value read from a file (JSON, TOML) is a finite number: not a bool, not an integer
+    too large for a float."""
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        return False
+    try:
+        return math.isfinite(value)
+    except OverflowError:
+        return False
+
+
 def finite(obj):
     """obj with NaN and infinities as None, for strict JSON."""
     if isinstance(obj, float):

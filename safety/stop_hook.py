@@ -54,6 +54,7 @@ MAX_MESSAGE = 1024
 CLIENT_DEADLINE = 1.0  # s from accept to a complete line; press_stop sends its line at once
 MAX_CLIENTS = 128
 MAX_PRESS_TIMEOUT = 60.0  # s a press waits for its acknowledgement at most: a stop that waits longer is no stop
+TIMEOUTS = f"a number of seconds in (0, {MAX_PRESS_TIMEOUT:g}]"
 POLL = 0.05  # s between looks at close()
 
 
@@ -254,6 +255,11 @@ def _listening(path: Path) -> bool:
     return True
 
 
+def _timeout_ok(value) -> bool:
+    return (isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value)
+            and 0 < value <= MAX_PRESS_TIMEOUT)
+
+
 def press_stop(reason: str = "stop button", path: str | os.PathLike | None = None, timeout: float = 1.0) -> bool:
     """Press the stop button of the controller listening on path.
 
@@ -262,8 +268,8 @@ def press_stop(reason: str = "stop button", path: str | os.PathLike | None = Non
     StopHookUnsafe, before sending anything, if the folder, the socket or the
     process listening is not this user's own.
     """
-    if not (isinstance(timeout, (int, float)) and math.isfinite(timeout) and 0 < timeout <= MAX_PRESS_TIMEOUT):
-        raise ValueError(f"stop hook: timeout must be a number of seconds in (0, {MAX_PRESS_TIMEOUT:g}], got {timeout!r}")
+    if not _timeout_ok(timeout):
+        raise ValueError(f"stop hook: timeout must be {TIMEOUTS}, got {timeout!r}")
     path = Path(path) if path is not None else default_stop_path()
     message = b"STOP " + " ".join(str(reason).split()).encode("utf-8")[: MAX_MESSAGE - 8] + b"\n"
     if not (_check_directory(path.parent) and _check_socket(path)):
@@ -290,9 +296,10 @@ class _Parser(argparse.ArgumentParser):
 
 
 def seconds(text: str) -> float:
-    value = float(text)   # a ValueError: argparse names the option
-    if not (math.isfinite(value) and 0 < value <= MAX_PRESS_TIMEOUT):
-        raise argparse.ArgumentTypeError(f"must be a number of seconds in (0, {MAX_PRESS_TIMEOUT:g}], got {text!r}")
+    """--timeout's type: a ValueError (not a number) is argparse's to name, a number out of range ours."""
+    value = float(text)
+    if not _timeout_ok(value):
+        raise argparse.ArgumentTypeError(f"must be {TIMEOUTS}, got {text!r}")
     return value
 
 

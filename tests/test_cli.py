@@ -197,7 +197,7 @@ def test_teach_records_its_demonstrations_in_the_region_of_config(tmp_path, monk
     from lwr_control.tools import teaching
 
     class Asked(Exception):
-        pass
+        """Raised in place of the demonstrations, carrying what they would have been given."""
 
     def demonstrations(func, starts, config, **kwargs):   # what would run: the starts and the layout
         raise Asked(np.array(starts), config.scene)

@@ -113,7 +113,7 @@ def test_a_compact_motion_that_does_not_match_its_rows_is_named(compact_set, tmp
         read_motion(tmp_path / "c" / "motion_02")
     info = tmp_path / "c" / "motion_00" / "frames.json"   # a width the video does not have
     info.write_text(json.dumps({**json.loads(info.read_text()), "width": 12}))
-    with pytest.raises(ValueError, match=r"motion_00/frames.mkv: a frame of \d+ bytes, not 12x\d+ RGB"):
+    with pytest.raises(ValueError, match=r"motion_00/frames.mkv: frames of 640x480, not the 12x480 of its frames.json"):
         read_motion(tmp_path / "c" / "motion_00").image(0)
 
 

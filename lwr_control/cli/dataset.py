@@ -122,10 +122,9 @@ def run(args) -> int:
     with lazy_progress("motions", "motion", args.json) as progress:
         objects = args.objects or args.object or "marker"
         report = generate(args.out, args.motions, objects, args.seed, region=args.region,
-                          backgrounds=args.backgrounds,
-                          config=sweep_config(args.config, video=False), workers=args.workers,
-                          teacher_path=teacher,
-                          progress=progress, overwrite=args.overwrite, scene=scene,
+                          backgrounds=args.backgrounds, config=sweep_config(args.config, video=False),
+                          workers=args.workers, teacher_path=teacher, progress=progress, overwrite=args.overwrite,
+                          scene=scene,
                           disturb_rate=args.disturb_rate, push_style=args.push_style, shard=args.shard,
                           backend=backend, format=args.format, crf=args.crf)
     report["wall_time_s"] = time.perf_counter() - t0

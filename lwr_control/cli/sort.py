@@ -38,17 +38,16 @@ def _starts(args, sort, names) -> np.ndarray:
     return np.asarray(given, dtype=float)
 
 
-def check_sort_reach(config, path: Path) -> None:
-    """Every collection point of the --config file's [sort] table and its start region within the
-    arm's reach, before any episode starts (a worker would meet it only in its first episode)."""
-    from ..ik import IK
-    from ..robot import LWR_URDF
+def check_sort_reach(config, path: Path | None) -> None:
+    """Every collection point of the [sort] table and its start region within the arm's reach, before
+    any episode starts (a worker would meet it only in its first episode); `path`: the --config file."""
+    from ..episode.stack import arm_ik
     from ..sort.task import check_reach
 
     try:
-        check_reach(IK.from_urdf(LWR_URDF, "tool", config.ik), config.scene, config.sort)
+        check_reach(arm_ik(config), config.scene, config.sort)
     except ValueError as exc:
-        raise ValueError(f"config file {path}: {exc}") from None
+        raise ValueError(f"config file {path}: {exc}" if path else str(exc)) from None
 
 
 def run_sort_command(args) -> int:
@@ -116,8 +115,7 @@ def eval_sort_command(args) -> int:
     check_resume(args)
     backend, scene = backend_of(args), scene_options(args)
     config = sweep_config(args.config, video=False)
-    if args.config is not None:  # the shipped [sort] table is checked by the tests
-        check_sort_reach(config, args.config)
+    check_sort_reach(config, args.config)
     pool = args.objects or list(config.sort.members)
     with lazy_progress(f"eval sort {policy}", "episode", args.json) as progress:
         result = evaluate_sort(args.episodes, args.seed, pool, args.objects_per_episode or 3, policy, config,

@@ -42,6 +42,11 @@ def default_weights(policy: str, object_name: str = MARKER) -> Path | None:
     return {"convrnn": DEFAULT_CONVRNN_WEIGHTS}.get(policy)
 
 
+def arm_ik(config: SweepConfig) -> IK:
+    """The LWR's IK at the blade's tool frame, with the config's [ik] settings, as every stack has it."""
+    return IK.from_urdf(LWR_URDF, "tool", config.ik)
+
+
 def load_teacher(teacher_path) -> TaskParameterizedGMR:
     """The teacher of a file; one that is missing is named with the command that makes it, one that
     holds no teacher by TaskParameterizedGMR.load."""
@@ -100,7 +105,7 @@ class Stack:
         policy's shipped weights (default_weights)."""
         self.config, self.layout = config, config.scene
         self.remote = remote
-        self.ik = IK.from_urdf(LWR_URDF, "tool", config.ik)
+        self.ik = arm_ik(config)
         self.q_home = home_configuration(self.ik, self.layout)
         self.ik.posture = self.q_home
         self.teacher_path = Path(teacher_path)

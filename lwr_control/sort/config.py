@@ -27,6 +27,8 @@ from dataclasses import dataclass, fields, replace
 
 import numpy as np
 
+from perception.outputs import finite_number
+
 from ..limits import MAX_EPISODE_S
 from ..world.layout import Layout
 from ..world.trash import OBJECTS
@@ -35,10 +37,6 @@ BLADE_HALF = 0.08  # m: half the blade's length along y (urdf/lwr4plus_sweeper.u
 BLADE_POINTS = np.linspace(-BLADE_HALF, BLADE_HALF, 9)  # m along the blade from its centre, where it may meet a wall
 # m the blade's bottom must clear the tallest trash object by on a lifted approach
 LIFT_CLEARANCE = 0.01
-
-
-def _finite(value) -> bool:
-    return isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value)
 
 
 @dataclass(frozen=True)
@@ -61,9 +59,9 @@ class SortClass:
             if name not in OBJECTS:
                 raise ValueError(f"{where}: unknown object {name!r}; known objects: {', '.join(OBJECTS)}")
         center = tuple(self.center) if isinstance(self.center, (list, tuple)) else ()
-        if len(center) != 2 or not all(_finite(v) for v in center):
+        if len(center) != 2 or not all(finite_number(v) for v in center):
             raise ValueError(f"{where}: 'center' must be two finite numbers (m), got {self.center!r}")
-        if not _finite(self.heading):
+        if not finite_number(self.heading):
             raise ValueError(f"{where}: 'heading' must be a finite number (rad), got {self.heading!r}")
         object.__setattr__(self, "members", members)
         object.__setattr__(self, "center", tuple(float(v) for v in center))
@@ -113,7 +111,7 @@ class SortConfig:
                 seen[name] = c.name
         for name, n in (("region_min", 2), ("region_max", 2), ("home", 3)):
             value = tuple(getattr(self, name)) if isinstance(getattr(self, name), (list, tuple)) else ()
-            if len(value) != n or not all(_finite(v) for v in value):
+            if len(value) != n or not all(finite_number(v) for v in value):
                 raise ValueError(f"config field 'sort.{name}' must be {n} finite numbers (m{', rad' if n == 3 else ''})")
             object.__setattr__(self, name, tuple(float(v) for v in value))
         if not all(lo < hi for lo, hi in zip(self.region_min, self.region_max)):
@@ -123,7 +121,7 @@ class SortConfig:
     def _check_numbers(self) -> None:
         for f in fields(self):
             if f.name in ("min_spacing", "time_per_object", "approach_lift") and not (
-                    _finite(getattr(self, f.name)) and getattr(self, f.name) > 0):
+                    finite_number(getattr(self, f.name)) and getattr(self, f.name) > 0):
                 raise ValueError(f"config field 'sort.{f.name}' must be a positive number, got {getattr(self, f.name)!r}")
         if isinstance(self.max_objects, bool) or not isinstance(self.max_objects, int) or not 2 <= self.max_objects <= 4:
             raise ValueError(f"config field 'sort.max_objects' must be an integer in 2..4, got {self.max_objects!r}")

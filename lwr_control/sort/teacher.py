@@ -1,15 +1,15 @@
 """The sort task's teacher: the forcing terms of each sweep, parameterized by its start, object and goal.
 
 In the sweeping task the start H and the goal G are fixed, so the teacher (dmp/teacher.py) is a
-mixture over the trash position alone. In the sort task every sweep starts where the last one
-ended (a collection point, or H) and ends at the collection point of its object's class, so start
-pose P, object position T and goal pose G all vary: eight numbers (x, y, yaw; x, y; x, y, yaw). A mixture over them would need
-hundreds of demonstrations to cover that space and would interpolate worse between them; the
-demonstrator (policies/demonstrator.py) is a closed form in exactly these parameters. So this
-teacher synthesizes the demonstration for (P, T, G) when a sweep begins, and again whenever the
-object is moved while the blade is on its way to it, and gives the forcing terms fitted to it
-(DMP.fit_demo), read at the DMP's phase. They are the targets a camera-driven policy for the sort
-task will be trained to give.
+mixture over the trash position alone. In the sort task every sweep starts where the last one ended
+(a collection point, or H) and ends at the collection point of its object's class, so start pose P,
+object position T and goal pose G all vary: eight numbers (x, y, yaw; x, y; x, y, yaw). A mixture
+over them would need hundreds of demonstrations to cover that space and would interpolate worse
+between them; the demonstrator (policies/demonstrator.py) is a closed form in exactly these
+parameters. So this teacher synthesizes the demonstration for (P, T, G) when a sweep begins, and
+again whenever the object is moved while the blade is on its way to it, and gives the forcing terms
+fitted to it (DMP.fit_demo), read at the DMP's phase. They are the targets a camera-driven policy
+for the sort task will be trained to give.
 """
 from __future__ import annotations
 

@@ -3,11 +3,11 @@ field checks that name the field, the check of a stage name, the settings as a d
 from __future__ import annotations
 
 import dataclasses
-import math
 
 import numpy as np
 import torch
 
+from ..outputs import finite_number
 from ..preprocess import Cover
 from .frame_store import STORES
 
@@ -23,7 +23,7 @@ def is_int(v) -> bool:
 
 
 def is_pos(v) -> bool:
-    return isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v) and v > 0
+    return finite_number(v) and v > 0
 
 
 def check_common(config) -> None:

@@ -15,6 +15,7 @@ keeps scale 1, and reg_covar (in standardised units) keeps its covariance
 invertible, so task parameters spanning a line or all of 2-D both work.
 """
 
+import json
 import math
 import zipfile
 import zlib
@@ -46,6 +47,10 @@ class TaskParameterizedGMR:
 
     Known limit: like any GMR it is least accurate at the edge of the data,
     e.g. at s near 1 for the demos at the corners of the T region.
+
+    `context` (None, or a dict of JSON values) is the caller's record of what
+    the demonstrations were made in, e.g. the scene their T and F belong to;
+    `save` keeps it, `load` gives it back, and the teacher never reads it.
     """
 
     def __init__(
@@ -60,6 +65,7 @@ class TaskParameterizedGMR:
         self.seed = integer(seed, "seed", minimum=0)
         self.reg_covar = positive(reg_covar, "reg_covar")
         self.max_iter = integer(max_iter, "max_iter", minimum=1)
+        self.context: dict | None = None
         self._gmr = None
 
     # -- data ---------------------------------------------------------------
@@ -141,7 +147,7 @@ class TaskParameterizedGMR:
         return F[0] if np.ndim(s) == 0 else F
 
     def save(self, path) -> None:
-        """Write the fitted model to an .npz file (plain arrays, no pickle)."""
+        """Write the fitted model and its context to an .npz file (plain arrays and JSON, no pickle)."""
         if self._gmr is None:
             raise RuntimeError("fit the teacher before save")
         np.savez(
@@ -156,6 +162,7 @@ class TaskParameterizedGMR:
             weights=self._weights,
             means=self._means,
             covariances=self._covariances,
+            **({} if self.context is None else {"context": np.array(json.dumps(self.context))}),
         )
 
     @classmethod
@@ -180,6 +187,7 @@ class TaskParameterizedGMR:
                 )
                 arrays = {name: np.asarray(f[name], dtype=float)
                           for name in ("mean", "scale", "weights", "means", "covariances")}
+                context = _context(f["context"]) if "context" in f.files else None
             k, n = teacher.n_components, arrays["mean"].size
             for name, shape in (("mean", (n,)), ("scale", (n,)), ("weights", (k,)), ("means", (k, n)),
                                 ("covariances", (k, n, n))):
@@ -189,10 +197,22 @@ class TaskParameterizedGMR:
             if not (np.all(arrays["scale"] > 0) and np.all(arrays["weights"] > 0)):
                 raise ValueError("scale and weights must be positive")
             teacher._set(**arrays)
+            teacher.context = context
         # a truncated or foreign file fails in numpy's zip reader (a damaged header can claim an
         # unsupported zip version), a missing entry, a cast or the Cholesky factorisation of a
         # covariance (LinAlgError is a ValueError)
         except (OSError, EOFError, KeyError, TypeError, ValueError, OverflowError, NotImplementedError,
-                zipfile.BadZipFile, zlib.error) as exc:   # OverflowError: an integer field of inf
+                zipfile.BadZipFile, zlib.error, RecursionError) as exc:   # OverflowError: an integer field of inf;
+            # RecursionError: a context nested too deep for json
             raise ValueError(f"teacher file {path}: {' '.join(str(exc).split())}") from None
         return teacher
+
+
+def _context(entry: np.ndarray) -> dict:
+    """The saved context: a JSON object (json.JSONDecodeError is a ValueError)."""
+    if entry.dtype.kind != "U" or entry.ndim != 0:
+        raise ValueError("context must be one JSON string")
+    context = json.loads(str(entry))
+    if not isinstance(context, dict):
+        raise ValueError("context must be a JSON object")
+    return context

@@ -116,7 +116,7 @@ def _shown(value) -> str:
     return "(none)" if value is None else value if isinstance(value, str) else json.dumps(value)
 
 
-def _differences(old: dict, new: dict) -> list[str]:
+def differences(old: dict, new: dict) -> list[str]:
     """'field old, not new' for every field whose value differs (missing ones as none)."""
     a, b = _flat(old), _flat(new)
     return [f"{k} {_shown(a.get(k))}, not {_shown(b.get(k))}" for k in sorted(set(a) | set(b)) if a.get(k) != b.get(k)]
@@ -164,7 +164,7 @@ def prepare_folder(folder, owned: Sequence[str], overwrite: bool, what: str, man
             old = json.loads(path.read_text())
         except (json.JSONDecodeError, UnicodeDecodeError) as exc:
             raise ValueError(f"--out {folder}: {manifest} is not valid JSON ({exc}); {HINT}") from None
-        changed = _differences(old, settings) if isinstance(old, dict) else [f"{manifest} is not a JSON object"]
+        changed = differences(old, settings) if isinstance(old, dict) else [f"{manifest} is not a JSON object"]
         if changed:
             raise ValueError(f"--out {folder} holds {_a(what)} with other settings ({'; '.join(changed)}); {HINT}")
         return True

@@ -211,3 +211,14 @@ def test_teach_records_its_demonstrations_in_the_region_of_config(tmp_path, monk
     # a 2 x 2 grid over the region widened by a tenth of its size on every side
     assert np.allclose(sorted(set(np.round(starts[:, 0], 4))), [0.448, 0.592])
     assert np.allclose(sorted(set(np.round(starts[:, 1], 4))), [-0.122, 0.142])
+
+
+def test_perceive_places_the_trash_in_the_region_of_config(tmp_path):
+    (tmp_path / "near.toml").write_text("[scene]\nregion_min = [0.46, -0.10]\nregion_max = [0.58, 0.12]\n")
+    frames = [json.loads(lwr("perceive", "--trash-rel", "0.5", "0.5", "--json", *extra).stdout)
+              for extra in ([], ["--config", str(tmp_path / "near.toml")])]
+    assert np.allclose(frames[0]["trash_xy"], [0.56, 0.01]) and np.allclose(frames[1]["trash_xy"], [0.52, 0.01])
+    # the trash 4 cm nearer the base appears elsewhere in the frame, and the network finds it there
+    assert np.hypot(*np.subtract(frames[0]["true_px"], frames[1]["true_px"])) > 3.0
+    for frame in frames:
+        assert np.hypot(*np.subtract(frame["pred_px"], frame["true_px"])) < 3.0 and frame["confidence"] > 0.5

@@ -113,13 +113,17 @@ def sweep_config(path: Path | None, duration: float | None = None, video: bool =
     return config if video else replace(config, video=False)
 
 
-def check_teacher(teacher) -> None:
+def check_teacher(teacher, policy: str, config) -> None:
     """A --teacher given is read before any work, whatever the policy: it is also the reference that
-    every policy's forcing is compared with (an episode's forcing_error)."""
-    from ..episode.stack import load_teacher
+    every policy's forcing is compared with (an episode's forcing_error); the teacher policy's, given
+    or shipped, must have been taught in the scene of `config` (episode/teacher_file.py)."""
+    from ..episode import DEFAULT_TEACHER
+    from ..episode.teacher_file import load_teacher
 
     if teacher is not None:
         load_teacher(teacher)
+    if policy == "teacher":
+        load_teacher(teacher or DEFAULT_TEACHER, config)
 
 
 def check_weights(policy: str, weights, networks=("cnn", "convrnn")) -> None:

@@ -114,15 +114,15 @@ def run(args) -> int:
     from ..tools.datasets import DATASET_POLICY, generate
     from ..episode import DEFAULT_TEACHER, require_policy_files
 
-    teacher = args.teacher or DEFAULT_TEACHER
-    require_policy_files(DATASET_POLICY, teacher, None)
+    teacher, config = args.teacher or DEFAULT_TEACHER, sweep_config(args.config, video=False)
+    require_policy_files(DATASET_POLICY, teacher, None, config)
     scene = scene_options(args)
     backend = backend_of(args)
     t0 = time.perf_counter()
     with lazy_progress("motions", "motion", args.json) as progress:
         objects = args.objects or args.object or "marker"
         report = generate(args.out, args.motions, objects, args.seed, region=args.region,
-                          backgrounds=args.backgrounds, config=sweep_config(args.config, video=False),
+                          backgrounds=args.backgrounds, config=config,
                           workers=args.workers, teacher_path=teacher, progress=progress, overwrite=args.overwrite,
                           scene=scene,
                           disturb_rate=args.disturb_rate, push_style=args.push_style, shard=args.shard,

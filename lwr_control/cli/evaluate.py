@@ -76,9 +76,9 @@ def run(args) -> int:
         raise ValueError("--objects-per-episode is for --task sort; --task sweep has one object per episode")
     args.policy = args.policy or "teacher"
     check_weights(args.policy, args.weights)
-    check_teacher(args.teacher)
     objects, args.region = args.objects or ["marker"], args.region or "inside"
     scene, config = scene_options(args), sweep_config(args.config, video=False)
+    check_teacher(args.teacher, args.policy, config)
     if args.plot is not None and (args.plot.exists() or not args.plot.parent.is_dir()):
         raise ValueError(f"--plot {args.plot}: " + ("exists; give a new name" if args.plot.exists()
                                                      else "its folder does not exist"))

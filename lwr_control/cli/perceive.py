@@ -5,8 +5,8 @@ from pathlib import Path
 
 import numpy as np
 
-from .common import (add_scene_options, add_trash_options, check_trash_start, object_name, print_json,
-                     scenery_from_args, seed_int)
+from .common import (add_config_option, add_scene_options, add_trash_options, check_trash_start, object_name,
+                     print_json, scenery_from_args, seed_int, sweep_config)
 
 
 def add(sub) -> None:
@@ -18,6 +18,7 @@ def add(sub) -> None:
     add_scene_options(pc, allow_random=False)
     pc.add_argument("--seed", type=seed_int, default=0, help="seed of the start when no position is given")
     pc.add_argument("--weights", type=Path, help="weights file (default: the shipped model for the object)")
+    add_config_option(pc)   # its [scene]: the table, H, region and pan the frame shows
     pc.add_argument("--json", action="store_true", help="print one JSON object")
 
 
@@ -28,7 +29,7 @@ def run(args) -> int:
     from ..episode import Stack
     from ..episode.task import trash_start
 
-    stack = Stack()
+    stack = Stack(sweep_config(args.config, video=False))
     start = trash_start(stack.layout, np.random.default_rng(args.seed), trash_xy=args.trash_xy,
                         trash_rel=args.trash_rel)
     check_trash_start(args, stack.layout, start, args.object)
@@ -42,7 +43,7 @@ def run(args) -> int:
     finally:
         stack.close()
     out = model.predict(frame, 1.0)
-    result = {"true_px": true_px.tolist(), "pred_px": out.uv_px.tolist(), "confidence": out.confidence,
+    result = {"trash_xy": start.tolist(), "true_px": true_px.tolist(), "pred_px": out.uv_px.tolist(), "confidence": out.confidence,
               "scenery": scenery.as_dict()}
     if args.json:
         print_json(result)

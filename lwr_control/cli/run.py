@@ -89,8 +89,8 @@ def run(args) -> int:
         return run_sort_command(args)
     args.object, args.policy = _sweep_options(args)
     check_weights(args.policy, args.weights)
-    check_teacher(args.teacher)
     config = sweep_config(args.config, args.duration, video=not args.no_video)
+    check_teacher(args.teacher, args.policy, config)
     start = trash_start(config.scene, np.random.default_rng(args.seed), trash_xy=args.trash_xy and args.trash_xy[0],
                         trash_rel=args.trash_rel and args.trash_rel[0])
     check_trash_start(args, config.scene, start, args.object)

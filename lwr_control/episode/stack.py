@@ -23,6 +23,7 @@ from .plots import plot_forcing
 from .recorder import EpisodeRecorder
 from .stepper import Episode, make_dmp
 from .task import SweepTask, home_configuration
+from .teacher_file import load_teacher, scene_mismatch
 
 DATA_DIR = Path(__file__).resolve().parents[1] / "data"
 DEFAULT_TEACHER = DATA_DIR / "teacher.npz"
@@ -47,19 +48,12 @@ def arm_ik(config: SweepConfig) -> IK:
     return IK.from_urdf(LWR_URDF, "tool", config.ik)
 
 
-def load_teacher(teacher_path) -> TaskParameterizedGMR:
-    """The teacher of a file; one that is missing is named with the command that makes it, one that
-    holds no teacher by TaskParameterizedGMR.load."""
-    if not Path(teacher_path).is_file():
-        raise ValueError(f"teacher file not found: {teacher_path} (create it with 'lwr teach')")
-    return TaskParameterizedGMR.load(teacher_path)
-
-
-def require_policy_files(policy: str, teacher_path, weights_path) -> None:
+def require_policy_files(policy: str, teacher_path, weights_path, config: SweepConfig) -> None:
     """Fail early, with the command that makes it, when a policy's file is missing; a teacher file
-    that holds no teacher is named too (it is read here, before any output is written)."""
+    that holds no teacher, or one taught in another scene than `config`'s, is named too (it is read
+    here, before any output is written)."""
     if policy == "teacher":
-        load_teacher(teacher_path)
+        load_teacher(teacher_path, config)
     if policy in ("cnn", "convrnn") and not Path(weights_path).is_file():
         model = " --model convrnn" if policy == "convrnn" else ""
         raise ValueError(f"weights file not found: {weights_path} (train one with 'lwr train{model}')")
@@ -128,6 +122,13 @@ class Stack:
         return self._worlds[object_name]
 
     def teacher(self) -> TaskParameterizedGMR:
+        """The teacher file's, refused (ValueError) if it was taught in another scene (teacher_file.py)."""
+        problem = scene_mismatch(self._read_teacher(), self.config, self.teacher_path)
+        if problem:
+            raise ValueError(problem)
+        return self._teacher
+
+    def _read_teacher(self) -> TaskParameterizedGMR:
         if self._teacher is None:
             self._teacher = load_teacher(self.teacher_path)
         return self._teacher
@@ -137,8 +138,11 @@ class Stack:
         return self.weights_path or default_weights(policy, object_name)
 
     def reference(self) -> TeacherForcing | None:
-        """The teacher at the true state, to compare a policy's forcing with (None without a teacher file)."""
-        return TeacherForcing(self.teacher()) if self.teacher_path.is_file() else None
+        """The teacher at the true state, to compare a policy's forcing with; None without a teacher
+        file, or with one taught in another scene, whose forcing is no reference for this one."""
+        if not self.teacher_path.is_file() or scene_mismatch(self._read_teacher(), self.config, self.teacher_path):
+            return None
+        return TeacherForcing(self._teacher)
 
     def policy(self, name: str, trash_start, object_name: str = MARKER):
         if self.remote is not None:  # the policy runs in the perception server; this checks it answers

@@ -34,7 +34,7 @@ from perception.outputs import prepare_folder
 from perception.preprocess import cover_as_dict
 
 from ..config import SweepConfig
-from ..episode import DEFAULT_TEACHER, Stack
+from ..episode import DEFAULT_TEACHER, Stack, require_policy_files
 from ..episode.task import sample_relative
 from ..events import Disturbance
 from ..world.scenery import SceneOptions, Scenery
@@ -184,6 +184,7 @@ def generate(out: str | Path, motions: int, objects: str | Sequence[str], seed: 
         raise ValueError(f"--objects: give one or more distinct object names, got {objects}")
     for name in objects:
         trash_spec(name)
+    require_policy_files(DATASET_POLICY, teacher_path, None, config)
     out = Path(out)
     check_share(shard, motions, "motions")
     prepare_folder(out, OUTPUTS, overwrite, "dataset", MANIFEST,

@@ -158,7 +158,7 @@ def evaluate(policy: str, episodes: int, seed: int, objects: list[str], region: 
         raise ValueError(f"unknown policy {policy!r}; known: {', '.join(POLICIES)}")
     check_share(shard, episodes)
     for name in objects:
-        require_policy_files(policy, teacher_path, weights_path or default_weights(policy, name))
+        require_policy_files(policy, teacher_path, weights_path or default_weights(policy, name), config)
     specs = [s for s in draw_episodes(episodes, seed, objects, region, config.scene, disturb_rate, scene)
              if shard.holds(s.index)]
     if push_style not in PUSH_STYLES:

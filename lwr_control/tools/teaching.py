@@ -22,6 +22,7 @@ from perception.outputs import atomic_write, prepare_file
 
 from ..config import SweepConfig
 from ..episode import Stack
+from ..episode.teacher_file import teacher_context
 from ..world import Layout
 from .parallel import map_on_stacks
 
@@ -75,6 +76,7 @@ def teach(out: str | Path, config: SweepConfig = SweepConfig(video=False), per_s
     out = prepare_file(out, overwrite, suffix=".npz")
     demos = map_on_stacks(record_demonstration, list(starts), config, workers=workers, progress=progress)
     teacher = fit_teacher(demos, n_components=n_components, seed=seed)
+    teacher.context = teacher_context(config)
     atomic_write(out, teacher.save)
     return {"teacher": str(out), "demonstrations": len(demos), "successful": sum(d.success for d in demos),
             "n_components": n_components, "seed": seed}

@@ -8,6 +8,8 @@ task's ([sort]: its classes, their members and collection points, lwr_control/so
 from __future__ import annotations
 
 import math
+import os
+import stat
 import tomllib
 from dataclasses import dataclass, field, fields, replace
 from pathlib import Path
@@ -181,7 +183,7 @@ class SweepConfig:
         of episode fields win (e.g. from the command line)."""
         path = Path(path)
         try:
-            document = tomllib.loads(path.read_text())
+            document = tomllib.loads(_read_text(path))
         except (OSError, tomllib.TOMLDecodeError) as exc:
             raise ValueError(f"config file {path}: {exc}") from None
         except UnicodeDecodeError:
@@ -191,10 +193,11 @@ class SweepConfig:
             raise ValueError(f"config file {path}: unknown table(s) {sorted(unknown_tables)}; "
                              f"known: episode, {', '.join(PARTS)}")
         episode = _table(path, document, "episode", cls, exclude=set(PARTS))
+        tables = {name: _table(path, document, name, kind) for name, kind in PARTS.items()}
         for name, kind in PARTS.items():  # the [episode] fields are checked by SweepConfig itself
-            _check_types(path, name, kind, document.get(name, {}))
+            _check_types(path, name, kind, tables[name])
         try:
-            parts = {name: kind(**_tuples(_table(path, document, name, kind))) for name, kind in PARTS.items()}
+            parts = {name: kind(**_tuples(tables[name])) for name, kind in PARTS.items()}
             config = cls(**episode, **parts)
         except (TypeError, ValueError) as exc:
             raise ValueError(f"config file {path}: {exc}") from None
@@ -229,6 +232,22 @@ def _check_types(path: Path, name: str, config_class, table: dict) -> None:
 def _tuples(table: dict) -> dict:
     """TOML arrays as the tuples the frozen configurations hold."""
     return {k: tuple(v) if isinstance(v, list) else v for k, v in table.items()}
+
+
+MAX_CONFIG_BYTES = 1 << 20   # a settings file is a few hundred bytes; /dev/zero or a log given by mistake is not
+
+
+def _read_text(path: Path) -> str:
+    """The file's text, if it is a regular file of at most MAX_CONFIG_BYTES (OSError otherwise)."""
+    fd = os.open(path, os.O_RDONLY | os.O_NONBLOCK)   # non-blocking: a named pipe would wait for a writer
+    if not stat.S_ISREG(os.fstat(fd).st_mode):
+        os.close(fd)
+        raise OSError("not a regular file")
+    with os.fdopen(fd, "rb") as f:
+        data = f.read(MAX_CONFIG_BYTES + 1)
+    if len(data) > MAX_CONFIG_BYTES:
+        raise OSError(f"larger than {MAX_CONFIG_BYTES >> 20} MB: not a settings file")
+    return data.decode()
 
 
 def _table(path: Path, document: dict, name: str, config_class, exclude=frozenset()) -> dict:

@@ -66,6 +66,17 @@ def default_stop_path() -> Path:
     return Path(tempfile.gettempdir()) / f"lwr-safety-{os.getuid()}" / "stop.sock"
 
 
+def stop_paths() -> list[Path]:
+    """Where a controller of this user may listen, whatever this shell's environment: the default
+    path first, then $XDG_RUNTIME_DIR's, /run/user/<uid>'s and <tmp>'s (a shell from cron, sudo or an
+    old tmux may lack the controller's XDG_RUNTIME_DIR, or have another)."""
+    runtime = os.environ.get("XDG_RUNTIME_DIR")
+    candidates = [default_stop_path(), *([Path(runtime) / "lwr-safety" / "stop.sock"] if runtime else []),
+                  Path(f"/run/user/{os.getuid()}") / "lwr-safety" / "stop.sock",
+                  Path(tempfile.gettempdir()) / f"lwr-safety-{os.getuid()}" / "stop.sock"]
+    return list(dict.fromkeys(candidates))
+
+
 class StopHookBusy(ValueError):
     """The stop button's socket belongs to another running controller."""
 
@@ -261,17 +272,38 @@ def _timeout_ok(value) -> bool:
 
 
 def press_stop(reason: str = "stop button", path: str | os.PathLike | None = None, timeout: float = 1.0) -> bool:
-    """Press the stop button of the controller listening on path.
+    """Press the stop button of the controller listening on path (None: at every one of `stop_paths`
+    where a socket is, so a controller is reached from any shell of its user).
 
-    Returns True once that controller acknowledged it; False, without raising,
+    Returns True once a controller acknowledged it; False, without raising,
     when none is listening or none answered within timeout seconds. Raises
     StopHookUnsafe, before sending anything, if the folder, the socket or the
-    process listening is not this user's own.
+    process listening is not this user's own. A reason that is not valid text
+    (a shell's stray bytes) is sent with those bytes replaced: it never keeps
+    the press from being sent.
     """
     if not _timeout_ok(timeout):
         raise ValueError(f"stop hook: timeout must be {TIMEOUTS}, got {timeout!r}")
-    path = Path(path) if path is not None else default_stop_path()
-    message = b"STOP " + " ".join(str(reason).split()).encode("utf-8")[: MAX_MESSAGE - 8] + b"\n"
+    text = " ".join(str(reason).split()).encode("utf-8", "replace")[: MAX_MESSAGE - 8]
+    message = b"STOP " + text.decode("utf-8", "ignore").encode("utf-8") + b"\n"
+    if path is not None:
+        return _press(message, Path(path), timeout)
+    pressed, unsafe = False, None
+    for where in stop_paths():
+        if where != default_stop_path() and not where.exists():
+            continue
+        try:
+            pressed = _press(message, where, timeout) or pressed
+        except StopHookUnsafe as error:   # nothing sent there; the other places are still tried
+            unsafe = unsafe or error
+    if unsafe is not None and not pressed:
+        raise unsafe
+    if unsafe is not None:
+        logger.warning("%s", unsafe)
+    return pressed
+
+
+def _press(message: bytes, path: Path, timeout: float) -> bool:
     if not (_check_directory(path.parent) and _check_socket(path)):
         logger.info("stop hook: no controller listens on %s (no socket there)", path)
         return False

@@ -222,3 +222,22 @@ def test_perceive_places_the_trash_in_the_region_of_config(tmp_path):
     assert np.hypot(*np.subtract(frames[0]["true_px"], frames[1]["true_px"])) > 3.0
     for frame in frames:
         assert np.hypot(*np.subtract(frame["pred_px"], frame["true_px"])) < 3.0 and frame["confidence"] > 0.5
+
+
+@pytest.mark.parametrize("task", [["--policy", "straight", "--duration", "0.1", "--skip-camera-check"],
+                                  ["--task", "sort", "--policy", "teacher", "--objects", "paper_ball,bottle_cap"]])
+def test_a_stop_button_held_by_another_controller_leaves_the_earlier_run_as_it_was(tmp_path, task):
+    from safety import StopServer
+
+    earlier = tmp_path / "earlier"
+    earlier.mkdir()
+    (earlier / "log.csv").write_text("t\n0\n")
+    (earlier / "summary.json").write_text("{}")
+    with StopServer(on_stop=lambda reason: None):   # another controller of this user, listening
+        r = lwr("run", *task, "--no-video", "--overwrite", "--out", str(earlier))
+        fresh = lwr("run", *task, "--no-video", "--out", str(tmp_path / "new"))
+    for result in (r, fresh):
+        assert result.returncode == 2 and "another controller is listening" in result.stderr, result.stderr
+        assert result.stderr.count("\n") == 1, result.stderr
+    assert sorted(p.name for p in earlier.iterdir()) == ["log.csv", "summary.json"]
+    assert not (tmp_path / "new").exists()

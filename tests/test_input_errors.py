@@ -1,5 +1,6 @@
 """Every input mistake is one line naming the option, file, field or line, and exit 2; --json is strict JSON."""
 import json
+import os
 import sys
 
 import numpy as np
@@ -133,6 +134,9 @@ def test_a_config_file_is_named_with_its_field(tmp_path, capsys):
     ("[filter]\nalpha = \"x\"\n", "field 'filter.alpha' must be a finite number"),
     ("[gate]\nmargin = [0.02]\n", "field 'gate.margin' must be a finite number"),
     ("[sort]\ntime_per_object = 1e6\n", "'sort.time_per_object' .* exceeds an episode's 3600 s"),
+    ("[[sort.classes]]\nname = \"paper\"\nmembers = [[1]]\ncenter = [0.3, -0.4]\nheading = 0.0\n",
+     "'members' must be a list of object names, got \\[1\\] among them"),
+    ("[gate]\nfoo = 1\n", r"^config file \S+c.toml: unknown field\(s\) \['foo'\] in \[gate\]"),   # the file named once
 ])
 def test_a_config_value_of_the_wrong_type_or_shape_is_named_with_its_field(tmp_path, capsys, text, message):
     path = tmp_path / "c.toml"
@@ -140,6 +144,14 @@ def test_a_config_value_of_the_wrong_type_or_shape_is_named_with_its_field(tmp_p
     with pytest.raises(ValueError, match=message):
         SweepConfig.from_toml(path)
     assert str(path) in error_line(capsys, "run", "--config", str(path), "--no-video")
+
+
+def test_a_config_that_is_no_settings_file_is_one_line_and_never_read_to_its_end(tmp_path, capsys):
+    os.mkfifo(tmp_path / "pipe.toml")   # opening it for reading would wait for a writer
+    (tmp_path / "big.toml").write_text("#" * (2 << 20))
+    for path, message in (("/dev/zero", "not a regular file"), (tmp_path, "not a regular file"),
+                          (tmp_path / "pipe.toml", "not a regular file"), (tmp_path / "big.toml", "larger than 1 MB")):
+        assert f"config file {path}: {message}" in error_line(capsys, "run", "--config", str(path), "--no-video")
 
 
 def test_an_empty_shard_a_flood_of_pushes_and_a_push_off_the_table_are_refused(tmp_path, capsys):

@@ -1,6 +1,8 @@
 """Perception in its own process: `lwr perception-server` and the `RemoteForcing` client."""
 import os
 import signal
+import socket
+import struct
 import subprocess
 import sys
 import threading
@@ -14,14 +16,21 @@ from lwr_control.cli import main
 from lwr_control.config import SweepConfig
 from lwr_control.episode import DEFAULT_WEIGHTS, Stack
 from lwr_control.episode import activation, run_episode
-from lwr_control.policies import Observation
+from lwr_control.policies import Observation, Percept
 from lwr_control.policies.remote import (PerceptionServer, RemoteForcing, RemotePerceptionError, check_endpoint,
-                                          encode_frame, proof, read_secret, secret_path, write_secret)
+                                          encode_frame, hosted_settings, proof, read_secret, secret_path,
+                                          session_key, tag, write_secret)
 from lwr_control.policies.cnn import CNNForcing
 from lwr_control.world.camera import network_crop
 
 SHORT = SweepConfig(duration=2.0, video=False)
 CROP = network_crop(96)   # what the shipped cnn perceives
+
+
+def free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
 
 
 @pytest.fixture(autouse=True)
@@ -427,3 +436,117 @@ def test_a_server_planted_on_a_stale_secret_is_refused_and_learns_nothing(tmp_pa
         thread.join()
         planted.close()
     assert seen[0] == b"hello" and secret not in seen  # the hello proved the secret without sending it
+
+
+class Fixed:
+    """A hosted policy whose answers are known: a percept and forcing terms that never change."""
+    uses_camera, name, crop = True, "cnn", None
+
+    def perceive(self, image):
+        return Percept(np.array([0.5, -0.25]), 0.99)
+
+    def forcing(self, obs):
+        return np.array([0.1, 0.2, 0.3])
+
+
+def test_a_process_that_takes_the_dead_servers_place_moves_nothing(tmp_path):
+    """The server dies after the hello; a process without the secret binds its endpoint (the client's
+    REQ socket reconnects to it) and answers with percepts and forcing terms of its own: refused."""
+    endpoint = f"tcp://127.0.0.1:{free_port()}"
+    server = PerceptionServer(endpoint, Fixed)
+    done = threading.Event()
+    thread = threading.Thread(target=server.serve, args=(done.is_set,), daemon=True)
+    thread.start()
+    client = RemoteForcing(endpoint, "cnn", timeout=2.0)
+    obs = Observation(0.0, 1.0, None, np.zeros(2))
+    assert np.array_equal(client.forcing(obs), [0.1, 0.2, 0.3])
+    assert np.array_equal(client.perceive(np.zeros((4, 4, 3), np.uint8)).position, [0.5, -0.25])
+    done.set()
+    thread.join()
+    server._socket.close()   # killed: its secret file stays behind
+    rogue = zmq.Context.instance().socket(zmq.ROUTER)
+    rogue.setsockopt(zmq.LINGER, 0)
+    rogue.bind(endpoint)
+
+    def answer():
+        for _ in range(2):
+            if not rogue.poll(5000):
+                return
+            message = rogue.recv_multipart()
+            split = message.index(b"", 1) + 1
+            made_up = ([b"forcing", np.array([50.0, -50.0, 3.0], "<f8").tobytes()] if message[split] == b"forcing"
+                       else [b"percept", struct.pack("<3d", 0.9, 0.9, 0.99)])
+            rogue.send_multipart(message[:split] + made_up + [b"0" * 32])
+
+    answering = threading.Thread(target=answer, daemon=True)
+    answering.start()
+    with pytest.raises(RemotePerceptionError, match="without this session's tag"):
+        client.forcing(Observation(0.002, 0.99, None, np.zeros(2)))
+    with pytest.raises(RemotePerceptionError, match="without this session's tag"):
+        client.perceive(np.zeros((4, 4, 3), np.uint8))
+    answering.join()
+    rogue.close()
+    client._drop()
+    server.close()
+
+
+def test_a_replayed_or_untagged_request_of_the_owner_is_refused(tmp_path):
+    server = PerceptionServer(f"ipc://{tmp_path}/perception", Fixed)
+    nonce = b"2" * 32
+    owner = b"owner-id"
+    secret = read_secret(server.endpoint)
+    assert server.handle(owner, [b"hello", b"cnn", nonce, proof(secret, b"controller", nonce)])[0] == b"ok"
+    key = session_key(secret, nonce)
+    clock = [b"forcing", struct.pack("<2d", 0.0, 1.0)]
+
+    def signed(number):
+        n = struct.pack(">Q", number)
+        return clock + [n, tag(key, b"request", n, clock)]
+
+    reply = server.handle(owner, signed(1))
+    assert reply[0] == b"forcing" and reply[-1] == tag(key, b"reply", struct.pack(">Q", 1), reply[:-1])
+    for request in (signed(1), clock, clock + [struct.pack(">Q", 2), b"0" * 32]):   # a replay, no tag, a wrong one
+        assert server.handle(owner, request) == [b"error", b"refused: a request without this session's tag, "
+                                                           b"or out of order"]
+    assert server.handle(owner, signed(5))[0] == b"forcing"   # numbers may skip (a request lost to a timeout)
+    assert server.counts["refused"] == 3 and server.counts["forcing"] == 2
+    server.close()
+
+
+def test_a_second_server_on_the_same_endpoint_is_refused_and_the_first_keeps_its_secret(tmp_path):
+    endpoint = f"ipc://{tmp_path}/perception"
+    first = PerceptionServer(endpoint, Fixed)
+    secret = read_secret(endpoint)
+    with pytest.raises(ValueError, match="another perception server of this user serves this endpoint"):
+        PerceptionServer(endpoint, Fixed)
+    assert read_secret(endpoint) == secret
+    first.close()
+    assert not secret_path(endpoint).exists()
+    PerceptionServer(endpoint, Fixed).close()   # free again once the first has stopped
+
+
+def test_a_percept_out_of_range_is_refused(tmp_path):
+    class Wild(Fixed):
+        def perceive(self, image):
+            return Percept(np.array([0.5, -0.25]), 42.0)
+
+    server = ThreadedServer(f"ipc://{tmp_path}/perception", Wild)
+    client = RemoteForcing(server.endpoint, "cnn", timeout=2.0)
+    with pytest.raises(RemotePerceptionError, match=r"a percept out of range .* = \(0.5, -0.25, 42.0\)"):
+        client.perceive(np.zeros((4, 4, 3), np.uint8))
+    client.close()
+    server.silence()
+    server.close()
+
+
+def test_a_server_with_other_filter_settings_than_the_controller_is_named_at_start(tmp_path):
+    (tmp_path / "strict.toml").write_text("[filter]\nmax_jump_px = 3.0\n")
+    strict = SweepConfig.from_toml(tmp_path / "strict.toml")
+    server = ThreadedServer(f"ipc://{tmp_path}/perception", Fixed, settings=hosted_settings(strict))
+    with pytest.raises(RemotePerceptionError, match=r"runs other settings than this controller: "
+                                                    r"filter.max_jump_px 3.0, not 5.0 \(start it with this --config\)"):
+        RemoteForcing(server.endpoint, "cnn", timeout=2.0, settings=hosted_settings(SweepConfig()))
+    RemoteForcing(server.endpoint, "cnn", timeout=2.0, settings=hosted_settings(strict)).close()   # the same: served
+    assert server.counts["episodes"] == 2
+    server.silence()
+    server.close()

@@ -301,3 +301,29 @@ def test_one_lwr_stop_stops_a_run_with_10_slow_clients_on_its_socket(tmp_path):
     assert run.returncode == 0, stderr
     summary = json.loads(stdout)
     assert summary["stop_reason"] == "operator under load" and summary["sim_time_s"] < 7.0
+
+
+def test_a_reason_that_is_not_valid_text_still_stops(sock_path):
+    received = []
+    with StopServer(on_stop=received.append, path=sock_path):
+        assert press_stop("bad\udcffreason", path=sock_path) is True   # a shell's stray byte, as argv gives it
+        assert press_stop("é" * 600, path=sock_path) is True           # cut inside a character
+    assert received[0] == "bad?reason" and set(received[1]) == {"é"}, received
+
+
+def test_a_shell_with_another_runtime_dir_reaches_the_controller(tmp_path, monkeypatch):
+    """The controller started without XDG_RUNTIME_DIR (its socket under <tmp>); `lwr stop` from a shell
+    that has one still finds it."""
+    import tempfile
+
+    monkeypatch.setattr(tempfile, "tempdir", str(tmp_path / "tmp"))
+    (tmp_path / "tmp").mkdir()
+    monkeypatch.delenv("XDG_RUNTIME_DIR", raising=False)
+    received = []
+    with StopServer(on_stop=received.append) as server:
+        assert server.path.is_relative_to(tmp_path / "tmp")
+        (tmp_path / "shell").mkdir()
+        monkeypatch.setenv("XDG_RUNTIME_DIR", str(tmp_path / "shell"))
+        assert stop_hook.default_stop_path() != server.path and server.path in stop_hook.stop_paths()
+        assert press_stop("from another shell") is True
+    assert received == ["from another shell"]

@@ -4,7 +4,7 @@ from __future__ import annotations
 import signal
 from pathlib import Path
 
-from .common import CAMERA_POLICIES, object_name, signals_call
+from .common import CAMERA_POLICIES, add_config_option, object_name, signals_call, sweep_config
 
 
 def add(sub) -> None:
@@ -22,6 +22,7 @@ def add(sub) -> None:
     ps.add_argument("--policy", default="cnn", choices=CAMERA_POLICIES, help="the camera-driven policy (default cnn)")
     ps.add_argument("--weights", type=Path, help="network weights (default: the model shipped for --object)")
     ps.add_argument("--object", type=object_name, default="marker", help="trash object whose shipped weights to use (default marker)")
+    add_config_option(ps)   # its [filter] and crop_render: the controller's --config must have the same
     ps.add_argument("--report-every", type=int, default=300, metavar="N",
                     help="print a progress line every N frames (default 300: 10 s of 30 Hz camera)")
 
@@ -30,14 +31,15 @@ def run(args) -> int:
     from perception.shipped import shipped_weights
 
     from ..episode import Stack, default_weights
-    from ..policies.remote import PerceptionServer
+    from ..policies.remote import PerceptionServer, hosted_settings
 
     if args.report_every < 1:
         raise ValueError(f"--report-every must be at least 1, got {args.report_every}")
     # the cnn ships a model per object; the others their marker model
     weights = args.weights or (shipped_weights(args.object) if args.policy == "cnn" else default_weights(args.policy))
-    stack = Stack(weights_path=weights)
-    server = PerceptionServer(args.endpoint, lambda: stack.policy(args.policy, None))
+    stack = Stack(sweep_config(args.config, video=False), weights_path=weights)
+    server = PerceptionServer(args.endpoint, lambda: stack.policy(args.policy, None),
+                              settings=hosted_settings(stack.config))
     signals = []
 
     def on_signal(signum, frame):  # finish the request in hand, then close the socket

@@ -104,20 +104,25 @@ def run(args) -> int:
     # fail on a missing teacher or weights file, or on no perception server, before anything is written
     stack.policy(args.policy, start).close()
     check = None if args.skip_camera_check else camera_check.check(stack, args.object, scenery, start)
-    prepare_folder(out, RUN_OUTPUTS, args.overwrite, "run")
-    if check is not None and not check["within"]:
-        stack.close()
-        return camera_check.refuse_run(out, check, {"policy": args.policy, "object": args.object, "seed": args.seed,
-                                                    "trash_start": [float(v) for v in start],
-                                                    "scenery": scenery.as_dict()}, args.json)
-    bar, progress = progress_bar(config.n_ticks, "episode", "tick", args.json, every=250)
     try:
-        with stoppable(stack), rerun_recording(args.rerun) as hooks:
-            summary = stack.run(args.policy, args.object, start, out_dir=out, progress=progress,
-                                meta={"seed": args.seed}, disturbances=disturbances, faults=faults,
-                                realtime=args.realtime, scenery=scenery, push_style=args.push_style, hooks=hooks)
+        # the stop button listens before anything is written: a socket another controller holds
+        # leaves an earlier run's folder as it was
+        with stoppable(stack):
+            prepare_folder(out, RUN_OUTPUTS, args.overwrite, "run")
+            if check is not None and not check["within"]:
+                return camera_check.refuse_run(out, check, {"policy": args.policy, "object": args.object,
+                                                            "seed": args.seed, "trash_start": [float(v) for v in start],
+                                                            "scenery": scenery.as_dict()}, args.json)
+            bar, progress = progress_bar(config.n_ticks, "episode", "tick", args.json, every=250)
+            try:
+                with rerun_recording(args.rerun) as hooks:
+                    summary = stack.run(args.policy, args.object, start, out_dir=out, progress=progress,
+                                        meta={"seed": args.seed}, disturbances=disturbances, faults=faults,
+                                        realtime=args.realtime, scenery=scenery, push_style=args.push_style,
+                                        hooks=hooks)
+            finally:
+                bar.close()
     finally:
-        bar.close()
         stack.close()
     return _report(summary, out, args.json)
 

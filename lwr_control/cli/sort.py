@@ -79,16 +79,15 @@ def run_sort_command(args) -> int:
         scenery = scenery_from_args(args, config.scene)
         sort_policy(policy, episode_config, stack.layout, args.weights)  # a bad weights file: nothing written
         out = run_folder(args.out)
-        prepare_folder(out, OUTPUTS, args.overwrite, "run")
-        bar, progress = progress_bar(episode_config.n_ticks, "sort", "tick", args.json, every=250)
-        try:
-            with stoppable(stack):
+        with stoppable(stack):   # listening before anything is written (lwr run's sweep does the same)
+            prepare_folder(out, OUTPUTS, args.overwrite, "run")
+            bar, progress = progress_bar(episode_config.n_ticks, "sort", "tick", args.json, every=250)
+            try:
                 summary = run_sort(stack, names, starts, policy=policy, weights=args.weights, out_dir=out,
-                                   progress=progress,
-                                   disturbances=args.disturb, faults=args.fault, scenery=scenery,
-                                   meta={"seed": args.seed}, realtime=args.realtime)
-        finally:
-            bar.close()
+                                   progress=progress, disturbances=args.disturb, faults=args.fault,
+                                   scenery=scenery, meta={"seed": args.seed}, realtime=args.realtime)
+            finally:
+                bar.close()
     finally:
         stack.close()
     if args.json:

@@ -146,9 +146,10 @@ class Stack:
 
     def policy(self, name: str, trash_start, object_name: str = MARKER):
         if self.remote is not None:  # the policy runs in the perception server; this checks it answers
-            from ..policies.remote import RemoteForcing
+            from ..policies.remote import RemoteForcing, hosted_settings
 
-            return RemoteForcing(self.remote, name, max_hold=self.config.perception_timeout)
+            return RemoteForcing(self.remote, name, max_hold=self.config.perception_timeout,
+                                 settings=hosted_settings(self.config))
         if name == "straight":
             return ZeroForcing()
         if name == "demo":  # the scripted demonstration for this start, through the DMP (an oracle)

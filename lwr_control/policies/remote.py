@@ -8,15 +8,24 @@ would grab it itself.
 
 Requests and replies are multipart messages of plain bytes (no pickle):
 
-    [b"hello", policy, nonce, proof]   -> [b"ok", {"policy": name, "crop": crop} as JSON, proof]
+    [b"hello", policy, nonce, proof]   -> [b"ok", {"policy", "crop", "settings"} as JSON, proof]
                                           a fresh policy (new episode); crop: [left, top, size, resolution]
-                                          of the crop of the frame it perceives (world/camera.py), or null
+                                          of the crop of the frame it perceives (world/camera.py), or null;
+                                          settings: the server's `hosted_settings`, which must be the
+                                          controller's (its filters run on the server)
     [b"frame", {"shape", "dtype"} as JSON, raw uint8 pixels]   the frame, or that crop of it
                                        -> [b"percept", <3d u, v, confidence] or [b"none"]
     [b"forcing", <2d t, s]             -> [b"forcing", <3d F]
     [b"bye"]                           -> [b"bye"]                          the session ends
     a request the server refuses       -> [b"error", b"refused: " reason]   the client raises
     anything that fails on the server  -> [b"error", message]              the client raises
+
+After the hello every request carries two more parts, its number in the session (8 bytes, rising)
+and a tag, and every reply but an error one a tag: HMACs under the session's key, made from the
+secret and the hello's nonce (`session_key`, `tag`), over the number and the other parts. The client
+takes no percept or forcing term without its request's tag, so a process that binds the endpoint
+after the real server died (which the REQ socket's reconnect would reach) moves nothing; an error
+reply, authenticated or not, only stops the arm.
 
 Sessions. The server serves one controller at a time, so no other client can see its percepts or
 move its filters. At start it writes a random secret to a file only this user can read (0600, in a
@@ -53,6 +62,7 @@ from __future__ import annotations
 
 import contextlib
 import errno
+import fcntl
 import hashlib
 import hmac
 import ipaddress
@@ -65,12 +75,16 @@ import struct
 import tempfile
 import time
 from collections.abc import Callable
+from dataclasses import asdict
 from pathlib import Path
 from urllib.parse import urlsplit
 
 import numpy as np
 import zmq
 
+from perception.outputs import differences
+
+from ..config import SweepConfig
 from ..world.camera import Crop
 from .base import Observation, Percept, Policy
 from .frame_wire import decode_frame, encode_frame
@@ -82,8 +96,11 @@ POLL_MS = 100           # how often the server looks at its stop flag
 TAKEOVER_AFTER = 3.0    # s an owner may be silent before another controller with the secret takes over
 SECRET_BYTES = 32       # random bytes of a session secret, stored as hex
 MAX_PART = 64 << 20     # bytes of one message part the server accepts (a 4K RGB frame is 25 MB)
+MAX_POSITION = 1.5      # |u|, |v| of a percept (normalized: the frame spans [-1, 1]; filters may lead a little)
 _PERCEPT = struct.Struct("<3d")
 _CLOCK = struct.Struct("<2d")
+_LENGTH = struct.Struct("<Q")
+_NUMBER = struct.Struct(">Q")
 
 
 class RemotePerceptionError(ValueError):
@@ -157,6 +174,46 @@ def proof(secret: bytes, role: bytes, nonce: bytes) -> bytes:
     return hmac.new(secret, role + b":" + nonce, hashlib.sha256).hexdigest().encode()
 
 
+def session_key(secret: bytes, nonce: bytes) -> bytes:
+    """The key of the session a hello with `nonce` starts: only the two holders of the secret have it."""
+    return hmac.new(secret, b"session:" + nonce, hashlib.sha256).digest()
+
+
+def tag(key: bytes, role: bytes, number: bytes, parts) -> bytes:
+    """HMAC under the session's `key` of a request's or reply's (`role`) number and parts, each
+    prefixed by its length (so no two messages share a tag)."""
+    mac = hmac.new(key, role, hashlib.sha256)
+    for part in (number, *parts):   # bytes, or a frame's pixels as any buffer
+        view = memoryview(part).cast("B")
+        mac.update(_LENGTH.pack(view.nbytes))
+        mac.update(view)
+    return mac.digest()
+
+
+def _lock_endpoint(path: Path) -> int:
+    """A lock on the endpoint of secret file `path`, held by its server while it runs: a second server
+    of this user on the same endpoint (ZeroMQ lets two bind one ipc path) is refused, not let take
+    it over and have its secret removed by the first one's stop."""
+    try:
+        path.parent.mkdir(mode=0o700, exist_ok=True)
+        _check_folder(path.parent)
+        fd = os.open(path.with_suffix(".lock"), os.O_RDWR | os.O_CREAT | os.O_NOFOLLOW, 0o600)
+    except OSError as exc:
+        raise ValueError(f"perception secret folder {path.parent}: cannot lock the endpoint ({exc.strerror})") from None
+    try:
+        fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except OSError:
+        os.close(fd)
+        raise ValueError("another perception server of this user serves this endpoint") from None
+    return fd
+
+
+def hosted_settings(config: SweepConfig) -> dict:
+    """The settings of `config` that shape what a hosted policy answers: its on-line filters and the
+    crop it perceives (JSON values)."""
+    return json.loads(json.dumps({"filter": asdict(config.filter), "crop_render": config.crop_render}))
+
+
 def read_secret(endpoint: str) -> bytes:
     """The secret of the server at `endpoint`, from a file of this user's that no one else can read."""
     path = secret_path(endpoint)
@@ -191,9 +248,10 @@ class PerceptionServer:
     and removed by `close`.
     """
 
-    def __init__(self, endpoint: str, make_policy: Callable[[], object], takeover_after: float = TAKEOVER_AFTER):
+    def __init__(self, endpoint: str, make_policy: Callable[[], object], takeover_after: float = TAKEOVER_AFTER,
+                 settings: dict | None = None):
         self.endpoint = check_endpoint(endpoint)
-        self.make_policy = make_policy
+        self.make_policy, self.settings = make_policy, settings
         self.takeover_after = takeover_after
         self.policy = self._new_policy()
         crop = self.policy.crop
@@ -204,21 +262,25 @@ class PerceptionServer:
         self.image = None
         self.owner, self._owner_seen = None, 0.0  # the routing id of the session's controller, its last request
         self.counts = {"episodes": 0, "frames": 0, "forcing": 0, "errors": 0, "refused": 0}
+        self._key, self._number = None, -1  # the session's key and its last request's number
+        self.secret_path = secret_path(self.endpoint)
+        try:
+            self._lock = _lock_endpoint(self.secret_path)
+        except ValueError as exc:
+            raise ValueError(f"perception server cannot listen on {self.endpoint}: {exc}") from None
         self._socket = zmq.Context.instance().socket(zmq.ROUTER)
         self._socket.setsockopt(zmq.LINGER, 0)
         self._socket.setsockopt(zmq.ROUTER_HANDOVER, 1)  # a reconnected client (same id) replaces its old pipe
         self._socket.setsockopt(zmq.MAXMSGSIZE, MAX_PART)  # a larger part disconnects its sender
         try:
             self._socket.bind(self.endpoint)
-        except zmq.ZMQError as exc:
-            self._socket.close()
-            raise ValueError(f"perception server cannot listen on {self.endpoint}: {exc}") from None
-        self.secret_path = secret_path(self.endpoint)
-        try:
             self._secret = write_secret(self.secret_path)
-        except ValueError:
+        except (zmq.ZMQError, ValueError) as exc:
             self._socket.close()
-            raise
+            os.close(self._lock)
+            if isinstance(exc, ValueError):
+                raise
+            raise ValueError(f"perception server cannot listen on {self.endpoint}: {exc}") from None
 
     def _new_policy(self):
         policy = self.make_policy()
@@ -240,9 +302,10 @@ class PerceptionServer:
             return self._refuse(f"busy: serving another controller (its last request {silent:.1f} s ago)")
         self.policy, self.image = self._new_policy(), None
         self.owner, self._owner_seen = client, time.monotonic()
+        self._key, self._number = session_key(self._secret, request[2]), -1
         self.counts["episodes"] += 1
         crop = self.policy.crop
-        hosted = {"policy": self.policy.name,
+        hosted = {"policy": self.policy.name, "settings": self.settings,
                   "crop": None if crop is None else [crop.left, crop.top, crop.size, crop.resolution]}
         return [b"ok", json.dumps(hosted).encode(), proof(self._secret, b"server", request[2])]
 
@@ -255,29 +318,50 @@ class PerceptionServer:
                 return self._hello(client, request)
             if client != self.owner:
                 return self._refuse("not this session's controller (a hello with the secret comes first)")
+            request, number = self._signed(request)
+            if request is None:
+                return self._refuse("a request without this session's tag, or out of order")
             self._owner_seen = time.monotonic()
-            if kind == b"forcing" and len(request) == 2:
-                t, s = _CLOCK.unpack(request[1])
-                self.counts["forcing"] += 1
-                F = np.asarray(self.policy.forcing(Observation(t, s, self.image, np.full(2, np.nan))), dtype=float)
-                if F.shape != (3,) or not np.all(np.isfinite(F)):
-                    raise ValueError(f"non-finite or malformed forcing {F}")
-                return [b"forcing", F.astype("<f8").tobytes()]
-            if kind == b"frame" and len(request) == 3:
-                self.counts["frames"] += 1
-                self.image = decode_frame(request[1], request[2])
-                percept = self.policy.perceive(self.image)
-                if percept is None:
-                    return [b"none"]
-                u, v = (float(x) for x in percept.position)
-                return [b"percept", _PERCEPT.pack(u, v, float(percept.confidence))]
-            if kind == b"bye" and len(request) == 1:
-                self.owner = None
-                return [b"bye"]
-            raise ValueError(f"unknown request {[part[:16] for part in request]}")
+            reply = self._answer(request)
+            return reply + [tag(self._key, b"reply", number, reply)]
         except Exception as exc:  # the server outlives a bad request; the client stops its arm
             self.counts["errors"] += 1
             return [b"error", f"{type(exc).__name__}: {exc}".encode()]
+
+    def _signed(self, request: list[bytes]) -> tuple[list[bytes] | None, bytes]:
+        """The request less its number and tag, and its number; None if the tag is not the session's
+        or the number is not above the last one's (a request replayed)."""
+        if len(request) < 3 or len(request[-2]) != _NUMBER.size:
+            return None, b""
+        *parts, number, mark = request
+        if not hmac.compare_digest(mark, tag(self._key, b"request", number, parts)) or \
+                _NUMBER.unpack(number)[0] <= self._number:
+            return None, number
+        self._number = _NUMBER.unpack(number)[0]
+        return parts, number
+
+    def _answer(self, request: list[bytes]) -> list[bytes]:
+        """The owner's authenticated request answered (an exception: an error reply)."""
+        kind = request[0]
+        if kind == b"forcing" and len(request) == 2:
+            t, s = _CLOCK.unpack(request[1])
+            self.counts["forcing"] += 1
+            F = np.asarray(self.policy.forcing(Observation(t, s, self.image, np.full(2, np.nan))), dtype=float)
+            if F.shape != (3,) or not np.all(np.isfinite(F)):
+                raise ValueError(f"non-finite or malformed forcing {F}")
+            return [b"forcing", F.astype("<f8").tobytes()]
+        if kind == b"frame" and len(request) == 3:
+            self.counts["frames"] += 1
+            self.image = decode_frame(request[1], request[2])
+            percept = self.policy.perceive(self.image)
+            if percept is None:
+                return [b"none"]
+            u, v = (float(x) for x in percept.position)
+            return [b"percept", _PERCEPT.pack(u, v, float(percept.confidence))]
+        if kind == b"bye" and len(request) == 1:
+            self.owner = None
+            return [b"bye"]
+        raise ValueError(f"unknown request {[part[:16] for part in request]}")
 
     def summary(self) -> str:
         c = self.counts
@@ -312,7 +396,8 @@ class PerceptionServer:
 
     def close(self) -> None:
         self._socket.close()
-        self.secret_path.unlink(missing_ok=True)
+        self.secret_path.unlink(missing_ok=True)   # this server's own: it held the endpoint's lock
+        os.close(self._lock)
 
 
 class RemoteForcing(Policy):
@@ -320,13 +405,14 @@ class RemoteForcing(Policy):
 
     Construction is the start-up check: the server's secret file must be there (`read_secret`), and
     a hello with it must be answered within `connect_timeout` by a server hosting `policy` that
-    makes this client its session's controller; `close` ends the session.
+    makes this client its session's controller, with `settings` (hosted_settings; None: not
+    checked); `close` ends the session.
     """
 
     uses_camera = True
 
     def __init__(self, endpoint: str = DEFAULT_ENDPOINT, policy: str = "cnn", timeout: float = DEFAULT_TIMEOUT,
-                 connect_timeout: float = CONNECT_TIMEOUT, max_hold: float = 0.2):
+                 connect_timeout: float = CONNECT_TIMEOUT, max_hold: float = 0.2, settings: dict | None = None):
         self.endpoint = check_endpoint(endpoint)
         for field, value in (("timeout", timeout), ("connect_timeout", connect_timeout), ("max_hold", max_hold)):
             if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
@@ -340,6 +426,7 @@ class RemoteForcing(Policy):
         self._down = False  # a request timed out: hold F, retry at the next frame
         self._held_since = None
         self._socket = None
+        self._key = None   # the session's, once the server has proved the secret
         self._id = secrets.token_hex(8).encode()  # the routing id the server knows its controller by
         nonce = secrets.token_hex(16).encode()
         try:
@@ -356,11 +443,17 @@ class RemoteForcing(Policy):
             self._drop()
             raise RemotePerceptionError(f"the process answering at {self.endpoint} does not hold the secret: it is "
                                         "not the perception server that wrote it (a stale secret, a planted server?)")
+        self._key, self._number = session_key(secret, nonce), 0
         hosted = json.loads(reply[1])
         if hosted["policy"] != policy:
             self.close()
             raise RemotePerceptionError(f"the perception server at {self.endpoint} hosts the {hosted['policy']!r} "
                                         f"policy, not {policy!r}")
+        changed = [] if settings is None else differences(hosted.get("settings") or {}, settings)
+        if changed:
+            self.close()
+            raise RemotePerceptionError(f"the perception server at {self.endpoint} runs other settings than this "
+                                        f"controller: {'; '.join(changed[:3])} (start it with this --config)")
         self.crop = self._hosted_crop(hosted.get("crop"))
 
     def _hosted_crop(self, crop) -> Crop | None:
@@ -395,23 +488,38 @@ class RemoteForcing(Policy):
             raise RemotePerceptionError(f"perception server at {self.endpoint}: {reply[1].decode(errors='replace')}")
         return reply
 
+    def _call(self, parts: list[bytes]) -> list[bytes] | None:
+        """A request of the session, numbered and tagged, and its reply less its tag (None: no answer
+        in time); a reply without this request's tag raises: it is not from this session's server."""
+        self._number += 1
+        number = _NUMBER.pack(self._number)
+        reply = self._request([*parts, number, tag(self._key, b"request", number, parts)], self.timeout)
+        if reply is None:
+            return None
+        if len(reply) < 2 or not hmac.compare_digest(reply[-1], tag(self._key, b"reply", number, reply[:-1])):
+            raise RemotePerceptionError(f"a reply at {self.endpoint} without this session's tag: not the perception "
+                                        "server this session began with (it died, and another process took its "
+                                        "place?)")
+        return reply[:-1]
+
     def perceive(self, image: np.ndarray) -> Percept | None:
         """The hosted policy's percept of this frame (or crop), or None when the server did not answer in time."""
-        reply = self._request([b"frame", *encode_frame(image)], self.timeout)
+        reply = self._call([b"frame", *encode_frame(image)])
         self._down = reply is None
         if reply is None or reply[0] == b"none":
             return None
         if reply[0] != b"percept" or len(reply) != 2:
             raise RemotePerceptionError(f"perception server at {self.endpoint}: unexpected reply {reply[0]!r}")
         u, v, confidence = _PERCEPT.unpack(reply[1])
-        if not all(math.isfinite(x) for x in (u, v, confidence)):
-            raise RemotePerceptionError(f"perception server at {self.endpoint}: non-finite percept {(u, v, confidence)}")
+        if not (abs(u) <= MAX_POSITION and abs(v) <= MAX_POSITION and 0.0 <= confidence <= 1.0):
+            raise RemotePerceptionError(f"perception server at {self.endpoint}: a percept out of range (u, v, "
+                                        f"confidence) = {(u, v, confidence)}")
         self.position, self.confidence = np.array([u, v]), confidence
         return Percept(self.position, confidence)
 
     def forcing(self, obs: Observation) -> np.ndarray:
         """The hosted policy's forcing terms at obs.s; the last ones (held) while the server is silent."""
-        reply = None if self._down else self._request([b"forcing", _CLOCK.pack(obs.t, obs.s)], self.timeout)
+        reply = None if self._down else self._call([b"forcing", _CLOCK.pack(obs.t, obs.s)])
         if reply is None:
             self._down = True
             self._held_since = obs.t if self._held_since is None else self._held_since
@@ -428,9 +536,9 @@ class RemoteForcing(Policy):
     def close(self) -> None:
         """End the session with a bye (the next controller need not wait `TAKEOVER_AFTER`), if the
         server was still answering, and close the socket."""
-        if self._socket is not None:
+        if self._socket is not None and self._key is not None:
             with contextlib.suppress(RemotePerceptionError):
-                self._request([b"bye"], self.timeout)
+                self._call([b"bye"])
         self._drop()
 
     def _drop(self) -> None:

@@ -56,6 +56,8 @@ class SortClass:
         if not members:
             raise ValueError(f"{where}: 'members' must be a non-empty list of trash objects")
         for name in members:
+            if not isinstance(name, str):
+                raise ValueError(f"{where}: 'members' must be a list of object names, got {name!r} among them")
             if name not in OBJECTS:
                 raise ValueError(f"{where}: unknown object {name!r}; known objects: {', '.join(OBJECTS)}")
         center = tuple(self.center) if isinstance(self.center, (list, tuple)) else ()

@@ -305,7 +305,7 @@ def read_motion(path: str | Path, check_images: bool = True) -> Motion:
                 raise DatasetError(f"{path / 'imgs' / f'{i}.png'}: missing image for line {i + 1} of {data_file}")
     sidecar = None
     if (path / SIDECAR).is_file():
-        sidecar = _read_sidecar(path / SIDECAR, len(rows))
+        sidecar = read_sidecar(path / SIDECAR, len(rows))
     return Motion(path, data, sidecar, video, None if video is None else _read_effects(path, video))
 
 
@@ -358,7 +358,7 @@ def _json_object(path: Path) -> dict:
     return value
 
 
-def _read_sidecar(path: Path, n_frames: int) -> dict:
+def read_sidecar(path: Path, n_frames: int) -> dict:
     """motion.json, with the fields this package reads checked: a field that is wrong is named."""
     sidecar = _json_object(path)
     fps = sidecar.get("camera_fps", 30.0)

@@ -143,19 +143,12 @@ def prepare_folder(folder, owned: Sequence[str], overwrite: bool, what: str, man
     earlier output instead. ValueError (one line) for a refusal or a folder that cannot be used.
     """
     folder = Path(folder)
-    if folder.exists() and not folder.is_dir():
-        raise ValueError(f"--out {folder} is a file, not a folder")
-    for name, command in OTHER_COMMANDS.items():  # never mixed with, nor removed for, another command's output
-        if (folder / name).is_file() and not any(fnmatch(name, pattern) for pattern in owned):
-            raise ValueError(f"--out {folder} holds the output of {command} ({name}); give another folder")
-    _make_folder(folder, folder)
-    found = _owned(folder, owned)
+    found = _usable(folder, owned)
     settings = None if settings is None else json.loads(json.dumps(settings))   # as the manifest reads back
     if found and overwrite:
         _remove(found)
     elif found and manifest is None:
-        names = ", ".join(p.name for p in found[:3]) + (", ..." if len(found) > 3 else "")
-        raise ValueError(f"--out {folder} holds an earlier {what} ({names}); {HINT}")
+        _refuse_earlier(folder, found, what)
     elif found:
         path = folder / manifest
         if not path.is_file():
@@ -171,6 +164,39 @@ def prepare_folder(folder, owned: Sequence[str], overwrite: bool, what: str, man
     if manifest is not None:
         write_json(folder / manifest, settings)
     return False
+
+
+def _usable(folder: Path, owned: Sequence[str]) -> list[Path]:
+    """`folder` made if need be, refused if it holds another command's output; what of `owned` it holds."""
+    if folder.exists() and not folder.is_dir():
+        raise ValueError(f"--out {folder} is a file, not a folder")
+    for name, command in OTHER_COMMANDS.items():  # never mixed with, nor removed for, another command's output
+        if (folder / name).is_file() and not any(fnmatch(name, pattern) for pattern in owned):
+            raise ValueError(f"--out {folder} holds the output of {command} ({name}); give another folder")
+    _make_folder(folder, folder)
+    return _owned(folder, owned)
+
+
+def _refuse_earlier(folder: Path, found: list[Path], what: str) -> None:
+    names = ", ".join(p.name for p in found[:3]) + (", ..." if len(found) > 3 else "")
+    raise ValueError(f"--out {folder} holds an earlier {what} ({names}); {HINT}")
+
+
+def replaced_at_end(folder, owned: Sequence[str], overwrite: bool, what: str) -> list[Path]:
+    """For a command that writes its whole output at its end: `folder` checked as prepare_folder does,
+    an earlier output refused unless `overwrite`, and that output's paths, which the caller removes
+    (`remove_stale`) only once its own output is in place: a run that fails keeps the earlier one."""
+    folder = Path(folder)
+    found = _usable(folder, owned)
+    if found and not overwrite:
+        _refuse_earlier(folder, found, what)
+    return found
+
+
+def remove_stale(earlier: Sequence[Path], written: Sequence[Path]) -> None:
+    """Remove what of an earlier output (replaced_at_end) the new one did not write over."""
+    kept = {Path(p) for p in written}
+    _remove([p for p in earlier if p not in kept and (p.exists() or p.is_symlink())])
 
 
 def prepare_file(path, overwrite: bool, option: str = "--out", suffix: str | None = None) -> Path:

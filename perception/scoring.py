@@ -28,7 +28,7 @@ from .conditions import tabulate
 from .coords import PIXELS_200_PER_UNIT, to_normalized
 from .dataset import Motion, read_dataset
 from .inference import Predictor, load_model
-from .outputs import prepare_folder
+from .outputs import remove_stale, replaced_at_end
 from .preprocess import preprocess
 from .shipped import shipped_weights
 from .training.data import validation_split
@@ -83,8 +83,9 @@ def predict_motion(predictor: Predictor, motion: Motion, frame_stride: int = 1, 
 
 
 def forcing_accuracy(mae: Sequence[float], denominators: Sequence[float]) -> list[float]:
-    """Eq. (3.2) per term: 100 * (1 - MAE_j / D_j), D_j the mean |F_j| of the training set."""
-    return [100.0 * (1.0 - float(e) / float(d)) for e, d in zip(mae, denominators)]
+    """Eq. (3.2) per term: 100 * (1 - MAE_j / D_j), D_j the mean |F_j| of the training set; None
+    where D_j is 0 (a term that is zero throughout, e.g. a recording without yaw: no accuracy)."""
+    return [None if float(d) == 0.0 else 100.0 * (1.0 - float(e) / float(d)) for e, d in zip(mae, denominators)]
 
 
 def score_set(predictions: Sequence[MotionPrediction], denominator: np.ndarray) -> dict:
@@ -137,8 +138,7 @@ def score(data_dir, weights=None, validation_only: bool = False, n_validation: i
             raise ValueError(f"{data_dir}: {len(motions)} motions cannot be split into training and "
                              f"{n_validation} validation motions; use --validation-only")
         val_index = validation_split([m.forcing for m in motions], n_validation)
-    if plots_dir is not None:
-        prepare_folder(plots_dir, PLOTS, overwrite, "score")
+    earlier = [] if plots_dir is None else replaced_at_end(plots_dir, PLOTS, overwrite, "score")
     predictions = []
     for k, motion in enumerate(motions):
         predictions.append(predict_motion(predictor, motion, frame_stride))
@@ -159,14 +159,18 @@ def score(data_dir, weights=None, validation_only: bool = False, n_validation: i
         from .score_plots import plot_feature_maps, plot_forcing_fit
 
         plots_dir = Path(plots_dir)
-        plot_forcing_fit(validation, plots_dir / "forcing_fit_validation.png", "validation motions")
+        written = [plots_dir / "forcing_fit_validation.png", plots_dir / "feature_maps.png"]
+        plot_forcing_fit(validation, written[0], "validation motions")
         if training:
-            plot_forcing_fit(training[:len(validation)], plots_dir / "forcing_fit_training.png", "training motions")
-        plot_feature_maps(predictor, validation[0], plots_dir / "feature_maps.png")
+            written.append(plots_dir / "forcing_fit_training.png")
+            plot_forcing_fit(training[:len(validation)], written[-1], "training motions")
+        plot_feature_maps(predictor, validation[0], written[1])
         if result["conditions"]:
             from .conditions import plot_conditions
             from .outputs import atomic_write
 
-            atomic_write(plots_dir / "conditions.png", lambda p: plot_conditions(
+            written.append(plots_dir / "conditions.png")
+            atomic_write(written[-1], lambda p: plot_conditions(
                 result["conditions"], p, f"lwr score: position error per condition, {weights.name}"))
+        remove_stale(earlier, written)
     return result

@@ -12,6 +12,7 @@ from lwr_control.config import SweepConfig
 from lwr_control.env.reward import DISTANCE_SCALE
 from lwr_control.episode import Stack
 from lwr_control.tools.evaluation import draw_episodes
+from lwr_control.world.scenery import SceneOptions
 
 
 def short(duration: float) -> SweepConfig:
@@ -106,9 +107,25 @@ def test_a_tool_target_is_reached_through_the_dmp():
     env.close()
 
 
+def test_episodes_taken_in_any_order_are_evals_with_their_pushes_and_scenes():
+    scene = SceneOptions(seed=None, distractors=None)
+    env = lwr_env.SweepEnv(config=short(0.2), disturb_rate=1.0, scene=scene, objects=["marker", "sponge"])
+    specs = draw_episodes(8, 3, ["marker", "sponge"], "inside", env.layout, 1.0, scene)
+    for index in (0, 1, 5, 2, 7, 3):
+        env.reset(seed=3 if index == 0 else None, options={"episode": index})
+        assert env._drawn == specs[index], index
+    env.reset()   # the next after the last asked for
+    assert env._drawn == specs[4]
+    for bad in (2.7, True, -1, "3"):
+        with pytest.raises(ValueError, match="option 'episode' must be an integer >= 0"):
+            env.reset(options={"episode": bad})
+    env.close()
+
+
 def test_bad_arguments_name_themselves():
     for kwargs, name in (({"action": "joints"}, "action"), ({"image_size": 4}, "image_size"),
-                         ({"region": "far"}, "region"), ({"objects": ["rock"]}, "rock")):
+                         ({"region": "far"}, "region"), ({"objects": ["rock"]}, "rock"),
+                         ({"disturb_rate": -1.0}, "disturb-rate")):
         with pytest.raises(ValueError, match=name):
             lwr_env.SweepEnv(**kwargs)
 

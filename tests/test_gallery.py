@@ -72,6 +72,25 @@ def test_gallery_make_writes_rgba_crops_whose_alpha_covers_the_object(gallery, c
     assert "--overwrite" in capsys.readouterr().err
 
 
+def test_an_overwrite_that_fails_keeps_the_earlier_gallery(tmp_path, monkeypatch):
+    from lwr_control.tools import gallery as making
+
+    out = tmp_path / "g"
+    making.make_gallery(out, ["marker", "sponge"], per_object=1, seed=0)
+    before = sorted(str(p.relative_to(out)) for p in out.rglob("*"))
+
+    def failing(name, count, lights, rng):
+        raise RuntimeError(f"gallery: no clear view of {name} in 40 draws")
+
+    monkeypatch.setattr(making, "_crops", failing)
+    with pytest.raises(RuntimeError):
+        making.make_gallery(out, ["marker"], per_object=1, seed=1, overwrite=True)
+    assert sorted(str(p.relative_to(out)) for p in out.rglob("*") if ".gallery.partial" not in str(p)) == before
+    monkeypatch.undo()
+    making.make_gallery(out, ["marker"], per_object=1, seed=1, overwrite=True)   # the sponge's crops are gone
+    assert sorted(p.name for p in out.iterdir() if not p.name.startswith(".")) == ["gallery.json", "marker"]
+
+
 def _rgba(shape=(20, 20), alpha=255):
     image = np.zeros((*shape, 4), np.uint8)
     image[..., :3] = 200

@@ -365,3 +365,14 @@ def test_a_replay_whose_trash_starts_on_the_base_is_one_line(tmp_path, capsys):
     path = tmp_path / "log.csv"
     path.write_text(LOG_HEADER + "\n" + "".join(f"{t},0,0,0,0,0,0,0,0.01,0\n" for t in (0.0, 0.1, 0.2)))
     assert "its trash start (0.010, 0.000) m overlaps the arm's base" in error_line(capsys, "replay", str(path))
+
+
+def test_a_replay_too_long_or_starting_outside_the_joint_limits_is_one_line_naming_the_file(tmp_path, capsys):
+    long = tmp_path / "long.csv"
+    long.write_text(LOG_HEADER + "\n" + "".join(f"{t},0,0,0,0,0,0,0,0.55,0\n" for t in (0.0, 3600.0)))
+    assert f"{long}: the recording spans 3600 s; a replay lasts at most 3599.998 s" in error_line(capsys, "replay",
+                                                                                              str(long))
+    bent = tmp_path / "bent.csv"
+    bent.write_text(LOG_HEADER + "\n" + "".join(f"{t},5,0,0,0,0,0,0,0.55,0\n" for t in (0.0, 0.1, 0.2)))
+    line = error_line(capsys, "replay", str(bent))
+    assert line.startswith(f"lwr replay: error: {bent}: its first joint angles: ") and "joints [0]" in line, line

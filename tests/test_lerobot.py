@@ -168,3 +168,39 @@ def test_videos_past_the_file_size_go_on_in_a_new_file(exported, tmp_path, monke
     for a, b in zip(read_dataset(root / "ds"), read_dataset(tmp_path / "back")):
         assert np.array_equal(a.data, b.data)
         assert np.abs(a.image(5).astype(int) - b.image(5)).mean() <= 2.0
+
+
+def _set_episode_column(le, column, values):
+    for path in (le / "meta" / "episodes").glob("*/*.parquet"):
+        table = pq.read_table(path)
+        kept = table.drop_columns([column])
+        pq.write_table(kept.append_column(column, pa.array(values[:table.num_rows], table.schema.field(column).type)),
+                       path)
+
+
+@pytest.mark.parametrize("column, values, message", [
+    (fmt.MOTION_JSON, ["[1, 2]", "[1, 2]"], "episode 0's lwr/motion_json is not a JSON object"),
+    (fmt.MOTION_JSON, ['{"a": ', '{"a": '], "episode 0's lwr/motion_json is not valid JSON (Expecting value"),
+    (fmt.MOTION_JSON, ['{"camera_fps": -1}'] * 2, "episode 0's lwr/motion_json: field 'camera_fps' must be a "
+                                                   "positive number"),
+    ("dataset_to_index", [0, 6], "episode 0 holds no frame (dataset_from_index 0, dataset_to_index 0)"),
+])
+def test_an_episode_that_no_reader_takes_is_one_line_naming_it(exported, tmp_path, capsys, column, values, message):
+    root, _ = exported
+    le = tmp_path / "le"
+    shutil.copytree(root / "le", le)
+    _set_episode_column(le, column, values)
+    assert cli.main(["dataset", "import", str(le), str(tmp_path / "out")]) == 2
+    line = capsys.readouterr().err.strip().splitlines()[-1]
+    assert f"{le / 'meta/episodes'}: " in line and message in line, line
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["le"]
+
+
+def test_a_copy_into_its_own_source_is_refused(exported, tmp_path, capsys):
+    root, _ = exported
+    shutil.copytree(root / "ds", tmp_path / "ds")
+    for command in (["dataset", "convert", str(tmp_path / "ds"), str(tmp_path / "ds" / "conv"), "--format", "compact"],
+                    ["dataset", "export", str(tmp_path / "ds"), str(tmp_path / "ds" / "le")]):
+        assert cli.main(command) == 2
+        assert "lies inside" in capsys.readouterr().err
+    assert sorted(p.name for p in (tmp_path / "ds").iterdir()) == sorted(p.name for p in (root / "ds").iterdir())

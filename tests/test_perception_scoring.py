@@ -17,7 +17,11 @@ N_MOTIONS, N_FRAMES = 6, 5
 @pytest.fixture(scope="module")
 def dataset(tmp_path_factory):
     """Motions of a bright square moving over a dark table, with made-up forcing terms."""
-    root = tmp_path_factory.mktemp("score_set")
+    return make_dataset(tmp_path_factory.mktemp("score_set"))
+
+
+def make_dataset(root, yaw: bool = True):
+    """The motions of `dataset`; without `yaw`, F3 is zero throughout (a recording without a turn)."""
     rng = np.random.default_rng(0)
     for k in range(N_MOTIONS):
         writer = MotionWriter(root, f"motion_{k:02d}")
@@ -28,7 +32,7 @@ def dataset(tmp_path_factory):
             image = np.full((480, 640, 3), 50, np.uint8)
             image[v - 10:v + 11, u - 10:u + 11] = 240
             pixels.append((u, v))
-            F = [np.sin(3 * s) + 0.1 * k, s - 0.2 * k, 2.0 * np.cos(s)]
+            F = [np.sin(3 * s) + 0.1 * k, s - 0.2 * k, 2.0 * np.cos(s) if yaw else 0.0]
             writer.add(image, np.concatenate([[s], rng.normal(size=7), [0.5, 0.1, 0.4, 0.2], F]))
         writer.close({"trash_pixels": pixels, "object": "marker"})
     return root
@@ -88,3 +92,30 @@ def test_lwr_score_prints_one_json_object(dataset, weights, tmp_path):
     for part in ("training", "validation"):
         assert set(result[part]["position_px"]) == {"horizontal", "vertical"}
         assert len(result[part]["forcing_error"]) == 3 and len(result[part]["forcing_accuracy"]) == 3
+
+
+def test_a_term_that_is_zero_throughout_has_no_accuracy_and_no_crash(tmp_path, weights):
+    result = score(make_dataset(tmp_path / "flat", yaw=False), weights, validation_only=True)
+    accuracy = result["validation"]["forcing_accuracy"]
+    assert accuracy[2] is None and all(isinstance(a, float) for a in accuracy[:2])
+
+
+def test_an_overwrite_that_fails_keeps_the_earlier_plots_and_one_that_succeeds_leaves_none_stale(
+        dataset, weights, tmp_path, monkeypatch):
+    from perception import scoring
+
+    plots = tmp_path / "plots"
+    score(dataset, weights, n_validation=2, plots_dir=plots)
+    before = {p.name: p.read_bytes() for p in plots.iterdir()}
+    assert "forcing_fit_training.png" in before
+
+    def broken(predictor, motion, frame_stride):
+        raise ValueError(f"{motion.name}: a frame that does not decode")
+
+    with monkeypatch.context() as m:
+        m.setattr(scoring, "predict_motion", broken)
+        with pytest.raises(ValueError, match="does not decode"):
+            score(dataset, weights, n_validation=2, plots_dir=plots, overwrite=True)
+    assert {p.name: p.read_bytes() for p in plots.iterdir()} == before
+    score(dataset, weights, validation_only=True, plots_dir=plots, overwrite=True)   # no training set: no such plot
+    assert sorted(p.name for p in plots.iterdir()) == sorted(set(before) - {"forcing_fit_training.png"})

@@ -121,7 +121,8 @@ def _train_convrnn(args) -> int:
         print_json(report, default=str)
     else:
         times = ", ".join(f"{k} {v['seconds']:.0f} s" for k, v in report["stages"].items())
-        accuracy = ", ".join(f"{a:.1f}" for a in report["forcing_accuracy"]["validation"] or [])
+        accuracy = ", ".join("n/a" if a is None else f"{a:.1f}"   # n/a: a term that is zero throughout
+                             for a in report["forcing_accuracy"]["validation"] or [])
         print(f"convrnn trained ({times}); validation: {json.dumps(report['metrics'])}; forcing accuracy "
               f"{accuracy} %; weights {report['paths']['weights']}")
     return 0

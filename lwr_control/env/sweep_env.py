@@ -33,7 +33,7 @@ from ..config import SweepConfig
 from ..episode import Episode, Hook, Stack, SweepTask
 from ..episode.stack import PUSH_STYLES
 from ..episode.task import REGIONS
-from ..tools.evaluation import draw_episodes
+from ..tools.evaluation import check_disturb_rate, episode_spec, episode_starts
 from ..world.camera import network_crop
 from ..world.scenery import SceneOptions
 from ..world.trash import trash_spec
@@ -80,7 +80,9 @@ class SweepEnv(gym.Env):
         self.observation_space = observation_space(self.image_size)
         self.metadata = {**self.metadata, "render_fps": config.camera_fps}
         self._policy, self._frames = HeldForcing(), _LatestFrame(self.image_size, render_mode == "rgb_array")
+        check_disturb_rate(disturb_rate)
         self._run_seed, self._next, self.episode = None, 0, None
+        self._starts, self._walked = None, 0   # the run's start stream (episode_starts), episodes taken from it
 
     def reset(self, *, seed: int | None = None, options: dict | None = None):
         super().reset(seed=seed)
@@ -89,15 +91,14 @@ class SweepEnv(gym.Env):
         if options:
             raise ValueError(f"reset: unknown option(s) {sorted(options)}; known: episode")
         if seed is not None:
-            self._run_seed, self._next = int(seed), 0
+            self._run_seed, self._next, self._starts = int(seed), 0, None
         elif self._run_seed is None:
             self._run_seed = int(self.np_random.integers(2**31))
-        index = self._next if index is None else int(index)
-        if index < 0:
-            raise ValueError(f"reset: option 'episode' must be >= 0, got {index}")
-        self._next = index + 1
-        self._drawn = spec = draw_episodes(index + 1, self._run_seed, self.objects, self.region, self.layout,
-                                          self.disturb_rate, self.scene)[index]
+        index = self._next if index is None else index
+        if isinstance(index, bool) or not isinstance(index, (int, np.integer)) or index < 0:
+            raise ValueError(f"reset: option 'episode' must be an integer >= 0, got {index!r}")
+        self._next = int(index) + 1
+        self._drawn = spec = self._spec(int(index))
         world = self.stack.world(spec.object_name, spec.scenery)
         hooks = [PUSH_STYLES[self.push_style](spec.disturbances, self.config.control_dt), self._frames]
         self.episode = Episode(world, self.stack.ik, self.stack.gate(), self._policy, self.config, self.stack.q_home,
@@ -107,6 +108,17 @@ class SweepEnv(gym.Env):
         self._distance = self.layout.dustpan_distance(world.trash_position())
         self._over = False
         return self._observation(), self._info()
+
+    def _spec(self, index: int):
+        """Episode `index` of the run, as draw_episodes gives it; the start stream is walked on from the
+        last episode taken (from its beginning only to go back), so a reset costs the same at any index."""
+        if self._starts is None or index < self._walked:
+            self._starts, self._walked = episode_starts(self._run_seed, self.objects, self.region), 0
+        for _ in range(index - self._walked):
+            next(self._starts)
+        ab, name = next(self._starts)
+        self._walked = index + 1
+        return episode_spec(index, ab, name, self._run_seed, self.layout, self.disturb_rate, self.scene)
 
     def step(self, action):
         if self.episode is None or self._over:

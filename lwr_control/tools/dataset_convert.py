@@ -30,7 +30,7 @@ def convert_dataset(src: str | Path, out: str | Path, format: str, crf: int = 0,
     coding_options(crf)
     src, out = Path(src), Path(out)
     motions = read_dataset(src)
-    check_new_folder(out)
+    check_new_folder(out, src)
 
     def write(tmp: Path) -> dict:
         frames = 0

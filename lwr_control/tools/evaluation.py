@@ -78,18 +78,30 @@ def draw_episodes(n: int, seed: int, objects: list[str], region: str, layout: La
                   disturb_rate: float = 0.0, scene: SceneOptions = SceneOptions()) -> list[EpisodeSpec]:
     """Starts and objects from `seed`; pushes and scenes (`scene`, see SceneOptions.scene_seed)
     from their own streams per episode, so the starts depend on neither."""
-    if not (math.isfinite(disturb_rate) and disturb_rate >= 0):
+    check_disturb_rate(disturb_rate)
+    starts = episode_starts(seed, objects, region)
+    return [episode_spec(i, *next(starts), seed, layout, disturb_rate, scene) for i in range(n)]
+
+
+def check_disturb_rate(disturb_rate: float) -> None:
+    if not (isinstance(disturb_rate, (int, float)) and math.isfinite(disturb_rate) and disturb_rate >= 0):
         raise ValueError(f"--disturb-rate must be a finite number >= 0 (pushes per second), got {disturb_rate}")
+
+
+def episode_starts(seed: int, objects: list[str], region: str):
+    """The relative start and the object of episodes 0, 1, 2, ... of a run of `seed`, in turn: the
+    one stream of draw_episodes, cheap to walk (a scene is drawn only by episode_spec)."""
     rng = np.random.default_rng(seed)
-    specs = []
-    for i in range(n):
+    while True:
         ab = sample_relative(rng, region)
-        xy = layout.region_point(*ab)
-        name = objects[int(rng.integers(len(objects)))]
-        pushes = episode_pushes(seed, i, disturb_rate, ab, layout)
-        specs.append(EpisodeSpec(i, name, tuple(map(float, ab)), tuple(map(float, xy)), pushes,
-                                 scene.scenery(layout, seed, i)))
-    return specs
+        yield ab, objects[int(rng.integers(len(objects)))]
+
+
+def episode_spec(i: int, ab, name: str, seed: int, layout: Layout, disturb_rate: float,
+                 scene: SceneOptions) -> EpisodeSpec:
+    """Episode `i` of a run of `seed`, from its start and object (episode_starts)."""
+    return EpisodeSpec(i, name, tuple(map(float, ab)), tuple(map(float, layout.region_point(*ab))),
+                       episode_pushes(seed, i, disturb_rate, ab, layout), scene.scenery(layout, seed, i))
 
 
 def _run_one(stack: Stack, job) -> dict:

@@ -27,7 +27,7 @@ import numpy as np
 from perception.coords import CROP_LEFT, CROP_SIZE
 from perception.gallery import GALLERY_JSON, cut_rgba, write_crop, write_manifest
 from perception.imaging import Effects
-from perception.outputs import prepare_folder
+from perception.outputs import remove_stale, replaced_at_end
 
 from ..world.scenery import draw_scenery
 from ..world.sim import SweepWorld
@@ -76,8 +76,9 @@ def make_gallery(out, objects: Sequence[str] = tuple(OBJECTS), per_object: int =
 
     An object's draws come from the stream (seed, its index in trash.OBJECTS), so a gallery of fewer
     objects has the same crops of those it keeps. An earlier gallery in `out` is refused unless
-    `overwrite`; everything is written under DIR/.gallery.partial (one left by an interrupted run is
-    removed) and moved into place at the end. Returns gallery.json's content.
+    `overwrite`, and kept until the new one is complete: everything is written under
+    DIR/.gallery.partial (one left by an interrupted run is removed) and moved into place at the end.
+    Returns gallery.json's content.
     """
     objects = list(objects)
     for name in objects:
@@ -87,7 +88,7 @@ def make_gallery(out, objects: Sequence[str] = tuple(OBJECTS), per_object: int =
     if not objects or len(set(objects)) != len(objects) or per_object < 1:
         raise ValueError(f"gallery: give distinct objects and a positive count, got {objects} x {per_object}")
     out = Path(out)
-    prepare_folder(out, [GALLERY_JSON, *OBJECTS], overwrite, "gallery")
+    earlier = replaced_at_end(out, [GALLERY_JSON, *OBJECTS], overwrite, "gallery")
     tmp = out / PARTIAL
     if tmp.exists():
         shutil.rmtree(tmp)
@@ -105,9 +106,14 @@ def make_gallery(out, objects: Sequence[str] = tuple(OBJECTS), per_object: int =
     settings = {"objects": {name: per_object for name in objects}, "seed": seed, "lights": lights,
                 "made_by": "lwr gallery make"}
     write_manifest(tmp, settings, centres)
-    for name in objects + [GALLERY_JSON]:
+    (out / GALLERY_JSON).unlink(missing_ok=True)   # first: a gallery half moved is no gallery to a reader
+    for name in objects:
+        if (out / name).is_dir():
+            shutil.rmtree(out / name)
         os.replace(tmp / name, out / name)
+    os.replace(tmp / GALLERY_JSON, out / GALLERY_JSON)
     shutil.rmtree(tmp)
+    remove_stale([p for p in earlier if p.exists()], [out / name for name in objects + [GALLERY_JSON]])
     return {**settings, "view_pixels": CROP_SIZE, "out": str(out)}
 
 

@@ -122,7 +122,7 @@ def export_lerobot(src: str | Path, out: str | Path, crf: int = fmt.DEFAULT_CRF,
     """Write the dataset at `src` to the new folder `out` in LeRobot's format; `crf`: libx264's quality
     (lower: closer frames, larger files); progress(k, n) after each motion."""
     src, out = Path(src), Path(out)
-    check_new_folder(out)
+    check_new_folder(out, src)
     motions = read_dataset(src)
     fps = _dataset_fps(motions)
     return write_new_folder(out, lambda tmp: _write(motions, src, tmp, fps, crf, progress))

@@ -15,7 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
-from perception.dataset import COLUMNS, MANIFEST, MotionWriter
+from perception.dataset import COLUMNS, MANIFEST, DatasetError, MotionWriter, read_sidecar
 from perception.motion_video import unreadable
 
 from . import lerobot_format as fmt
@@ -102,7 +102,7 @@ def import_lerobot(src: str | Path, out: str | Path, progress=None) -> dict:
     """Read the LeRobot dataset at `src` into the new folder `out`; progress(k, n) after each episode."""
     src, out = Path(src), Path(out)
     meta = fmt.read_info(src)
-    check_new_folder(out)
+    check_new_folder(out, src)
     features = meta["features"]
     sources = row_sources(features)
     if fmt.CAMERA not in features or features[fmt.CAMERA].get("dtype") != "video":
@@ -132,10 +132,14 @@ def _write(src: Path, root: Path, meta: dict, sources, progress) -> dict:
     try:
         for k, episode in enumerate(episodes):
             start, stop = np.searchsorted(index, [episode["dataset_from_index"], episode["dataset_to_index"]])
+            where = f"{src / 'meta/episodes'}: episode {episode['episode_index']}"
+            if stop <= start:
+                raise ValueError(f"{where} holds no frame (dataset_from_index {episode['dataset_from_index']}, "
+                                 f"dataset_to_index {episode['dataset_to_index']})")
             rows = _rows(data, sources, int(start), int(stop))
             videos = {key: _episode_frames(src, meta, episode, key, len(rows), readers) for key in keys}
             name = _motion_name(episode)
-            sidecar = episode.get(fmt.MOTION_JSON)
+            sidecar = _sidecar(episode.get(fmt.MOTION_JSON), where)
             writer = MotionWriter(root, name)
             try:
                 for i, row in enumerate(rows):
@@ -144,7 +148,12 @@ def _write(src: Path, root: Path, meta: dict, sources, progress) -> dict:
             except BaseException:
                 writer.abort()
                 raise
-            writer.close(None if sidecar is None else json.loads(sidecar))
+            writer.close(sidecar)
+            if sidecar is not None:   # the fields this package reads, checked as a reader would
+                try:
+                    read_sidecar(root / name / "motion.json", len(rows))
+                except DatasetError as exc:
+                    raise ValueError(f"{where}'s {fmt.MOTION_JSON}: {str(exc).split(': ', 1)[-1]}") from None
             frames += len(rows)
             if progress is not None:
                 progress(k + 1, len(episodes))
@@ -154,6 +163,19 @@ def _write(src: Path, root: Path, meta: dict, sources, progress) -> dict:
     if (src / fmt.LWR_MANIFEST).is_file():
         shutil.copyfile(src / fmt.LWR_MANIFEST, root / MANIFEST)
     return {"motions": len(episodes), "frames": frames, "fps": fps}
+
+
+def _sidecar(text, where: str) -> dict | None:
+    """An episode's motion.json as the export wrote it (a JSON object), or None."""
+    if text is None:
+        return None
+    try:
+        sidecar = json.loads(text)
+    except (TypeError, json.JSONDecodeError) as exc:
+        raise ValueError(f"{where}'s {fmt.MOTION_JSON} is not valid JSON ({exc})") from None
+    if not isinstance(sidecar, dict):
+        raise ValueError(f"{where}'s {fmt.MOTION_JSON} is not a JSON object")
+    return sidecar
 
 
 def _motion_name(episode: dict) -> str:

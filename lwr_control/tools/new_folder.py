@@ -7,11 +7,18 @@ from collections.abc import Callable
 from pathlib import Path
 
 
-def check_new_folder(out: Path) -> None:
+def check_new_folder(out: Path, source: Path | None = None) -> None:
+    """`out` can become a new folder: it does not exist, its parent does, and it lies neither inside the
+    folder `source` it is made from nor around it (a copy into its own source would read itself)."""
     if out.exists() or out.is_symlink():
         raise ValueError(f"{out} exists; give a new folder")
     if not out.parent.is_dir():
         raise ValueError(f"{out}: its folder {out.parent} does not exist")
+    if source is not None:
+        a, b = Path(source).resolve(), out.resolve()
+        if a in b.parents or b in a.parents:
+            raise ValueError(f"{out}: lies {'inside' if a in b.parents else 'around'} {source}, the folder it is "
+                             "made from; give a folder beside it")
 
 
 def write_new_folder(out: Path, write: Callable[[Path], dict]) -> dict:

@@ -138,11 +138,17 @@ def replay(stack: Stack, path: str | Path, object_name: str = "marker", progress
     t = t_rec[0] + np.arange(int(round((t_rec[-1] - t_rec[0]) / dt)) + 1) * dt
     if len(t) < 2:
         raise ValueError(f"{path}: the recording spans {t_rec[-1] - t_rec[0]:g} s, less than one control tick")
+    if len(t) * dt > MAX_EPISODE_S:   # a tick per sample of t: one more than the span's
+        raise ValueError(f"{path}: the recording spans {t_rec[-1] - t_rec[0]:g} s; a replay lasts at most "
+                         f"{MAX_EPISODE_S - dt:.3f} s")
+    try:
+        gate = stack.gate_at(q_rec[0])
+    except ValueError as exc:   # its first sample outside the joint limits, less the gate's margin
+        raise ValueError(f"{path}: its first joint angles: {exc}") from None
     q_ref, v_ref = _cubic(t_rec, q_rec, t)
     task = ReplayTask(q_ref, v_ref, trash_start, stack.ik.position)
     config = replace(stack.config, duration=len(t) * dt)
-    episode = Episode(stack.world(object_name), stack.ik, stack.gate_at(q_rec[0]), ZeroForcing(), config, q_rec[0],
-                      task)
+    episode = Episode(stack.world(object_name), stack.ik, gate, ZeroForcing(), config, q_rec[0], task)
     summary = episode.run(progress)
     return {
         "recording": str(path), "samples": len(t_rec), "recording_rate_hz": rate, "duration_s": float(t[-1] - t[0]),

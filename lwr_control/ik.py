@@ -28,6 +28,9 @@ from .robot import load_pinocchio
 REST_TOL = 1e-10  # rad: a step no larger than this is at rest
 
 
+MAX_ITERATIONS = 100_000   # a full solve converges in tens; more only makes a failing one hang
+
+
 @dataclass(frozen=True)
 class IKConfig:
     """Tuning of the solver; every value is checked in __post_init__."""
@@ -49,8 +52,11 @@ class IKConfig:
                 raise ValueError(f"IKConfig.{name} must be a positive number, got {value!r}")
         if not (np.isfinite(self.posture_gain) and 0 <= self.posture_gain <= 1):
             raise ValueError(f"IKConfig.posture_gain must lie in [0, 1], got {self.posture_gain!r}")
-        if int(self.max_iterations) != self.max_iterations or self.max_iterations < 1:
-            raise ValueError(f"IKConfig.max_iterations must be a positive integer, got {self.max_iterations!r}")
+        if int(self.max_iterations) != self.max_iterations or not 1 <= self.max_iterations <= MAX_ITERATIONS:
+            raise ValueError(f"IKConfig.max_iterations must be an integer in [1, {MAX_ITERATIONS}], "
+                             f"got {self.max_iterations!r}")
+        if self.max_step > np.pi:   # a trust region wider than half a turn is none
+            raise ValueError(f"IKConfig.max_step must be at most pi rad, got {self.max_step!r}")
 
 
 @dataclass(frozen=True)

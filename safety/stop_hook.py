@@ -222,7 +222,9 @@ class StopServer:
     def _answer(self, line: bytes) -> bytes:
         if not line.startswith(b"STOP"):
             return b"ERR\n"
-        reason = line[4:].strip().decode("utf-8", "replace") or "stop hook"
+        # control characters would forge lines of the log the reason goes to
+        reason = "".join(c if c.isprintable() else "?" for c in line[4:].strip().decode("utf-8", "replace"))
+        reason = reason or "stop hook"
         try:
             self.on_stop(reason)
         except Exception:

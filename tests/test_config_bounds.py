@@ -96,7 +96,9 @@ def test_one_configuration_composes_the_gate_ik_filter_and_scene_tables(tmp_path
     ("[filter]\nmin_confidence = 0.0\n", "'filter.min_confidence' = 0.0 is outside its hard bound"),
     ("[episode]\nphysics_dt = 0.003\n", "must be a whole multiple of 'physics_dt'"),
     ("[scene]\nhome = [5.0, 5.0, 0.0]\n", "must lie on the table"),
-    ("[ik]\nmax_iterations = 0\n", "max_iterations must be a positive integer"),
+    ("[ik]\nmax_iterations = 0\n", r"max_iterations must be an integer in \[1, 100000\]"),
+    ("[ik]\nmax_iterations = 100000000000000000000000\n", r"max_iterations must be an integer in \[1, 100000\]"),
+    ("[ik]\nmax_step = 1e300\n", "max_step must be at most pi rad"),
 ])
 def test_a_part_that_would_switch_a_protection_off_or_break_the_rates_is_refused(tmp_path, text, message):
     path = tmp_path / "bad.toml"

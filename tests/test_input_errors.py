@@ -305,6 +305,17 @@ def test_a_log_with_a_bad_time_column_is_named_by_its_line(tmp_path, times, mess
         load_joint_path(path)
 
 
+def test_the_log_of_a_crashed_run_replays_without_the_row_it_was_cut_in(tmp_path):
+    rows = "".join(f"{t},0,0,0,0,0,0,0,0.6,0\r\n" for t in (0.0, 0.002, 0.004))
+    path = tmp_path / "log.csv.partial"
+    path.write_text(LOG_HEADER + "\r\n" + rows + "0.006,0,0,0.1", newline="")
+    times, q, trash, rate = load_joint_path(path)
+    assert list(times) == [0.0, 0.002, 0.004] and trash.tolist() == [0.6, 0.0]
+    (tmp_path / "log.csv").write_text(LOG_HEADER + "\n" + rows + "0.006,0,0,0.1")
+    with pytest.raises(ValueError, match="line 5: malformed row"):   # a finished log is not cut
+        load_joint_path(tmp_path / "log.csv")
+
+
 def test_replay_of_a_motion_with_a_zero_frame_rate_is_one_line(tmp_path, capsys):
     motion = write_motion(tmp_path / "m", '{"camera_fps": 0}')
     assert "field 'camera_fps'" in error_line(capsys, "replay", str(motion))

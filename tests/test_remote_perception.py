@@ -85,6 +85,8 @@ def test_endpoints_stay_on_this_machine():
     for bad in ("tcp://10.0.0.1:5557", "tcp://*:5557", "tcp://example:5557", "tcp://127.0.0.1", "udp://127.0.0.1:1"):
         with pytest.raises(ValueError, match="perception endpoint"):
             check_endpoint(bad)
+    with pytest.raises(ValueError, match="an abstract socket is open to every user"):
+        check_endpoint("ipc://@lwr-perception")
 
 
 def test_a_remote_episode_is_the_local_one(stack, server):

@@ -308,7 +308,9 @@ def test_a_reason_that_is_not_valid_text_still_stops(sock_path):
     with StopServer(on_stop=received.append, path=sock_path):
         assert press_stop("bad\udcffreason", path=sock_path) is True   # a shell's stray byte, as argv gives it
         assert press_stop("é" * 600, path=sock_path) is True           # cut inside a character
+        assert press_stop("a\x1b[2Jb\x00c", path=sock_path) is True      # a terminal's escape, a NUL
     assert received[0] == "bad?reason" and set(received[1]) == {"é"}, received
+    assert received[2] == "a?[2Jb?c"   # no control character reaches the log
 
 
 def test_a_shell_with_another_runtime_dir_reaches_the_controller(tmp_path, monkeypatch):

@@ -111,9 +111,12 @@ def check_endpoint(endpoint: str) -> str:
     """The endpoint, if it stays on this machine: ipc://PATH or tcp://127.x.x.x:PORT (localhost allowed)."""
     if not isinstance(endpoint, str):
         raise ValueError(f"perception endpoint must be a string, got {endpoint!r}")
+    example = f"e.g. {DEFAULT_ENDPOINT} or ipc:///tmp/lwr-perception"
+    if endpoint.startswith("ipc://@"):   # Linux's abstract sockets have no file, so no permissions
+        raise ValueError(f"perception endpoint {endpoint!r}: an abstract socket is open to every user of this "
+                         f"machine; give a path ({example})")
     if endpoint.startswith("ipc://") and len(endpoint) > len("ipc://"):
         return endpoint
-    example = f"e.g. {DEFAULT_ENDPOINT} or ipc:///tmp/lwr-perception"
     if not endpoint.startswith("tcp://"):
         raise ValueError(f"perception endpoint {endpoint!r}: use tcp:// on the loopback or ipc:// ({example})")
     parts = urlsplit(endpoint)

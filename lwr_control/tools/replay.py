@@ -2,13 +2,15 @@
 
 Accepts a recorded motion folder (data.txt at the camera rate, as in the thesis' layout) or the
 log.csv of a run (every control tick; its commanded joint angles, which the gate made feasible,
-rather than the measured ones, which carry the physics' jitter). The recorded joint angles are interpolated to the control
+rather than the measured ones, which carry the physics' jitter), or the log.csv.partial a crashed run
+left, less the row it was cut in. The recorded joint angles are interpolated to the control
 rate (cubic, so the target has a velocity to hand to the gate), the trash is placed where the
 recording had it at the start, and the report gives how closely the simulated arm followed.
 """
 from __future__ import annotations
 
 import csv
+import io
 import math
 from dataclasses import replace
 from pathlib import Path
@@ -40,10 +42,16 @@ def load_joint_path(path: str | Path) -> tuple[np.ndarray, np.ndarray, np.ndarra
         raise ValueError(f"{path}: neither a recorded motion folder nor a log file")
     try:
         with open(path, newline="") as f:
-            rows = _log_rows(path, csv.DictReader(f))
+            text = f.read()
     except OSError as exc:
         raise ValueError(f"{path}: cannot be read ({exc.strerror or exc})") from None
-    except (UnicodeDecodeError, csv.Error):
+    except UnicodeDecodeError:
+        raise ValueError(f"{path}: not a text log file") from None
+    if path.name.endswith(".partial") and not text.endswith("\n"):
+        text = text[:text.rfind("\n") + 1]   # a crashed run's log ends inside the row it was writing
+    try:
+        rows = _log_rows(path, csv.DictReader(io.StringIO(text, newline="")))
+    except csv.Error:
         raise ValueError(f"{path}: not a text log file") from None
     if len(rows) < 2:
         raise ValueError(f"{path}: fewer than two rows")

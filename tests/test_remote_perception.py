@@ -17,9 +17,10 @@ from lwr_control.config import SweepConfig
 from lwr_control.episode import DEFAULT_WEIGHTS, Stack
 from lwr_control.episode import activation, run_episode
 from lwr_control.policies import Observation, Percept
-from lwr_control.policies.remote import (PerceptionServer, RemoteForcing, RemotePerceptionError, check_endpoint,
-                                          encode_frame, hosted_settings, proof, read_secret, secret_path,
-                                          session_key, tag, write_secret)
+from lwr_control.policies.frame_wire import encode_frame
+from lwr_control.policies.remote import PerceptionServer, RemoteForcing, hosted_settings
+from lwr_control.policies.remote_session import (RemotePerceptionError, check_endpoint, proof, read_secret,
+                                                 secret_path, session_key, tag, write_secret)
 from lwr_control.policies.cnn import CNNForcing
 from lwr_control.world.camera import network_crop
 
@@ -468,7 +469,12 @@ def test_a_process_that_takes_the_dead_servers_place_moves_nothing(tmp_path):
     server._socket.close()   # killed: its secret file stays behind
     rogue = zmq.Context.instance().socket(zmq.ROUTER)
     rogue.setsockopt(zmq.LINGER, 0)
-    rogue.bind(endpoint)
+    for _ in range(100):   # the closed socket lets go of the port in ZeroMQ's own thread, soon after
+        try:
+            rogue.bind(endpoint)
+            break
+        except zmq.ZMQError:
+            time.sleep(0.02)
 
     def answer():
         for _ in range(2):

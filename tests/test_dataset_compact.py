@@ -11,6 +11,7 @@ from lwr_control.config import SweepConfig
 from lwr_control.tools.dataset_convert import convert_dataset
 from lwr_control.tools.datasets import generate
 from perception.dataset import DatasetError, MotionWriter, read_dataset, read_motion
+from perception.training.data import data_identity
 from test_input_errors import error_line
 
 N_MOTIONS, N_FRAMES = 3, 5
@@ -91,6 +92,21 @@ def test_a_lossy_crf_stays_near_the_frames(png_set, tmp_path):
     png, lossy = read_dataset(png_set)[0], read_dataset(tmp_path / "lossy")[0]
     error = np.abs(png.image(2).astype(int) - lossy.image(2).astype(int))
     assert lossy.video["crf"] == 12 and 0 < error.mean() < 8
+
+
+def test_a_lossy_copy_is_other_training_data_and_a_lossy_resume_is_refused(png_set, compact_set, tmp_path, capsys):
+    convert_dataset(png_set, tmp_path / "lossy", "compact", crf=12)
+    identity = {name: data_identity(read_dataset(path)) for name, path in
+                (("png", png_set), ("compact", compact_set), ("lossy", tmp_path / "lossy"))}
+    assert identity["png"] == identity["compact"] != identity["lossy"]   # a training resumes on its own frames
+    (tmp_path / "short.toml").write_text("[episode]\nduration = 0.2\n")
+    argv = ["dataset", "generate", "--motions", "1", "--seed", "3", "--workers", "1", "--out", str(tmp_path / "ds"),
+            "--format", "compact", "--config", str(tmp_path / "short.toml")]
+    assert cli.main(argv) == 0
+    capsys.readouterr()
+    assert cli.main([*argv, "--crf", "20"]) == 2   # lossy motions into a lossless dataset
+    err = capsys.readouterr().err.strip()
+    assert err.count("\n") == 0 and "crf" in err
 
 
 def test_generate_writes_the_compact_format(tmp_path):

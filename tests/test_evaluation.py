@@ -1,9 +1,10 @@
 """`lwr eval` and `lwr replay` as functions: seeded episodes, the JSON shape, tracking of a replay."""
+import numpy as np
 import pytest
 
 from lwr_control.config import SweepConfig
 from lwr_control.episode import Stack
-from lwr_control.tools.evaluation import draw_episodes, evaluate
+from lwr_control.tools.evaluation import draw_episodes, draw_pushes, evaluate
 from lwr_control.tools.replay import replay
 from lwr_control.world import Layout
 
@@ -39,6 +40,20 @@ def test_pushes_are_drawn_from_the_seed_without_changing_the_starts():
         assert 0.5 <= d.t <= 3.0 and 0.03 <= (d.dx ** 2 + d.dy ** 2) ** 0.5 <= 0.06
     with pytest.raises(ValueError, match="--disturb-rate"):
         draw_episodes(1, 0, ["marker"], "inside", Layout(), disturb_rate=-1.0)
+
+
+def test_a_start_beyond_the_pushes_bounds_is_pushed_and_a_region_too_small_for_a_push_is_named():
+    # seed 588's first outside start lies near a corner of the ring, where no push reaches the
+    # bounds; the drawing used to loop for ever on it
+    rel = np.array(draw_episodes(1, 588, ["marker"], "outside", Layout())[0].trash_rel)
+    assert np.all(rel > 1.25)
+    pushes = draw_pushes(np.random.default_rng(0), 5.0, rel, Layout())
+    size = np.subtract(Layout().region_max, Layout().region_min)
+    ends = rel + np.cumsum([np.array([d.dx, d.dy]) / size for d in pushes], axis=0)
+    assert len(pushes) > 5 and np.all(ends >= -0.25) and np.all(ends <= rel)   # never carried farther off
+    tiny = Layout(region_min=(0.5, 0.0), region_max=(0.501, 0.001))
+    with pytest.raises(ValueError, match="--disturb-rate: a start region of 0.001 x 0.001 m is too small"):
+        draw_episodes(20, 0, ["marker"], "inside", tiny, disturb_rate=2.0)
 
 
 def test_a_pushed_episode_reports_its_pushes_and_the_teacher_follows():

@@ -50,6 +50,7 @@ def test_a_killed_sort_worker_costs_one_retried_episode_and_one_that_always_dies
         "wall_time_s": died["episodes"][0]["wall_time_s"]}
     lost = died["episodes"][1]
     assert lost["stop_reason"] == "worker_died" and not lost["success"]
+    assert died["safety"]["stops"] == int(died["episodes"][0]["stop_reason"] is not None)   # a crash is no stop
     assert [o["outcome"] for o in lost["objects"]] == [None, None]
     assert died["object_sorted_rate"] == sum(o["outcome"] == "sorted" for o in died["episodes"][0]["objects"]) / 4
 

@@ -144,6 +144,10 @@ def test_eval_runs_the_settings_of_config_and_a_resume_under_the_shipped_ones_is
     assert cli.main([*argv, "--resume"]) == 2
     err = capsys.readouterr().err.strip()
     assert err.count("\n") == 0 and "episode.duration 2.0, not 10.0" in err
+    # a camera policy sees its frames a period later when they are pipelined: other records
+    (tmp_path / "unpiped.toml").write_text("[episode]\nduration = 2.0\npipelined_frames = false\n")
+    assert cli.main([*argv, "--config", str(tmp_path / "unpiped.toml"), "--resume"]) == 2
+    assert "episode.pipelined_frames true, not false" in capsys.readouterr().err
 
 
 def test_generate_records_the_settings_of_config_and_a_resume_under_the_shipped_ones_is_refused(tmp_path, capsys):
@@ -168,6 +172,7 @@ def test_a_killed_worker_costs_one_retried_episode_and_twice_a_worker_died_recor
     always = evaluate("straight", 3, seed=4, objects=["marker"], config=QUICK, workers=2, out=tmp_path / "always")
     lost = always["episodes"][1]
     assert lost["worker_died"] and lost["stop_reason"] == "worker_died" and not lost["success"]
+    assert always["workers_died"] == 1 and always["safety"]["stops"] == 0   # a crash is no safety stop
     assert _timeless([always["episodes"][i] for i in (0, 2)]) == _timeless([reference[i] for i in (0, 2)])
     assert read_records(tmp_path / "always" / "episodes.jsonl")[1]["worker_died"]
 

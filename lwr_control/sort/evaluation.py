@@ -141,7 +141,7 @@ def summarise(results: list[dict], wall: float, ran: int) -> dict:
                               "mean": float(np.mean(sorted_times)) if sorted_times else None},
         "episodes": results,
         "safety": {"violations": int(sum(r["violations"] for r in results)),
-                   "stops": int(sum(r["stop_reason"] is not None for r in results)),
+                   "stops": int(sum(r["stop_reason"] not in (None, "worker_died") for r in results)),
                    "max_following_error_rad": max((r["following_error_max_rad"] for r in results
                                                    if r["following_error_max_rad"] is not None), default=None),
                    "limit_interventions": int(sum(r["limit_interventions"] for r in results))},

@@ -148,15 +148,18 @@ def motion_objects(objects: Sequence[str], motions: int, rng: np.random.Generato
 
 def dataset_settings(motions: int, objects: Sequence[str], seed: int, region: str, backgrounds: bool,
                      config: SweepConfig, teacher_path, scene: SceneOptions = SceneOptions(),
-                     disturb_rate: float = 0.0, push_style: str = "teleport") -> dict:
+                     disturb_rate: float = 0.0, push_style: str = "teleport", crf: int = 0) -> dict:
     """What defines a generated dataset (its dataset.json): the options (the scene's too, with the
-    table texture file's digest; the pushes' where there are any, so a dataset made before they
-    existed stays resumable), the teacher file's digest and the episode settings that shape the
+    table texture file's digest; the pushes' and a lossy coding's where there are any, so a dataset
+    made before they were recorded stays resumable), the teacher file's digest and the episode settings that shape the
     frames and rows; not the workers, the backend or the shard, which change no motion."""
     pushes = {"disturb_rate": disturb_rate, "push_style": push_style} if disturb_rate else {}
+    lossy = {"crf": crf} if crf else {}   # lossless motions of either format hold the same frames
+    # every motion is recorded with its frames read at once, whatever the config's pipelining
+    episode = {k: v for k, v in episode_settings(config).items() if k != "pipelined_frames"}
     return {"motions": motions, "objects": list(objects), "seed": seed, "region": region, "backgrounds": backgrounds,
-            "teacher_sha256": digest(teacher_path), "episode": episode_settings(config),
-            "scene": scene_settings(scene), **pushes}
+            "teacher_sha256": digest(teacher_path), "episode": episode, "scene": scene_settings(scene), **pushes,
+            **lossy}
 
 
 def generate(out: str | Path, motions: int, objects: str | Sequence[str], seed: int, region: str = "inside",
@@ -173,7 +176,8 @@ def generate(out: str | Path, motions: int, objects: str | Sequence[str], seed: 
     it ends (tools/jsonl_results.py); a motion whose workers died gets a worker_died line and no
     folder, so the next run records it. `format`: the motions' frames as PNG files or, "compact", as
     videos at `crf` (perception/dataset.py); not a setting of the dataset (dataset.json), since a
-    lossless compact motion holds the frames a PNG one does, and a dataset may mix the two."""
+    lossless compact motion holds the frames a PNG one does, and a dataset may mix the two; a lossy
+    `crf` is one."""
     if format not in FORMATS:
         raise ValueError(f"--format: unknown format {format!r}; known: {', '.join(FORMATS)}")
     coding_options(crf)
@@ -189,7 +193,7 @@ def generate(out: str | Path, motions: int, objects: str | Sequence[str], seed: 
     check_share(shard, motions, "motions")
     prepare_folder(out, OUTPUTS, overwrite, "dataset", MANIFEST,
                    dataset_settings(motions, objects, seed, region, backgrounds, config, teacher_path, scene,
-                                    disturb_rate, push_style))
+                                    disturb_rate, push_style, crf))
     jobs, chosen = _motion_jobs(out, motions, objects, seed, region, backgrounds, config.scene, scene,
                                 disturb_rate, push_style)
     jobs = [replace(job, format=format, crf=crf) for job in jobs if shard.holds(job.index)]

@@ -38,6 +38,7 @@ OUTPUTS = (RUN_MANIFEST, EPISODES, "summary.json", "success_map.png", ".*.partia
 PUSH_WINDOW_S = (0.5, 3.0)
 PUSH_DISTANCE_M = (0.03, 0.06)
 PUSH_BOUNDS_REL = (-0.25, 1.25)
+PUSH_TRIES = 10_000
 
 
 @dataclass(frozen=True)
@@ -57,12 +58,17 @@ def draw_pushes(rng: np.random.Generator, rate: float, trash_rel, layout: Layout
     rel, pushes = np.array(trash_rel, dtype=float), []
     size = np.array(layout.region_max) - np.array(layout.region_min)
     for t in times:
-        while True:  # rejection: a push that would carry the trash too far from the region is redrawn
+        # the bounds grown to hold the trash where it is: an outside start may lie beyond them
+        low, high = np.minimum(PUSH_BOUNDS_REL[0], rel), np.maximum(PUSH_BOUNDS_REL[1], rel)
+        for _ in range(PUSH_TRIES):  # rejection: a push that would carry the trash too far is redrawn
             angle, length = rng.uniform(0, 2 * np.pi), rng.uniform(*PUSH_DISTANCE_M)
             d = length * np.array([np.cos(angle), np.sin(angle)])
             new = rel + d / size
-            if np.all((new >= PUSH_BOUNDS_REL[0]) & (new <= PUSH_BOUNDS_REL[1])):
+            if np.all((new >= low) & (new <= high)):
                 break
+        else:   # in a region of the default size about one draw in four lands
+            raise ValueError(f"--disturb-rate: a start region of {size[0]:g} x {size[1]:g} m is too small for "
+                             f"pushes of {PUSH_DISTANCE_M[0]:g}-{PUSH_DISTANCE_M[1]:g} m")
         rel = new
         pushes.append(Disturbance(float(t), float(d[0]), float(d[1])))
     return tuple(pushes)
@@ -211,7 +217,7 @@ def summarise(results: list[dict], wall: float, ran: int) -> dict:
         "conditions": tabulate([(r.get("scenery"), r) for r in results], episode_summary),
         "episodes": results,
         "safety": {"violations": int(sum(r["violations"] for r in results)),
-                   "stops": int(sum(r["stop_reason"] is not None for r in results)),
+                   "stops": int(sum(r["stop_reason"] not in (None, "worker_died") for r in results)),
                    "following_error_stops": int(sum((r["stop_reason"] or "").startswith("following-error")
                                                     for r in results)),
                    "max_following_error_rad": max((r["following_error_max_rad"] for r in results

@@ -24,6 +24,6 @@ def scene_settings(scene: SceneOptions) -> dict:
 
 
 def episode_settings(config: SweepConfig) -> dict:
-    """The config's fields, less those that change no result of a sweep (the video, the frame
-    pipelining, the sort task's table)."""
-    return {k: v for k, v in asdict(config).items() if k not in ("video", "pipelined_frames", "sort")}
+    """The config's fields, less those that change no result of a sweep (the video, the sort task's
+    table). The frame pipelining stays: a pipelined camera policy sees each frame a period later."""
+    return {k: v for k, v in asdict(config).items() if k not in ("video", "sort")}

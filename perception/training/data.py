@@ -54,12 +54,15 @@ def validation_split(forcing_curves: Sequence[np.ndarray], n_validation: int) ->
 
 def data_identity(motions: Sequence[Motion]) -> dict:
     """What a training folder records of its data: the motion count and a digest of every motion's
-    name, data.txt rows and sidecar (the frames follow from them in a generated dataset)."""
+    name, data.txt rows, sidecar and lossy coding (the frames follow from them in a generated
+    dataset, PNG or lossless compact)."""
     digest = hashlib.sha256()
     for m in motions:
         digest.update(m.name.encode())
         digest.update(np.ascontiguousarray(m.data, dtype=np.float64).tobytes())
         digest.update(json.dumps(m.sidecar, sort_keys=True).encode())
+        if m.video and m.video.get("crf"):
+            digest.update(f"crf {m.video['crf']}".encode())
     return {"motions": len(motions), "sha256": digest.hexdigest()[:16]}
 
 

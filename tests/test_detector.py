@@ -80,6 +80,9 @@ def test_training_resumes_from_its_checkpoint_to_the_same_weights(tmp_path):
     for (name, x), (_, y) in zip(a.state_dict().items(), b.state_dict().items()):
         assert torch.allclose(x, y, atol=1e-6), name
     assert whole["validation"]["presence_accuracy"] == pytest.approx(resumed["validation"]["presence_accuracy"])
+    # other frames of the same count: not a resume of this checkpoint (it used to pass as finished)
+    with pytest.raises(ValueError, match=r"b.npz.ckpt: written with other settings"):
+        train_detector(_squares(200, seed=2), tmp_path / "b.npz", epochs=2, batch=32, seed=3, log=lambda line: None)
 
 
 def test_weights_and_data_round_trip(tmp_path):

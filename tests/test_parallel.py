@@ -8,11 +8,14 @@ import subprocess
 import sys
 import threading
 import time
+from concurrent.futures import ProcessPoolExecutor
+from concurrent.futures.process import BrokenProcessPool
 from pathlib import Path
 
 import pytest
 
 from lwr_control.config import SweepConfig
+from lwr_control.tools import parallel
 from lwr_control.tools.parallel import Interrupted, WorkerDied, map_on_stacks, stream_on_stacks
 from perception.dataset import read_dataset, read_motion
 
@@ -44,6 +47,22 @@ def test_results_come_back_in_job_order():
 def test_a_worker_that_dies_is_an_error_not_a_hang():
     with pytest.raises(WorkerDied, match="a worker process died"):
         map_on_stacks(_die_on_one, [0, 1, 2, 3], SweepConfig(video=False), workers=2)
+
+
+class _DiesWhenIdle(ProcessPoolExecutor):
+    """A pool whose worker is found dead when its second job is handed over, as one killed between jobs."""
+
+    def submit(self, *args, **kwargs):
+        self.handed = getattr(self, "handed", 0) + 1
+        if self.handed == 2:
+            raise BrokenProcessPool("a worker died while idle")
+        return super().submit(*args, **kwargs)
+
+
+def test_a_worker_that_dies_between_two_jobs_costs_no_job(monkeypatch):
+    monkeypatch.setattr(parallel, "ProcessPoolExecutor", _DiesWhenIdle)
+    results = dict(stream_on_stacks(_square, [1, 2, 3, 4], SweepConfig(video=False), workers=2))
+    assert results == {0: 1, 1: 4, 2: 9, 3: 16}   # it used to end the whole stream
 
 
 class Started:

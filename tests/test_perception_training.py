@@ -150,9 +150,13 @@ def test_train_writes_files_resumes_and_is_deterministic(data_dir, tmp_path):
     assert set(report["split"]["train"]).isdisjoint(report["split"]["validation"])
     assert isinstance(load_npz(out / "weights.npz"), torch.nn.Module)
 
-    # rerun with the same settings: nothing to do
+    # rerun with the same settings: nothing to do, but the weights of a stage cut off after its last
+    # checkpoint are written
+    fc = (out / "fc.npz").read_bytes()
+    (out / "fc.npz").unlink()
     again = train(data_dir, out, TrainConfig(**TINY), progress=False)
     assert all(again["stages"][s]["epochs_run"] == 0 for s in STAGES)
+    assert (out / "fc.npz").read_bytes() == fc
 
     # one more end-to-end epoch: only that epoch runs
     more = train(data_dir, out, TrainConfig(**{**TINY, "end_to_end_epochs": 2}), progress=False)
@@ -180,6 +184,19 @@ def test_extending_an_earlier_stage_restarts_later_ones(data_dir, tmp_path):
     # one more FC epoch, and end to end again from the new start (its old checkpoint is stale)
     assert r["stages"]["fc"]["epochs_run"] == 1 and r["stages"]["end_to_end"]["epochs_run"] == 1
     assert r["stages"]["end_to_end"]["epochs"] == 1
+
+
+def test_a_stage_left_out_passes_on_no_checkpoint_that_started_from_other_weights(data_dir, tmp_path):
+    cfg = {**TINY, "conv_epochs": 0}
+    train(data_dir, tmp_path, TrainConfig(**cfg), progress=False)
+    lines = []
+    r = train(data_dir, tmp_path, TrainConfig(**{**cfg, "fc_epochs": 2}), stages=("fc",), progress=False,
+              log=lines.append)
+    # end to end started from the one-epoch FC stage: loading it would undo the epoch just trained
+    assert r["stages"]["fc"]["epochs_run"] == 1 and "end_to_end" not in r["stages"]
+    assert any("end_to_end: its checkpoint starts from other weights" in line for line in lines)
+    fc, weights = _weights(tmp_path / "fc.npz"), _weights(tmp_path / "weights.npz")
+    assert all(np.array_equal(fc[k], weights[k]) for k in fc)
 
 
 def test_different_seed_gives_different_weights(data_dir, tmp_path):

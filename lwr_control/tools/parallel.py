@@ -296,12 +296,19 @@ def _stream_on_pools(func, jobs: list, config: SweepConfig, paths: dict, workers
             pool.shutdown()
             return
         position = waiting.pop()
-        if pool in started:  # no process starts: a Ctrl-C now must reach this process, not be ignored
-            running[pool.submit(_call, jobs[position])] = (pool, position)
+        try:
+            if pool in started:  # no process starts: a Ctrl-C now must reach this process, not be ignored
+                future = pool.submit(_call, jobs[position])
+            else:
+                with _ignoring(signal.SIGINT):   # the worker starts here, and ignores SIGINT for good
+                    future = pool.submit(_call, jobs[position])
+                started.add(pool)
+        except BrokenProcessPool:   # its worker died between two jobs: the job goes to a fresh one
+            pool.shutdown()
+            waiting.append(position)
+            submit(fresh())
             return
-        with _ignoring(signal.SIGINT):   # the worker starts here, and ignores SIGINT for good
-            running[pool.submit(_call, jobs[position])] = (pool, position)
-        started.add(pool)
+        running[future] = (pool, position)
 
     def outcome(future):
         """(position, result) of a finished future, the next job given to its pool; None where its

@@ -67,9 +67,13 @@ def save_checkpoint(ckpt_path: Path, stage: str, epoch: int, modules: dict[str, 
     atomic_write(ckpt_path, lambda p: torch.save(state, p))
 
 
-def pass_on(ckpt_path: Path, modules: dict[str, nn.Module]) -> list[dict]:
-    """Load a finished checkpoint's weights into `modules` (a stage not run this call); its history."""
+def pass_on(ckpt_path: Path, modules: dict[str, nn.Module], identity: dict, parent) -> list[dict] | None:
+    """Load a finished checkpoint's weights into `modules` (a stage not run this call); its history.
+    None, loading nothing, for a checkpoint of other settings or one that started from other weights
+    of an earlier stage than this call's (`parent`): it would undo what that stage just learnt."""
     ckpt = read_checkpoint(ckpt_path)
+    if ckpt["config"] != identity or ckpt["parent"] != parent:
+        return None
     for key, module in modules.items():
         module.load_state_dict(ckpt[key])
     return ckpt["history"]

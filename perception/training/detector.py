@@ -18,6 +18,7 @@ after every epoch (checkpoints.py), which a run of the same settings resumes.
 """
 from __future__ import annotations
 
+import hashlib
 import json
 import math
 from pathlib import Path
@@ -154,6 +155,16 @@ def training_frames(data: dict) -> int:
     return n
 
 
+def data_digest(data: dict) -> str:
+    """The first 16 hex digits of a SHA-256 over the labelled views, so a checkpoint resumes on its
+    own data only."""
+    digest = hashlib.sha256()
+    for key in ("views", "positions", "present", "episode"):
+        digest.update(np.ascontiguousarray(data[key]).tobytes())
+    digest.update(json.dumps([str(k) for k in data["kinds"]]).encode())
+    return digest.hexdigest()[:16]
+
+
 def train_detector(data: dict, out: Path, epochs: int = 15, batch: int = 64, lr: float = 3e-3, seed: int = 0,
                    progress=None, log=print) -> dict:
     """Train on `data` (read_detector_data), write the weights with the data's cover to `out` (.npz)
@@ -167,7 +178,7 @@ def train_detector(data: dict, out: Path, epochs: int = 15, batch: int = 64, lr:
     optimizer = torch.optim.Adam(model.parameters(), lr=lr)
     generator = torch.Generator()
     identity = {"epochs": epochs, "batch": batch, "lr": lr, "seed": seed, "kinds": kinds, "size": size,
-                "frames": int(len(held))}
+                "frames": int(len(held)), "data_sha256": data_digest(data)}
     ckpt = out.with_name(out.name + ".ckpt")
     history, done = resume_stage(ckpt, identity, None, {"model": model}, optimizer, generator, seed, STAGE, log)
     n_batches = math.ceil(len(train_index) / batch)

@@ -7,7 +7,8 @@ previous stage ended with. After every epoch its checkpoint (perception/training
 and history.json are written, so calling again with the same folder and settings skips finished
 stages and resumes a partial one at its next epoch; more epochs for a finished stage continue it
 and restart the later ones, whose starting weights have changed. A stage left out of `stages`
-passes on the weights of its checkpoint, if there is one.
+passes on the weights of its checkpoint, if there is one that started where this call's earlier
+stages ended.
 """
 from __future__ import annotations
 
@@ -124,10 +125,17 @@ def train_stages(model: StagedModel, config, out_dir: Path, stages: Sequence[str
         ckpt_path = checkpoint_path(out_dir, stage)
         if stage in stages:
             run = run_stage(model, stage, config, ckpt_path, parent, history, out_dir, progress, log)
-            if run["epochs_run"]:
-                atomic_write(out_dir / f"{stage}.npz", model.export)
+            weights = out_dir / f"{stage}.npz"
+            # or a run was cut off between the stage's last checkpoint and its weights
+            if run["epochs_run"] or (history[stage] and not weights.is_file()):
+                atomic_write(weights, model.export)
         elif ckpt_path.is_file():
-            history[stage] = pass_on(ckpt_path, model.modules)
+            rows = pass_on(ckpt_path, model.modules, config._identity(), parent)
+            if rows is None:   # and so are the later stages' checkpoints, which started from this one
+                log(f"{model.tag}{stage}: its checkpoint starts from other weights than this run's earlier stages; "
+                    f"not passed on (train it again with its stage in --stages)")
+                continue
+            history[stage] = rows
             run = {"epochs_run": 0, "seconds_this_run": 0.0}
         else:
             continue

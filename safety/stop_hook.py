@@ -292,12 +292,14 @@ def press_stop(reason: str = "stop button", path: str | os.PathLike | None = Non
         return _press(message, Path(path), timeout)
     pressed, unsafe = False, None
     for where in stop_paths():
-        if where != default_stop_path() and not where.exists():
-            continue
         try:
+            if where != default_stop_path() and not where.exists():
+                continue
             pressed = _press(message, where, timeout) or pressed
         except StopHookUnsafe as error:   # nothing sent there; the other places are still tried
             unsafe = unsafe or error
+        except OSError as error:   # a folder this user may not search, as another user's runtime directory
+            logger.info("stop hook: cannot look at %s (%s)", where, error.strerror or error)
     if unsafe is not None and not pressed:
         raise unsafe
     if unsafe is not None:

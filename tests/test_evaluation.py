@@ -3,10 +3,11 @@ import numpy as np
 import pytest
 
 from lwr_control.config import SweepConfig
-from lwr_control.episode import Stack
-from lwr_control.tools.evaluation import draw_episodes, draw_pushes, evaluate
+from lwr_control.episode import DEFAULT_TEACHER, Stack
+from lwr_control.tools.evaluation import draw_episodes, draw_pushes, eval_settings, evaluate
 from lwr_control.tools.replay import replay
 from lwr_control.world import Layout
+from lwr_control.world.scenery import SceneOptions
 
 
 def test_the_seed_alone_fixes_the_episodes():
@@ -51,6 +52,12 @@ def test_a_start_beyond_the_pushes_bounds_is_pushed_and_a_region_too_small_for_a
     size = np.subtract(Layout().region_max, Layout().region_min)
     ends = rel + np.cumsum([np.array([d.dx, d.dy]) / size for d in pushes], axis=0)
     assert len(pushes) > 5 and np.all(ends >= -0.25) and np.all(ends <= rel)   # never carried farther off
+    # a folder of the pushes drawn before the bounds grew is not resumed with these
+    def settings(region, rate):
+        return eval_settings("straight", 1, 0, ["marker"], region, SweepConfig(video=False), DEFAULT_TEACHER, None,
+                             rate, SceneOptions(), "teleport")
+    assert settings("outside", 0.5)["push_bounds"] == "grown to hold the start"
+    assert "push_bounds" not in settings("inside", 0.5) and "push_bounds" not in settings("outside", 0.0)
     tiny = Layout(region_min=(0.5, 0.0), region_max=(0.501, 0.001))
     with pytest.raises(ValueError, match="--disturb-rate: a start region of 0.001 x 0.001 m is too small"):
         draw_episodes(20, 0, ["marker"], "inside", tiny, disturb_rate=2.0)

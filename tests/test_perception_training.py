@@ -189,6 +189,12 @@ def test_extending_an_earlier_stage_restarts_later_ones(data_dir, tmp_path):
 def test_a_stage_left_out_passes_on_no_checkpoint_that_started_from_other_weights(data_dir, tmp_path):
     cfg = {**TINY, "conv_epochs": 0}
     train(data_dir, tmp_path, TrainConfig(**cfg), progress=False)
+    end_to_end = _weights(tmp_path / "end_to_end.npz")
+    # the same settings: end to end, which started after a conv stage of no epochs, is passed on
+    same = train(data_dir, tmp_path, TrainConfig(**cfg), stages=("fc",), progress=False)
+    assert same["stages"]["end_to_end"]["epochs_run"] == 0
+    weights = _weights(tmp_path / "weights.npz")
+    assert all(np.array_equal(end_to_end[k], weights[k]) for k in end_to_end)
     lines = []
     r = train(data_dir, tmp_path, TrainConfig(**{**cfg, "fc_epochs": 2}), stages=("fc",), progress=False,
               log=lines.append)

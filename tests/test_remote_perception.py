@@ -493,9 +493,25 @@ def test_a_process_that_takes_the_dead_servers_place_moves_nothing(tmp_path):
     with pytest.raises(RemotePerceptionError, match="without this session's tag"):
         client.perceive(np.zeros((4, 4, 3), np.uint8))
     answering.join()
+    # an error reply needs no tag (it only stops the arm), but its text cannot forge lines of the log
+    forged = threading.Thread(target=_answer_once, daemon=True,
+                              args=(rogue, [b"error", b"x\nsafety gate: reset\x1b[2J" + b"y" * 5000]))
+    forged.start()
+    with pytest.raises(RemotePerceptionError) as info:
+        client.forcing(Observation(0.004, 0.98, None, np.zeros(2)))
+    forged.join()
+    text = str(info.value)
+    assert "x?safety gate: reset?[2Jyyy" in text and "\n" not in text and "\x1b" not in text and len(text) < 500
     rogue.close()
     client._drop()
     server.close()
+
+
+def _answer_once(router, reply: list[bytes]) -> None:
+    """Answer the next request on a ROUTER socket with `reply`."""
+    if router.poll(5000):
+        message = router.recv_multipart()
+        router.send_multipart(message[:message.index(b"", 1) + 1] + reply)
 
 
 def test_a_replayed_or_untagged_request_of_the_owner_is_refused(tmp_path):
@@ -503,7 +519,10 @@ def test_a_replayed_or_untagged_request_of_the_owner_is_refused(tmp_path):
     nonce = b"2" * 32
     owner = b"owner-id"
     secret = read_secret(server.endpoint)
-    assert server.handle(owner, [b"hello", b"cnn", nonce, proof(secret, b"controller", nonce)])[0] == b"ok"
+    ok, body, server_proof = server.handle(owner, [b"hello", b"cnn", nonce, proof(secret, b"controller", nonce)])
+    # the server's proof covers what its hello reply states: a relay that changed the crop is found out
+    assert ok == b"ok" and server_proof == proof(secret, b"server", nonce + b":" + body)
+    assert server_proof != proof(secret, b"server", nonce + b":" + body.replace(b'"crop"', b'"crop" '))
     key = session_key(secret, nonce)
     clock = [b"forcing", struct.pack("<2d", 0.0, 1.0)]
 

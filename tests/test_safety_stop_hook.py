@@ -9,6 +9,7 @@ import subprocess
 import sys
 import threading
 import time
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -329,3 +330,23 @@ def test_a_shell_with_another_runtime_dir_reaches_the_controller(tmp_path, monke
         assert stop_hook.default_stop_path() != server.path and server.path in stop_hook.stop_paths()
         assert press_stop("from another shell") is True
     assert received == ["from another shell"]
+
+
+def test_a_place_this_user_may_not_search_does_not_keep_the_press_from_the_others(tmp_path, monkeypatch):
+    """`su` keeps the first user's XDG_RUNTIME_DIR, whose folder the second may not search: looking
+    there raises, and the controller's own place must still be tried."""
+    blocked = tmp_path / "theirs" / "lwr-safety" / "stop.sock"
+    real_exists = Path.exists
+
+    def exists(self, *args, **kwargs):
+        if self == blocked:
+            raise PermissionError(13, "Permission denied", str(self))
+        return real_exists(self, *args, **kwargs)
+
+    received = []
+    with StopServer(on_stop=received.append, path=tmp_path / "mine" / "stop.sock") as server:
+        monkeypatch.setattr(stop_hook, "stop_paths", lambda: [tmp_path / "none" / "stop.sock", blocked, server.path])
+        monkeypatch.setattr(stop_hook, "default_stop_path", lambda: tmp_path / "none" / "stop.sock")
+        monkeypatch.setattr(Path, "exists", exists)
+        assert press_stop("past a closed door") is True
+    assert received == ["past a closed door"]

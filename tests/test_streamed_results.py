@@ -147,7 +147,7 @@ def test_eval_runs_the_settings_of_config_and_a_resume_under_the_shipped_ones_is
     # a camera policy sees its frames a period later when they are pipelined: other records
     (tmp_path / "unpiped.toml").write_text("[episode]\nduration = 2.0\npipelined_frames = false\n")
     assert cli.main([*argv, "--config", str(tmp_path / "unpiped.toml"), "--resume"]) == 2
-    assert "episode.pipelined_frames true, not false" in capsys.readouterr().err
+    assert "episode.pipelined_frames (none), not false" in capsys.readouterr().err
 
 
 def test_generate_records_the_settings_of_config_and_a_resume_under_the_shipped_ones_is_refused(tmp_path, capsys):

@@ -35,8 +35,10 @@ def scene_mismatch(teacher: TaskParameterizedGMR, config: SweepConfig, path) -> 
     if not changed:
         return None
     more = f" and {len(changed) - 3} more" if len(changed) > 3 else ""
+    unrecorded = ("; it records no scene, so it counts as taught in the shipped one, as does every file "
+                  "written before teachers recorded theirs") if teacher.context is None else ""
     return (f"teacher file {path} was taught in another scene: {'; '.join(changed[:3])}{more} (teach one "
-            f"there with 'lwr teach --config FILE.toml --out T.npz' and give --teacher T.npz)")
+            f"there with 'lwr teach --config FILE.toml --out T.npz' and give --teacher T.npz{unrecorded})")
 
 
 def load_teacher(teacher_path, config: SweepConfig | None = None) -> TaskParameterizedGMR:

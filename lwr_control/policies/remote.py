@@ -8,7 +8,7 @@ would grab it itself.
 
 Requests and replies are multipart messages of plain bytes (no pickle):
 
-    [b"hello", policy, nonce, proof]   -> [b"ok", {"policy", "crop", "settings"} as JSON, proof]
+    [b"hello", policy, nonce, proof]   -> [b"ok", {"policy", "crop", "settings"} as JSON, proof of both]
                                           a fresh policy (new episode); crop: [left, top, size, resolution]
                                           of the crop of the frame it perceives (world/camera.py), or null;
                                           settings: the server's `hosted_settings`, which must be the
@@ -25,7 +25,8 @@ and a tag, and every reply but an error one a tag: HMACs under the session's key
 secret and the hello's nonce (`session_key`, `tag`), over the number and the other parts. The client
 takes no percept or forcing term without its request's tag, so a process that binds the endpoint
 after the real server died (which the REQ socket's reconnect would reach) moves nothing; an error
-reply, authenticated or not, only stops the arm.
+reply, authenticated or not, only stops the arm, its text shown as one printable line (`shown`), and
+a reply over MAX_REPLY bytes is no reply.
 
 Sessions. The server serves one controller at a time, so no other client can see its percepts or
 move its filters. At start it writes a random secret to a file only this user can read (0600, in a
@@ -79,6 +80,8 @@ CONNECT_TIMEOUT = 1.0   # s the start-up check waits for a server
 POLL_MS = 100           # how often the server looks at its stop flag
 TAKEOVER_AFTER = 3.0    # s an owner may be silent before another controller with the secret takes over
 MAX_PART = 64 << 20     # bytes of one message part the server accepts (a 4K RGB frame is 25 MB)
+MAX_REPLY = 1 << 20     # bytes of a reply the client accepts (the largest, the hello's, is under 1 kB)
+MAX_ERROR_SHOWN = 300   # characters of an error reply shown
 MAX_POSITION = 1.5      # |u|, |v| of a percept (normalized: the frame spans [-1, 1]; filters may lead a little)
 _PERCEPT = struct.Struct("<3d")
 _CLOCK = struct.Struct("<2d")
@@ -89,6 +92,12 @@ def hosted_settings(config: SweepConfig) -> dict:
     """The settings of `config` that shape what a hosted policy answers: its on-line filters and the
     crop it perceives (JSON values)."""
     return json.loads(json.dumps({"filter": asdict(config.filter), "crop_render": config.crop_render}))
+
+
+def shown(parts: list[bytes]) -> str:
+    """An error reply's text as it may go into a log: one line of printable characters, cut short."""
+    text = parts[0].decode("utf-8", "replace") if parts else "(no message)"
+    return "".join(c if c.isprintable() else "?" for c in text[:MAX_ERROR_SHOWN])
 
 
 class PerceptionServer:
@@ -161,7 +170,8 @@ class PerceptionServer:
         crop = self.policy.crop
         hosted = {"policy": self.policy.name, "settings": self.settings,
                   "crop": None if crop is None else [crop.left, crop.top, crop.size, crop.resolution]}
-        return [b"ok", json.dumps(hosted).encode(), proof(self._secret, b"server", request[2])]
+        body = json.dumps(hosted).encode()   # proved with the nonce: a relay cannot change what it states
+        return [b"ok", body, proof(self._secret, b"server", request[2] + b":" + body)]
 
     def handle(self, client: bytes, request: list[bytes]) -> list[bytes]:
         """The reply to `client` (a routing id); whatever the policy or the request does wrong comes
@@ -293,7 +303,7 @@ class RemoteForcing(Policy):
             raise RemotePerceptionError(
                 f"no perception server answered at {self.endpoint} within {connect_timeout:g} s; start one with "
                 f"'lwr perception-server --endpoint {self.endpoint} --policy {policy}'")
-        if len(reply) != 3 or not hmac.compare_digest(reply[2], proof(secret, b"server", nonce)):
+        if len(reply) != 3 or not hmac.compare_digest(reply[2], proof(secret, b"server", nonce + b":" + reply[1])):
             self._drop()
             raise RemotePerceptionError(f"the process answering at {self.endpoint} does not hold the secret: it is "
                                         "not the perception server that wrote it (a stale secret, a planted server?)")
@@ -311,7 +321,7 @@ class RemoteForcing(Policy):
         self.crop = self._hosted_crop(hosted.get("crop"))
 
     def _hosted_crop(self, crop) -> Crop | None:
-        """The crop the hosted policy perceives, as its (authenticated) server states it."""
+        """The crop the hosted policy perceives, as its server states it (in the proved hello reply)."""
         if crop is None:
             return None
         try:
@@ -327,6 +337,7 @@ class RemoteForcing(Policy):
             self._socket.setsockopt(zmq.LINGER, 0)
             self._socket.setsockopt(zmq.ROUTING_ID, self._id)  # a reconnect stays the session's controller
             self._socket.setsockopt(zmq.REQ_CORRELATE, 1)  # a late reply to an abandoned request is dropped
+            self._socket.setsockopt(zmq.MAXMSGSIZE, MAX_REPLY)  # every reply is small; a bigger one is no reply
             self._socket.connect(self.endpoint)
         try:
             self._socket.send_multipart(frames, flags=zmq.NOBLOCK)
@@ -338,8 +349,8 @@ class RemoteForcing(Policy):
             self._drop()  # a REQ socket waiting for a reply accepts no new request: start a fresh one
             return None
         reply = self._socket.recv_multipart()
-        if reply[0] == b"error":
-            raise RemotePerceptionError(f"perception server at {self.endpoint}: {reply[1].decode(errors='replace')}")
+        if reply[0] == b"error":   # unauthenticated: it may stop the arm, but not write lines into its log
+            raise RemotePerceptionError(f"perception server at {self.endpoint}: {shown(reply[1:2])}")
         return reply
 
     def _call(self, parts: list[bytes]) -> list[bytes] | None:

@@ -103,7 +103,8 @@ def write_secret(path: Path) -> bytes:
 
 def proof(secret: bytes, role: bytes, nonce: bytes) -> bytes:
     """That the sender holds the secret, for this nonce and role, without sending the secret: each
-    side of a hello proves it to the other (a planted server or client learns nothing)."""
+    side of a hello proves it to the other (a planted server or client learns nothing). The server's
+    `nonce` is the hello's followed by ":" and its reply's JSON, which the proof so covers."""
     return hmac.new(secret, role + b":" + nonce, hashlib.sha256).hexdigest().encode()
 
 

@@ -40,7 +40,7 @@ from ..events import Disturbance
 from ..world.scenery import SceneOptions, Scenery
 from ..world.trash import trash_spec
 from .backends import LOCAL, Backend
-from .evaluation import episode_pushes
+from .evaluation import episode_pushes, push_bounds
 from .jsonl_results import EPISODES, RecordWriter, read_records
 from .kill_switch import maybe_kill
 from .parallel import WorkerLost
@@ -159,7 +159,7 @@ def dataset_settings(motions: int, objects: Sequence[str], seed: int, region: st
     episode = {k: v for k, v in episode_settings(config).items() if k != "pipelined_frames"}
     return {"motions": motions, "objects": list(objects), "seed": seed, "region": region, "backgrounds": backgrounds,
             "teacher_sha256": digest(teacher_path), "episode": episode, "scene": scene_settings(scene), **pushes,
-            **lossy}
+            **push_bounds(region, disturb_rate), **lossy}
 
 
 def generate(out: str | Path, motions: int, objects: str | Sequence[str], seed: int, region: str = "inside",

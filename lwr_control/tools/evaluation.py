@@ -153,7 +153,16 @@ def eval_settings(policy: str, episodes: int, seed: int, objects: list[str], reg
              "weights_sha256": None if weights_path is None else digest(weights_path)}
     return {"command": "lwr eval", "policy": policy, "episodes": episodes, "seed": seed, "objects": list(objects),
             "region": region, "disturb_rate": disturb_rate, "push_style": push_style,
-            "scene": scene_settings(scene), **files, "episode": episode_settings(config)}
+            "scene": scene_settings(scene), **files, "episode": episode_settings(config),
+            **push_bounds(region, disturb_rate)}
+
+
+def push_bounds(region: str, disturb_rate: float) -> dict:
+    """What a run's manifest records of draw_pushes' bounds where starts outside the region are
+    pushed: grown to hold the start, so a folder of pushes drawn before they grew (which drew
+    others for such starts, or never ended) is not resumed with these; nothing where every start
+    lies within the bounds, whose pushes are the same either way."""
+    return {"push_bounds": "grown to hold the start"} if disturb_rate and region != "inside" else {}
 
 
 def evaluate(policy: str, episodes: int, seed: int, objects: list[str], region: str = "inside",

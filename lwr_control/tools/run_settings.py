@@ -25,5 +25,7 @@ def scene_settings(scene: SceneOptions) -> dict:
 
 def episode_settings(config: SweepConfig) -> dict:
     """The config's fields, less those that change no result of a sweep (the video, the sort task's
-    table). The frame pipelining stays: a pipelined camera policy sees each frame a period later."""
-    return {k: v for k, v in asdict(config).items() if k not in ("video", "sort")}
+    table). The frame pipelining changes a camera policy's (it sees each frame a period sooner
+    without): recorded where it is off, so folders made before it was recorded stay resumable."""
+    settings = {k: v for k, v in asdict(config).items() if k not in ("video", "sort", "pipelined_frames")}
+    return settings if config.pipelined_frames else {**settings, "pipelined_frames": False}

@@ -31,6 +31,14 @@ def read_checkpoint(ckpt_path: Path) -> dict:
     return ckpt
 
 
+def same_start(a, b) -> bool:
+    """Whether two stages' `parent` records start them from the same weights: the epochs of every
+    earlier stage, less those that ran none (they changed nothing)."""
+    if a is None or b is None:
+        return a == b
+    return [s for s in a["chain"] if s[1]] == [s for s in b["chain"] if s[1]]
+
+
 def resume_stage(ckpt_path: Path, identity: dict, parent, modules: dict[str, nn.Module], optimizer,
                  generator: torch.Generator, seed: int, stage: str,
                  log: Callable[[str], None]) -> tuple[list[dict], int]:
@@ -43,7 +51,7 @@ def resume_stage(ckpt_path: Path, identity: dict, parent, modules: dict[str, nn.
         if ckpt["config"] != identity:
             raise ValueError(f"{ckpt_path}: written with other settings ({ckpt['config']}); "
                              "use another output folder or remove it")
-        if ckpt["parent"] == parent:
+        if same_start(ckpt["parent"], parent):
             for key, module in modules.items():
                 module.load_state_dict(ckpt[key])
             optimizer.load_state_dict(ckpt["optimizer"])
@@ -72,7 +80,7 @@ def pass_on(ckpt_path: Path, modules: dict[str, nn.Module], identity: dict, pare
     None, loading nothing, for a checkpoint of other settings or one that started from other weights
     of an earlier stage than this call's (`parent`): it would undo what that stage just learnt."""
     ckpt = read_checkpoint(ckpt_path)
-    if ckpt["config"] != identity or ckpt["parent"] != parent:
+    if ckpt["config"] != identity or not same_start(ckpt["parent"], parent):
         return None
     for key, module in modules.items():
         module.load_state_dict(ckpt[key])

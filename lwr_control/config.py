@@ -7,7 +7,6 @@ task's ([sort]: its classes, their members and collection points, lwr_control/so
 """
 from __future__ import annotations
 
-import math
 import os
 import stat
 import tomllib
@@ -95,8 +94,7 @@ class SweepConfig:
     def __post_init__(self):
         for f in fields(self):
             value = getattr(self, f.name)
-            if f.type == "float" and (isinstance(value, bool) or not (isinstance(value, (int, float))
-                                                                  and math.isfinite(value) and value > 0)):
+            if f.type == "float" and not (finite_number(value) and value > 0):
                 raise ValueError(f"config field {f.name!r} must be a positive number, got {value!r}")
             if f.type == "bool" and not isinstance(value, bool):
                 raise ValueError(f"config field {f.name!r} must be true or false, got {value!r}")
@@ -104,13 +102,16 @@ class SweepConfig:
         for name, kind in PARTS.items():
             if not isinstance(getattr(self, name), kind):
                 raise ValueError(f"config field {name!r} must be a {kind.__name__}, got {getattr(self, name)!r}")
-        self._check_rates()
-        for name, (lower, upper) in EPISODE_BOUNDS.items():
+        for name, (lower, upper) in EPISODE_BOUNDS.items():   # first: the rates below divide by them
             if not lower <= getattr(self, name) <= upper:
                 raise ValueError(f"config field {name!r} = {getattr(self, name)!r} lies outside "
                                  f"[{lower:g}, {upper:g}]")
         if self.duration > MAX_EPISODE_S:
             raise ValueError(f"config field 'duration' must be at most {MAX_EPISODE_S:g} s, got {self.duration:g}")
+        if self.duration < self.control_dt:
+            raise ValueError(f"config field 'duration' must be at least one control tick ({self.control_dt:g} s), "
+                             f"got {self.duration:g}")
+        self._check_rates()
         self._check_filters()
         self._check_scene()
 
@@ -146,7 +147,7 @@ class SweepConfig:
 
     def _check_scene(self) -> None:
         for name in ("table_min", "table_max"):
-            if not all(math.isfinite(v) and abs(v) <= MAX_TABLE_M for v in getattr(self.scene, name)):
+            if not all(finite_number(v) and abs(v) <= MAX_TABLE_M for v in getattr(self.scene, name)):
                 raise ValueError(f"config field 'scene.{name}' must lie within {MAX_TABLE_M} m of the base: the "
                                  "table bounds the workspace box")
         for name, (lower, upper) in DUSTPAN_BOUNDS.items():

@@ -44,12 +44,19 @@ BOUNDS = {
 }
 
 
+def _finite(value: int | float) -> bool:
+    try:
+        return math.isfinite(value)
+    except OverflowError:   # an integer too large for a float
+        return False
+
+
 def bounded(name: str, value, field: str | None = None) -> float:
     """`value` as a float if it lies within BOUNDS[name]; else ValueError naming `field` (default name)."""
     bound = BOUNDS[name]
     field = field or name
     if isinstance(value, bool) or not isinstance(value, (int, float)):
         raise ValueError(f"{field} must be a number in {bound.describe()}, got {value!r}")
-    if not (math.isfinite(value) and bound.admits(value)):
+    if not (_finite(value) and bound.admits(value)):
         raise ValueError(f"{field} = {value!r} is outside its hard bound {bound.describe()}: {bound.why}")
     return float(value)

@@ -179,6 +179,11 @@ class SafetyGate:
         """A controlled stop has brought the arm to rest and holds it there."""
         return self._stop is not None and self._stop.record is not None
 
+    @property
+    def stopping(self) -> bool:
+        """A stop has been requested or is braking: the arm is not at standstill yet."""
+        return bool(self._requests) or (self._stop is not None and self._stop.record is None)
+
     def stop(self, reason: str = "stop button") -> None:
         """Request a controlled stop (IEC 60204-1 category 2), latched until ``reset()``."""
         self._requests.append(str(reason))
@@ -191,7 +196,7 @@ class SafetyGate:
         was latched). The rate check then measures the next target from the
         standstill position.
         """
-        if self._requests or (self._stop is not None and self._stop.record is None):
+        if self.stopping:
             logger.warning("safety gate: reset refused, the arm is not at standstill")
             return False
         if self._stop is None:
@@ -348,7 +353,7 @@ def _vector(value) -> np.ndarray:
     """`value` as a float array; something unreadable as [nan], which every check refuses."""
     try:
         return np.array(value, dtype=float)
-    except (TypeError, ValueError):
+    except (TypeError, ValueError, OverflowError):
         return np.array([np.nan])
 
 
@@ -356,7 +361,7 @@ def _as_target(q_target, v_target, ages) -> Target:
     def age(value) -> float:
         try:
             return float(value)
-        except (TypeError, ValueError):
+        except (TypeError, ValueError, OverflowError):
             return math.nan  # the watchdog treats an unreadable age as stale
 
     return Target(

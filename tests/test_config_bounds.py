@@ -119,6 +119,12 @@ def test_a_part_that_would_switch_a_protection_off_or_break_the_rates_is_refused
     ("[episode]\ndmp_tau = 1e-9\n", "'dmp_tau' = 1e-09 lies outside"),
     ("[episode]\ndmp_alpha = 1e9\n", "'dmp_alpha' = 1000000000.0 lies outside"),
     ("[episode]\nduration = 5000.0\n", "'duration' must be at most 3600 s, got 5000"),
+    ("[episode]\nduration = 1" + "0" * 400 + "\n", "'duration' must be a positive number"),
+    ("[episode]\ncamera_fps = 1" + "0" * 400 + "\n", "'camera_fps' must be a positive number"),
+    ("[episode]\ncontrol_dt = 5e-324\n", "'control_dt' = 5e-324 lies outside"),
+    ("[episode]\nphysics_dt = 5e-324\n", "'physics_dt' = 5e-324 lies outside"),
+    ("[episode]\nduration = 5e-324\n", "'duration' must be at least one control tick"),
+    ("[gate]\nmargin = 1" + "0" * 400 + "\n", "'gate.margin'"),
     ("[scene]\ndustpan_wall = [0.0, 0.0]\n", "'scene.dustpan_wall' = \\[0.0, 0.0\\] must lie in"),
     ("[scene]\ndustpan_inner = [-0.2, -0.1]\n", "'scene.dustpan_inner'"),
 ])

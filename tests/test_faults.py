@@ -97,3 +97,51 @@ def test_a_hook_that_fails_stops_the_arm_under_control_whatever_its_stage(stack,
     summary = stack.run("cnn", "marker", stack.layout.region_point(0.33, 0.55), hooks=[broken])
     assert summary["stop_reason"] == "Broken failed: hook broke" and summary["violations"] == 0
     assert 2.0 <= summary["stop"]["t_request_s"] <= 2.1 and summary["sim_time_s"] < 3.0
+
+
+def test_a_hook_that_returns_no_target_pair_stops_the_arm_under_control(stack):
+    from lwr_control.episode.stepper import Hook
+
+    class Half(Hook):
+        def before_command(self, episode, q_target, v_target):
+            return q_target if episode.k == 1000 else (q_target, v_target)
+
+    summary = stack.run("teacher", "marker", stack.layout.region_point(0.33, 0.55), hooks=[Half()])
+    assert summary["stop_reason"].startswith("Half failed: ") and summary["violations"] == 0
+    assert 2.0 <= summary["stop"]["t_request_s"] <= 2.01
+
+
+def test_a_hook_that_fails_before_the_first_tick_keeps_the_arm_at_rest(stack):
+    from lwr_control.episode.stepper import Hook
+
+    class Early(Hook):
+        def initialize_episode(self, episode):
+            raise RuntimeError("no start")
+
+    summary = stack.run("teacher", "marker", stack.layout.region_point(0.33, 0.55), hooks=[Early()])
+    assert summary["stop_reason"] == "Early failed: no start" and summary["violations"] == 0
+    assert summary["stop"]["t_request_s"] == 0.0 and summary["stop"]["max_distance_rad"] < 1e-9
+
+
+def test_a_stop_at_the_time_limit_brakes_to_standstill_before_the_episode_ends():
+    short = Stack(SweepConfig(video=False, duration=2.0))
+    summary = short.run("teacher", "marker", short.layout.region_point(0.33, 0.55),
+                        faults=(Fault("stop-button", 1.99),))
+    short.close()
+    assert summary["stop"] is not None and summary["stop"]["duration_s"] > 0.0
+    assert summary["violations"] == 0 and 2.0 < summary["sim_time_s"] < 2.0 + 5.0
+
+
+def test_an_episode_that_raises_leaves_its_log_under_the_partial_name(stack, tmp_path, monkeypatch):
+    from lwr_control.episode import stack as stack_module
+
+    def crash(*args, recorder, **kwargs):
+        recorder.row(list(range(len(recorder.columns))))
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(stack_module, "run_episode", crash)
+    with pytest.raises(KeyboardInterrupt):
+        stack.run("teacher", "marker", stack.layout.region_point(0.33, 0.55), out_dir=tmp_path / "run")
+    lines = (tmp_path / "run" / "log.csv.partial").read_text().splitlines()
+    assert lines[0].startswith("s,q1") and lines[1].startswith("0,1,2") and len(lines) == 2
+    assert not (tmp_path / "run" / "log.csv").exists() and not (tmp_path / "run" / "summary.json").exists()

@@ -179,7 +179,7 @@ def test_stop_time_and_distance_match_the_prediction(fraction):
 
 
 def test_non_finite_and_malformed_targets_are_faults():
-    for bad in (np.full(7, np.nan), np.r_[np.inf, np.zeros(6)], np.zeros(6), "home", None):
+    for bad in (np.full(7, np.nan), np.r_[np.inf, np.zeros(6)], np.zeros(6), "home", None, [10**400] * 7):
         gate = SafetyGate(LIM, DT, Q0)
         cmd = gate.step(bad)
         assert cmd.status == fault("finite"), bad
@@ -217,6 +217,8 @@ def test_watchdog_stops_on_stale_or_missing_ages():
     assert gate.step(Q0, ages={"perception": 0.2}).status == fault("watchdog")
     gate = SafetyGate(LIM, DT, Q0, max_age={"perception": 0.1})
     assert gate.step(Q0, ages={"perception": math.nan}).status == fault("watchdog")
+    gate = SafetyGate(LIM, DT, Q0, max_age={"perception": 0.1})
+    assert gate.step(Q0, ages={"perception": 10**400}).status == fault("watchdog")   # too large for a float
 
 
 def test_watchdog_holds_a_still_target_on_old_data_then_stops():

@@ -3,7 +3,9 @@ image effects and clutter, reproducibly; table images from files; the scene opti
 import json
 import pickle
 import subprocess
+import struct
 import sys
+import zlib
 
 import cv2
 import mujoco
@@ -111,6 +113,16 @@ def test_png_and_jpeg_images_load_and_cover_the_table(tmp_path):
     seen = _table_pixels(TableLook("file", path=str(tmp_path / "desk.jpg"))).reshape(-1, 3).mean(axis=0)
     assert seen[0] > 2 * seen[1] and seen[0] > 2 * seen[2], seen
 
+
+
+def test_an_image_whose_header_claims_too_many_pixels_is_named(tmp_path):
+    ok, data = cv2.imencode(".png", np.zeros((20, 20, 3), np.uint8))
+    png = bytearray(data.tobytes())
+    png[16:24] = struct.pack(">II", 100000, 100000)            # IHDR width, height
+    png[29:33] = struct.pack(">I", zlib.crc32(png[12:29]))     # the chunk's CRC over type and data
+    (tmp_path / "huge.png").write_bytes(png)
+    with pytest.raises(ValueError, match="huge.png: not a readable image"):
+        load_image(tmp_path / "huge.png")
 
 def _lwr(*args, timeout=120):
     return subprocess.run([sys.executable, "-m", "lwr_control.cli", *args], capture_output=True, text=True,

@@ -133,7 +133,7 @@ class SweepEnv(gym.Env):
             episode.act(self._sensed)
         success = bool(episode.world.trash_in_dustpan())
         terminated = episode.task.should_terminate(episode) or (self.end_on_success and success)
-        truncated = not terminated and episode.k >= self.config.n_ticks
+        truncated = not terminated and episode.done   # the time limit, and any stop braked to standstill
         self._over = terminated or truncated
         if self._over:
             episode.finish()

@@ -88,6 +88,13 @@ class EpisodeRecorder:
         if self._video is not None:
             self._video.append_data(draw_marks(image, marks, labels) if len(marks) else image)
 
+    def abort(self) -> None:
+        """After an episode that raised: close the files under their temporary names, the log
+        flushed, as a crash would leave them (lwr replay reads such a log)."""
+        self._log_file.close()
+        if self._video is not None:
+            self._video.close()
+
     def close(self, summary: dict) -> None:
         """Finish the files, rename them to their final names, write summary.json."""
         self._log_file.close()

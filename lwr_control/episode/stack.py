@@ -232,6 +232,10 @@ class Stack:
                                   recorder=recorder, progress=progress, on_tick=on_tick,
                                   disturbances=tuple(disturbances), faults=tuple(faults), realtime=realtime,
                                   timing=timing, reference=self.reference(), push_style=push_style, hooks=hooks)
+        except BaseException:
+            if own and recorder is not None:
+                recorder.abort()
+            raise
         finally:
             self.disarm_gate()
             if pol is not None:

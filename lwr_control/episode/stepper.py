@@ -43,6 +43,7 @@ from .frame_pipeline import Frame, FramePipeline
 HOLD_AFTER_FRAMES = 0.5  # camera frames past config.max_frame_age
 STOP_SHARE = 0.8         # of the time from then to the window's end
 RESTART_S = 0.3
+RUN_ON_S = 5.0           # s an episode may run past its end for a stop to reach standstill (one takes < 1 s)
 
 
 def make_dmp(config: SweepConfig) -> DMP:
@@ -148,6 +149,7 @@ class Episode:
         self.k = 0
         self.dmp = make_dmp(self.config)
         self.hold_after = self.config.max_frame_age + HOLD_AFTER_FRAMES / self.config.camera_fps
+        self._run_on_ticks = round(RUN_ON_S / self.config.control_dt)
         window = self.config.perception_timeout + SLOWDOWN_S - self.hold_after
         window = max(window, self.config.control_dt)  # a camera so slow leaves no time: the stop latches
         self.phase_stop = PhaseStop(stop=STOP_SHARE * window, restart=RESTART_S)
@@ -167,12 +169,15 @@ class Episode:
         self.statuses.clear()
         self.max_lag = 0.0  # rad, the largest |measured - commanded| after a physics step
         self.wall0 = time.perf_counter()
-        for hook in self.hooks:
-            hook.initialize_episode(self)
+        for hook in self.hooks:   # one that fails stops the arm before it moves
+            self._guarded(hook, hook.initialize_episode, self)
 
     @property
     def done(self) -> bool:
-        return self.k >= self.config.n_ticks or self.task.should_terminate(self)
+        """At the time limit or the task's end, unless a stop is still braking: the episode runs on
+        to standstill (for at most RUN_ON_S more), so it never ends with the arm stopping."""
+        over = self.k >= self.config.n_ticks or self.task.should_terminate(self)
+        return over and (not self.gate.stopping or self.k >= self.config.n_ticks + self._run_on_ticks)
 
     def step(self) -> Tick:
         """One control tick: `sense` (the hooks' before_step, the camera), then `act` (the rest)."""
@@ -202,7 +207,7 @@ class Episode:
         obs = None if self.gate.latched or self.task.commands_joints else self._guarded(self, self._control, t)
         q_target, v_target = self.q_ik, (self.q_ik - q_prev) / dt
         for hook in self.hooks:
-            target = self._guarded(hook, hook.before_command, self, q_target, v_target)
+            target = self._guarded(hook, _before_command, hook, self, q_target, v_target)
             q_target, v_target = target if target is not None else (q_target, v_target)
         cmd = self.gate.step(q_target, v_target, ages={"perception": t - self.frame_t}, measured=self.world.q)
         t_physics = time.perf_counter_ns()
@@ -334,6 +339,16 @@ class Episode:
         out["sim_time_s"] = len(self.commands) * dt
         out["wall_time_s"] = time.perf_counter() - self.wall0
         return out
+
+
+def _before_command(hook: Hook, episode: Episode, q_target, v_target):
+    """The hook's (q, v) for the gate, or None to keep the targets; unpacked here so that a hook
+    returning anything else has failed (_guarded) rather than broken the tick."""
+    target = hook.before_command(episode, q_target, v_target)
+    if target is None:
+        return None
+    q, v = target
+    return q, v
 
 
 def _following_bound(gate) -> float | None:

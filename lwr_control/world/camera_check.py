@@ -11,7 +11,9 @@ the check (a scene's varies by up to 3 %), and a 3 % longer focal length looks l
 3.5 cm towards the table, with up to 0.9 cm in dy and 0.5 deg in roll (measured over 30 random
 scenes). So an offset is refused only when its estimate lies beyond the limit by more than an
 allowance for that error (ALLOWANCE_M, ALLOWANCE_DEG): a camera at 1 cm and 1 deg passes whatever
-the focal length, one at 3 cm or 3 deg is refused.
+the focal length, one at 3 cm across the image or 3 deg is refused. Along the optical axis the limit
+is widened by FOCAL_AS_SHIFT (5.5 cm with the defaults, 6 cm with the allowance): a shift of
+3 cm along it passes.
 """
 from __future__ import annotations
 

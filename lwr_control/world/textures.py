@@ -113,7 +113,10 @@ def load_image(path: str | Path) -> np.ndarray:
         data = np.fromfile(path, dtype=np.uint8)
     except OSError as exc:
         raise ValueError(f"table texture {path}: cannot be read ({exc.strerror})") from None
-    image = cv2.imdecode(data, cv2.IMREAD_COLOR) if data.size else None
+    try:
+        image = cv2.imdecode(data, cv2.IMREAD_COLOR) if data.size else None
+    except cv2.error:   # e.g. a header claiming more pixels than OpenCV will allocate
+        image = None
     if image is None:
         raise ValueError(f"table texture {path}: not a readable image (give an RGB PNG or JPEG)")
     h, w = image.shape[:2]

@@ -96,6 +96,21 @@ def test_a_non_finite_action_is_a_safety_stop():
     env.close()
 
 
+def test_a_success_while_a_stop_brakes_ends_the_episode_at_standstill():
+    env = lwr_env.SweepEnv(config=short(2.0))
+    env.reset(seed=0)
+    for _ in range(10):
+        env.step(np.zeros(3))
+    env.episode.gate.stop("operator")
+    env.episode.world.trash_in_dustpan = lambda: True   # the trash lands in the pan as the stop is pressed
+    terminated = truncated = False
+    while not (terminated or truncated):
+        _, _, terminated, truncated, info = env.step(np.zeros(3))
+    assert terminated and info["success"] and info["stop_reason"] == "operator"
+    assert env.episode.gate.standstill and not env.episode.gate.stopping
+    env.close()
+
+
 def test_a_tool_target_is_reached_through_the_dmp():
     env = lwr_env.SweepEnv(action="tool", config=short(2.5))
     obs, _ = env.reset(seed=0)

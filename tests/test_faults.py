@@ -123,6 +123,17 @@ def test_a_hook_that_fails_before_the_first_tick_keeps_the_arm_at_rest(stack):
     assert summary["stop"]["t_request_s"] == 0.0 and summary["stop"]["max_distance_rad"] < 1e-9
 
 
+def test_a_task_that_cannot_set_its_episode_up_raises_instead_of_running_one(stack, monkeypatch):
+    from lwr_control.episode import stack as stack_module
+
+    def no_world(self, episode):
+        raise RuntimeError("no world")
+
+    monkeypatch.setattr(stack_module.SweepTask, "initialize_episode", no_world)
+    with pytest.raises(RuntimeError, match="no world"):   # not an episode in a world never reset
+        stack.run("teacher", "marker", stack.layout.region_point(0.33, 0.55))
+
+
 def test_a_stop_at_the_time_limit_brakes_to_standstill_before_the_episode_ends():
     short = Stack(SweepConfig(video=False, duration=2.0))
     summary = short.run("teacher", "marker", short.layout.region_point(0.33, 0.55),

@@ -82,7 +82,7 @@ def server_quick_takeover(tmp_path):
 
 def test_endpoints_stay_on_this_machine():
     assert check_endpoint("tcp://localhost:5557") == "tcp://127.0.0.1:5557"
-    assert check_endpoint("ipc:///tmp/lwr-perception") == "ipc:///tmp/lwr-perception"
+    assert check_endpoint("ipc:///tmp/lwr-perception") == f"ipc://{os.path.realpath('/tmp/lwr-perception')}"
     for bad in ("tcp://10.0.0.1:5557", "tcp://*:5557", "tcp://example:5557", "tcp://127.0.0.1", "udp://127.0.0.1:1"):
         with pytest.raises(ValueError, match="perception endpoint"):
             check_endpoint(bad)
@@ -544,8 +544,9 @@ def test_a_second_server_on_the_same_endpoint_is_refused_and_the_first_keeps_its
     endpoint = f"ipc://{tmp_path}/perception"
     first = PerceptionServer(endpoint, Fixed)
     secret = read_secret(endpoint)
-    with pytest.raises(ValueError, match="another perception server of this user serves this endpoint"):
-        PerceptionServer(endpoint, Fixed)
+    for spelling in (endpoint, f"ipc://{tmp_path}/./perception", f"ipc://{tmp_path}/../{tmp_path.name}/perception"):
+        with pytest.raises(ValueError, match="another perception server of this user serves this endpoint"):
+            PerceptionServer(spelling, Fixed)
     assert read_secret(endpoint) == secret
     first.close()
     assert not secret_path(endpoint).exists()

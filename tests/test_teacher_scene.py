@@ -3,6 +3,7 @@ another scene is refused as a policy and left out as the reference (episode/teac
 import json
 import subprocess
 import sys
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -58,8 +59,10 @@ def test_teach_records_the_scene_of_its_config(tmp_path, monkeypatch):
     teaching.teach(tmp_path / "t.npz", config, per_side=2, n_components=2)
     context = TaskParameterizedGMR.load(tmp_path / "t.npz").context
     assert context == teacher_context(config) and context["scene"]["dustpan_center"] == [0.40, -0.45]
-    assert context["episode"] == {"dmp_tau": config.dmp_tau, "dmp_alpha": config.dmp_alpha}
+    assert context["episode"] == {"dmp_K": config.dmp_K, "dmp_tau": config.dmp_tau, "dmp_alpha": config.dmp_alpha}
     load_teacher(tmp_path / "t.npz", config)   # holds where it was taught
+    with pytest.raises(ValueError, match=r"taught in another scene: episode.dmp_K 300.0, not 100.0"):
+        load_teacher(tmp_path / "t.npz", replace(config, dmp_K=100.0))   # F is the forcing term of its K
     with pytest.raises(ValueError, match=r"taught in another scene: scene.dustpan_center \[0.4, -0.45\], "
                                          r"not \[0.37, -0.45\]"):
         load_teacher(tmp_path / "t.npz", SweepConfig())

@@ -13,8 +13,8 @@ the env's objects, region, disturb_rate, push_style and scene, which take eval's
 Without any seed, the first reset draws the run's seed from `self.np_random`.
 
 Reward: reward.py. `terminated`: the trash is in the dustpan (unless end_on_success=False) or the
-arm stood still after a safety stop (`info["stop_reason"]`); `truncated`: the time limit
-(config.duration). `info`: stop_reason, violations (how many of the audit's five requirements the
+arm stood still after a safety stop (`info["stop_reason"]`), never while a stop still brakes;
+`truncated`: the time limit (config.duration; a stop braking then runs on to standstill). `info`: stop_reason, violations (how many of the audit's five requirements the
 commands sent so far fail, safety.audit), trash_xy (the true position), success, frame_time (when
 the observation's image was taken: it lags a frame, episode/frame_pipeline.py), episode and object.
 
@@ -132,7 +132,9 @@ class SweepEnv(gym.Env):
                 break
             episode.act(self._sensed)
         success = bool(episode.world.trash_in_dustpan())
-        terminated = episode.task.should_terminate(episode) or (self.end_on_success and success)
+        # a stop still braking runs on (episode.done): no episode ends with the arm moving
+        terminated = ((episode.task.should_terminate(episode) or (self.end_on_success and success))
+                      and not episode.gate.stopping)
         truncated = not terminated and episode.done   # the time limit, and any stop braked to standstill
         self._over = terminated or truncated
         if self._over:

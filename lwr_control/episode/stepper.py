@@ -169,7 +169,8 @@ class Episode:
         self.statuses.clear()
         self.max_lag = 0.0  # rad, the largest |measured - commanded| after a physics step
         self.wall0 = time.perf_counter()
-        for hook in self.hooks:   # one that fails stops the arm before it moves
+        self.task.initialize_episode(self)   # the world and the DMP: without them no episode can run
+        for hook in self.hooks[1:]:   # one that fails stops the arm before it moves
             self._guarded(hook, hook.initialize_episode, self)
 
     @property

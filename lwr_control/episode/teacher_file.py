@@ -1,7 +1,7 @@
 """The teacher file, read and tied to the scene its demonstrations were made in.
 
 The teacher's F(s, T) holds for the H, G, pan, region and tool height it was taught at and for the
-DMP whose forcing terms F are (tau, alpha): `lwr teach` records them as the teacher's context, and
+DMP whose forcing terms F are (K, tau, alpha): `lwr teach` records them as the teacher's context, and
 a teacher is used as a policy only in a config that has the same. A file without a context (the
 shipped one, and any written before the context existed) was taught in the shipped scene.
 """
@@ -24,7 +24,8 @@ UNTAUGHT_SCENE_FIELDS = ("table_min", "table_max")
 def teacher_context(config: SweepConfig) -> dict:
     """What a teacher taught in `config` holds for, as the file records it (JSON values)."""
     scene = {k: v for k, v in asdict(config.scene).items() if k not in UNTAUGHT_SCENE_FIELDS}
-    return json.loads(json.dumps({"episode": {"dmp_tau": config.dmp_tau, "dmp_alpha": config.dmp_alpha},
+    return json.loads(json.dumps({"episode": {"dmp_K": config.dmp_K, "dmp_tau": config.dmp_tau,
+                                              "dmp_alpha": config.dmp_alpha},
                                   "scene": scene}))
 
 

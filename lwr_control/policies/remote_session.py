@@ -38,7 +38,8 @@ class RemotePerceptionError(ValueError):
 
 
 def check_endpoint(endpoint: str) -> str:
-    """The endpoint, if it stays on this machine: ipc://PATH or tcp://127.x.x.x:PORT (localhost allowed)."""
+    """The endpoint, if it stays on this machine: ipc://PATH (as its absolute path, links resolved) or
+    tcp://127.x.x.x:PORT (localhost allowed)."""
     if not isinstance(endpoint, str):
         raise ValueError(f"perception endpoint must be a string, got {endpoint!r}")
     example = f"e.g. {DEFAULT_ENDPOINT} or ipc:///tmp/lwr-perception"
@@ -46,7 +47,8 @@ def check_endpoint(endpoint: str) -> str:
         raise ValueError(f"perception endpoint {endpoint!r}: an abstract socket is open to every user of this "
                          f"machine; give a path ({example})")
     if endpoint.startswith("ipc://") and len(endpoint) > len("ipc://"):
-        return endpoint
+        # one spelling per socket file, so that its secret file and lock (secret_path) are one too
+        return "ipc://" + os.path.realpath(endpoint[len("ipc://"):])
     if not endpoint.startswith("tcp://"):
         raise ValueError(f"perception endpoint {endpoint!r}: use tcp:// on the loopback or ipc:// ({example})")
     parts = urlsplit(endpoint)

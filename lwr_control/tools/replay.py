@@ -114,6 +114,8 @@ class ReplayTask(Task):
         self.errors, self.tool_errors = [], []
 
     def before_command(self, episode: Episode, q_target, v_target):
+        if episode.k >= len(self.q_ref):   # a stop braking past the path's end (the gate holds its own)
+            return self.q_ref[-1], np.zeros_like(self.v_ref[-1])
         return self.q_ref[episode.k], self.v_ref[episode.k]
 
     def after_step(self, episode: Episode, tick) -> None:

@@ -3,7 +3,8 @@
     python docs/robustness/unseen_textures.py OUT_DIR     # writes OUT_DIR/<name>.jpg, seeded
 
 Each is drawn by a generator the training scenes never use: marble veins from a turbulent sine,
-cork granules, walnut with knots (rings around a few centres), MDF fibre board, mottled linoleum.
+cork granules, walnut with knots (rings around a few centres), MDF fibre board, mottled linoleum;
+and three plain desk tops in colours outside the training's ranges (dark, white, blue-grey).
 `lwr eval --table-texture OUT_DIR/walnut.jpg ...` puts one on the table.
 """
 import sys
@@ -58,7 +59,26 @@ def linoleum(rng):
     return np.stack([base * 0.62, base * 0.72, base * 0.64], -1)
 
 
-MAKERS = {"marble": marble, "cork": cork, "walnut": walnut, "mdf": mdf, "linoleum": linoleum}
+def _desk(rng, colour):
+    """A painted or melamine desk top: one colour, faintly mottled."""
+    base = 1.0 + 0.04 * _noise(rng, 40, 2) + 0.02 * _noise(rng, 3, 1)
+    return np.asarray(colour, np.float32)[None, None, :] * base[..., None]
+
+
+def dark_desk(rng):   # darker than any training table (their darkest base colour is 0.35)
+    return _desk(rng, (0.13, 0.13, 0.14))
+
+
+def white_desk(rng):   # whiter than any
+    return _desk(rng, (0.95, 0.95, 0.94))
+
+
+def blue_grey_desk(rng):   # a hue no training table has
+    return _desk(rng, (0.42, 0.48, 0.58))
+
+
+MAKERS = {"marble": marble, "cork": cork, "walnut": walnut, "mdf": mdf, "linoleum": linoleum,
+          "dark_desk": dark_desk, "white_desk": white_desk, "blue_grey_desk": blue_grey_desk}
 
 
 def main(out: Path) -> None:

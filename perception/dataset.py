@@ -41,6 +41,7 @@ from . import motion_video
 from .conditions import levels
 from .effects_track import EffectsTrack
 from .imaging import Exposure
+from .outputs import read_json_object, write_json
 
 COLUMNS = (["s"] + [f"q{i}" for i in range(1, 8)] + ["tool_x", "tool_y", "trash_x", "trash_y"]
            + ["F1", "F2", "F3"])
@@ -399,3 +400,13 @@ def read_dataset(root: str | Path, check_images: bool = True) -> list[Motion]:
     if not motions:
         raise DatasetError(f"{root}: no motion folders")
     return motions
+
+
+def copy_manifest(manifest: Path, out: Path, crf: int) -> None:
+    """A dataset's settings (its MANIFEST) for a copy `out` of it whose frames were coded at `crf`:
+    byte for byte where lossless (0), else with its `crf` set to it, so that a generation into the
+    copy adds no motions of another coding (a lossy dataset's MANIFEST has its crf already)."""
+    if not crf:
+        shutil.copyfile(manifest, out)
+        return
+    write_json(out, {**read_json_object(manifest), "crf": crf})

@@ -107,6 +107,18 @@ def test_a_lossy_copy_is_other_training_data_and_a_lossy_resume_is_refused(png_s
     assert cli.main([*argv, "--crf", "20"]) == 2   # lossy motions into a lossless dataset
     err = capsys.readouterr().err.strip()
     assert err.count("\n") == 0 and "crf" in err
+    # a lossy copy, and a lossless copy of it, take no lossless motions either
+    convert_dataset(tmp_path / "ds", tmp_path / "ds20", "compact", crf=20)
+    convert_dataset(tmp_path / "ds20", tmp_path / "back", "png")
+    copies = {name: data_identity(read_dataset(tmp_path / name)) for name in ("ds", "ds20", "back")}
+    assert copies["ds20"] == copies["back"] != copies["ds"]   # the same lossy frames, in PNG or in a video
+    for copy in ("ds20", "back"):
+        more = ["dataset", "generate", "--motions", "2", "--seed", "3", "--workers", "1", "--out", str(tmp_path / copy),
+                "--config", str(tmp_path / "short.toml")]
+        assert cli.main(more) == 2, copy
+        err = capsys.readouterr().err.strip()
+        assert err.count("\n") == 0 and "crf 20, not (none)" in err, err
+        assert len(read_dataset(tmp_path / copy)) == 1
 
 
 def test_generate_writes_the_compact_format(tmp_path):

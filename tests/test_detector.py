@@ -81,7 +81,7 @@ def test_training_resumes_from_its_checkpoint_to_the_same_weights(tmp_path):
         assert torch.allclose(x, y, atol=1e-6), name
     assert whole["validation"]["presence_accuracy"] == pytest.approx(resumed["validation"]["presence_accuracy"])
     # other frames of the same count: not a resume of this checkpoint (it used to pass as finished)
-    with pytest.raises(ValueError, match=r"b.npz.ckpt: written with other settings"):
+    with pytest.raises(ValueError, match=r"b.npz.ckpt: written with other settings \(data_sha256 \w+, not \w+\)"):
         train_detector(_squares(200, seed=2), tmp_path / "b.npz", epochs=2, batch=32, seed=3, log=lambda line: None)
 
 

@@ -88,7 +88,13 @@ def test_import_of_the_export_gives_the_rows_exactly_and_the_frames_within_2_of_
         for i in range(len(a)):
             assert np.abs(a.image(i).astype(int) - b.image(i)).mean() <= 2.0
             assert np.abs(a.background(i).astype(int) - b.background(i)).mean() <= 2.0
-    assert (tmp_path / "back/dataset.json").read_text() == (root / "ds/dataset.json").read_text()
+    # the settings travel, with the videos' coding: a generation adds no lossless motions to the copy
+    settings = json.loads((root / "ds/dataset.json").read_text())
+    assert json.loads((tmp_path / "back/dataset.json").read_text()) == {**settings, "crf": fmt.DEFAULT_CRF}
+    with pytest.raises(ValueError, match=r"crf 18, not \(none\)"):
+        generate(tmp_path / "back", 2, "sponge", seed=3, config=SweepConfig(duration=0.2, video=False), workers=1,
+                 backgrounds=True)
+    assert len(read_dataset(tmp_path / "back")) == 2
 
 
 def test_a_dataset_without_lwr_row_imports_from_the_named_features(exported, tmp_path):

@@ -125,6 +125,10 @@ def test_sort_detector_data_then_train_from_the_command_line(tmp_path, capsys):
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 2 and "exists; use --overwrite" in err[0] and "not detector data" in err[1]
     assert not (tmp_path / "x.npz").exists()
+    # --overwrite with other settings trains afresh instead of refusing the earlier run's checkpoint
+    rc = main(["sort-detector", "train", "--data", str(data), "--out", str(weights), "--epochs", "2", "--overwrite",
+               "--json"])
+    assert rc == 0 and len(json.loads(capsys.readouterr().out)["history"]) == 2
 
 
 def test_detector_frames_are_drawn_in_the_scene_asked_for():

@@ -43,7 +43,8 @@ def add(sub) -> None:
     train.add_argument("--lr", type=learning_rate, default=3e-3, help="Adam's learning rate at the start "
                                                                             "(cosine-decayed)")
     train.add_argument("--seed", type=seed_int, default=0, help="seed of the initial weights and the shuffling")
-    train.add_argument("--overwrite", action="store_true", help="replace an existing --out")
+    train.add_argument("--overwrite", action="store_true",
+                       help="replace an existing --out, training afresh (its checkpoint OUT.ckpt removed)")
     train.add_argument("--json", action="store_true", help="print one JSON object")
 
 
@@ -92,6 +93,8 @@ def _train(args) -> dict:
 
     data = read_detector_data(args.data)
     SweepConfig().sort.check_kinds(data["kinds"], f"{args.data}: its")  # before hours of training, not at the run
+    if args.overwrite:   # a new training, not the continuation of the one whose weights it replaces
+        args.out.with_name(args.out.name + ".ckpt").unlink(missing_ok=True)
     # the bar counts batches: an epoch of the default data is minutes
     n_batches = -(-int(training_frames(data)) // args.batch)
     bar, step = progress_bar(args.epochs * n_batches, "train detector", "batch", args.json, every=10)

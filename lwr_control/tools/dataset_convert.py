@@ -3,7 +3,9 @@
 
 Every motion's frames (and backgrounds) are decoded and written again; its data.txt and
 motion.json, and the dataset's own files (dataset.json, episodes.jsonl), are copied byte for byte,
-so the labels stay exact and a lossless conversion gives back the frames bit for bit. A compact
+so the labels stay exact and a lossless conversion gives back the frames bit for bit; but a lossy
+copy's dataset.json gets the `crf` its frames were coded at (a lossy dataset's has it already), so
+that `lwr dataset generate` adds no motions of another coding to it. A compact
 motion that keeps its image effects as a recipe (perception/effects_track.py) keeps it in a
 lossless compact copy; any other copy holds the frames as delivered. The new
 dataset is written into a temporary folder beside OUT and renamed when complete; an existing OUT
@@ -15,7 +17,7 @@ import shutil
 from collections.abc import Callable
 from pathlib import Path
 
-from perception.dataset import FORMATS, MotionWriter, read_dataset
+from perception.dataset import FORMATS, MANIFEST, MotionWriter, copy_manifest, read_dataset
 from perception.motion_video import coding_options
 
 from .new_folder import check_new_folder, write_new_folder
@@ -52,7 +54,9 @@ def convert_dataset(src: str | Path, out: str | Path, format: str, crf: int = 0,
             if progress:
                 progress(k + 1, len(motions))
         for path in sorted(src.iterdir()):
-            if path.is_file() and not path.name.startswith("."):
+            if path.name == MANIFEST:
+                copy_manifest(path, tmp / path.name, crf if format == "compact" else 0)
+            elif path.is_file() and not path.name.startswith("."):
                 shutil.copyfile(path, tmp / path.name)
         return {"motions": len(motions), "frames": frames, "format": format, "crf": crf if format == "compact" else None}
 

@@ -8,12 +8,11 @@ renamed when complete, so an interrupted export leaves nothing that looks finish
 from __future__ import annotations
 
 import json
-import shutil
 from pathlib import Path
 
 import numpy as np
 
-from perception.dataset import MANIFEST, Motion, read_dataset
+from perception.dataset import MANIFEST, Motion, copy_manifest, read_dataset
 from perception.outputs import write_json
 
 from . import lerobot_format as fmt
@@ -164,8 +163,8 @@ def _write(motions: list[Motion], src: Path, root: Path, fps: int, crf: int, pro
     stats.update({key: histogram_stats(video.hist, total) for key, video in videos.items()})
     write_json(root / fmt.STATS, stats)
     write_json(root / fmt.INFO, fmt.info(fps, feats, len(motions), total, len(tasks)), indent=4)
-    if (src / MANIFEST).is_file():
-        shutil.copyfile(src / MANIFEST, root / fmt.LWR_MANIFEST)
+    if (src / MANIFEST).is_file():   # the frames come back from these videos: coded at crf
+        copy_manifest(src / MANIFEST, root / fmt.LWR_MANIFEST, crf)
     return {"episodes": len(motions), "frames": total, "tasks": tasks, "fps": fps, "videos": list(videos),
             "video_files": {key: video.number + 1 for key, video in videos.items()}, "crf": crf}
 

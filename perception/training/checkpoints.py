@@ -9,7 +9,7 @@ from pathlib import Path
 import torch
 from torch import nn
 
-from ..outputs import atomic_write
+from ..outputs import atomic_write, differences
 
 CHECKPOINTS = "checkpoints"
 
@@ -49,8 +49,9 @@ def resume_stage(ckpt_path: Path, identity: dict, parent, modules: dict[str, nn.
     if ckpt_path.is_file():
         ckpt = read_checkpoint(ckpt_path)
         if ckpt["config"] != identity:
-            raise ValueError(f"{ckpt_path}: written with other settings ({ckpt['config']}); "
-                             "use another output folder or remove it")
+            changed = differences(ckpt["config"], identity)
+            raise ValueError(f"{ckpt_path}: written with other settings ({'; '.join(changed[:3])}"
+                             f"{' and more' if len(changed) > 3 else ''}); use another output or remove it")
         if same_start(ckpt["parent"], parent):
             for key, module in modules.items():
                 module.load_state_dict(ckpt[key])

@@ -16,7 +16,8 @@ import numpy as np
 import torch
 
 from ..coords import to_normalized
-from ..dataset import Motion
+from ..dataset import MANIFEST, Motion
+from ..outputs import read_json_object
 from ..preprocess import Cover, preprocess
 from .frame_store import StoreBuilder
 
@@ -61,9 +62,19 @@ def data_identity(motions: Sequence[Motion]) -> dict:
         digest.update(m.name.encode())
         digest.update(np.ascontiguousarray(m.data, dtype=np.float64).tobytes())
         digest.update(json.dumps(m.sidecar, sort_keys=True).encode())
-        if m.video and m.video.get("crf"):
-            digest.update(f"crf {m.video['crf']}".encode())
+        crf = _lossy_crf(m)
+        if crf:
+            digest.update(f"crf {crf}".encode())
     return {"motions": len(motions), "sha256": digest.hexdigest()[:16]}
+
+
+def _lossy_crf(motion: Motion):
+    """The crf a motion's frames were coded at: its video's, else (a lossless copy of lossy frames)
+    its dataset's MANIFEST's (dataset_convert.py); None if lossless."""
+    if motion.video and motion.video.get("crf"):
+        return motion.video["crf"]
+    manifest = motion.path.parent / MANIFEST
+    return read_json_object(manifest).get("crf") if manifest.is_file() else None
 
 
 def check_backgrounds(motions: Sequence[Motion]) -> None:

@@ -201,6 +201,7 @@ def test_a_stage_left_out_passes_on_no_checkpoint_that_started_from_other_weight
     # end to end started from the one-epoch FC stage: loading it would undo the epoch just trained
     assert r["stages"]["fc"]["epochs_run"] == 1 and "end_to_end" not in r["stages"]
     assert any("end_to_end: its checkpoint starts from other weights" in line for line in lines)
+    assert not (tmp_path / "end_to_end.npz").exists()   # the earlier run's, left beside the new weights
     fc, weights = _weights(tmp_path / "fc.npz"), _weights(tmp_path / "weights.npz")
     assert all(np.array_equal(fc[k], weights[k]) for k in fc)
 

@@ -134,6 +134,7 @@ def train_stages(model: StagedModel, config, out_dir: Path, stages: Sequence[str
             if rows is None:   # and so are the later stages' checkpoints, which started from this one
                 log(f"{model.tag}{stage}: its checkpoint starts from other weights than this run's earlier stages; "
                     f"not passed on (train it again with its stage in --stages)")
+                (out_dir / f"{stage}.npz").unlink(missing_ok=True)   # an earlier run's, of those other weights
                 continue
             history[stage] = rows
             run = {"epochs_run": 0, "seconds_this_run": 0.0}

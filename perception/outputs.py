@@ -128,7 +128,8 @@ def _a(noun: str) -> str:
 
 # the file each command leaves in its --out, naming the command a folder belongs to
 OTHER_COMMANDS = {"run.json": "lwr eval", "dataset.json": "lwr dataset generate",
-                  "training.json": "lwr train", "log.csv": "lwr run", "gallery.json": "lwr gallery make"}
+                  "training.json": "lwr train", "log.csv": "lwr run", "gallery.json": "lwr gallery make",
+                  "forcing_fit_validation.png": "lwr score"}
 
 
 def prepare_folder(folder, owned: Sequence[str], overwrite: bool, what: str, manifest: str | None = None,

@@ -85,6 +85,13 @@ def test_training_resumes_from_its_checkpoint_to_the_same_weights(tmp_path):
         train_detector(_squares(200, seed=2), tmp_path / "b.npz", epochs=2, batch=32, seed=3, log=lambda line: None)
 
 
+def test_episodes_numbered_past_every_held_out_one_still_hold_one_out(tmp_path):
+    data = _squares(80, seed=5)
+    data["episode"] = np.where(np.arange(80) < 40, 0, 10)   # no episode 9, 19, ...: the last is held out
+    result = train_detector(data, tmp_path / "d.npz", epochs=1, batch=32, seed=0, log=lambda line: None)
+    assert result["validation_frames"] == 40
+
+
 def test_weights_and_data_round_trip(tmp_path):
     model = ObjectDetector(("paper_ball", "sponge"), input_size=SIZE, seed=4)
     save_npz(model, tmp_path / "w.npz")

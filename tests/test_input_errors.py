@@ -191,6 +191,11 @@ def test_a_folder_of_another_command_is_never_written_into(tmp_path, capsys):
                       "--out", str(tmp_path / "dataset_json"))
     assert "holds the output of lwr dataset generate" in line
     assert [p.name for p in (tmp_path / "dataset_json").iterdir()] == ["dataset.json"]
+    (tmp_path / "score").mkdir()   # a score's plots: no other command writes beside them
+    (tmp_path / "score" / "forcing_fit_validation.png").write_bytes(b"")
+    line = error_line(capsys, "eval", "--policy", "straight", "--episodes", "1", "--out", str(tmp_path / "score"))
+    assert "holds the output of lwr score" in line
+    assert [p.name for p in (tmp_path / "score").iterdir()] == ["forcing_fit_validation.png"]
 
 
 def test_a_checkpoint_cut_short_or_of_something_else_is_named(tmp_path):

@@ -206,7 +206,11 @@ def test_a_copy_into_its_own_source_is_refused(exported, tmp_path, capsys):
     root, _ = exported
     shutil.copytree(root / "ds", tmp_path / "ds")
     for command in (["dataset", "convert", str(tmp_path / "ds"), str(tmp_path / "ds" / "conv"), "--format", "compact"],
-                    ["dataset", "export", str(tmp_path / "ds"), str(tmp_path / "ds" / "le")]):
+                    ["dataset", "export", str(tmp_path / "ds"), str(tmp_path / "ds" / "le")],
+                    ["train", "--data", str(tmp_path / "ds"), "--out", str(tmp_path / "ds" / "tr")],
+                    ["score", "--data", str(tmp_path / "ds"), "--out", str(tmp_path / "ds" / "sc")]):
         assert cli.main(command) == 2
         assert "lies inside" in capsys.readouterr().err
+    assert cli.main(["train", "--data", str(tmp_path / "ds"), "--out", str(tmp_path)]) == 2
+    assert "lies around" in capsys.readouterr().err
     assert sorted(p.name for p in (tmp_path / "ds").iterdir()) == sorted(p.name for p in (root / "ds").iterdir())

@@ -553,6 +553,13 @@ def test_a_second_server_on_the_same_endpoint_is_refused_and_the_first_keeps_its
     PerceptionServer(endpoint, Fixed).close()   # free again once the first has stopped
 
 
+def test_a_server_never_replaces_a_file_at_its_ipc_path(tmp_path):
+    (tmp_path / "keep.txt").write_text("important data")
+    with pytest.raises(ValueError, match=r"keep.txt exists and is no socket \(binding would replace it\)"):
+        PerceptionServer(f"ipc://{tmp_path}/keep.txt", Fixed)
+    assert (tmp_path / "keep.txt").read_text() == "important data"
+
+
 def test_a_percept_out_of_range_is_refused(tmp_path):
     class Wild(Fixed):
         def perceive(self, image):

@@ -57,10 +57,22 @@ def test_a_line_of_an_episode_past_the_run_is_refused_by_its_number(tmp_path):
     path = tmp_path / "episodes.jsonl"
     path.write_text('{"index": 2}\n{"index": 0}\n')
     assert sorted(read_records(path, range(3))) == [0, 2]
-    for index, shown in (("3", "3"), ("-1", "-1"), ("1.5", "1.5"), ('"1"', "'1'")):
+    for index, shown in (("3", "3"), ("-1", "-1"), ("1.5", "1.5"), ('"1"', "'1'"), ("true", "True")):
         path.write_text('{"index": 2}\n{"index": %s}\n' % index)
         with pytest.raises(ValueError, match=f"line 2: index {shown} is not an episode of this run"):
             read_records(path, range(3))
+
+
+def test_a_line_with_a_number_no_run_writes_is_refused_and_the_file_kept(tmp_path):
+    path = tmp_path / "episodes.jsonl"
+    for value in ("NaN", "Infinity", "-Infinity", "1e999"):
+        text = '{"index": 0, "final_distance_m": %s}\n{"index": 1}\n' % value
+        path.write_text(text)
+        with pytest.raises(ValueError, match="line 1 holds a number that is not finite"):
+            read_records(path, range(3))
+        assert path.read_text() == text
+    path.write_text('{"index": 0}\n{"index": 1, "final_distance_m": NaN')   # a cut-short last line, as before
+    assert read_records(path, range(3)) == {0: {"index": 0}}
 
 
 def test_a_line_of_another_seed_or_with_a_success_not_true_or_false_is_refused(tmp_path):

@@ -4,6 +4,7 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
+from ..tools.new_folder import check_apart
 from .common import command_line, lazy_progress, output_path, positive_int, print_json, run_folder
 
 
@@ -34,6 +35,7 @@ def run(args) -> int:
     if args.validation_only and args.n_validation is not None:
         raise ValueError("--n-validation sets the split; --validation-only scores every motion, without one")
     out = run_folder(args.out, "score-")
+    check_apart(out, args.data, "the dataset it scores")
     try:
         with lazy_progress("motions", "motion", False) as progress:   # drawn once the dataset was read
             result = score(args.data, args.weights, validation_only=args.validation_only,

@@ -4,6 +4,7 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
+from ..tools.new_folder import check_apart
 from .common import (non_negative_float, non_negative_int, output_path, positive_float, positive_int, print_json,
                      seed_int, torch_device, view_size)
 
@@ -71,6 +72,7 @@ def _run_training(args, train, config_class, all_stages, names, model: str) -> d
     if unknown:
         raise ValueError(f"unknown {'' if model == 'cnn' else model + ' '}stage(s) {unknown}; "
                          f"known: {', '.join(all_stages)}")
+    check_apart(args.out, args.data, "the dataset it trains on")
     try:
         return train(args.data, args.out, config, stages=stages, progress=not args.json, overwrite=args.overwrite)
     except DatasetError as exc:

@@ -72,8 +72,8 @@ from ..config import SweepConfig
 from ..world.camera import Crop
 from .base import Observation, Percept, Policy
 from .frame_wire import decode_frame, encode_frame
-from .remote_session import (DEFAULT_ENDPOINT, RemotePerceptionError, check_endpoint, lock_endpoint, proof,
-                             read_secret, secret_path, session_key, tag, write_secret)
+from .remote_session import (DEFAULT_ENDPOINT, RemotePerceptionError, check_endpoint, check_free, lock_endpoint,
+                             proof, read_secret, secret_path, session_key, tag, write_secret)
 
 DEFAULT_TIMEOUT = 0.1   # s per request: half the watchdog's 0.2 s, a few hundred times a frame's round trip
 CONNECT_TIMEOUT = 1.0   # s the start-up check waits for a server
@@ -114,6 +114,7 @@ class PerceptionServer:
     def __init__(self, endpoint: str, make_policy: Callable[[], object], takeover_after: float = TAKEOVER_AFTER,
                  settings: dict | None = None):
         self.endpoint = check_endpoint(endpoint)
+        check_free(self.endpoint)
         self.make_policy, self.settings = make_policy, settings
         self.takeover_after = takeover_after
         self.policy = self._new_policy()

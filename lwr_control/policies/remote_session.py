@@ -71,6 +71,16 @@ def check_endpoint(endpoint: str) -> str:
     return f"tcp://{host}:{port}"
 
 
+def check_free(endpoint: str) -> None:
+    """Refuse an ipc path that holds anything but a socket: ZeroMQ's bind replaces whatever lies there
+    (a stale socket of a server that was killed may be replaced; the lock keeps a live one's)."""
+    if endpoint.startswith("ipc://"):
+        path = endpoint[len("ipc://"):]
+        if os.path.lexists(path) and not stat.S_ISSOCK(os.lstat(path).st_mode):
+            raise ValueError(f"perception server cannot listen on {endpoint}: {path} exists and is no socket "
+                             "(binding would replace it); give another path")
+
+
 def secret_path(endpoint: str) -> Path:
     """The file holding the secret of the server at `endpoint`: in $XDG_RUNTIME_DIR/lwr-perception,
     else <tmp>/lwr-perception-<uid> (as the stop button's socket folder), one file per endpoint."""

@@ -13,6 +13,7 @@ by name (perception/outputs.py prepare_folder).
 from __future__ import annotations
 
 import json
+import math
 import os
 from pathlib import Path
 
@@ -25,19 +26,26 @@ def read_records(path: str | Path, indices=None, seed: int | None = None) -> dic
     """{index: record} of the file's complete lines; a cut-short last line is removed from the file.
     With `indices` (the whole run's, every shard's: shards may share a folder), a line of any other
     index is refused by number: it would be counted in the summary of a run it is not part of; so
-    is one of another `seed`, or whose "success" is not true or false (a hand's edit)."""
+    is one of another `seed`, whose "success" is not true or false, or that holds a NaN or an
+    infinity, which RecordWriter never writes (a hand's edit)."""
     path = Path(path)
     if not path.is_file():
         return {}
     data = path.read_bytes()
     records, good = {}, 0
     for number, line in enumerate(data.splitlines(keepends=True), 1):
+        finite_only = True
         try:
-            record = json.loads(line)
+            record = json.loads(line, parse_constant=_not_finite, parse_float=_finite_float)
         except (json.JSONDecodeError, UnicodeDecodeError):
             record = None
+        except _NotFinite:
+            record, finite_only = None, False
         if not line.endswith(b"\n"):   # only the last line can lack its end: a crash cut its write short
             break
+        if not finite_only:
+            raise ValueError(f"{path}: line {number} holds a number that is not finite (NaN or infinity), which "
+                             f"no run writes (a hand's edit?); {HINT}")
         if not isinstance(record, dict) or "index" not in record:
             raise ValueError(f"{path}: line {number} is not a record of a run (a JSON object with an 'index'; "
                              f"only a crash's last line may be cut short); {HINT}")
@@ -49,11 +57,27 @@ def read_records(path: str | Path, indices=None, seed: int | None = None) -> dic
     return records
 
 
+class _NotFinite(ValueError):
+    """A NaN or an infinity in a line: RecordWriter writes them as null."""
+
+
+def _not_finite(name: str):
+    raise _NotFinite(name)
+
+
+def _finite_float(text: str) -> float:
+    value = float(text)
+    if not math.isfinite(value):   # e.g. 1e999
+        raise _NotFinite(text)
+    return value
+
+
 def _check_record(where: str, record: dict, indices, seed: int | None) -> None:
     """A line that belongs to this run (read_records), or a ValueError naming it at `where`."""
     index = record["index"]
-    if indices is not None and (not isinstance(index, int) or index not in indices):
-        raise ValueError(f"{where}: index {index!r} is not an episode of this run (0 to {len(indices) - 1}); {HINT}")
+    if isinstance(index, bool) or not isinstance(index, int) or (indices is not None and index not in indices):
+        span = "" if indices is None else f" (0 to {len(indices) - 1})"
+        raise ValueError(f"{where}: index {index!r} is not an episode of this run{span}; {HINT}")
     if seed is not None and record.get("seed") != seed:
         raise ValueError(f"{where}: seed {record.get('seed')!r}, not this run's {seed}; {HINT}")
     if "success" in record and not isinstance(record["success"], bool):

@@ -15,10 +15,16 @@ def check_new_folder(out: Path, source: Path | None = None) -> None:
     if not out.parent.is_dir():
         raise ValueError(f"{out}: its folder {out.parent} does not exist")
     if source is not None:
-        a, b = Path(source).resolve(), out.resolve()
-        if a in b.parents or b in a.parents:
-            raise ValueError(f"{out}: lies {'inside' if a in b.parents else 'around'} {source}, the folder it is "
-                             "made from; give a folder beside it")
+        check_apart(out, source, "the folder it is made from")
+
+
+def check_apart(out: Path, source: Path, role: str) -> None:
+    """`out` is neither the folder `source` (its `role`, in the message) nor inside it nor around it:
+    an output written into what it reads, or around it, would mix with it."""
+    a, b = Path(source).resolve(), Path(out).resolve()
+    if a == b or a in b.parents or b in a.parents:
+        where = "is" if a == b else "lies inside" if a in b.parents else "lies around"
+        raise ValueError(f"{out}: {where} {source}, {role}; give a folder beside it")
 
 
 def write_new_folder(out: Path, write: Callable[[Path], dict]) -> dict:

@@ -141,10 +141,10 @@ def evaluate(model: ObjectDetector, data: dict, index: np.ndarray) -> dict:
 
 
 def held_out(episodes: np.ndarray) -> np.ndarray:
-    """Which frames are held out: those of every VALIDATE-th episode (with fewer episodes, the last)."""
-    if episodes.max() >= VALIDATE - 1:
-        return episodes % VALIDATE == VALIDATE - 1
-    return episodes == episodes.max()
+    """Which frames are held out: those of every VALIDATE-th episode (where there is none, as with
+    fewer episodes, the last)."""
+    held = episodes % VALIDATE == VALIDATE - 1
+    return held if held.any() else episodes == episodes.max()
 
 
 def training_frames(data: dict) -> int:

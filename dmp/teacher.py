@@ -185,8 +185,7 @@ class TaskParameterizedGMR:
                     reg_covar=float(f["reg_covar"]),
                     max_iter=int(f["max_iter"]),
                 )
-                arrays = {name: np.asarray(f[name], dtype=float)
-                          for name in ("mean", "scale", "weights", "means", "covariances")}
+                arrays = {name: _real(f[name], name) for name in ("mean", "scale", "weights", "means", "covariances")}
                 context = _context(f["context"]) if "context" in f.files else None
             k, n = teacher.n_components, arrays["mean"].size
             for name, shape in (("mean", (n,)), ("scale", (n,)), ("weights", (k,)), ("means", (k, n)),
@@ -206,6 +205,13 @@ class TaskParameterizedGMR:
             # RecursionError: a context nested too deep for json
             raise ValueError(f"teacher file {path}: {' '.join(str(exc).split())}") from None
         return teacher
+
+
+def _real(entry: np.ndarray, name: str) -> np.ndarray:
+    """A saved array as floats; one of complex (or other) numbers is refused, not cut to its real part."""
+    if entry.dtype.kind not in "fiu":
+        raise ValueError(f"{name} holds {entry.dtype} values, not real numbers")
+    return np.asarray(entry, dtype=float)
 
 
 def _context(entry: np.ndarray) -> dict:

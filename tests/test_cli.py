@@ -187,7 +187,7 @@ def test_help_shows_every_default_once():
     r = lwr("eval", "--help")
     assert r.returncode == 0
     text = " ".join(r.stdout.split())
-    assert "number of episodes (default: 20)" in text and "(default: 0)" in text
+    assert "number of episodes, 1-1000000 (default: 20)" in text and "(default: 0)" in text
     assert "processes (default 2)" in text and "(default 2) (default" not in text
     assert "{cnn,convrnn,teacher,demo,straight}" in text  # the choices are the policies the stack knows
 

@@ -88,6 +88,15 @@ def test_load_rejects_an_integer_field_of_infinity(tmp_path, teacher):
         TaskParameterizedGMR.load(tmp_path / "inf.npz")
 
 
+def test_load_rejects_complex_arrays_instead_of_dropping_their_imaginary_part(tmp_path, teacher):
+    teacher.save(tmp_path / "teacher.npz")
+    with np.load(tmp_path / "teacher.npz") as f:
+        arrays = {**f, "mean": f["mean"] + 1j}
+    np.savez(tmp_path / "complex.npz", **arrays)
+    with pytest.raises(ValueError, match="teacher file .*complex.npz: mean holds complex128 values, not real"):
+        TaskParameterizedGMR.load(tmp_path / "complex.npz")
+
+
 def test_scalar_phase_gives_one_forcing_vector(teacher):
     batch = teacher.predict(PHASE, [0.6, -0.1])
     single = teacher.predict(float(PHASE[17]), [0.6, -0.1])

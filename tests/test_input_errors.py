@@ -50,7 +50,10 @@ def error_line(capsys, *argv) -> str:
     (["ik", "--target", "0", "0", "0", "0", "0", "-inf"], "argument --target"),
     (["teach", "--workers", "0"], "argument --workers"),
     (["teach", "--grid", "-2"], "argument --grid"),
-    (["teach", "--grid", "1"], "argument --grid: must be an integer >= 2"),
+    (["teach", "--grid", "1"], "argument --grid: must be an integer in 2..100"),
+    (["teach", "--grid", "1000000"], "argument --grid: must be an integer in 2..100"),
+    (["eval", "--episodes", "1000000000000"], "argument --episodes: must be an integer in 1..1000000"),
+    (["dataset", "generate", "--motions", "1000000000000"], "argument --motions: must be an integer in 1..100000"),
     (["teach", "--components", "1000"], "argument --components: must be an integer in 1..100"),
     (["teach", "--out", "x.txt"], "--out x.txt: give a name ending in .npz"),
     (["run", "--out", ""], "argument --out: an empty path"),
@@ -392,3 +395,7 @@ def test_a_replay_too_long_or_starting_outside_the_joint_limits_is_one_line_nami
     bent.write_text(LOG_HEADER + "\n" + "".join(f"{t},5,0,0,0,0,0,0,0.55,0\n" for t in (0.0, 0.1, 0.2)))
     line = error_line(capsys, "replay", str(bent))
     assert line.startswith(f"lwr replay: error: {bent}: its first joint angles: ") and "joints [0]" in line, line
+    wild = tmp_path / "wild.csv"   # a later sample no arm reaches (it overflowed the interpolation)
+    wild.write_text(LOG_HEADER + "\n" + "".join(f"{t},0,{q},0,0,0,0,0,0.55,0\n" for t, q in ((0.0, 0), (0.1, 1e308))))
+    assert f"{wild}: its sample at 0.1 s puts joints [1] outside the arm's limits" in error_line(capsys, "replay",
+                                                                                               str(wild))

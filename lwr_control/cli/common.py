@@ -81,7 +81,10 @@ def _number(minimum: float | None = None, above: float | None = None, maximum: f
 positive_int, non_negative_int = _integer(1), _integer(0)
 seed_int = _integer(0, 2**32 - 1)  # the range numpy's and scikit-learn's seeds share
 crf_int = _integer(0, 51)  # libx264's constant rate factor
-grid_sides = _integer(2)   # a grid spans the region from edge to edge: two starts a side at least
+grid_sides = _integer(2, 100)   # a grid spans the region from edge to edge: two starts a side at least
+# counts of a run: a million cnn episodes take weeks of this machine, 100 000 motions about half a
+# terabyte; past them a typo would only fill memory with their draws before the first result
+episode_count, motion_count = _integer(1, 10**6), _integer(1, 10**5)
 # the teacher evaluates every component in each control tick, and EM gives each one a share of the
 # demonstrations' samples: past 100 both the tick and the data per component suffer
 gmm_components = _integer(1, 100)

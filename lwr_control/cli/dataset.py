@@ -5,7 +5,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from .common import (add_config_option, add_push_style_option, add_scene_options, crf_int, disturb_rate,
+from .common import (add_config_option, add_push_style_option, add_scene_options, crf_int, disturb_rate, motion_count,
                      lazy_progress, object_name, object_names, output_path, positive_int, print_json, scene_options,
                      seed_int, sweep_config)
 from .scale_options import add_scale_options, backend_of
@@ -24,7 +24,7 @@ def add(sub) -> None:
                                         "a dataset of other settings there (--motions included) is refused. Each "
                                         "motion's line (index, seed, success, final_distance_m, ...) is appended to "
                                         "DIR/episodes.jsonl as it ends.")
-    gen.add_argument("--motions", type=positive_int, default=50, help="number of motions (default 50)")
+    gen.add_argument("--motions", type=motion_count, default=50, help="number of motions, 1-100000 (default 50)")
     objs = gen.add_mutually_exclusive_group()
     objs.add_argument("--object", type=object_name, help="trash object (default marker)")
     objs.add_argument("--objects", type=object_names,

@@ -4,8 +4,8 @@ from __future__ import annotations
 from pathlib import Path
 
 from .common import (POLICY_CHOICES, add_config_option, add_push_style_option, add_scene_options, check_resume,
-                     check_teacher, check_weights, command_line, disturb_rate, finite, lazy_progress, object_names,
-                     output_path, positive_int, print_json, scene_options, seed_int, sweep_config)
+                     check_teacher, check_weights, command_line, disturb_rate, episode_count, finite, lazy_progress,
+                     object_names, output_path, positive_int, print_json, scene_options, seed_int, sweep_config)
 from .scale_options import add_scale_options, backend_of
 
 def add(sub) -> None:
@@ -19,7 +19,7 @@ def add(sub) -> None:
     ev.add_argument("--policy", choices=POLICY_CHOICES,
                     help="the policy to evaluate (default teacher); --task sort: cnn (its default) = the object "
                          "detector on the camera frame, teacher = the sort teacher at the true positions and classes")
-    ev.add_argument("--episodes", type=positive_int, default=20, help="number of episodes")
+    ev.add_argument("--episodes", type=episode_count, default=20, help="number of episodes, 1-1000000")
     ev.add_argument("--seed", type=seed_int, default=0, help="seed of the starts, objects and pushes")
     ev.add_argument("--objects", type=object_names,
                     help="comma-separated object names, one drawn per episode (default marker); --task sort: the "

@@ -8,8 +8,8 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from .common import (add_scene_options, learning_rate, output_path, positive_int, print_json, progress_bar,
-                     scene_options, seed_int, view_size)
+from .common import (add_scene_options, episode_count, learning_rate, output_path, positive_int, print_json,
+                     progress_bar, scene_options, seed_int, view_size)
 
 
 def add(sub) -> None:
@@ -22,7 +22,7 @@ def add(sub) -> None:
                                           "0.3/s) and keep every --every-th camera frame as the network's view, "
                                           "with every object kind's image position and presence.")
     data.add_argument("--out", type=output_path, required=True, help="the data file to write (.npz)")
-    data.add_argument("--episodes", type=positive_int, default=120, help="sort episodes (every 10th is held out "
+    data.add_argument("--episodes", type=episode_count, default=120, help="sort episodes (every 10th is held out "
                                                                           "for validation)")
     data.add_argument("--seed", type=seed_int, default=0, help="seed of the objects, starts and pushes")
     data.add_argument("--every", type=positive_int, default=3, help="keep every N-th camera frame")

@@ -12,7 +12,7 @@ def add(sub) -> None:
     teach.add_argument("--out", type=output_path, help="teacher file to write (default: the package's teacher.npz)")
     teach.add_argument("--overwrite", action="store_true", help="replace an existing --out file")
     teach.add_argument("--grid", type=grid_sides, default=5,
-                       help="demonstrations per side of the grid (default 5: 25 demos)")
+                       help="demonstrations per side of the grid, 2-100 (default 5: 25 demos)")
     teach.add_argument("--components", type=gmm_components, default=20, help="Gaussian components, 1-100 (default 20)")
     teach.add_argument("--seed", type=seed_int, default=0, help="seed of the EM initialisation")
     add_config_option(teach)   # its [scene]: the demonstrations' H, G and region (lwr run --config F --teacher T)

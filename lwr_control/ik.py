@@ -188,13 +188,20 @@ class IK:
         self.v_max = np.array(model.velocityLimit, dtype=float)
         if model.nq != model.nv:
             raise ValueError("IK handles arms with revolute/prismatic joints only (nq == nv)")
+        crossed = [int(j) for j in np.flatnonzero(~(self.q_min <= self.q_max))]   # NaN too
+        if crossed:   # no angle lies within such limits: the solver's clip would return the upper one
+            raise ValueError(f"the model's joints {crossed} have a lower position limit above the upper one")
         self.posture = (0.5 * (self.q_min + self.q_max) if posture is None
                         else self._check_q(posture, "posture"))
         self._eye = np.eye(6)
 
     @classmethod
     def from_urdf(cls, path: str | Path, frame: str = "tool", config: IKConfig = IKConfig(), posture=None) -> "IK":
-        return cls(load_pinocchio(path), frame, config=config, posture=posture)
+        model = load_pinocchio(path)
+        try:
+            return cls(model, frame, config=config, posture=posture)
+        except ValueError as exc:   # named by its file
+            raise ValueError(f"{path}: {exc}") from None
 
     @property
     def nq(self) -> int:

@@ -1,9 +1,12 @@
 """The IK on our LWR 4+ and on a second 7-DoF arm (Franka Panda from example-robot-data)."""
+import re
+
 import numpy as np
 import pinocchio as pin
 import pytest
 
 from lwr_control.ik import IK, planar_pose, tool_pose
+from lwr_control.robot import LWR_URDF
 from lwr_control.episode.task import NOMINAL_SEED, home_configuration
 from lwr_control.sort.config import SortConfig
 from lwr_control.sort.task import home_configuration as sort_home
@@ -146,3 +149,12 @@ def test_bad_seed_unknown_frame_and_bad_urdf_are_reported(lwr_ik, tmp_path):
     broken.write_text("<robot name='x'><link name='a'>")
     with pytest.raises(ValueError, match="well-formed"):
         IK.from_urdf(broken)
+    crossed = lwr_ik.model.copy()   # a URDF whose joint 3 has lower="1" upper="-1"
+    crossed.lowerPositionLimit[2], crossed.upperPositionLimit[2] = 1.0, -1.0
+    with pytest.raises(ValueError, match=r"joints \[2\] have a lower position limit above the upper one"):
+        IK(crossed, lwr_ik.frame)
+    text = LWR_URDF.read_text()
+    first = re.search(r"<limit[^>]*>", text).group(0)
+    (tmp_path / "crossed.urdf").write_text(text.replace(first, re.sub(r'upper="[^"]*"', 'upper="-3"', first), 1))
+    with pytest.raises(ValueError, match=r"crossed.urdf: the model's joints \[0\] have a lower position limit"):
+        IK.from_urdf(tmp_path / "crossed.urdf")

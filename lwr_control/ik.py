@@ -203,6 +203,11 @@ class IK:
         except ValueError as exc:   # named by its file
             raise ValueError(f"{path}: {exc}") from None
 
+    def beyond_limits(self, q) -> np.ndarray:
+        """Which joint angles of q (..., nq) lie outside [q_min, q_max], as a mask of q's shape."""
+        q = np.asarray(q, dtype=float)
+        return (q < self.q_min) | (q > self.q_max)
+
     @property
     def nq(self) -> int:
         return self.model.nq

@@ -79,7 +79,7 @@ def run(args) -> int:
         if len(args.seed_q) != ik.nq:
             raise ValueError(f"--seed-q: {len(args.seed_q)} joint angles given, the robot has {ik.nq} joints")
         seed = np.array(args.seed_q)
-        outside = np.flatnonzero((seed < ik.q_min) | (seed > ik.q_max))
+        outside = np.flatnonzero(ik.beyond_limits(seed))
         if len(outside):   # the IK starts from the limits' nearest point, not from the angle given
             j = outside[0]
             raise ValueError(f"--seed-q: joint {j + 1} at {seed[j]:g} rad lies outside its limits "

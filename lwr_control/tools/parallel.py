@@ -277,69 +277,73 @@ def _stream_in_process(func, jobs: list, config: SweepConfig, paths: dict):
         _close_stack()
 
 
-def _stream_on_pools(func, jobs: list, config: SweepConfig, paths: dict, workers: int):
-    """The jobs on `workers` pools of one process each. A stop signal is noted (_StopNoted) for the
-    whole run and checked at least every POLL_S."""
-    ctx = mp.get_context("spawn")  # a fresh interpreter: no renderer or EGL context inherited
+class _Pools:
+    """One-process pools running `jobs`: each takes the next waiting job when its last one ends; a job
+    whose worker died goes to a fresh pool, RETRIES times, then comes back as a WorkerLost."""
 
-    def fresh() -> ProcessPoolExecutor:
-        return ProcessPoolExecutor(1, mp_context=ctx, initializer=_init_worker,
-                                   initargs=(os.getpid(), config, paths, func))
+    def __init__(self, func, jobs: list, config: SweepConfig, paths: dict):
+        self.ctx = mp.get_context("spawn")  # a fresh interpreter: no renderer or EGL context inherited
+        self.jobs, self.initargs = jobs, (os.getpid(), config, paths, func)
+        self.waiting = list(range(len(jobs)))[::-1]   # positions, the next one last
+        self.deaths, self.running, self.started = {}, {}, set()   # started: the pools whose worker runs
 
-    waiting = list(range(len(jobs)))[::-1]   # positions, the next one last
-    deaths, running, finished = {}, {}, 0
+    def fresh(self) -> ProcessPoolExecutor:
+        return ProcessPoolExecutor(1, mp_context=self.ctx, initializer=_init_worker, initargs=self.initargs)
 
-    started = set()   # the pools whose worker process runs
-
-    def submit(pool: ProcessPoolExecutor) -> None:
-        if not waiting:
+    def submit(self, pool: ProcessPoolExecutor) -> None:
+        if not self.waiting:
             pool.shutdown()
             return
-        position = waiting.pop()
+        position = self.waiting.pop()
         try:
-            if pool in started:  # no process starts: a Ctrl-C now must reach this process, not be ignored
-                future = pool.submit(_call, jobs[position])
+            if pool in self.started:  # no process starts: a Ctrl-C now must reach this process, not be ignored
+                future = pool.submit(_call, self.jobs[position])
             else:
                 with _ignoring(signal.SIGINT):   # the worker starts here, and ignores SIGINT for good
-                    future = pool.submit(_call, jobs[position])
-                started.add(pool)
+                    future = pool.submit(_call, self.jobs[position])
+                self.started.add(pool)
         except BrokenProcessPool:   # its worker died between two jobs: the job goes to a fresh one
             pool.shutdown()
-            waiting.append(position)
-            submit(fresh())
+            self.waiting.append(position)
+            self.submit(self.fresh())
             return
-        running[future] = (pool, position)
+        self.running[future] = (pool, position)
 
-    def outcome(future):
+    def outcome(self, future):
         """(position, result) of a finished future, the next job given to its pool; None where its
         worker died and the job went to a fresh one to run again."""
-        pool, position = running.pop(future)
+        pool, position = self.running.pop(future)
         if not isinstance(future.exception(), BrokenProcessPool):
-            submit(pool)
+            self.submit(pool)
             return position, future.result()
         pool.shutdown()
-        pool, deaths[position] = fresh(), deaths.get(position, 0) + 1
-        retry = deaths[position] <= RETRIES
+        pool, self.deaths[position] = self.fresh(), self.deaths.get(position, 0) + 1
+        retry = self.deaths[position] <= RETRIES
         if retry:
-            waiting.append(position)
-        submit(pool)
-        return None if retry else (position, WorkerLost(f"its worker died {deaths[position]} times (killed, or a "
-                                                        f"crash in native code)"))
+            self.waiting.append(position)
+        self.submit(pool)
+        return None if retry else (position, WorkerLost(f"its worker died {self.deaths[position]} times (killed, "
+                                                        f"or a crash in native code)"))
 
+
+def _stream_on_pools(func, jobs: list, config: SweepConfig, paths: dict, workers: int):
+    """The jobs on `workers` pools of one process each (_Pools). A stop signal is noted (_StopNoted)
+    for the whole run and checked at least every POLL_S."""
+    pools, finished = _Pools(func, jobs, config, paths), 0
     try:
         with _StopNoted() as stop:
             for _ in range(workers):
-                submit(fresh())
-            while running:
-                done = wait(running, timeout=POLL_S, return_when=FIRST_COMPLETED)[0]
+                pools.submit(pools.fresh())
+            while pools.running:
+                done = wait(pools.running, timeout=POLL_S, return_when=FIRST_COMPLETED)[0]
                 stop.check()
-                for item in filter(None, map(outcome, done)):
+                for item in filter(None, map(pools.outcome, done)):
                     finished += 1
                     yield item   # the caller's handling of it runs with the stop noted, too
                     stop.check()
     except BaseException as exc:
         with _ignoring(signal.SIGINT, signal.SIGTERM):  # a second Ctrl-C must not cut the stop short
-            for pool, _ in set(running.values()):
+            for pool, _ in set(pools.running.values()):
                 _stop(pool)
         if isinstance(exc, KeyboardInterrupt):
             raise _interrupted(exc, finished, len(jobs)) from None

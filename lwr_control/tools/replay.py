@@ -155,10 +155,10 @@ def replay(stack: Stack, path: str | Path, object_name: str = "marker", progress
         gate = stack.gate_at(q_rec[0])
     except ValueError as exc:   # its first sample outside the joint limits, less the gate's margin
         raise ValueError(f"{path}: its first joint angles: {exc}") from None
-    beyond = np.flatnonzero(((q_rec < stack.ik.q_min) | (q_rec > stack.ik.q_max)).any(axis=1))
-    if beyond.size:   # no arm reaches them, so none was recorded there
-        i = beyond[0]
-        joints = [int(j) for j in np.flatnonzero((q_rec[i] < stack.ik.q_min) | (q_rec[i] > stack.ik.q_max))]
+    beyond = stack.ik.beyond_limits(q_rec)
+    if beyond.any():   # no arm reaches them, so none was recorded there
+        i = np.flatnonzero(beyond.any(axis=1))[0]
+        joints = [int(j) for j in np.flatnonzero(beyond[i])]
         raise ValueError(f"{path}: its sample at {t_rec[i]:g} s puts joints {joints} outside the arm's limits")
     q_ref, v_ref = _cubic(t_rec, q_rec, t)
     task = ReplayTask(q_ref, v_ref, trash_start, stack.ik.position)

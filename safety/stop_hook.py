@@ -48,6 +48,8 @@ import time
 from collections.abc import Callable
 from pathlib import Path
 
+from .runtime_dir import user_runtime_folder
+
 logger = logging.getLogger(__name__)
 
 MAX_MESSAGE = 1024
@@ -60,10 +62,7 @@ POLL = 0.05  # s between looks at close()
 
 def default_stop_path() -> Path:
     """$XDG_RUNTIME_DIR/lwr-safety/stop.sock, else <tmp>/lwr-safety-<uid>/stop.sock."""
-    runtime = os.environ.get("XDG_RUNTIME_DIR")
-    if runtime and os.path.isdir(runtime) and os.access(runtime, os.W_OK):
-        return Path(runtime) / "lwr-safety" / "stop.sock"
-    return Path(tempfile.gettempdir()) / f"lwr-safety-{os.getuid()}" / "stop.sock"
+    return user_runtime_folder("lwr-safety") / "stop.sock"
 
 
 def stop_paths() -> list[Path]:

@@ -24,9 +24,10 @@ import os
 import secrets
 import stat
 import struct
-import tempfile
 from pathlib import Path
 from urllib.parse import urlsplit
+
+from safety.runtime_dir import user_runtime_folder
 
 DEFAULT_ENDPOINT = "tcp://127.0.0.1:5557"
 SECRET_BYTES = 32       # random bytes of a session secret, stored as hex
@@ -84,12 +85,8 @@ def check_free(endpoint: str) -> None:
 def secret_path(endpoint: str) -> Path:
     """The file holding the secret of the server at `endpoint`: in $XDG_RUNTIME_DIR/lwr-perception,
     else <tmp>/lwr-perception-<uid> (as the stop button's socket folder), one file per endpoint."""
-    runtime = os.environ.get("XDG_RUNTIME_DIR")
-    if runtime and os.path.isdir(runtime) and os.access(runtime, os.W_OK):
-        folder = Path(runtime) / "lwr-perception"
-    else:
-        folder = Path(tempfile.gettempdir()) / f"lwr-perception-{os.getuid()}"
-    return folder / f"{hashlib.sha256(check_endpoint(endpoint).encode()).hexdigest()[:16]}.secret"
+    name = hashlib.sha256(check_endpoint(endpoint).encode()).hexdigest()[:16]
+    return user_runtime_folder("lwr-perception") / f"{name}.secret"
 
 
 def _check_folder(folder: Path) -> None:

@@ -5,7 +5,6 @@ same episodes and policies compare side by side.
 """
 from __future__ import annotations
 
-import math
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -13,6 +12,7 @@ from pathlib import Path
 import numpy as np
 
 from perception.conditions import episode_summary, tabulate
+from perception.outputs import finite_number
 
 from ..config import SweepConfig
 from ..episode import DEFAULT_TEACHER, POLICIES, Stack, default_weights, require_policy_files
@@ -90,7 +90,7 @@ def draw_episodes(n: int, seed: int, objects: list[str], region: str, layout: La
 
 
 def check_disturb_rate(disturb_rate: float) -> None:
-    if not (isinstance(disturb_rate, (int, float)) and math.isfinite(disturb_rate) and disturb_rate >= 0):
+    if not (finite_number(disturb_rate) and disturb_rate >= 0):
         raise ValueError(f"--disturb-rate must be a finite number >= 0 (pushes per second), got {disturb_rate}")
 
 
